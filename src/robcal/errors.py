@@ -1,0 +1,24 @@
+"""Exceptions raised by robcal.
+
+Every error that bad input can cause is a :class:`RobcalError`. Its message names
+where the problem is (file, row, column or field) and what was expected; the CLI
+prints it as one line and exits with status 2.
+"""
+
+from __future__ import annotations
+
+
+class RobcalError(Exception):
+    """Base class of every error robcal raises on bad input."""
+
+
+class RobotFileError(RobcalError):
+    """A robot description file is missing a field or holds an invalid value."""
+
+
+class InputError(RobcalError):
+    """Arrays or options passed to robcal have the wrong shape or meaning."""
+
+
+class IdentifiabilityError(RobcalError):
+    """A requested parameter subset cannot be identified from the data."""

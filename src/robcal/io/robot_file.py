@@ -1,0 +1,185 @@
+"""Robot description files (YAML): load, validate, save.
+
+Format (units are stated in the file; lengths ``mm`` or ``m``, angles ``deg`` or ``rad``)::
+
+    name: er20_c10
+    description: EFORT ER20-C10, 6-axis, 20 kg payload
+    source: Seed paper, Table 1
+    convention: mdh        # Rot(x, alpha[i-1]) Trans(x, a[i-1]) Rot(z, theta[i]) Trans(z, d[i])
+    units: {length: mm, angle: deg}
+    joints: [j1, j2, j3, j4, j5, j6]     # optional names
+    mdh:                   # one value per joint; row i holds alpha[i-1], a[i-1], theta[i], d[i]
+      alpha: [0, 90, 0, -90, 90, -90]
+      a:     [0, 166.605, -782.27, -138.826, 0, 0]
+      theta: [0, -90, 0, 0, 0, 0]
+      d:     [504, 0, 0, 761.35, 0, 125]
+    limits:
+      min: [-30, -50, -45, -100, -90, -360]
+      max: [90, 50, 90, 100, 90, 360]
+    base: {x: 0, y: 0, z: 0, rx: 0, ry: 0, rz: 0}   # optional
+    tool: {x: 0, y: 0, z: 0}                         # optional, flange frame
+
+Every error names the file and the field and says what was expected.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from robcal.errors import RobotFileError
+from robcal.robot import Robot
+
+LENGTH_UNITS = {"mm": 1.0, "m": 1000.0}
+ANGLE_UNITS = {"deg": np.pi / 180.0, "rad": 1.0}
+MDH_FIELDS = ("alpha", "a", "theta", "d")
+
+
+def builtin_names() -> list[str]:
+    """Names of the robots that ship with robcal."""
+    folder = resources.files("robcal") / "robots"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def load_robot(name_or_path: str | Path) -> Robot:
+    """A built-in robot by name (see :func:`builtin_names`) or a robot YAML file by path."""
+    text_path = str(name_or_path)
+    if text_path in builtin_names():
+        res = resources.files("robcal") / "robots" / f"{text_path}.yaml"
+        return parse_robot(res.read_text(encoding="utf-8"), f"built-in robot {text_path}")
+    path = Path(name_or_path)
+    if not path.is_file():
+        raise RobotFileError(
+            f"{path}: no such robot file and no built-in robot of that name "
+            f"(built-in: {', '.join(builtin_names())})"
+        )
+    return parse_robot(path.read_text(encoding="utf-8"), str(path))
+
+
+def _need(mapping: dict[str, Any], key: str, where: str, field: str) -> Any:
+    if not isinstance(mapping, dict) or key not in mapping:
+        raise RobotFileError(f"{where}: missing field '{field}'")
+    return mapping[key]
+
+
+def _number(value: Any, where: str, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise RobotFileError(f"{where}: field '{field}' must be a number, got {value!r}")
+    if not np.isfinite(value):
+        raise RobotFileError(f"{where}: field '{field}' must be finite, got {value!r}")
+    return float(value)
+
+
+def _array(value: Any, n: int | None, where: str, field: str) -> np.ndarray:
+    if not isinstance(value, list):
+        raise RobotFileError(f"{where}: field '{field}' must be a list of numbers, got {value!r}")
+    out = np.array([_number(v, where, f"{field}[{i}]") for i, v in enumerate(value)])
+    if n is not None and out.size != n:
+        raise RobotFileError(
+            f"{where}: field '{field}' has {out.size} values, expected {n} (one per joint, "
+            f"as in 'mdh.alpha')"
+        )
+    return out
+
+
+def _unit(units: dict[str, Any], key: str, table: dict[str, float], where: str) -> float:
+    name = _need(units, key, where, f"units.{key}")
+    if name not in table:
+        raise RobotFileError(
+            f"{where}: field 'units.{key}' is {name!r}; expected one of {', '.join(table)}"
+        )
+    return table[name]
+
+
+def parse_robot(text: str, where: str) -> Robot:
+    """Parse and validate a robot description (the YAML text of a file called ``where``)."""
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise RobotFileError(f"{where}: not valid YAML ({exc})".replace("\n", " ")) from None
+    if not isinstance(doc, dict):
+        raise RobotFileError(f"{where}: expected a mapping with fields name, units, mdh, limits")
+    name = str(_need(doc, "name", where, "name"))
+    convention = doc.get("convention", "mdh")
+    if convention != "mdh":
+        raise RobotFileError(f"{where}: field 'convention' is {convention!r}; expected 'mdh'")
+    units = _need(doc, "units", where, "units")
+    mm = _unit(units, "length", LENGTH_UNITS, where)
+    rad = _unit(units, "angle", ANGLE_UNITS, where)
+    mdh = _need(doc, "mdh", where, "mdh")
+    alpha = _array(_need(mdh, "alpha", where, "mdh.alpha"), None, where, "mdh.alpha")
+    n = alpha.size
+    if n == 0:
+        raise RobotFileError(f"{where}: field 'mdh.alpha' is empty; a robot needs joints")
+    values = {"alpha": alpha}
+    for key in MDH_FIELDS[1:]:
+        values[key] = _array(_need(mdh, key, where, f"mdh.{key}"), n, where, f"mdh.{key}")
+    limits = _need(doc, "limits", where, "limits")
+    q_min = _array(_need(limits, "min", where, "limits.min"), n, where, "limits.min") * rad
+    q_max = _array(_need(limits, "max", where, "limits.max"), n, where, "limits.max") * rad
+    for j in range(n):
+        if q_min[j] > q_max[j]:
+            raise RobotFileError(
+                f"{where}: joint {j + 1} has limits.min {q_min[j] / rad:g} above "
+                f"limits.max {q_max[j] / rad:g}"
+            )
+    base_doc = doc.get("base", {}) or {}
+    base = np.array(
+        [_number(base_doc.get(k, 0.0), where, f"base.{k}") * mm for k in ("x", "y", "z")]
+        + [_number(base_doc.get(k, 0.0), where, f"base.{k}") * rad for k in ("rx", "ry", "rz")]
+    )
+    tool_doc = doc.get("tool", {}) or {}
+    tool = np.array([_number(tool_doc.get(k, 0.0), where, f"tool.{k}") * mm for k in "xyz"])
+    joint_names = doc.get("joints") or [f"j{j + 1}" for j in range(n)]
+    if not isinstance(joint_names, list) or len(joint_names) != n:
+        raise RobotFileError(f"{where}: field 'joints' must list {n} joint names")
+    return Robot(
+        name=name,
+        alpha=values["alpha"] * rad,
+        a=values["a"] * mm,
+        theta=values["theta"] * rad,
+        d=values["d"] * mm,
+        q_min=q_min,
+        q_max=q_max,
+        base=base,
+        tool=tool,
+        joint_names=tuple(str(j) for j in joint_names),
+        source=str(doc.get("source", "")),
+    )
+
+
+def robot_to_yaml(robot: Robot, description: str = "") -> str:
+    """YAML text of ``robot`` in mm and degrees, loadable by :func:`parse_robot`.
+
+    Values are written with 12 significant digits, enough to keep sub-nanometre lengths.
+    """
+
+    def deg(v: np.ndarray) -> list[float]:
+        return [float(f"{x:.12g}") for x in np.degrees(v)]
+
+    def mm(v: np.ndarray) -> list[float]:
+        return [float(f"{x:.12g}") for x in v]
+
+    doc = {
+        "name": robot.name,
+        "description": description,
+        "source": robot.source,
+        "convention": "mdh",
+        "units": {"length": "mm", "angle": "deg"},
+        "joints": list(robot.joint_names),
+        "mdh": {
+            "alpha": deg(robot.alpha),
+            "a": mm(robot.a),
+            "theta": deg(robot.theta),
+            "d": mm(robot.d),
+        },
+        "limits": {"min": deg(robot.q_min), "max": deg(robot.q_max)},
+        "base": dict(zip(("x", "y", "z"), mm(robot.base[:3]), strict=True))
+        | dict(zip(("rx", "ry", "rz"), deg(robot.base[3:]), strict=True)),
+        "tool": dict(zip(("x", "y", "z"), mm(robot.tool), strict=True)),
+    }
+    return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)

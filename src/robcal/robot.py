@@ -1,0 +1,192 @@
+"""The robot model: modified Denavit-Hartenberg (MDH) chain, base transform and tool point.
+
+Convention (Craig; the seed's eq. 1). Joint ``i`` (1-based) is reached from frame ``i-1`` by::
+
+    T[i-1, i] = Rot(x, alpha[i-1]) Trans(x, a[i-1]) Rot(z, theta[i] + q[i]) Trans(z, d[i])
+
+so the twist and length that precede joint ``i`` carry the index ``i-1`` and the joint's own offset
+and distance carry ``i``. Parameter names follow this indexing exactly, which makes the seed's
+subsets readable as written: for a 6-joint robot the names are ``alpha[0]..alpha[5]``,
+``a[0]..a[5]``, ``theta[1]..theta[6]`` and ``d[1]..d[6]``.
+
+The world (base) frame is reached from frame 0 through ``base``: a translation ``base.x/y/z`` (mm)
+and fixed-axis angles ``base.rx/ry/rz`` (rad), ``R = Rz(rz) Ry(ry) Rx(rx)``. The tool point is
+``tool.x/y/z`` (mm) in the flange frame ``n``.
+
+Inside robcal lengths are millimetres and angles radians.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robcal.errors import InputError
+
+FloatArray = NDArray[np.float64]
+
+BASE_NAMES = ("base.x", "base.y", "base.z", "base.rx", "base.ry", "base.rz")
+BASE_UNITS = ("mm", "mm", "mm", "rad", "rad", "rad")
+TOOL_NAMES = ("tool.x", "tool.y", "tool.z")
+KINDS = ("alpha", "a", "theta", "d")
+
+
+def _frozen(values: ArrayLike, n: int, what: str) -> FloatArray:
+    arr = np.array(values, dtype=np.float64).reshape(-1)
+    if arr.shape != (n,):
+        raise InputError(f"{what} has {arr.size} values, expected {n}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{what} holds a value that is not finite: {arr.tolist()}")
+    arr.setflags(write=False)
+    return arr
+
+
+def mdh_names(n_joints: int) -> list[str]:
+    """Names of the ``4 n`` MDH parameters, grouped by kind: alphas, a's, thetas, d's."""
+    return (
+        [f"alpha[{j}]" for j in range(n_joints)]
+        + [f"a[{j}]" for j in range(n_joints)]
+        + [f"theta[{j + 1}]" for j in range(n_joints)]
+        + [f"d[{j + 1}]" for j in range(n_joints)]
+    )
+
+
+def is_angle(name: str) -> bool:
+    """True if the parameter called ``name`` is an angle (rad inside robcal)."""
+    return name.startswith(("alpha[", "theta[", "beta[")) or name in (
+        "base.rx",
+        "base.ry",
+        "base.rz",
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A serial chain of revolute joints in MDH form.
+
+    Parameters
+    ----------
+    name : str
+        Short identifier, e.g. ``"er20_c10"``.
+    alpha, a, theta, d : array of shape (n_joints,)
+        MDH parameters; ``alpha[j]``, ``a[j]`` precede joint ``j+1`` (rad, mm), ``theta[j]`` is
+        joint ``j+1``'s angle offset (rad) and ``d[j]`` its offset along its axis (mm).
+    q_min, q_max : array of shape (n_joints,)
+        Joint limits (rad).
+    base : array of shape (6,)
+        World-from-frame-0 transform: x, y, z (mm), rx, ry, rz (rad), ``R = Rz Ry Rx``.
+    tool : array of shape (3,)
+        Tool point in the flange frame (mm).
+    joint_names : tuple of str
+    source : str
+        Where the nominal values come from.
+    """
+
+    name: str
+    alpha: FloatArray
+    a: FloatArray
+    theta: FloatArray
+    d: FloatArray
+    q_min: FloatArray
+    q_max: FloatArray
+    base: FloatArray = field(default_factory=lambda: np.zeros(6))
+    tool: FloatArray = field(default_factory=lambda: np.zeros(3))
+    joint_names: tuple[str, ...] = ()
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.alpha).size
+        if n < 1:
+            raise InputError(f"robot {self.name!r} has no joints")
+        for kind in ("alpha", "a", "theta", "d", "q_min", "q_max"):
+            object.__setattr__(
+                self, kind, _frozen(getattr(self, kind), n, f"robot {self.name!r} {kind}")
+            )
+        object.__setattr__(self, "base", _frozen(self.base, 6, f"robot {self.name!r} base"))
+        object.__setattr__(self, "tool", _frozen(self.tool, 3, f"robot {self.name!r} tool"))
+        bad = np.flatnonzero(self.q_min > self.q_max)
+        if bad.size:
+            j = int(bad[0])
+            raise InputError(
+                f"robot {self.name!r} joint {j + 1}: limit min {np.degrees(self.q_min[j]):g} deg "
+                f"is above max {np.degrees(self.q_max[j]):g} deg"
+            )
+        names = tuple(self.joint_names) or tuple(f"j{j + 1}" for j in range(n))
+        if len(names) != n:
+            raise InputError(f"robot {self.name!r} has {len(names)} joint names for {n} joints")
+        object.__setattr__(self, "joint_names", names)
+
+    # --- sizes and names -------------------------------------------------------------------
+    @property
+    def n_joints(self) -> int:
+        """Number of joints."""
+        return int(self.alpha.size)
+
+    def parameter_names(self) -> list[str]:
+        """Names of every geometric parameter, in the order of :meth:`to_vector`."""
+        return mdh_names(self.n_joints) + list(BASE_NAMES) + list(TOOL_NAMES)
+
+    def parameter_units(self) -> list[str]:
+        """Unit of each parameter of :meth:`parameter_names` (``"rad"`` or ``"mm"``)."""
+        return ["rad" if is_angle(n) else "mm" for n in self.parameter_names()]
+
+    @property
+    def n_parameters(self) -> int:
+        """Length of :meth:`to_vector`: ``4 n + 6 + 3``."""
+        return 4 * self.n_joints + 9
+
+    # --- vector view ------------------------------------------------------------------------
+    def to_vector(self) -> FloatArray:
+        """Every geometric parameter as one vector, shape ``(4 n + 9,)``, rad and mm."""
+        return np.concatenate([self.alpha, self.a, self.theta, self.d, self.base, self.tool])
+
+    def with_vector(self, vector: ArrayLike) -> Robot:
+        """A copy whose geometric parameters are ``vector`` (order of :meth:`to_vector`)."""
+        v = np.asarray(vector, dtype=np.float64)
+        n = self.n_joints
+        if v.shape != (self.n_parameters,):
+            raise InputError(
+                f"parameter vector has shape {v.shape}, expected ({self.n_parameters},)"
+            )
+        return replace(
+            self,
+            alpha=v[0:n],
+            a=v[n : 2 * n],
+            theta=v[2 * n : 3 * n],
+            d=v[3 * n : 4 * n],
+            base=v[4 * n : 4 * n + 6],
+            tool=v[4 * n + 6 :],
+        )
+
+    def with_errors(self, errors: Mapping[str, float]) -> Robot:
+        """A copy with ``errors`` (name -> value in rad or mm) added to the named parameters."""
+        names = self.parameter_names()
+        index = {n: i for i, n in enumerate(names)}
+        v = self.to_vector().copy()
+        for name, value in errors.items():
+            if name not in index:
+                raise InputError(f"unknown parameter {name!r} for robot {self.name!r}")
+            v[index[name]] += value
+        return self.with_vector(v)
+
+    def with_tool(self, tool: Sequence[float]) -> Robot:
+        """A copy with the tool point ``tool`` (mm, flange frame)."""
+        return replace(self, tool=np.asarray(tool, dtype=np.float64))
+
+    def check_configurations(self, q: ArrayLike, what: str = "q") -> FloatArray:
+        """Return ``q`` as a float array of shape ``(n_poses, n_joints)`` or raise a clear error."""
+        arr = np.asarray(q, dtype=np.float64)
+        if arr.ndim == 1:
+            arr = arr[None, :]
+        if arr.ndim != 2 or arr.shape[1] != self.n_joints:
+            raise InputError(
+                f"{what} has shape {arr.shape}; "
+                f"robot {self.name!r} needs (n_poses, {self.n_joints})"
+            )
+        if not np.all(np.isfinite(arr)):
+            row = int(np.argwhere(~np.isfinite(arr))[0, 0])
+            raise InputError(f"{what} row {row} holds a value that is not finite")
+        return arr
