@@ -1,0 +1,147 @@
+"""Distance from the tool point to a fixed anchor: a draw-wire (pull-wire) sensor (seed eq. 7).
+
+The sensor reads ``L = (1 + scale) * |p - anchor| + offset``, where ``p`` is the tool point in the
+world frame (mm), ``anchor`` the wire's exit point (mm, world frame, unknown and identified),
+``offset`` the cable length at the sensor's zero (mm) and ``scale`` a relative scale error
+(dimensionless). A plain distance is ``offset = scale = 0``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robcal.errors import InputError
+
+FloatArray = NDArray[np.float64]
+
+NAMES = ("anchor.x", "anchor.y", "anchor.z", "sensor.offset", "sensor.scale")
+UNITS = ("mm", "mm", "mm", "mm", "1")
+
+
+@dataclass(frozen=True)
+class PointDistance:
+    """A draw-wire sensor: distance from the tool point to one anchor.
+
+    Parameters
+    ----------
+    anchor : array of shape (3,)
+        Anchor position in the world frame (mm).
+    offset : float
+        Reading at zero cable length (mm).
+    scale : float
+        Relative scale error of the reading (dimensionless).
+    """
+
+    anchor: tuple[float, float, float]
+    offset: float = 0.0
+    scale: float = 0.0
+
+    def __post_init__(self) -> None:
+        a = np.asarray(self.anchor, dtype=np.float64).reshape(-1)
+        if a.shape != (3,) or not np.all(np.isfinite(a)):
+            raise InputError(
+                f"the anchor must be three finite numbers x, y, z (mm), got {self.anchor}"
+            )
+        object.__setattr__(self, "anchor", (float(a[0]), float(a[1]), float(a[2])))
+        object.__setattr__(self, "offset", float(self.offset))
+        object.__setattr__(self, "scale", float(self.scale))
+
+    @staticmethod
+    def parameter_names() -> list[str]:
+        """Names of the model's own parameters, in the order of :meth:`to_vector`."""
+        return list(NAMES)
+
+    @staticmethod
+    def parameter_units() -> list[str]:
+        """Units of the model's own parameters."""
+        return list(UNITS)
+
+    def to_vector(self) -> FloatArray:
+        """The parameters as a vector, shape (5,)."""
+        return np.array([*self.anchor, self.offset, self.scale], dtype=np.float64)
+
+    @staticmethod
+    def from_vector(v: ArrayLike) -> PointDistance:
+        """The model whose parameters are ``v`` (order of :meth:`parameter_names`)."""
+        a = np.asarray(v, dtype=np.float64)
+        if a.shape != (5,):
+            raise InputError(f"point-distance parameters have shape {a.shape}, expected (5,)")
+        return PointDistance((float(a[0]), float(a[1]), float(a[2])), float(a[3]), float(a[4]))
+
+    def predict(self, points: ArrayLike) -> FloatArray:
+        """Sensor readings for tool points ``points`` (n_poses, 3), mm; shape (n_poses,)."""
+        p = np.asarray(points, dtype=np.float64)
+        dist = np.linalg.norm(p - np.asarray(self.anchor), axis=-1)
+        return np.asarray((1.0 + self.scale) * dist + self.offset, dtype=np.float64)
+
+    def jacobians(self, points: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Readings and their derivatives.
+
+        Returns
+        -------
+        readings : array of shape (n_poses,)
+            Predicted readings (mm).
+        d_point : array of shape (n_poses, 3)
+            Derivative of each reading with respect to its tool point (mm/mm).
+        d_own : array of shape (n_poses, 5)
+            Derivative with respect to the model's own parameters, order of :meth:`parameter_names`.
+        """
+        p = np.asarray(points, dtype=np.float64)
+        diff = p - np.asarray(self.anchor)
+        dist = np.linalg.norm(diff, axis=-1)
+        if np.any(dist <= 0.0):
+            row = int(np.flatnonzero(dist <= 0.0)[0])
+            raise InputError(f"pose {row}: the tool point coincides with the anchor")
+        unit = diff / dist[:, None]
+        g = 1.0 + self.scale
+        d_point = g * unit
+        d_own = np.empty((p.shape[0], 5))
+        d_own[:, 0:3] = -d_point
+        d_own[:, 3] = 1.0
+        d_own[:, 4] = dist
+        return g * dist + self.offset, d_point, d_own
+
+
+def fit_anchor(points: ArrayLike, distances: ArrayLike) -> FloatArray:
+    """The anchor that best explains ``distances`` from ``points``: trilateration, Gauss-Newton.
+
+    Parameters
+    ----------
+    points : array of shape (n_poses, 3)
+        Tool points (mm), e.g. from the nominal model.
+    distances : array of shape (n_poses,)
+        Measured distances (mm).
+
+    Returns
+    -------
+    anchor : array of shape (3,)
+        Least-squares anchor (mm).
+
+    Notes
+    -----
+    ``|p - c|^2 = L^2`` is linear in ``(c, |c|^2)``; its solution starts a few Gauss-Newton steps
+    on ``|p - c| - L``. Needs four points that do not lie in one plane.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    L = np.asarray(distances, dtype=np.float64)
+    if p.shape[0] < 4:
+        raise InputError(f"fitting an anchor needs at least 4 poses, got {p.shape[0]}")
+    A = np.hstack([2.0 * p, -np.ones((p.shape[0], 1))])
+    b = np.einsum("ij,ij->i", p, p) - L**2
+    sol, _, rank, _ = np.linalg.lstsq(A, b, rcond=None)
+    if rank < 4:
+        raise InputError("the tool points lie in one plane or on one line: the anchor is ambiguous")
+    c = sol[:3]
+    for _ in range(20):
+        diff = p - c
+        dist = np.linalg.norm(diff, axis=1)
+        r = dist - L
+        Jc = -diff / dist[:, None]
+        step = np.linalg.lstsq(Jc, -r, rcond=None)[0]
+        c = c + step
+        if np.linalg.norm(step) < 1e-12 * (1.0 + np.linalg.norm(c)):
+            break
+    return np.asarray(c)

@@ -1,0 +1,91 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from helpers import perturbed, random_q
+from robcal.errors import InputError
+from robcal.estimators import levenberg_marquardt
+from robcal.kinematics import tool_points
+from robcal.measurements import PointDistance, fit_anchor
+from robcal.problem import Problem
+from robcal.robot import Robot
+
+
+def test_reading_model() -> None:
+    m = PointDistance((1.0, 2.0, 3.0), offset=5.0, scale=0.01)
+    p = np.array([[4.0, 6.0, 3.0]])  # 5 mm from the anchor
+    np.testing.assert_allclose(m.predict(p), [1.01 * 5.0 + 5.0])
+
+
+def test_own_and_point_jacobians(rng: np.random.Generator) -> None:
+    m = PointDistance((300.0, -200.0, 100.0), offset=2.0, scale=1e-3)
+    p = rng.normal(0, 500, (10, 3))
+    _, d_point, d_own = m.jacobians(p)
+    h = 1e-5
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = h
+        fd = (m.predict(p + e) - m.predict(p - e)) / (2 * h)
+        np.testing.assert_allclose(d_point[:, k], fd, rtol=1e-7)
+    v = m.to_vector()
+    for k in range(5):
+        e = np.zeros(5)
+        e[k] = h
+        fd = PointDistance.from_vector(v + e).predict(p) - PointDistance.from_vector(v - e).predict(
+            p
+        )
+        np.testing.assert_allclose(d_own[:, k], fd / (2 * h), rtol=1e-6, atol=1e-9)
+
+
+def test_fit_anchor_recovers_the_anchor(er20: Robot, rng: np.random.Generator) -> None:
+    q = random_q(er20, rng, 30)
+    anchor = np.array([1500.0, 700.0, 250.0])
+    p = tool_points(er20, q)
+    L = np.linalg.norm(p - anchor, axis=1)
+    np.testing.assert_allclose(fit_anchor(p, L), anchor, atol=1e-8)
+    noisy = fit_anchor(p, L + rng.uniform(-0.02, 0.02, L.size))
+    assert np.linalg.norm(noisy - anchor) < 0.5
+
+
+def test_fit_anchor_rejects_too_few_points() -> None:
+    with pytest.raises(InputError, match="at least 4 poses"):
+        fit_anchor(np.zeros((3, 3)), np.ones(3))
+
+
+def test_problem_jacobian_matches_differences(er20: Robot, rng: np.random.Generator) -> None:
+    robot = perturbed(er20, rng)
+    model = PointDistance((1400.0, 600.0, 200.0), offset=3.0, scale=2e-4)
+    q = random_q(robot, rng, 40)
+    measured = model.predict(tool_points(robot, q)) + 0.1
+    free = tuple(n for n in robot.parameter_names() + model.parameter_names())
+    problem = Problem(robot, model, q, measured, free)
+    delta = rng.normal(0, 1e-4, problem.n_free)
+    J = problem.jacobian(delta)
+    fd = np.empty_like(J)
+    for k in range(problem.n_free):
+        h = 1e-6 if problem.free_units[k] in ("rad", "1") else 1e-4
+        e = np.zeros(problem.n_free)
+        e[k] = h
+        fd[:, k] = (problem.residuals(delta + e) - problem.residuals(delta - e)) / (2 * h)
+    rel = np.abs(J - fd).max(axis=0) / np.maximum(np.abs(J).max(axis=0), 1e-12)
+    assert rel.max() < 1e-6
+
+
+def test_problem_checks_its_inputs(er20: Robot) -> None:
+    m = PointDistance((1000.0, 0.0, 0.0))
+    with pytest.raises(InputError, match="3 configurations but 2 measurements"):
+        Problem(er20, m, np.zeros((3, 6)), np.ones(2), ("d[2]",))
+    with pytest.raises(InputError, match="unknown parameter name"):
+        Problem(er20, m, np.zeros((3, 6)), np.ones(3), ("d[7]",))
+
+
+def test_sensor_offset_and_scale_are_identified(er20: Robot, rng: np.random.Generator) -> None:
+    """A draw-wire sensor with an unknown zero and scale: both come back exactly without noise."""
+    true = PointDistance((1500.0, 800.0, 300.0), offset=-37.5, scale=4e-4)
+    q = random_q(er20, rng, 40)
+    measured = true.predict(tool_points(er20, q))
+    start = PointDistance((1490.0, 805.0, 310.0))
+    free = ("anchor.x", "anchor.y", "anchor.z", "sensor.offset", "sensor.scale")
+    est = levenberg_marquardt(Problem(er20, start, q, measured, free))
+    np.testing.assert_allclose(est.full[-5:], true.to_vector(), rtol=1e-7, atol=1e-6)
