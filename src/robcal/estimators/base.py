@@ -1,0 +1,110 @@
+"""The result every estimator returns, and the covariance of a least-squares fit."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robcal.problem import Problem
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Identified free-parameter errors and what came with them.
+
+    Attributes
+    ----------
+    method : str
+        Registry name of the estimator, e.g. ``"lm"``.
+    names : tuple of str
+        The free parameters, in the order of ``delta``.
+    delta : array of shape (n_free,)
+        Identified errors from the problem's reference values (rad, mm).
+    full : array of shape (n_parameters_total,)
+        Every parameter of the identified model.
+    covariance : array of shape (n_free, n_free)
+        Covariance of ``delta`` (rad and mm squared).
+    residuals : array of shape (n_measurements,)
+        ``predicted - measured`` at the estimate (mm).
+    iterations : int
+        Iterations (Jacobian evaluations) the estimator used.
+    wall_s : float
+        Wall-clock time of the estimator (s).
+    converged : bool
+    message : str
+    """
+
+    method: str
+    names: tuple[str, ...]
+    delta: FloatArray
+    full: FloatArray
+    covariance: FloatArray
+    residuals: FloatArray
+    iterations: int
+    wall_s: float
+    converged: bool
+    message: str
+
+    @property
+    def std(self) -> FloatArray:
+        """Standard deviation of each identified error, shape (n_free,)."""
+        return np.sqrt(np.clip(np.diag(self.covariance), 0.0, None))
+
+    @property
+    def rms_residual(self) -> float:
+        """RMS of the fit residuals (mm)."""
+        return float(np.sqrt(np.mean(self.residuals**2)))
+
+
+def least_squares_covariance(J: FloatArray, residuals: FloatArray) -> FloatArray:
+    """``s^2 (J^T J)^-1`` from the SVD of ``J``, with ``s^2 = |r|^2 / (m - n)``.
+
+    Parameters
+    ----------
+    J : array of shape (m, n)
+        Residual Jacobian at the solution.
+    residuals : array of shape (m,)
+
+    Returns
+    -------
+    covariance : array of shape (n, n)
+        Infinite on the diagonal if ``J`` is rank deficient or ``m <= n``.
+    """
+    m, n = J.shape
+    if m <= n:
+        return np.full((n, n), np.inf)
+    _, s, Vt = np.linalg.svd(J, full_matrices=False)
+    if s[-1] <= s[0] * 1e-12:
+        return np.full((n, n), np.inf)
+    s2 = float(residuals @ residuals) / (m - n)
+    W = Vt.T / s
+    return np.asarray(s2 * (W @ W.T))
+
+
+def make_estimate(
+    problem: Problem,
+    method: str,
+    delta: FloatArray,
+    iterations: int,
+    wall_s: float,
+    converged: bool,
+    message: str,
+) -> Estimate:
+    """Package ``delta`` as an :class:`Estimate`, with residuals and covariance at ``delta``."""
+    r, J = problem.residuals_and_jacobian(delta)
+    return Estimate(
+        method=method,
+        names=problem.free,
+        delta=np.asarray(delta, dtype=np.float64),
+        full=problem.full(delta),
+        covariance=least_squares_covariance(J, r),
+        residuals=r,
+        iterations=iterations,
+        wall_s=wall_s,
+        converged=converged,
+        message=message,
+    )

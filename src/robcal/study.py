@@ -1,0 +1,182 @@
+"""The seed's simulated study, end to end: simulate, analyse, identify, validate.
+
+This module runs the numbers; it prints nothing. :func:`run_seed_study` returns a
+:class:`StudyResult` that the CLI turns into tables or JSON.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from robcal.estimators import METHODS, Estimate
+from robcal.identifiability import IdentifiabilityReport, analyze
+from robcal.kinematics import tool_points
+from robcal.measurements.point_distance import PointDistance, fit_anchor
+from robcal.metrics import ErrorStats, Recovery, error_stats, recovery
+from robcal.problem import Problem
+from robcal.robot import Robot, mdh_names
+from robcal.simulation import (
+    DEFAULT_ANCHOR,
+    SEED_SUBSET,
+    NoiseModel,
+    Scenario,
+    SimulatedData,
+    sample_configurations,
+    seed_scenario,
+    simulate,
+    true_distances,
+)
+
+#: The seed's Table 3 (mm): validation distance error before and after compensation.
+SEED_TABLE3: dict[str, dict[str, float]] = {
+    "before": {"max": 1.2612, "mean": 0.4827, "rms": 0.5791},
+    "ls": {"max": 0.3236, "mean": 0.1120, "rms": 0.1376},
+    "ekf": {"max": 0.3255, "mean": 0.1352, "rms": 0.1653},
+    "ekf+rpf": {"max": 0.2404, "mean": 0.0780, "rms": 0.0936},
+}
+
+ANCHOR_NAMES = ("anchor.x", "anchor.y", "anchor.z")
+
+
+@dataclass(frozen=True)
+class MethodResult:
+    """Validation of one identified model."""
+
+    method: str
+    validation_measured: ErrorStats
+    validation_true: ErrorStats
+    fresh_true: ErrorStats
+    wall_s: float
+    estimate: Estimate | None
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """Everything :func:`run_seed_study` found.
+
+    Attributes
+    ----------
+    seed : int
+    scenario : Scenario
+    data : SimulatedData
+    report : IdentifiabilityReport
+        Over the candidate parameters (24 MDH + anchor) at the identification poses.
+    subset : tuple of str
+        The parameters identified.
+    subset_source : str
+        ``"seed"`` (eq. 28), ``"auto"`` (robcal's choice) or ``"user"``.
+    methods : dict of str to MethodResult
+        ``"before"`` and one entry per estimator.
+    parameters : list of Recovery
+        The LM estimate against the true errors.
+    """
+
+    seed: int
+    scenario: Scenario
+    data: SimulatedData
+    report: IdentifiabilityReport
+    subset: tuple[str, ...]
+    subset_source: str
+    methods: dict[str, MethodResult]
+    parameters: list[Recovery]
+
+
+def candidate_parameters(robot: Robot) -> list[str]:
+    """The seed's candidates: every MDH parameter and the anchor (no tool or sensor extras)."""
+    return mdh_names(robot.n_joints) + list(ANCHOR_NAMES)
+
+
+def _validate(
+    problem: Problem,
+    full: np.ndarray,
+    data: SimulatedData,
+    q_fresh: np.ndarray,
+    true_fresh: np.ndarray,
+) -> tuple[ErrorStats, ErrorStats, ErrorStats]:
+    qv = data.q[data.validate]
+    pred = problem.predict(full, qv)
+    return (
+        error_stats(pred - data.measured[data.validate]),
+        error_stats(pred - data.true[data.validate]),
+        error_stats(problem.predict(full, q_fresh) - true_fresh),
+    )
+
+
+def run_seed_study(
+    nominal: Robot,
+    seed: int = 0,
+    subset: str | Sequence[str] = "seed",
+    methods: Sequence[str] = ("ls", "lm"),
+    noise: NoiseModel | None = None,
+    anchor: tuple[float, float, float] = DEFAULT_ANCHOR,
+    n_identify: int = 50,
+    n_validate: int = 50,
+    n_fresh: int = 1000,
+) -> StudyResult:
+    """Run the seed's Section 4 study once.
+
+    Parameters
+    ----------
+    nominal : Robot
+        The controller's model (the seed's ER20-C10).
+    seed : int
+        Seed of the one ``numpy.random.Generator`` that draws poses and noise.
+    subset : "seed", "auto" or a sequence of names
+        Parameters to identify: the seed's eq. 28, robcal's own choice from the SVD, or a list.
+    methods : sequence of str
+        Estimator names (see :data:`robcal.estimators.METHODS`).
+    noise : NoiseModel, optional
+        Default: uniform +-0.02 mm.
+    anchor : tuple of 3 floats
+        True anchor (mm).
+    n_identify, n_validate : int
+        Poses for identification and validation.
+    n_fresh : int
+        Further random poses, noise-free, on which each model's prediction of the true robot is
+        checked.
+
+    Notes
+    -----
+    The estimators do not know the anchor: they start from the anchor that best fits the
+    identification distances with the nominal robot (:func:`fit_anchor`), as on real data. The
+    "before" row is that starting model.
+    """
+    rng = np.random.default_rng(seed)
+    scenario: Scenario = seed_scenario(nominal, anchor, noise, n_identify, n_validate)
+    data = simulate(scenario, rng)
+    q_fresh = sample_configurations(rng, scenario.joint_ranges, n_fresh)
+    true_fresh = true_distances(scenario, q_fresh)
+
+    qi, mi = data.q[data.identify], data.measured[data.identify]
+    start = PointDistance(tuple(fit_anchor(tool_points(nominal, qi), mi)))
+    candidates = candidate_parameters(nominal)
+    base_problem = Problem(nominal, start, qi, mi, tuple(candidates))
+    if isinstance(subset, str) and subset == "seed":
+        report = analyze(base_problem, subset=SEED_SUBSET)
+        source = "seed"
+    elif isinstance(subset, str) and subset == "auto":
+        report = analyze(base_problem)
+        source = "auto"
+    else:
+        report = analyze(base_problem, subset=list(subset))
+        source = "user"
+    problem = base_problem.with_free(report.chosen)
+
+    results: dict[str, MethodResult] = {}
+    vm, vt, vf = _validate(problem, problem.full(), data, q_fresh, true_fresh)
+    results["before"] = MethodResult("before", vm, vt, vf, 0.0, None)
+    for name in methods:
+        est = METHODS[name](problem)
+        vm, vt, vf = _validate(problem, est.full, data, q_fresh, true_fresh)
+        results[name] = MethodResult(name, vm, vt, vf, est.wall_s, est)
+
+    truth = dict(scenario.errors)
+    for k, axis in enumerate(ANCHOR_NAMES):
+        truth[axis] = scenario.anchor[k] - start.anchor[k]
+    ref = results.get("lm") or next(r for r in results.values() if r.estimate is not None)
+    assert ref.estimate is not None
+    params = recovery(problem.free, problem.free_units, ref.estimate.delta, ref.estimate.std, truth)
+    return StudyResult(seed, scenario, data, report, report.chosen, source, results, params)
