@@ -1,0 +1,327 @@
+"""The ``robcal`` command. This module and ``report/`` are the only places that print."""
+
+from __future__ import annotations
+
+import json
+import sys
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from robcal.errors import InputError, RobcalError
+from robcal.identifiability import IdentifiabilityReport, analyze
+from robcal.io import builtin_names, load_robot
+from robcal.kinematics import tool_points
+from robcal.measurements.point_distance import PointDistance
+from robcal.problem import Problem
+from robcal.robot import is_angle
+from robcal.simulation import default_anchor, sample_configurations
+from robcal.study import SEED_TABLE3, StudyResult, candidate_parameters, run_seed_study
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="Kinematic calibration of serial robots from distance measurements.",
+)
+out = Console(highlight=False, width=None if sys.stdout.isatty() else 110)
+
+LABELS = {"before": "Before (nominal)", "ls": "LS (one linear step)", "lm": "LM (iterated)"}
+SEED_LABELS = {"before": "before", "ls": "LS", "ekf": "EKF", "ekf+rpf": "EKF+RPF"}
+
+
+def _fail(message: str) -> None:
+    Console(stderr=True, highlight=False).print(f"robcal: error: {message}", soft_wrap=True)
+    raise typer.Exit(2)
+
+
+def _display(name: str, value: float) -> str:
+    """A parameter value in display units: degrees for angles, mm for lengths."""
+    return f"{np.degrees(value):+.5f}" if is_angle(name) else f"{value:+.4f}"
+
+
+def _display_unit(name: str, unit: str) -> str:
+    return "deg" if is_angle(name) else unit
+
+
+def _parse_anchor(text: str | None) -> tuple[float, float, float] | None:
+    if text is None:
+        return None
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise InputError(f"--anchor must be three numbers x,y,z in mm, got {text!r}") from None
+    if len(values) != 3:
+        raise InputError(f"--anchor must be three numbers x,y,z in mm, got {text!r}")
+    return values[0], values[1], values[2]
+
+
+def _print_identifiability(report: IdentifiabilityReport, title: str) -> None:
+    s = report.singular_values
+    out.print(f"[bold]{title}[/bold]")
+    out.print(
+        f"  {len(report.candidates)} candidate parameters, "
+        f"numerical rank [bold]{report.rank}[/bold]"
+        f" (singular values of the column-scaled Jacobian above {report.rtol:g} x the largest)"
+    )
+    if report.rank < s.size:
+        gap = s[report.rank] / s[0]
+        out.print(
+            f"  smallest kept singular value {s[report.rank - 1] / s[0]:.3g}, "
+            f"largest dropped {gap:.3g} (relative)"
+        )
+    if report.weak:
+        out.print(
+            f"  [yellow]warning:[/yellow] {len(report.weak)} singular value(s) between "
+            f"{report.rtol:g} and 1e-6: those directions are barely identifiable"
+        )
+    out.print(f"  identified subset ({len(report.chosen)}): {', '.join(report.chosen)}")
+    out.print(f"  condition number of the subset (column-scaled): {report.condition_number:.1f}")
+    if report.eliminated:
+        out.print("  eliminated:")
+        for e in report.eliminated:
+            out.print(f"    - {e.reason}", soft_wrap=True)
+
+
+def _stats_cells(stats: Any) -> list[str]:
+    return [f"{stats.max:.4f}", f"{stats.mean:.4f}", f"{stats.rms:.4f}"]
+
+
+def _print_study(res: StudyResult) -> None:
+    sc = res.scenario
+    noise = sc.noise
+    out.print(
+        f"[bold]robcal demo[/bold]: the seed's distance calibration of the "
+        f"{sc.nominal.name.upper().replace('_', '-')}, simulated (seed {res.seed})"
+    )
+    out.print(
+        f"  true robot = nominal + seed Table 2 errors; {sc.n_identify} poses identify, "
+        f"{sc.n_validate} validate, uniform in the seed's joint ranges"
+    )
+    out.print(
+        f"  noise: {noise.kind} {noise.scale:g} mm (std {noise.std:.4f} mm) on each distance; "
+        f"true anchor at ({', '.join(f'{v:g}' for v in sc.anchor)}) mm, unknown to the estimators"
+    )
+    out.print()
+    _print_identifiability(
+        res.report,
+        "Identifiability (parameter subset: "
+        f"{'seed eq. 28' if res.subset_source == 'seed' else res.subset_source})",
+    )
+    out.print()
+    table = Table(title="Validation distance error (mm), beside the seed's Table 3")
+    table.add_column("Method")
+    for col in ("Max", "Mean", "RMS", "RMS vs true", "RMS 1000 fresh", "Wall (ms)"):
+        table.add_column(col, justify="right")
+    for name, m in res.methods.items():
+        table.add_row(
+            LABELS.get(name, name),
+            *_stats_cells(m.validation_measured),
+            f"{m.validation_true.rms:.4f}",
+            f"{m.fresh_true.rms:.4f}",
+            f"{m.wall_s * 1e3:.1f}" if m.estimate is not None else "-",
+        )
+    for name, seed in SEED_TABLE3.items():
+        table.add_row(
+            f"[dim]seed: {SEED_LABELS[name]}[/dim]",
+            *(f"[dim]{seed[k]:.4f}[/dim]" for k in ("max", "mean", "rms")),
+            "", "", "",
+            end_section=False,
+        )  # fmt: skip
+    best = SEED_TABLE3["ekf+rpf"]
+    out.print(table)
+    out.print(
+        f"  'RMS vs true': against noise-free distances. Noise alone gives an RMS of about "
+        f"{noise.std:.4f} mm against measured distances."
+    )
+    fitted = {k: v for k, v in res.methods.items() if v.estimate is not None}
+    if fitted:
+        win = min(fitted.values(), key=lambda m: m.validation_true.rms)
+        out.print(
+            f"  On this data {LABELS.get(win.method, win.method)} predicts the true distances best "
+            f"({win.validation_true.rms:.4f} mm RMS); the seed's best method reported "
+            f"{best['rms']:.4f} mm RMS against measured distances."
+        )
+    out.print()
+    ptable = Table(title="Identified against true parameter errors (LM)")
+    for col in ("Parameter", "Unit", "True error", "Identified", "Std", "(id - true)/std"):
+        ptable.add_column(col, justify="right" if col != "Parameter" else "left")
+    for p in res.parameters:
+        scale = np.degrees(1.0) if is_angle(p.name) else 1.0
+        ptable.add_row(
+            p.name,
+            _display_unit(p.name, p.unit),
+            _display(p.name, p.true),
+            _display(p.name, p.identified),
+            f"{p.std * scale:.5f}",
+            f"{p.z:+.2f}",
+        )
+    out.print(ptable)
+    if res.subset_source != "seed":
+        out.print(
+            "  With a subset other than the seed's, kept parameters absorb eliminated ones, so "
+            "their identified errors need not equal the true ones."
+        )
+
+
+def _study_json(res: StudyResult) -> dict[str, Any]:
+    methods = {
+        name: {
+            "validation_measured": m.validation_measured.as_dict(),
+            "validation_true": m.validation_true.as_dict(),
+            "fresh_true": m.fresh_true.as_dict(),
+            "wall_s": m.wall_s,
+            **(
+                {"iterations": m.estimate.iterations, "converged": m.estimate.converged}
+                if m.estimate is not None
+                else {}
+            ),
+        }
+        for name, m in res.methods.items()
+    }
+    return {
+        "seed": res.seed,
+        "rank": res.report.rank,
+        "n_identify": res.scenario.n_identify,
+        "n_validate": res.scenario.n_validate,
+        "subset": list(res.subset),
+        "subset_source": res.subset_source,
+        "condition_number": res.report.condition_number,
+        "noise": {"kind": res.scenario.noise.kind, "scale_mm": res.scenario.noise.scale},
+        "anchor_mm": list(res.scenario.anchor),
+        "units": "distances and lengths in mm, angles in rad, wall times in s",
+        "methods": methods,
+        "seed_table3": SEED_TABLE3,
+        "parameters": [
+            {
+                "name": p.name,
+                "unit": p.unit,
+                "true_error": p.true,
+                "identified_error": p.identified,
+                "std": p.std,
+                "z": p.z,
+            }
+            for p in res.parameters
+        ],
+    }
+
+
+@app.command()
+def demo(
+    seed: Annotated[int, typer.Option(help="Seed of the random generator (poses and noise).")] = 0,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object, nothing else.")
+    ] = False,
+    subset: Annotated[
+        str,
+        typer.Option(
+            help="'seed' (its eq. 28), 'auto' (robcal's SVD choice) or names, comma-separated."
+        ),
+    ] = "seed",
+    anchor: Annotated[
+        str | None, typer.Option(help="True anchor x,y,z in mm (default: see robcal.simulation).")
+    ] = None,
+) -> None:
+    """Run the seed's study: calibrate the simulated ER20-C10 from distances alone."""
+    try:
+        robot = load_robot("er20_c10")
+        kwargs: dict[str, Any] = {}
+        a = _parse_anchor(anchor)
+        if a is not None:
+            kwargs["anchor"] = a
+        chosen: str | list[str] = subset if subset in ("seed", "auto") else subset.split(",")
+        res = run_seed_study(robot, seed=seed, subset=chosen, **kwargs)
+    except RobcalError as exc:
+        _fail(str(exc))
+        return
+    if as_json:
+        sys.stdout.write(json.dumps(_study_json(res)) + "\n")
+    else:
+        _print_study(res)
+
+
+@app.command()
+def identifiability(
+    robot: Annotated[
+        str, typer.Option(help="Built-in robot name or robot YAML file.")
+    ] = "er20_c10",
+    poses: Annotated[
+        int, typer.Option(help="Random calibration poses within the joint limits.")
+    ] = 50,
+    seed: Annotated[int, typer.Option(help="Seed of the pose generator.")] = 0,
+    anchor: Annotated[str | None, typer.Option(help="Anchor x,y,z in mm.")] = None,
+    extras: Annotated[
+        str, typer.Option(help="Extra candidates, comma-separated: tool, offset, scale.")
+    ] = "",
+    subset: Annotated[
+        str | None,
+        typer.Option(help="Your own subset, comma-separated names: checked for full rank."),
+    ] = None,
+    method: Annotated[str, typer.Option(help="Subset choice: 'ordered' or 'qr'.")] = "ordered",
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Which parameters distances to one anchor can identify, and why the others cannot."""
+    try:
+        model = load_robot(robot)
+        if poses < 1:
+            raise InputError(f"--poses must be at least 1, got {poses}")
+        a = _parse_anchor(anchor) or default_anchor(model)
+        rng = np.random.default_rng(seed)
+        q = sample_configurations(rng, np.stack([model.q_min, model.q_max], axis=1), poses)
+        sensor = PointDistance(a)
+        names = candidate_parameters(model)
+        for extra in filter(None, (e.strip() for e in extras.split(","))):
+            if extra == "tool":
+                names += ["tool.x", "tool.y", "tool.z"]
+            elif extra in ("offset", "scale"):
+                names.append(f"sensor.{extra}")
+            else:
+                raise InputError(f"--extras: unknown {extra!r}; expected tool, offset or scale")
+        problem = Problem(model, sensor, q, sensor.predict(tool_points(model, q)), tuple(names))
+        report = analyze(problem, subset=subset.split(",") if subset else None, method=method)
+    except RobcalError as exc:
+        _fail(str(exc))
+        return
+    if as_json:
+        doc = {
+            "robot": model.name,
+            "poses": poses,
+            "anchor_mm": list(a),
+            "candidates": list(report.candidates),
+            "singular_values": report.singular_values.tolist(),
+            "rank": report.rank,
+            "rtol": report.rtol,
+            "chosen": list(report.chosen),
+            "condition_number": report.condition_number,
+            "eliminated": [
+                {"name": e.name, "partners": [list(p) for p in e.partners], "reason": e.reason}
+                for e in report.eliminated
+            ],
+        }
+        sys.stdout.write(json.dumps(doc) + "\n")
+        return
+    out.print(
+        f"Robot {model.name}: distances from the tool point to an anchor at "
+        f"({', '.join(f'{v:g}' for v in a)}) mm, {poses} random poses within the joint limits"
+    )
+    _print_identifiability(report, "Identifiability at the nominal model")
+
+
+@app.command()
+def robots() -> None:
+    """List the built-in robot models and their sources."""
+    table = Table(title="Built-in robots")
+    table.add_column("Name")
+    table.add_column("Joints", justify="right")
+    table.add_column("Source")
+    for name in builtin_names():
+        r = load_robot(name)
+        table.add_row(name, str(r.n_joints), r.source)
+    out.print(table)
+
+
+def main() -> None:
+    """Entry point of the ``robcal`` console script."""
+    app()
