@@ -1,0 +1,144 @@
+"""Compiled per-pose loops behind :mod:`robcal.kinematics` (numba, float64, no fast-math).
+
+Each kernel writes into arrays its caller allocated. Arguments: MDH arrays ``alpha, a, theta, d``
+of shape (n,), the base rotation ``R0`` (3, 3) and translation ``t0`` (3,), the tool point (3,)
+and joint angles ``q`` (n_poses, n). Not part of the public API.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+_JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+
+
+@njit(**_JIT, inline="always")
+def _frames(alpha, a, theta, d, R0, t0, qi, ca, sa, F, keep, xp, op, zs, os):  # type: ignore[no-untyped-def]
+    """Compose one pose: flange axes into F[:, 0..2] and origin into F[:, 3].
+
+    With ``keep``, also the X axis and origin before each joint (xp, op, shape (n, 3)) and the Z
+    axis and origin after it (zs, os), which the Jacobian needs.
+    """
+    n = alpha.shape[0]
+    x0, x1, x2 = R0[0, 0], R0[1, 0], R0[2, 0]
+    y0, y1, y2 = R0[0, 1], R0[1, 1], R0[2, 1]
+    z0, z1, z2 = R0[0, 2], R0[1, 2], R0[2, 2]
+    o0, o1, o2 = t0[0], t0[1], t0[2]
+    for j in range(n):
+        if keep:
+            xp[j, 0], xp[j, 1], xp[j, 2] = x0, x1, x2
+            op[j, 0], op[j, 1], op[j, 2] = o0, o1, o2
+        o0 += a[j] * x0
+        o1 += a[j] * x1
+        o2 += a[j] * x2
+        c = ca[j]
+        s = sa[j]
+        w0 = c * y0 + s * z0
+        w1 = c * y1 + s * z1
+        w2 = c * y2 + s * z2
+        z0, z1, z2 = c * z0 - s * y0, c * z1 - s * y1, c * z2 - s * y2
+        ang = qi[j] + theta[j]
+        ct = np.cos(ang)
+        st = np.sin(ang)
+        x0, x1, x2, y0, y1, y2 = (
+            ct * x0 + st * w0, ct * x1 + st * w1, ct * x2 + st * w2,
+            ct * w0 - st * x0, ct * w1 - st * x1, ct * w2 - st * x2,
+        )  # fmt: skip
+        o0 += d[j] * z0
+        o1 += d[j] * z1
+        o2 += d[j] * z2
+        if keep:
+            zs[j, 0], zs[j, 1], zs[j, 2] = z0, z1, z2
+            os[j, 0], os[j, 1], os[j, 2] = o0, o1, o2
+    F[0, 0], F[1, 0], F[2, 0] = x0, x1, x2
+    F[0, 1], F[1, 1], F[2, 1] = y0, y1, y2
+    F[0, 2], F[1, 2], F[2, 2] = z0, z1, z2
+    F[0, 3], F[1, 3], F[2, 3] = o0, o1, o2
+
+
+@njit(**_JIT)
+def forward(alpha, a, theta, d, R0, t0, q, out):  # type: ignore[no-untyped-def]
+    """World-from-flange transforms into ``out`` (n_poses, 4, 4)."""
+    ca = np.cos(alpha)
+    sa = np.sin(alpha)
+    none = np.empty((0, 3))
+    for i in range(q.shape[0]):
+        _frames(alpha, a, theta, d, R0, t0, q[i], ca, sa, out[i], False, none, none, none, none)
+        out[i, 3, 0] = 0.0
+        out[i, 3, 1] = 0.0
+        out[i, 3, 2] = 0.0
+        out[i, 3, 3] = 1.0
+
+
+@njit(**_JIT)
+def tool_points(alpha, a, theta, d, R0, t0, tool, q, out):  # type: ignore[no-untyped-def]
+    """Tool points into ``out`` (n_poses, 3)."""
+    ca = np.cos(alpha)
+    sa = np.sin(alpha)
+    none = np.empty((0, 3))
+    F = np.empty((3, 4))
+    for i in range(q.shape[0]):
+        _frames(alpha, a, theta, d, R0, t0, q[i], ca, sa, F, False, none, none, none, none)
+        for r in range(3):
+            out[i, r] = F[r, 3] + F[r, 0] * tool[0] + F[r, 1] * tool[1] + F[r, 2] * tool[2]
+
+
+@njit(**_JIT)
+def tool_point_jacobian(alpha, a, theta, d, R0, t0, tool, base_axes, q, points, J):  # type: ignore[no-untyped-def]
+    """Tool points into ``points`` (n_poses, 3) and their Jacobian into ``J`` (n_poses, 3, 4n+9).
+
+    ``base_axes`` (3, 3) holds, as rows, the world axes the base angles rx, ry, rz turn about.
+    """
+    n_poses, n = q.shape
+    ca = np.cos(alpha)
+    sa = np.sin(alpha)
+    xp = np.empty((n, 3))
+    op = np.empty((n, 3))
+    zs = np.empty((n, 3))
+    os = np.empty((n, 3))
+    F = np.empty((3, 4))
+    p = np.empty(3)
+    for i in range(n_poses):
+        _frames(alpha, a, theta, d, R0, t0, q[i], ca, sa, F, True, xp, op, zs, os)
+        for r in range(3):
+            p[r] = F[r, 3] + F[r, 0] * tool[0] + F[r, 1] * tool[1] + F[r, 2] * tool[2]
+            points[i, r] = p[r]
+        for j in range(n):
+            # alpha[j]: turn about X_prev through o_prev; a[j]: along X_prev.
+            v0 = p[0] - op[j, 0]
+            v1 = p[1] - op[j, 1]
+            v2 = p[2] - op[j, 2]
+            J[i, 0, j] = xp[j, 1] * v2 - xp[j, 2] * v1
+            J[i, 1, j] = xp[j, 2] * v0 - xp[j, 0] * v2
+            J[i, 2, j] = xp[j, 0] * v1 - xp[j, 1] * v0
+            J[i, 0, n + j] = xp[j, 0]
+            J[i, 1, n + j] = xp[j, 1]
+            J[i, 2, n + j] = xp[j, 2]
+            # theta[j+1]: turn about Z through o; d[j+1]: along Z.
+            v0 = p[0] - os[j, 0]
+            v1 = p[1] - os[j, 1]
+            v2 = p[2] - os[j, 2]
+            J[i, 0, 2 * n + j] = zs[j, 1] * v2 - zs[j, 2] * v1
+            J[i, 1, 2 * n + j] = zs[j, 2] * v0 - zs[j, 0] * v2
+            J[i, 2, 2 * n + j] = zs[j, 0] * v1 - zs[j, 1] * v0
+            J[i, 0, 3 * n + j] = zs[j, 0]
+            J[i, 1, 3 * n + j] = zs[j, 1]
+            J[i, 2, 3 * n + j] = zs[j, 2]
+        k = 4 * n
+        for r in range(3):
+            for c in range(3):
+                J[i, r, k + c] = 1.0 if r == c else 0.0
+        v0 = p[0] - t0[0]
+        v1 = p[1] - t0[1]
+        v2 = p[2] - t0[2]
+        for c in range(3):
+            e0, e1, e2 = base_axes[c, 0], base_axes[c, 1], base_axes[c, 2]
+            J[i, 0, k + 3 + c] = e1 * v2 - e2 * v1
+            J[i, 1, k + 3 + c] = e2 * v0 - e0 * v2
+            J[i, 2, k + 3 + c] = e0 * v1 - e1 * v0
+        for r in range(3):
+            for c in range(3):
+                J[i, r, k + 6 + c] = F[r, c]
