@@ -142,3 +142,28 @@ def tool_point_jacobian(alpha, a, theta, d, R0, t0, tool, base_axes, q, points, 
         for r in range(3):
             for c in range(3):
                 J[i, r, k + 6 + c] = F[r, c]
+
+
+@njit(**_JIT)
+def tool_points_many(alpha, a, theta, d, R0, t0, tool, q, out):  # type: ignore[no-untyped-def]
+    """Tool points of many robots at the same configurations: one robot per row.
+
+    ``alpha, a, theta, d`` are (n_robots, n), ``R0`` (n_robots, 3, 3), ``t0`` and ``tool``
+    (n_robots, 3), ``q`` (n_poses, n); ``out`` is (n_robots, n_poses, 3).
+    """
+    n_robots = alpha.shape[0]
+    n = alpha.shape[1]
+    none = np.empty((0, 3))
+    F = np.empty((3, 4))
+    ca = np.empty(n)
+    sa = np.empty(n)
+    for r in range(n_robots):
+        for j in range(n):
+            ca[j] = np.cos(alpha[r, j])
+            sa[j] = np.sin(alpha[r, j])
+        tx, ty, tz = tool[r, 0], tool[r, 1], tool[r, 2]
+        for i in range(q.shape[0]):
+            _frames(alpha[r], a[r], theta[r], d[r], R0[r], t0[r], q[i], ca, sa, F, False,
+                    none, none, none, none)  # fmt: skip
+            for c in range(3):
+                out[r, i, c] = F[c, 3] + F[c, 0] * tx + F[c, 1] * ty + F[c, 2] * tz

@@ -108,3 +108,58 @@ def tool_point_jacobian(robot: Robot, q: ArrayLike) -> tuple[FloatArray, FloatAr
     )
     _kernels.tool_point_jacobian(*_args(robot), robot.tool, base_axes, qa, points, J)
     return points, J
+
+
+def rpy_matrices(angles: ArrayLike) -> FloatArray:
+    """Rotations ``Rz Ry Rx`` for rows of ``angles`` (n, 3) = (rx, ry, rz); shape (n, 3, 3)."""
+    ang = np.asarray(angles, dtype=np.float64).reshape(-1, 3)
+    cx, cy, cz = np.cos(ang).T
+    sx, sy, sz = np.sin(ang).T
+    R = np.empty((ang.shape[0], 3, 3))
+    R[:, 0, 0] = cz * cy
+    R[:, 0, 1] = cz * sy * sx - sz * cx
+    R[:, 0, 2] = cz * sy * cx + sz * sx
+    R[:, 1, 0] = sz * cy
+    R[:, 1, 1] = sz * sy * sx + cz * cx
+    R[:, 1, 2] = sz * sy * cx - cz * sx
+    R[:, 2, 0] = -sy
+    R[:, 2, 1] = cy * sx
+    R[:, 2, 2] = cy * cx
+    return R
+
+
+class ManyRobots:
+    """Many parameter vectors of one chain, prepared once and evaluated at any configurations.
+
+    Built for particle filters: the particles change only when they are resampled, while every
+    measurement needs their tool points at one more configuration.
+
+    Parameters
+    ----------
+    parameters : array of shape (n_robots, 4 n + 9)
+        Geometric parameter vectors in the order of ``Robot.parameter_names()``.
+    n_joints : int
+    """
+
+    def __init__(self, parameters: ArrayLike, n_joints: int) -> None:
+        P = np.asarray(parameters, dtype=np.float64)
+        n = n_joints
+        if P.ndim != 2 or P.shape[1] != 4 * n + 9:
+            raise ValueError(f"parameters must have shape (n_robots, {4 * n + 9}), got {P.shape}")
+        self._args = (
+            np.ascontiguousarray(P[:, 0:n]),
+            np.ascontiguousarray(P[:, n : 2 * n]),
+            np.ascontiguousarray(P[:, 2 * n : 3 * n]),
+            np.ascontiguousarray(P[:, 3 * n : 4 * n]),
+            rpy_matrices(P[:, 4 * n + 3 : 4 * n + 6]),
+            np.ascontiguousarray(P[:, 4 * n : 4 * n + 3]),
+            np.ascontiguousarray(P[:, 4 * n + 6 :]),
+        )
+        self.n_robots = P.shape[0]
+
+    def tool_points(self, q: ArrayLike) -> FloatArray:
+        """Tool points at ``q`` (n_poses, n), rad; shape (n_robots, n_poses, 3), mm."""
+        qa = np.ascontiguousarray(np.atleast_2d(q), dtype=np.float64)
+        out = np.empty((self.n_robots, qa.shape[0], 3))
+        _kernels.tool_points_many(*self._args, qa, out)
+        return out

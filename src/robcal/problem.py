@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
-from robcal.kinematics import tool_point_jacobian, tool_points
+from robcal.kinematics import ManyRobots, tool_point_jacobian, tool_points
 from robcal.measurements.point_distance import PointDistance
 from robcal.robot import Robot
 
@@ -162,3 +162,44 @@ class Problem:
         """:meth:`residuals` and :meth:`jacobian` from one kinematics pass."""
         pred, J = self.predict_with_jacobian(self.full(delta))
         return pred - self.measured, J[:, self.free_index]
+
+    def residuals_many(self, deltas: ArrayLike) -> ResidualsMany:
+        """A function of measurement rows giving the residuals of many ``deltas`` at once.
+
+        Parameters
+        ----------
+        deltas : array of shape (n_sets, n_free)
+            Free-parameter errors, e.g. particles.
+
+        Returns
+        -------
+        ResidualsMany
+            Call it with an index array of measurements to get ``predicted - measured`` (mm),
+            shape (n_sets, n_rows). The kinematics of every set is prepared once.
+        """
+        D = np.atleast_2d(np.asarray(deltas, dtype=np.float64))
+        if D.shape[1] != self.n_free:
+            raise InputError(f"deltas have {D.shape[1]} columns, expected {self.n_free}")
+        X = np.broadcast_to(self.x_ref, (D.shape[0], self.x_ref.size)).copy()
+        X[:, self.free_index] += D
+        return ResidualsMany(self, X)
+
+
+class ResidualsMany:
+    """Residuals of many full parameter vectors of one :class:`Problem` (see
+    :meth:`Problem.residuals_many`)."""
+
+    def __init__(self, problem: Problem, full: FloatArray) -> None:
+        k = problem.robot.n_parameters
+        self._problem = problem
+        self._robots = ManyRobots(full[:, :k], problem.robot.n_joints)
+        self._anchor = np.ascontiguousarray(full[:, None, k : k + 3])
+        self._offset = full[:, k + 3, None]
+        self._gain = 1.0 + full[:, k + 4, None]
+
+    def __call__(self, rows: ArrayLike | None = None) -> FloatArray:
+        p = self._problem
+        idx = np.arange(p.n_measurements) if rows is None else np.atleast_1d(np.asarray(rows))
+        diff = self._robots.tool_points(p.q[idx]) - self._anchor
+        dist = np.sqrt(np.einsum("spc,spc->sp", diff, diff))
+        return np.asarray(self._gain * dist + self._offset - p.measured[idx])
