@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,6 +36,10 @@ class Estimate:
         Wall-clock time of the estimator (s).
     converged : bool
     message : str
+    history : array
+        The estimator's objective along its iterations (e.g. mean squared residual per pass).
+    stages : tuple of (str, float)
+        For estimators run in stages (EKF then RPF): each stage's name and wall time (s).
     """
 
     method: str
@@ -48,6 +52,8 @@ class Estimate:
     wall_s: float
     converged: bool
     message: str
+    history: FloatArray = field(default_factory=lambda: np.zeros(0))
+    stages: tuple[tuple[str, float], ...] = ()
 
     @property
     def std(self) -> FloatArray:

@@ -1,0 +1,200 @@
+"""The seed's EKF pre-identification (its eqs. 10-14, Fig. 3).
+
+The state is the error ``X`` of the free parameters, constant in time: ``X[k+1] = X[k]`` with
+process noise ``Q``. Each step takes one calibration distance, in order, cycling through the data;
+the measurement is linearized either once at the reference (nominal) model, as in the seed's
+linearized error model, or at the current estimate at the start of every pass through the data (an
+iterated EKF). The covariance update is in Joseph form and the gain needs no matrix inverse: each
+innovation is a scalar.
+
+Units. The seed's settings are ``P0 = Q = R = 1e-4 I`` without units. robcal reads them in the
+units of the seed's own tables, mm for lengths and degrees for angles (``state_units="deg"``, the
+default): a prior standard deviation of 0.01 mm or 0.01 deg on each parameter, a random walk of
+that size per update, and a distance noise of 0.01 mm standard deviation (``R`` in mm^2). With
+``state_units="rad"`` the same numbers mean 0.01 rad (0.57 deg) per update on every angle, a random
+walk of about 10 mm at the tool: the filter then only tracks noise.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from robcal.errors import InputError
+from robcal.estimators.base import Estimate
+from robcal.problem import Problem
+
+FloatArray = NDArray[np.float64]
+
+LINEARIZATIONS = ("nominal", "iterated")
+
+
+@njit(cache=True, nogil=True)
+def _sweep(x, P, H, b, R, Q, n_steps):  # type: ignore[no-untyped-def]
+    """``n_steps`` scalar Kalman updates over the rows of ``H`` (in order), in place.
+
+    The linear model of measurement ``k`` is ``residual = b[k] + H[k] @ x``; the filter drives it
+    to zero (the measured value is the data, the residual its innovation with the sign flipped).
+    Joseph form: ``P = (I - K h) P (I - K h)^T + R K K^T``.
+    """
+    n = x.shape[0]
+    Ph = np.empty(n)
+    K = np.empty(n)
+    A_h = np.empty(n)
+    for k in range(n_steps):
+        h = H[k]
+        for i in range(n):
+            for j in range(n):
+                P[i, j] += Q[i, j]
+        for i in range(n):
+            s = 0.0
+            for j in range(n):
+                s += P[i, j] * h[j]
+            Ph[i] = s
+        S = R
+        innov = -b[k]
+        for i in range(n):
+            S += h[i] * Ph[i]
+            innov -= h[i] * x[i]
+        for i in range(n):
+            K[i] = Ph[i] / S
+            x[i] += K[i] * innov
+        # A = P - K (h P); then P = A - (A h) K^T + R K K^T (A h = Ph - K (h.Ph)).
+        hPh = S - R
+        for i in range(n):
+            A_h[i] = Ph[i] - K[i] * hPh
+        for i in range(n):
+            for j in range(n):
+                P[i, j] = P[i, j] - K[i] * Ph[j] - A_h[i] * K[j] + R * K[i] * K[j]
+        for i in range(n):  # keep P exactly symmetric against round-off
+            for j in range(i + 1, n):
+                m = 0.5 * (P[i, j] + P[j, i])
+                P[i, j] = m
+                P[j, i] = m
+
+
+def kalman_updates(
+    x: FloatArray, P: FloatArray, H: FloatArray, b: FloatArray, R: float, Q: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Sequential scalar Kalman updates, one per row of ``H``, on copies of ``x`` and ``P``.
+
+    Parameters
+    ----------
+    x : array of shape (n,)
+        Prior mean.
+    P : array of shape (n, n)
+        Prior covariance.
+    H : array of shape (m, n)
+        Measurement rows: the model of measurement ``k`` is ``residual_k = b[k] + H[k] @ x``.
+    b : array of shape (m,)
+    R : float
+        Measurement noise variance.
+    Q : array of shape (n, n)
+        Process noise added before each update.
+
+    Returns
+    -------
+    x, P : the posterior mean and covariance.
+    """
+    xo = np.array(x, dtype=np.float64)
+    Po = np.array(P, dtype=np.float64)
+    Hc = np.ascontiguousarray(H, dtype=np.float64)
+    _sweep(xo, Po, Hc, np.ascontiguousarray(b, dtype=np.float64), float(R),
+           np.ascontiguousarray(Q, dtype=np.float64), Hc.shape[0])  # fmt: skip
+    return xo, Po
+
+
+def ekf(
+    problem: Problem,
+    rng: np.random.Generator | None = None,
+    *,
+    p0: float = 1e-4,
+    q: float = 1e-4,
+    r: float = 1e-4,
+    linearization: str = "nominal",
+    state_units: str = "deg",
+    max_iterations: int = 10_000,
+    objective_tol: float = 1e-6,
+    prior_mean: FloatArray | None = None,
+) -> Estimate:
+    """EKF identification of the free parameters (seed §3.1).
+
+    Parameters
+    ----------
+    problem : Problem
+    rng : numpy.random.Generator, optional
+        Unused (the EKF draws nothing); accepted so that every estimator has one signature.
+    p0, q : float
+        ``P0 = p0 I`` and ``Q = q I`` in (mm or ``state_units``) squared; the seed's 1e-4.
+    r : float
+        ``R`` in mm squared; the seed's 1e-4.
+    state_units : {"deg", "rad"}
+        The angle unit in which ``p0`` and ``q`` are read (lengths are always mm).
+    linearization : {"nominal", "iterated"}
+        Linearize once at the reference model (the seed's linearized error model), or again at
+        the current estimate at the start of every pass through the data.
+    max_iterations : int
+        Cap on scalar updates (the seed's 10000).
+    objective_tol : float
+        Stop when the mean squared residual over the calibration data (mm^2), checked after each
+        pass, falls below it (the seed's 1e-6).
+    prior_mean : array of shape (n_free,), optional
+        Start of the state (default zeros: the reference model).
+
+    Returns
+    -------
+    Estimate
+        ``covariance`` is the filter's ``P``; ``history`` the objective after each pass.
+    """
+    if linearization not in LINEARIZATIONS:
+        raise InputError(f"unknown linearization {linearization!r}; use one of {LINEARIZATIONS}")
+    start = time.perf_counter()
+    n, m = problem.n_free, problem.n_measurements
+    x = np.zeros(n) if prior_mean is None else np.array(prior_mean, dtype=np.float64)
+    if state_units not in ("deg", "rad"):
+        raise InputError(f"unknown state_units {state_units!r}; use 'deg' or 'rad'")
+    per_unit = np.pi / 180.0 if state_units == "deg" else 1.0
+    f2 = np.array([per_unit**2 if u == "rad" else 1.0 for u in problem.free_units])
+    P = p0 * np.diag(f2)
+    Q = q * np.diag(f2)
+    r0, J0 = problem.residuals_and_jacobian(np.zeros(n))
+    H, b = np.ascontiguousarray(J0), r0.copy()
+    history: list[float] = []
+    done = 0
+    converged = False
+    while done < max_iterations:
+        if linearization == "iterated":
+            r_x, J_x = problem.residuals_and_jacobian(x)
+            H, b = np.ascontiguousarray(J_x), r_x - J_x @ x
+        steps = min(m, max_iterations - done)
+        _sweep(x, P, H, b, float(r), Q, steps)
+        done += steps
+        lin_resid = b + H @ x
+        objective = float(np.mean(lin_resid**2))
+        history.append(objective)
+        if objective < objective_tol:
+            converged = True
+            break
+    wall = time.perf_counter() - start
+    residuals = problem.residuals(x)
+    message = (
+        f"objective {history[-1]:.3g} mm^2 below {objective_tol:g} after {done} updates"
+        if converged
+        else f"stopped at the cap of {max_iterations} updates (objective {history[-1]:.3g} mm^2)"
+    )
+    return Estimate(
+        method="ekf",
+        names=problem.free,
+        delta=x,
+        full=problem.full(x),
+        covariance=P,
+        residuals=residuals,
+        iterations=done,
+        wall_s=wall,
+        converged=converged,
+        message=message,
+        history=np.array(history),
+    )
