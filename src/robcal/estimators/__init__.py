@@ -1,23 +1,43 @@
-"""Estimators: functions from a :class:`~robcal.problem.Problem` to an :class:`Estimate`.
+"""Estimators: functions ``(problem, rng) -> Estimate``.
 
-``METHODS`` maps the names the CLI and the reports use to the functions.
+``METHODS`` maps the names the CLI and reports use to the functions; each takes a
+:class:`~robcal.problem.Problem` and a ``numpy.random.Generator`` (ignored by the deterministic
+ones) and returns an :class:`Estimate`.
 """
 
 from collections.abc import Callable
 
+import numpy as np
+
 from robcal.estimators.base import Estimate, least_squares_covariance
-from robcal.estimators.lm import levenberg_marquardt, linearized_step
+from robcal.estimators.ekf import ekf, kalman_updates
+from robcal.estimators.hybrid import ekf_rpf
+from robcal.estimators.lm import levenberg_marquardt, linearized_step, robust_lm
+from robcal.estimators.rpf import particle_filter, rpf
 from robcal.problem import Problem
 
-METHODS: dict[str, Callable[[Problem], Estimate]] = {
+Estimator = Callable[[Problem, np.random.Generator], Estimate]
+
+METHODS: dict[str, Estimator] = {
     "ls": linearized_step,
     "lm": levenberg_marquardt,
+    "lm_robust": robust_lm,
+    "ekf": ekf,
+    "rpf": rpf,
+    "ekf+rpf": ekf_rpf,
 }
 
 __all__ = [
     "METHODS",
     "Estimate",
+    "Estimator",
+    "ekf",
+    "ekf_rpf",
+    "kalman_updates",
     "least_squares_covariance",
     "levenberg_marquardt",
     "linearized_step",
+    "particle_filter",
+    "robust_lm",
+    "rpf",
 ]

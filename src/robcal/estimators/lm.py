@@ -13,27 +13,34 @@ from robcal.problem import Problem
 
 def levenberg_marquardt(
     problem: Problem,
+    rng: np.random.Generator | None = None,
+    *,
     max_iterations: int = 100,
     tol: float = 1e-12,
     loss: str = "linear",
     f_scale: float = 1.0,
+    x0: np.ndarray | None = None,
 ) -> Estimate:
     """Nonlinear least squares over the free parameters, iterated to convergence.
 
     ``scipy.optimize.least_squares`` with the analytic Jacobian and Jacobian-based variable
     scaling (so radians and millimetres need no hand-set scales). With the default linear loss
     the method is Levenberg-Marquardt (``method="lm"``); a robust ``loss`` (``"soft_l1"``,
-    ``"huber"``) switches to the trust-region reflective solver, which supports it.
+    ``"huber"``, ``"cauchy"``) switches to the trust-region reflective solver, which supports it.
 
     Parameters
     ----------
     problem : Problem
+    rng : numpy.random.Generator, optional
+        Unused (LM draws nothing); accepted so that every estimator has one signature.
     max_iterations : int
         Cap on residual evaluations, in units of ``n_free + 1``.
     tol : float
         ``ftol``, ``xtol`` and ``gtol`` of ``least_squares``.
     loss, f_scale
         As in ``scipy.optimize.least_squares`` (``f_scale`` in mm).
+    x0 : array of shape (n_free,), optional
+        Starting error (default zeros: the reference model).
     """
     start = time.perf_counter()
     cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
@@ -57,7 +64,7 @@ def levenberg_marquardt(
     solver = "lm" if loss == "linear" else "trf"
     res = least_squares(
         fun,
-        np.zeros(problem.n_free),
+        np.zeros(problem.n_free) if x0 is None else np.asarray(x0, dtype=np.float64),
         jac=jac,
         method=solver,
         x_scale="jac",
@@ -73,11 +80,61 @@ def levenberg_marquardt(
     return make_estimate(problem, name, res.x, n_jac, wall, bool(res.status > 0), str(res.message))
 
 
-def linearized_step(problem: Problem) -> Estimate:
+#: Cauchy scale for 95% efficiency at Gaussian noise, in units of the noise standard deviation.
+CAUCHY_C = 2.385
+
+
+def robust_scale(residuals: np.ndarray) -> float:
+    """``1.4826 * MAD``: a noise standard deviation that outliers do not inflate (mm)."""
+    mad = float(np.median(np.abs(residuals - np.median(residuals))))
+    return max(1.4826 * mad, 1e-12)
+
+
+def robust_lm(problem: Problem, rng: np.random.Generator | None = None) -> Estimate:
+    """Least squares with a Cauchy loss whose scale comes from the data.
+
+    A plain LM fit gives residuals, their median absolute deviation a robust noise scale ``s``;
+    the fit is redone from there with a Cauchy loss of scale ``2.385 s`` (95% efficiency for
+    Gaussian noise), ``s`` is re-estimated from that fit and the fit redone once more. The Cauchy
+    loss is redescending: a reading far off the model ends up with almost no weight, where a
+    Huber loss would still let it pull linearly (on the seed scenario with 5% outliers of +-0.5 mm
+    Huber left about 3x the outlier-free error, Cauchy about 1x). The covariance is
+    ``s^2 (J^T W J)^-1`` with the final weights ``W = 1 / (1 + (r / c)^2)``. ``rng`` is unused.
+    """
+    start = time.perf_counter()
+    fit = levenberg_marquardt(problem)
+    iterations = fit.iterations
+    for _ in range(2):
+        scale = robust_scale(fit.residuals)
+        fit = levenberg_marquardt(problem, loss="cauchy", f_scale=CAUCHY_C * scale, x0=fit.delta)
+        iterations += fit.iterations
+    scale = robust_scale(fit.residuals)
+    c = CAUCHY_C * scale
+    r, J = problem.residuals_and_jacobian(fit.delta)
+    weights = 1.0 / (1.0 + (r / c) ** 2)
+    _, sv, Vt = np.linalg.svd(J * np.sqrt(weights)[:, None], full_matrices=False)
+    W = Vt.T / sv
+    n_down = int(np.sum(weights < 0.1))
+    return Estimate(
+        method="lm_robust",
+        names=problem.free,
+        delta=fit.delta,
+        full=fit.full,
+        covariance=np.asarray(scale**2 * (W @ W.T)),
+        residuals=r,
+        iterations=iterations,
+        wall_s=time.perf_counter() - start,
+        converged=fit.converged,
+        message=(f"Cauchy scale {c:.4g} mm; {n_down} reading(s) weighted below 0.1; {fit.message}"),
+    )
+
+
+def linearized_step(problem: Problem, rng: np.random.Generator | None = None) -> Estimate:
     """The seed's "LS": one linearized least-squares step from the reference model.
 
     Solves ``J0 delta = -(predicted0 - measured)`` with the Jacobian ``J0`` at the reference
     (nominal) parameters, column-scaled for conditioning, and stops: no re-linearization.
+    ``rng`` is unused.
     """
     start = time.perf_counter()
     r0, J0 = problem.residuals_and_jacobian(np.zeros(problem.n_free))
