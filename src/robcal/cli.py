@@ -2,13 +2,25 @@
 
 from __future__ import annotations
 
+import csv
 import json
+import os
 import sys
+from dataclasses import fields
+from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
 import typer
 from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 from rich.table import Table
 
 from robcal.errors import InputError, RobcalError
@@ -17,9 +29,20 @@ from robcal.io import builtin_names, load_robot
 from robcal.kinematics import tool_points
 from robcal.measurements.point_distance import PointDistance
 from robcal.problem import Problem
+from robcal.report.plots import study_boxplot
 from robcal.robot import is_angle
-from robcal.simulation import default_anchor, sample_configurations
-from robcal.study import SEED_TABLE3, StudyResult, candidate_parameters, run_seed_study
+from robcal.simulation import NOISE_KINDS, default_anchor, sample_configurations
+from robcal.study import (
+    ALL_METHODS,
+    SEED_TABLE3,
+    StudyResult,
+    StudyRow,
+    SummaryRow,
+    candidate_parameters,
+    noise_study,
+    run_seed_study,
+    summarize,
+)
 
 app = typer.Typer(
     add_completion=False,
@@ -28,7 +51,15 @@ app = typer.Typer(
 )
 out = Console(highlight=False, width=None if sys.stdout.isatty() else 110)
 
-LABELS = {"before": "Before (nominal)", "ls": "LS (one linear step)", "lm": "LM (iterated)"}
+LABELS = {
+    "before": "Before (nominal)",
+    "ls": "LS (one linear step)",
+    "lm": "LM (iterated)",
+    "lm_robust": "Robust LM (Cauchy)",
+    "ekf": "EKF",
+    "rpf": "RPF alone",
+    "ekf+rpf": "EKF+RPF (seed's hybrid)",
+}
 SEED_LABELS = {"before": "before", "ls": "LS", "ekf": "EKF", "ekf+rpf": "EKF+RPF"}
 
 
@@ -130,20 +161,13 @@ def _print_study(res: StudyResult) -> None:
             "", "", "",
             end_section=False,
         )  # fmt: skip
-    best = SEED_TABLE3["ekf+rpf"]
     out.print(table)
     out.print(
         f"  'RMS vs true': against noise-free distances. Noise alone gives an RMS of about "
         f"{noise.std:.4f} mm against measured distances."
     )
-    fitted = {k: v for k, v in res.methods.items() if v.estimate is not None}
-    if fitted:
-        win = min(fitted.values(), key=lambda m: m.validation_true.rms)
-        out.print(
-            f"  On this data {LABELS.get(win.method, win.method)} predicts the true distances best "
-            f"({win.validation_true.rms:.4f} mm RMS); the seed's best method reported "
-            f"{best['rms']:.4f} mm RMS against measured distances."
-        )
+    for sentence in verdict(res):
+        out.print(f"  {sentence}", soft_wrap=True)
     out.print()
     ptable = Table(title="Identified against true parameter errors (LM)")
     for col in ("Parameter", "Unit", "True error", "Identified", "Std", "(id - true)/std"):
@@ -164,6 +188,34 @@ def _print_study(res: StudyResult) -> None:
             "  With a subset other than the seed's, kept parameters absorb eliminated ones, so "
             "their identified errors need not equal the true ones."
         )
+
+
+def verdict(res: StudyResult) -> list[str]:
+    """Plain sentences: which method won on this data, and how the seed's claim fares."""
+    fitted = {k: v for k, v in res.methods.items() if v.estimate is not None}
+    if not fitted:
+        return []
+    win = min(fitted.values(), key=lambda m: m.validation_true.rms)
+    lines = [
+        f"On this data {LABELS.get(win.method, win.method)} predicts the true distances best "
+        f"({win.validation_true.rms:.4f} mm RMS)."
+    ]
+    hybrid, lm = fitted.get("ekf+rpf"), fitted.get("lm")
+    if hybrid is not None and lm is not None:
+        seed = SEED_TABLE3["ekf+rpf"]
+        reached = (
+            hybrid.validation_measured.mean <= seed["mean"]
+            and hybrid.validation_measured.rms <= seed["rms"]
+        )
+        better = hybrid.validation_true.rms < lm.validation_true.rms
+        lines.append(
+            f"EKF+RPF: {hybrid.validation_measured.rms:.4f} mm RMS against measured distances, "
+            f"{'within' if reached else 'outside'} the seed's own {seed['rms']:.4f} mm; against "
+            f"the true distances it is {'better' if better else 'worse'} than LM "
+            f"({hybrid.validation_true.rms:.4f} vs {lm.validation_true.rms:.4f} mm) and took "
+            f"{hybrid.wall_s / max(lm.wall_s, 1e-9):.0f}x LM's time."
+        )
+    return lines
 
 
 def _study_json(res: StudyResult) -> dict[str, Any]:
@@ -307,6 +359,109 @@ def identifiability(
         f"({', '.join(f'{v:g}' for v in a)}) mm, {poses} random poses within the joint limits"
     )
     _print_identifiability(report, "Identifiability at the nominal model")
+
+
+@app.command()
+def study(
+    seeds: Annotated[int, typer.Option(help="Seeds (simulated data sets) per noise model.")] = 20,
+    poses: Annotated[int, typer.Option(help="Identification poses per data set (seed: 50).")] = 50,
+    noise: Annotated[
+        str, typer.Option(help="Noise models, comma-separated, or 'all': " + ", ".join(NOISE_KINDS))
+    ] = "all",
+    methods: Annotated[
+        str, typer.Option(help="Methods, comma-separated, or 'all': " + ", ".join(ALL_METHODS))
+    ] = "all",
+    out_dir: Annotated[
+        Path, typer.Option("--out", help="Folder for study.csv and study.png.")
+    ] = Path("robcal-study"),
+    workers: Annotated[int, typer.Option(help="Worker processes (default: all cores).")] = 0,
+) -> None:
+    """Every method on many simulated data sets of the seed scenario, under four noise models."""
+    try:
+        robot = load_robot("er20_c10")
+        kinds = list(NOISE_KINDS) if noise == "all" else [k.strip() for k in noise.split(",")]
+        bad = [k for k in kinds if k not in NOISE_KINDS]
+        if bad:
+            raise InputError(f"--noise: unknown {bad}; expected {', '.join(NOISE_KINDS)}")
+        names = list(ALL_METHODS) if methods == "all" else [m.strip() for m in methods.split(",")]
+        bad = [m for m in names if m not in ALL_METHODS]
+        if bad:
+            raise InputError(f"--methods: unknown {bad}; expected {', '.join(ALL_METHODS)}")
+        if seeds < 1 or poses < 1:
+            raise InputError("--seeds and --poses must be at least 1")
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except (RobcalError, OSError) as exc:
+        _fail(str(exc))
+        return
+    n_workers = workers if workers > 0 else (os.cpu_count() or 1)
+    err = Console(stderr=True)
+    with Progress(
+        TextColumn("[progress.description]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=err,
+    ) as bar:
+        task = bar.add_task(f"{len(kinds)} noise models x {seeds} seeds", total=len(kinds) * seeds)
+        rows = noise_study(
+            robot,
+            range(seeds),
+            kinds,
+            names,
+            n_identify=poses,
+            workers=n_workers,
+            progress=lambda done, total: bar.update(task, completed=done),
+        )
+    csv_path = out_dir / "study.csv"
+    with csv_path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow([f.name for f in fields(StudyRow)])
+        for r in rows:
+            writer.writerow([getattr(r, f.name) for f in fields(StudyRow)])
+    png = study_boxplot(rows, out_dir / "study.png", noise_floor=None)
+    summary = summarize(rows)
+    table = Table(title=f"Validation RMS against true distances (mm), {seeds} seeds, {poses} poses")
+    for col in ("Method", "Noise", "Median", "P10", "P90", "Median wall (ms)"):
+        table.add_column(col, justify="left" if col in ("Method", "Noise") else "right")
+    for row in summary:
+        table.add_row(
+            LABELS.get(row.method, row.method),
+            row.noise,
+            f"{row.median:.4f}",
+            f"{row.p10:.4f}",
+            f"{row.p90:.4f}",
+            f"{row.median_wall_s * 1e3:.1f}",
+        )
+    out.print(table)
+    for sentence in study_verdict(summary):
+        out.print(f"  {sentence}", soft_wrap=True)
+    out.print(f"  wrote {csv_path} and {png}")
+
+
+def study_verdict(summary: list[SummaryRow]) -> list[str]:
+    """Plain sentences on a noise study: the best method per noise model and outlier robustness."""
+    lines = []
+    by = {(r.method, r.noise): r for r in summary}
+    fitted = [r for r in summary if r.method != "before"]
+    for kind in dict.fromkeys(r.noise for r in summary):
+        best = min((r for r in fitted if r.noise == kind), key=lambda r: r.median)
+        lines.append(
+            f"{kind}: best median is {LABELS.get(best.method, best.method)} ({best.median:.4f} mm)."
+        )
+    if any(r.noise == "gaussian_outliers" for r in fitted) and any(
+        r.noise == "gaussian" for r in fitted
+    ):
+        best = min((r for r in fitted if r.noise == "gaussian_outliers"), key=lambda r: r.median)
+        clean = by.get((best.method, "gaussian"))
+        if clean is not None:
+            ratio = best.median / clean.median
+            lines.append(
+                f"With 5% outliers the best method, {LABELS.get(best.method, best.method)}, has "
+                f"{ratio:.2f}x its median without outliers (Gaussian noise of the same variance)"
+                f": {'within' if ratio <= 1.5 else 'beyond'} the 1.5x target."
+            )
+    return lines
 
 
 @app.command()

@@ -6,11 +6,13 @@ This module runs the numbers; it prints nothing. :func:`run_seed_study` returns 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 
 import numpy as np
 
+from robcal.errors import InputError
 from robcal.estimators import METHODS, Estimate
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.kinematics import tool_points
@@ -20,10 +22,12 @@ from robcal.problem import Problem
 from robcal.robot import Robot, mdh_names
 from robcal.simulation import (
     DEFAULT_ANCHOR,
+    NOISE_KINDS,
     SEED_SUBSET,
     NoiseModel,
     Scenario,
     SimulatedData,
+    matched_noise,
     sample_configurations,
     seed_scenario,
     simulate,
@@ -39,6 +43,12 @@ SEED_TABLE3: dict[str, dict[str, float]] = {
 }
 
 ANCHOR_NAMES = ("anchor.x", "anchor.y", "anchor.z")
+
+#: Standard deviation of the seed's uniform +-0.02 mm distance noise (mm).
+SEED_NOISE_STD = 0.02 / np.sqrt(3.0)
+
+#: Every estimator, in the order the reports list them.
+ALL_METHODS: tuple[str, ...] = ("ls", "lm", "lm_robust", "ekf", "rpf", "ekf+rpf")
 
 
 @dataclass(frozen=True)
@@ -109,7 +119,7 @@ def run_seed_study(
     nominal: Robot,
     seed: int = 0,
     subset: str | Sequence[str] = "seed",
-    methods: Sequence[str] = ("ls", "lm"),
+    methods: Sequence[str] = ALL_METHODS,
     noise: NoiseModel | None = None,
     anchor: tuple[float, float, float] = DEFAULT_ANCHOR,
     n_identify: int = 50,
@@ -123,7 +133,8 @@ def run_seed_study(
     nominal : Robot
         The controller's model (the seed's ER20-C10).
     seed : int
-        Seed of the one ``numpy.random.Generator`` that draws poses and noise.
+        Seed of the ``numpy.random.Generator`` that draws poses and noise; estimator ``i`` of
+        ``methods`` draws from ``default_rng([seed, i])``.
     subset : "seed", "auto" or a sequence of names
         Parameters to identify: the seed's eq. 28, robcal's own choice from the SVD, or a list.
     methods : sequence of str
@@ -168,8 +179,10 @@ def run_seed_study(
     results: dict[str, MethodResult] = {}
     vm, vt, vf = _validate(problem, problem.full(), data, q_fresh, true_fresh)
     results["before"] = MethodResult("before", vm, vt, vf, 0.0, None)
-    for name in methods:
-        est = METHODS[name](problem)
+    for i, name in enumerate(methods):
+        if name not in METHODS:
+            raise InputError(f"unknown method {name!r}; known: {', '.join(METHODS)}")
+        est = METHODS[name](problem, np.random.default_rng([seed, i]))
         vm, vt, vf = _validate(problem, est.full, data, q_fresh, true_fresh)
         results[name] = MethodResult(name, vm, vt, vf, est.wall_s, est)
 
@@ -180,3 +193,128 @@ def run_seed_study(
     assert ref.estimate is not None
     params = recovery(problem.free, problem.free_units, ref.estimate.delta, ref.estimate.std, truth)
     return StudyResult(seed, scenario, data, report, report.chosen, source, results, params)
+
+
+@dataclass(frozen=True)
+class StudyRow:
+    """One method on one simulated data set of :func:`noise_study` (mm, s)."""
+
+    noise: str
+    seed: int
+    n_identify: int
+    method: str
+    rms_true: float
+    rms_measured: float
+    mean_measured: float
+    max_measured: float
+    wall_s: float
+
+
+def _study_job(args: tuple[Robot, str, int, int, tuple[str, ...]]) -> list[StudyRow]:
+    nominal, kind, seed, n_identify, methods = args
+    noise = matched_noise(kind, SEED_NOISE_STD)
+    res = run_seed_study(
+        nominal, seed=seed, methods=methods, noise=noise, n_identify=n_identify, n_fresh=0
+    )
+    return [
+        StudyRow(
+            kind,
+            seed,
+            n_identify,
+            name,
+            m.validation_true.rms,
+            m.validation_measured.rms,
+            m.validation_measured.mean,
+            m.validation_measured.max,
+            m.wall_s,
+        )
+        for name, m in res.methods.items()
+    ]
+
+
+def noise_study(
+    nominal: Robot,
+    seeds: Sequence[int],
+    noise_kinds: Sequence[str] = NOISE_KINDS,
+    methods: Sequence[str] = ALL_METHODS,
+    n_identify: int = 50,
+    workers: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[StudyRow]:
+    """Every method on every (noise model, seed) pair of the seed scenario.
+
+    Parameters
+    ----------
+    nominal : Robot
+    seeds : sequence of int
+    noise_kinds : sequence of str
+        Noise models of :func:`robcal.simulation.matched_noise`, all with the standard deviation
+        of the seed's uniform +-0.02 mm noise (0.0115 mm); ``gaussian_outliers`` adds +-0.5 mm to
+        5% of the readings.
+    methods : sequence of str
+    n_identify : int
+        Identification poses (50 in the seed); 50 more validate.
+    workers : int
+        Processes to run the data sets in (1: in this process).
+    progress : callable ``(done, total)``, optional
+
+    Returns
+    -------
+    list of StudyRow
+        In (noise, seed, method) order, ``"before"`` included.
+    """
+    jobs = [(nominal, k, s, n_identify, tuple(methods)) for k in noise_kinds for s in seeds]
+    rows: list[list[StudyRow]] = [[] for _ in jobs]
+    if workers <= 1:
+        for i, job in enumerate(jobs):
+            rows[i] = _study_job(job)
+            if progress:
+                progress(i + 1, len(jobs))
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = {pool.submit(_study_job, job): i for i, job in enumerate(jobs)}
+            for done, fut in enumerate(as_completed(futures), start=1):
+                rows[futures[fut]] = fut.result()
+                if progress:
+                    progress(done, len(jobs))
+    return [r for group in rows for r in group]
+
+
+@dataclass(frozen=True)
+class SummaryRow:
+    """Percentiles of the validation RMS against true distances for one method and noise (mm)."""
+
+    method: str
+    noise: str
+    median: float
+    p10: float
+    p90: float
+    median_wall_s: float
+    n: int
+
+
+def summarize(rows: Sequence[StudyRow]) -> list[SummaryRow]:
+    """Median, 10th and 90th percentile of ``rms_true`` and median wall time per method/noise."""
+    keys = sorted({(r.method, r.noise) for r in rows}, key=lambda k: (_order(k[0]), k[1]))
+    out = []
+    for method, noise in keys:
+        vals = np.array([r.rms_true for r in rows if r.method == method and r.noise == noise])
+        walls = np.array([r.wall_s for r in rows if r.method == method and r.noise == noise])
+        p10, med, p90 = np.percentile(vals, [10, 50, 90])
+        out.append(
+            SummaryRow(
+                method,
+                noise,
+                float(med),
+                float(p10),
+                float(p90),
+                float(np.median(walls)),
+                int(vals.size),
+            )
+        )
+    return out
+
+
+def _order(method: str) -> int:
+    names = ("before", *ALL_METHODS)
+    return names.index(method) if method in names else len(names)

@@ -1,0 +1,1 @@
+"""Plots and reports: figures written to files (matplotlib, no screen needed)."""
