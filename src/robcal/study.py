@@ -6,6 +6,8 @@ This module runs the numbers; it prints nothing. :func:`run_seed_study` returns 
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -46,6 +48,8 @@ ANCHOR_NAMES = ("anchor.x", "anchor.y", "anchor.z")
 
 #: Standard deviation of the seed's uniform +-0.02 mm distance noise (mm).
 SEED_NOISE_STD = 0.02 / np.sqrt(3.0)
+
+_BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 #: Every estimator, in the order the reports list them.
 ALL_METHODS: tuple[str, ...] = ("ls", "lm", "lm_robust", "ekf", "rpf", "ekf+rpf")
@@ -271,12 +275,24 @@ def noise_study(
             if progress:
                 progress(i + 1, len(jobs))
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(_study_job, job): i for i, job in enumerate(jobs)}
-            for done, fut in enumerate(as_completed(futures), start=1):
-                rows[futures[fut]] = fut.result()
-                if progress:
-                    progress(done, len(jobs))
+        # One BLAS thread per worker: the workers already fill the cores, and the filters' small
+        # matrix products only lose to thread hand-offs. Fresh (spawned) workers read the setting.
+        saved = {k: os.environ.get(k) for k in _BLAS_THREAD_VARS}
+        os.environ.update({k: "1" for k in _BLAS_THREAD_VARS})
+        try:
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+                futures = {pool.submit(_study_job, job): i for i, job in enumerate(jobs)}
+                for done, fut in enumerate(as_completed(futures), start=1):
+                    rows[futures[fut]] = fut.result()
+                    if progress:
+                        progress(done, len(jobs))
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
     return [r for group in rows for r in group]
 
 
