@@ -48,3 +48,17 @@ def test_different_seeds_differ(er20: Robot) -> None:
     b = run_seed_study(er20, seed=2, methods=("lm",))
     assert not np.isclose(a.methods["lm"].validation_measured.rms,
                           b.methods["lm"].validation_measured.rms)  # fmt: skip
+
+
+def test_paired_wins_and_summary() -> None:
+    from robcal.study import StudyRow, paired_wins, summarize
+
+    rows = [
+        StudyRow("uniform", s, 50, m, v, v, v, v, 0.1)
+        for s, (a, b) in enumerate([(1.0, 2.0), (3.0, 2.0), (1.0, 5.0)])
+        for m, v in (("ekf+rpf", a), ("lm", b))
+    ]
+    assert paired_wins(rows, "ekf+rpf", "lm", "uniform") == (2, 3)
+    summary = {r.method: r for r in summarize(rows)}
+    assert summary["lm"].median == 2.0 and summary["ekf+rpf"].median == 1.0
+    assert summary["lm"].n == 3

@@ -40,6 +40,7 @@ from robcal.study import (
     SummaryRow,
     candidate_parameters,
     noise_study,
+    paired_wins,
     run_seed_study,
     summarize,
 )
@@ -434,13 +435,14 @@ def study(
             f"{row.median_wall_s * 1e3:.1f}",
         )
     out.print(table)
-    for sentence in study_verdict(summary):
+    for sentence in study_verdict(summary, rows):
         out.print(f"  {sentence}", soft_wrap=True)
     out.print(f"  wrote {csv_path} and {png}")
 
 
-def study_verdict(summary: list[SummaryRow]) -> list[str]:
-    """Plain sentences on a noise study: the best method per noise model and outlier robustness."""
+def study_verdict(summary: list[SummaryRow], rows: list[StudyRow]) -> list[str]:
+    """Plain sentences on a noise study: the best method per noise model, the seed's hybrid
+    against LM data set by data set, and robustness to outliers."""
     lines = []
     by = {(r.method, r.noise): r for r in summary}
     fitted = [r for r in summary if r.method != "before"]
@@ -449,6 +451,15 @@ def study_verdict(summary: list[SummaryRow]) -> list[str]:
         lines.append(
             f"{kind}: best median is {LABELS.get(best.method, best.method)} ({best.median:.4f} mm)."
         )
+    for kind in dict.fromkeys(r.noise for r in summary):
+        hybrid, lm = by.get(("ekf+rpf", kind)), by.get(("lm", kind))
+        if hybrid is not None and lm is not None:
+            wins, n = paired_wins(rows, "ekf+rpf", "lm", kind)
+            lines.append(
+                f"{kind}: EKF+RPF against LM, median {hybrid.median:.4f} vs {lm.median:.4f} mm; "
+                f"EKF+RPF was closer to the truth on {wins} of {n} data sets, at "
+                f"{hybrid.median_wall_s / max(lm.median_wall_s, 1e-9):.0f}x the time."
+            )
     if any(r.noise == "gaussian_outliers" for r in fitted) and any(
         r.noise == "gaussian" for r in fitted
     ):

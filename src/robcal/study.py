@@ -334,3 +334,10 @@ def summarize(rows: Sequence[StudyRow]) -> list[SummaryRow]:
 def _order(method: str) -> int:
     names = ("before", *ALL_METHODS)
     return names.index(method) if method in names else len(names)
+
+
+def paired_wins(rows: Sequence[StudyRow], a: str, b: str, noise: str) -> tuple[int, int]:
+    """On how many data sets of ``noise`` ``a`` had a lower ``rms_true`` than ``b``; of how many."""
+    by = {(r.method, r.seed): r.rms_true for r in rows if r.noise == noise}
+    seeds = sorted({s for m, s in by if m == a} & {s for m, s in by if m == b})
+    return sum(by[(a, s)] < by[(b, s)] for s in seeds), len(seeds)
