@@ -99,18 +99,25 @@ def make_estimate(
     wall_s: float,
     converged: bool,
     message: str,
+    covariance: FloatArray | None = None,
+    history: FloatArray | None = None,
 ) -> Estimate:
-    """Package ``delta`` as an :class:`Estimate`, with residuals and covariance at ``delta``."""
+    """Package ``delta`` as an :class:`Estimate` with its residuals.
+
+    ``covariance`` defaults to the least-squares one at ``delta``
+    (:func:`least_squares_covariance`); filters pass their own.
+    """
     r, J = problem.residuals_and_jacobian(delta)
     return Estimate(
         method=method,
         names=problem.free,
         delta=np.asarray(delta, dtype=np.float64),
         full=problem.full(delta),
-        covariance=least_squares_covariance(J, r),
+        covariance=least_squares_covariance(J, r) if covariance is None else covariance,
         residuals=r,
         iterations=iterations,
         wall_s=wall_s,
         converged=converged,
         message=message,
+        history=np.zeros(0) if history is None else history,
     )

@@ -24,7 +24,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from robcal.errors import InputError
-from robcal.estimators.base import Estimate
+from robcal.estimators.base import Estimate, make_estimate
 from robcal.problem import Problem
 
 FloatArray = NDArray[np.float64]
@@ -179,22 +179,11 @@ def ekf(
             converged = True
             break
     wall = time.perf_counter() - start
-    residuals = problem.residuals(x)
     message = (
         f"objective {history[-1]:.3g} mm^2 below {objective_tol:g} after {done} updates"
         if converged
         else f"stopped at the cap of {max_iterations} updates (objective {history[-1]:.3g} mm^2)"
     )
-    return Estimate(
-        method="ekf",
-        names=problem.free,
-        delta=x,
-        full=problem.full(x),
-        covariance=P,
-        residuals=residuals,
-        iterations=done,
-        wall_s=wall,
-        converged=converged,
-        message=message,
-        history=np.array(history),
+    return make_estimate(
+        problem, "ekf", x, done, wall, converged, message, covariance=P, history=np.array(history)
     )

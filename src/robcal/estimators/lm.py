@@ -115,18 +115,12 @@ def robust_lm(problem: Problem, rng: np.random.Generator | None = None) -> Estim
     _, sv, Vt = np.linalg.svd(J * np.sqrt(weights)[:, None], full_matrices=False)
     W = Vt.T / sv
     n_down = int(np.sum(weights < 0.1))
-    return Estimate(
-        method="lm_robust",
-        names=problem.free,
-        delta=fit.delta,
-        full=fit.full,
+    message = f"Cauchy scale {c:.4g} mm; {n_down} reading(s) weighted below 0.1; {fit.message}"
+    wall = time.perf_counter() - start
+    return make_estimate(
+        problem, "lm_robust", fit.delta, iterations, wall, fit.converged, message,
         covariance=np.asarray(scale**2 * (W @ W.T)),
-        residuals=r,
-        iterations=iterations,
-        wall_s=time.perf_counter() - start,
-        converged=fit.converged,
-        message=(f"Cauchy scale {c:.4g} mm; {n_down} reading(s) weighted below 0.1; {fit.message}"),
-    )
+    )  # fmt: skip
 
 
 def linearized_step(problem: Problem, rng: np.random.Generator | None = None) -> Estimate:

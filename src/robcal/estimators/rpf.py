@@ -28,7 +28,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from robcal.errors import InputError
-from robcal.estimators.base import Estimate
+from robcal.estimators.base import Estimate, make_estimate
 from robcal.problem import Problem
 
 FloatArray = NDArray[np.float64]
@@ -423,16 +423,14 @@ def rpf(
         if out.converged
         else f"stopped at the cap of {max_iterations} iterations ({out.resamples} resamples)"
     )
-    return Estimate(
-        method="rpf",
-        names=problem.free,
-        delta=out.mean,
-        full=problem.full(out.mean),
+    return make_estimate(
+        problem,
+        "rpf",
+        out.mean,
+        out.iterations,
+        wall,
+        out.converged,
+        message,
         covariance=out.covariance,
-        residuals=problem.residuals(out.mean),
-        iterations=out.iterations,
-        wall_s=wall,
-        converged=out.converged,
-        message=message,
         history=out.history,
     )
