@@ -89,3 +89,45 @@ def test_sensor_offset_and_scale_are_identified(er20: Robot, rng: np.random.Gene
     free = ("anchor.x", "anchor.y", "anchor.z", "sensor.offset", "sensor.scale")
     est = levenberg_marquardt(Problem(er20, start, q, measured, free))
     np.testing.assert_allclose(est.full[-5:], true.to_vector(), rtol=1e-7, atol=1e-6)
+
+
+def test_two_stations_identify_their_own_anchors_and_offsets(
+    er20: Robot, rng: np.random.Generator
+) -> None:
+    from robcal.measurements import DistanceStations
+
+    true = DistanceStations(
+        (PointDistance((1500.0, 800.0, 300.0), offset=-20.0),
+         PointDistance((900.0, -1200.0, 100.0), offset=35.0)),
+        ("A", "B"),
+    )  # fmt: skip
+    assert true.parameter_names()[:4] == ["anchor[A].x", "anchor[A].y", "anchor[A].z",
+                                          "sensor[A].offset"]  # fmt: skip
+    q = random_q(er20, rng, 60)
+    station = np.arange(60) % 2
+    measured = true.predict(tool_points(er20, q), station)
+    start = DistanceStations(
+        (PointDistance((1495.0, 805.0, 310.0)), PointDistance((905.0, -1190.0, 95.0))), ("A", "B")
+    )
+    free = tuple(n for n in start.parameter_names() if not n.endswith(".scale"))
+    problem = Problem(er20, start, q, measured, free, station)
+    # The Jacobian of a two-station problem against central differences.
+    delta = rng.normal(0, 0.1, problem.n_free)
+    J = problem.jacobian(delta)
+    for k in range(problem.n_free):
+        e = np.zeros(problem.n_free)
+        e[k] = 1e-4
+        fd = (problem.residuals(delta + e) - problem.residuals(delta - e)) / 2e-4
+        np.testing.assert_allclose(J[:, k], fd, rtol=1e-6, atol=1e-9)
+    # Particles see the same residuals as single evaluations.
+    D = rng.normal(0, 0.1, (4, problem.n_free))
+    np.testing.assert_allclose(problem.residuals_many(D)(), [problem.residuals(d) for d in D],
+                               atol=1e-9)  # fmt: skip
+    est = levenberg_marquardt(problem)
+    np.testing.assert_allclose(est.full[-10:], true.to_vector(), atol=1e-6)
+
+
+def test_station_indices_are_checked(er20: Robot) -> None:
+    m = PointDistance((1000.0, 0.0, 0.0))
+    with pytest.raises(InputError, match=r"station indices must lie in 0\.\.0"):
+        Problem(er20, m, np.zeros((3, 6)), np.ones(3), ("anchor.x",), np.array([0, 1, 0]))

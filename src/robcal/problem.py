@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
 from robcal.kinematics import ManyRobots, tool_point_jacobian, tool_points
-from robcal.measurements.point_distance import PointDistance
+from robcal.measurements.point_distance import DistanceStations, PointDistance
 from robcal.robot import Robot
 
 FloatArray = NDArray[np.float64]
@@ -30,21 +30,24 @@ class Problem:
     ----------
     robot : Robot
         The reference (usually nominal) robot; estimates are errors from it.
-    model : PointDistance
-        The reference measurement model (anchor guess, sensor offset and scale).
+    model : PointDistance or DistanceStations
+        The reference measurement model (anchor guesses, sensor offsets and scales).
     q : array of shape (n_poses, n_joints)
         Joint angles (rad).
     measured : array of shape (n_poses,)
         Measured distances (mm).
     free : sequence of str
         Names of the parameters to identify.
+    station : array of shape (n_poses,), optional
+        Index of the station that took each measurement (default all 0).
     """
 
     robot: Robot
-    model: PointDistance
+    model: PointDistance | DistanceStations
     q: FloatArray
     measured: FloatArray
     free: tuple[str, ...]
+    station: NDArray[np.intp] | None = None
     names: tuple[str, ...] = field(init=False)
     units: tuple[str, ...] = field(init=False)
     free_index: NDArray[np.intp] = field(init=False)
@@ -63,6 +66,17 @@ class Problem:
             raise InputError(f"unknown parameter name(s) {unknown}; known: {', '.join(names)}")
         if len(set(self.free)) != len(self.free):
             raise InputError("a parameter is named twice in the free set")
+        station = (
+            np.zeros(q.shape[0], dtype=np.intp)
+            if self.station is None
+            else np.asarray(self.station, dtype=np.intp).reshape(-1)
+        )
+        if station.shape[0] != q.shape[0]:
+            raise InputError(f"{q.shape[0]} configurations but {station.shape[0]} station indices")
+        n_stations = len(self.model.labels) if isinstance(self.model, DistanceStations) else 1
+        if station.size and (station.min() < 0 or station.max() >= n_stations):
+            raise InputError(f"station indices must lie in 0..{n_stations - 1}")
+        object.__setattr__(self, "station", station)
         object.__setattr__(self, "q", q)
         object.__setattr__(self, "measured", measured)
         object.__setattr__(self, "free", tuple(self.free))
@@ -102,12 +116,15 @@ class Problem:
 
     def with_free(self, free: Sequence[str]) -> Problem:
         """The same problem with another free set."""
-        return Problem(self.robot, self.model, self.q, self.measured, tuple(free))
+        return Problem(self.robot, self.model, self.q, self.measured, tuple(free), self.station)
 
     def subset(self, rows: ArrayLike) -> Problem:
         """The same problem restricted to the measurements ``rows``."""
         idx = np.asarray(rows)
-        return Problem(self.robot, self.model, self.q[idx], self.measured[idx], self.free)
+        assert self.station is not None
+        return Problem(
+            self.robot, self.model, self.q[idx], self.measured[idx], self.free, self.station[idx]
+        )
 
     # --- parameter vectors ---------------------------------------------------------------------
     def full(self, delta: ArrayLike | None = None) -> FloatArray:
@@ -120,22 +137,28 @@ class Problem:
             x[self.free_index] += d
         return x
 
-    def split(self, full: ArrayLike) -> tuple[Robot, PointDistance]:
+    def split(self, full: ArrayLike) -> tuple[Robot, PointDistance | DistanceStations]:
         """The robot and measurement model a full parameter vector describes."""
         x = np.asarray(full, dtype=np.float64)
         k = self.robot.n_parameters
-        return self.robot.with_vector(x[:k]), PointDistance.from_vector(x[k:])
+        return self.robot.with_vector(x[:k]), self.model.with_vector(x[k:])
 
     # --- model evaluation -------------------------------------------------------------------------
-    def predict(self, full: ArrayLike, q: ArrayLike | None = None) -> FloatArray:
-        """Predicted readings (mm) at ``q`` (default: the problem's) for a full parameter vector."""
-        robot, model = self.split(full)
-        return model.predict(tool_points(robot, self.q if q is None else q))
+    def predict(
+        self, full: ArrayLike, q: ArrayLike | None = None, station: ArrayLike | None = None
+    ) -> FloatArray:
+        """Predicted readings (mm) for a full parameter vector.
 
-    def predict_with_jacobian(
-        self, full: ArrayLike, q: ArrayLike | None = None
-    ) -> tuple[FloatArray, FloatArray]:
-        """Predicted readings and their Jacobian with respect to every parameter.
+        At the problem's configurations by default; at other configurations ``q`` measured by
+        ``station`` (default station 0) when given.
+        """
+        robot, model = self.split(full)
+        if q is None:
+            return model.predict(tool_points(robot, self.q), self.station)
+        return model.predict(tool_points(robot, q), station)
+
+    def predict_with_jacobian(self, full: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Predicted readings at the problem's poses and their Jacobian for every parameter.
 
         Returns
         -------
@@ -144,8 +167,8 @@ class Problem:
             Columns in the order of :attr:`names`.
         """
         robot, model = self.split(full)
-        points, dp = tool_point_jacobian(robot, self.q if q is None else q)
-        readings, d_point, d_own = model.jacobians(points)
+        points, dp = tool_point_jacobian(robot, self.q)
+        readings, d_point, d_own = model.jacobians(points, self.station)
         J = np.concatenate([np.einsum("nk,nkp->np", d_point, dp), d_own], axis=1)
         return readings, J
 
@@ -193,13 +216,12 @@ class ResidualsMany:
         k = problem.robot.n_parameters
         self._problem = problem
         self._robots = ManyRobots(full[:, :k], problem.robot.n_joints)
-        self._anchor = np.ascontiguousarray(full[:, None, k : k + 3])
-        self._offset = full[:, k + 3, None]
-        self._gain = 1.0 + full[:, k + 4, None]
+        self._own = np.ascontiguousarray(full[:, k:])
 
     def __call__(self, rows: ArrayLike | None = None) -> FloatArray:
         p = self._problem
+        assert p.station is not None
         idx = np.arange(p.n_measurements) if rows is None else np.atleast_1d(np.asarray(rows))
-        diff = self._robots.tool_points(p.q[idx]) - self._anchor
-        dist = np.sqrt(np.einsum("spc,spc->sp", diff, diff))
-        return np.asarray(self._gain * dist + self._offset - p.measured[idx])
+        points = self._robots.tool_points(p.q[idx])
+        predicted = p.model.predict_many(points, self._own, p.station[idx])
+        return np.asarray(predicted - p.measured[idx])

@@ -1,5 +1,5 @@
 """Measurement models: what an instrument reads for a given tool point and its own parameters."""
 
-from robcal.measurements.point_distance import PointDistance, fit_anchor
+from robcal.measurements.point_distance import DistanceStations, PointDistance, fit_anchor
 
-__all__ = ["PointDistance", "fit_anchor"]
+__all__ = ["DistanceStations", "PointDistance", "fit_anchor"]

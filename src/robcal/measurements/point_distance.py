@@ -71,13 +71,29 @@ class PointDistance:
             raise InputError(f"point-distance parameters have shape {a.shape}, expected (5,)")
         return PointDistance((float(a[0]), float(a[1]), float(a[2])), float(a[3]), float(a[4]))
 
-    def predict(self, points: ArrayLike) -> FloatArray:
-        """Sensor readings for tool points ``points`` (n_poses, 3), mm; shape (n_poses,)."""
+    def with_vector(self, v: ArrayLike) -> PointDistance:
+        """The same kind of model with parameters ``v`` (see :meth:`from_vector`)."""
+        return PointDistance.from_vector(v)
+
+    def predict(self, points: ArrayLike, station: ArrayLike | None = None) -> FloatArray:
+        """Sensor readings for tool points ``points`` (n_poses, 3), mm; shape (n_poses,).
+
+        ``station`` is accepted for the interface of :class:`DistanceStations`; it must be all 0.
+        """
         p = np.asarray(points, dtype=np.float64)
         dist = np.linalg.norm(p - np.asarray(self.anchor), axis=-1)
         return np.asarray((1.0 + self.scale) * dist + self.offset, dtype=np.float64)
 
-    def jacobians(self, points: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+    @staticmethod
+    def predict_many(points: FloatArray, own: FloatArray, station: ArrayLike) -> FloatArray:
+        """Readings of many parameter sets: ``points`` (s, p, 3), ``own`` (s, 5) -> (s, p)."""
+        diff = points - own[:, None, 0:3]
+        dist = np.sqrt(np.einsum("spc,spc->sp", diff, diff))
+        return np.asarray((1.0 + own[:, 4, None]) * dist + own[:, 3, None])
+
+    def jacobians(
+        self, points: ArrayLike, station: ArrayLike | None = None
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Readings and their derivatives.
 
         Returns
@@ -145,3 +161,80 @@ def fit_anchor(points: ArrayLike, distances: ArrayLike) -> FloatArray:
         if np.linalg.norm(step) < 1e-12 * (1.0 + np.linalg.norm(c)):
             break
     return np.asarray(c)
+
+
+@dataclass(frozen=True)
+class DistanceStations:
+    """Several draw-wire stations, each with its own anchor, offset and scale.
+
+    Parameter names carry the station's label: ``anchor[A].x``, ``sensor[A].offset``,
+    ``sensor[A].scale`` (mm, mm, dimensionless). Each measurement names its station by index.
+
+    Parameters
+    ----------
+    sensors : tuple of PointDistance
+    labels : tuple of str
+        One label per sensor, e.g. ``("A", "B")``.
+    """
+
+    sensors: tuple[PointDistance, ...]
+    labels: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        if len(self.sensors) != len(self.labels) or not self.sensors:
+            raise InputError("give one label per station, and at least one station")
+        if len(set(self.labels)) != len(self.labels):
+            raise InputError(f"station labels must be unique, got {list(self.labels)}")
+
+    def parameter_names(self) -> list[str]:
+        """``anchor[L].x/y/z``, ``sensor[L].offset``, ``sensor[L].scale`` for each label L."""
+        return [
+            f"{n.split('.')[0]}[{label}].{n.split('.')[1]}" for label in self.labels for n in NAMES
+        ]
+
+    def parameter_units(self) -> list[str]:
+        """Units of :meth:`parameter_names`."""
+        return list(UNITS) * len(self.labels)
+
+    def to_vector(self) -> FloatArray:
+        """All stations' parameters, shape (5 n_stations,)."""
+        return np.concatenate([s.to_vector() for s in self.sensors])
+
+    def with_vector(self, v: ArrayLike) -> DistanceStations:
+        """The stations with parameters ``v`` (order of :meth:`parameter_names`)."""
+        a = np.asarray(v, dtype=np.float64).reshape(len(self.labels), 5)
+        return DistanceStations(tuple(PointDistance.from_vector(row) for row in a), self.labels)
+
+    def predict(self, points: ArrayLike, station: ArrayLike | None = None) -> FloatArray:
+        """Readings (n_poses,) for tool points (n_poses, 3) measured by ``station`` (n_poses,)."""
+        return self.jacobians(points, station)[0]
+
+    @staticmethod
+    def predict_many(points: FloatArray, own: FloatArray, station: ArrayLike) -> FloatArray:
+        """Readings of many parameter sets: ``points`` (s, p, 3), ``own`` (s, 5 S) -> (s, p)."""
+        per = own.reshape(own.shape[0], -1, 5)[:, np.asarray(station, dtype=np.intp), :]
+        diff = points - per[:, :, 0:3]
+        dist = np.sqrt(np.einsum("spc,spc->sp", diff, diff))
+        return np.asarray((1.0 + per[:, :, 4]) * dist + per[:, :, 3])
+
+    def jacobians(
+        self, points: ArrayLike, station: ArrayLike | None = None
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Readings, d reading / d point (n_poses, 3) and d reading / d own (n_poses, 5 S)."""
+        p = np.asarray(points, dtype=np.float64)
+        st = np.zeros(p.shape[0], dtype=np.intp) if station is None else np.asarray(station)
+        n = len(self.labels)
+        if st.shape != (p.shape[0],) or (st.size and (st.min() < 0 or st.max() >= n)):
+            raise InputError(f"station indices must be 0..{len(self.labels) - 1}, one per pose")
+        readings = np.empty(p.shape[0])
+        d_point = np.empty((p.shape[0], 3))
+        d_own = np.zeros((p.shape[0], 5 * len(self.labels)))
+        for k, sensor in enumerate(self.sensors):
+            rows = np.flatnonzero(st == k)
+            if rows.size == 0:
+                continue
+            r, dp, do = sensor.jacobians(p[rows])
+            readings[rows] = r
+            d_point[rows] = dp
+            d_own[rows, 5 * k : 5 * k + 5] = do
+        return readings, d_point, d_own
