@@ -475,6 +475,179 @@ def study_verdict(summary: list[SummaryRow], rows: list[StudyRow]) -> list[str]:
     return lines
 
 
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(t.strip() for t in text.split(",") if t.strip())
+
+
+@app.command()
+def calibrate(
+    robot: Annotated[str, typer.Option(help="Built-in robot name or robot YAML file.")],
+    data: Annotated[Path, typer.Option(help="Measurements: .csv, .xlsx or .parquet.")],
+    method: Annotated[str, typer.Option(help="lm, lm_robust, ls, ekf, rpf or ekf+rpf.")] = "lm",
+    out_dir: Annotated[Path, typer.Option("--out", help="Folder for the outputs.")] = Path(
+        "robcal-calibration"
+    ),
+    config: Annotated[
+        Path | None, typer.Option(help="YAML column map (columns: joints, distance, ...).")
+    ] = None,
+    joints: Annotated[str | None, typer.Option(help="Joint columns, comma-separated.")] = None,
+    distance: Annotated[str | None, typer.Option(help="Distance column.")] = None,
+    station: Annotated[str | None, typer.Option(help="Station column (several anchors).")] = None,
+    tcp: Annotated[
+        str | None, typer.Option(help="Controller TCP columns x,y,z, for a consistency check.")
+    ] = None,
+    joint_unit: Annotated[str | None, typer.Option(help="deg (default) or rad.")] = None,
+    length_unit: Annotated[str | None, typer.Option(help="mm (default) or m.")] = None,
+    holdout: Annotated[float, typer.Option(help="Fraction of poses kept for validation.")] = 0.2,
+    kfold: Annotated[int, typer.Option(help="k-fold cross-validation instead (k > 1).")] = 0,
+    extras: Annotated[str, typer.Option(help="Also identify: tool, offset, scale.")] = "",
+    subset: Annotated[str | None, typer.Option(help="Identify exactly these names.")] = None,
+    drop_outliers: Annotated[
+        bool, typer.Option("--drop-outliers", help="Leave out suspected outliers (listed).")
+    ] = False,
+    min_move: Annotated[
+        float, typer.Option(help="Minimum tool move between consecutive poses (mm); 0: off.")
+    ] = 10.0,
+    seed: Annotated[int, typer.Option(help="Seed of the hold-out split.")] = 0,
+) -> None:
+    """Calibrate a robot from a measurement file and write model, report and plots."""
+    from robcal.calibration import CalibrationOptions
+    from robcal.calibration import calibrate as run_calibration
+    from robcal.io.dataset import ColumnMap, load_column_map, read_dataset
+    from robcal.report.calibration_report import result_to_dict, write_outputs
+
+    err = Console(stderr=True)
+    try:
+        model = load_robot(robot)
+        cmap = load_column_map(config) if config else ColumnMap()
+        cmap = ColumnMap(
+            joints=_names(joints) if joints else cmap.joints,
+            distance=distance or cmap.distance,
+            station=station or cmap.station,
+            tcp=tuple(_names(tcp)) if tcp else cmap.tcp,  # type: ignore[arg-type]
+            joint_unit=joint_unit or cmap.joint_unit,
+            length_unit=length_unit or cmap.length_unit,
+        )
+        if cmap.tcp is not None and len(cmap.tcp) != 3:
+            raise InputError("--tcp needs three column names x,y,z")
+        options = CalibrationOptions(
+            method=method, holdout=holdout, kfold=kfold, extras=_names(extras),
+            subset=_names(subset) if subset else None, drop_outliers=drop_outliers,
+            seed=seed, min_move_mm=min_move,
+        )  # fmt: skip
+        dataset = read_dataset(data, model.n_joints, cmap)
+        with err.status("calibrating") as status:
+            result = run_calibration(
+                model, dataset, options, progress=lambda stage: status.update(stage)
+            )
+            status.update("writing the report")
+            files = write_outputs(result, out_dir)
+    except RobcalError as exc:
+        _fail(str(exc))
+        return
+    d = result_to_dict(result)
+    v = d["validation"]
+    out.print(
+        f"[bold]{model.name}[/bold] from {dataset.path}: {dataset.n_poses} poses "
+        f"({len(result.calibration_rows)} to identify), method {method}"
+    )
+    _print_identifiability(result.report, "Identifiability")
+    table = Table(title=f"Validation distance error (mm), {v['kind']}")
+    for col in ("", "Max", "Mean", "RMS"):
+        table.add_column(col, justify="left" if not col else "right")
+    for label, key in (("before (nominal)", "before"), ("after (calibrated)", "after")):
+        table.add_row(label, *(f"{v[key][k]:.4f}" for k in ("max", "mean", "rms")))
+    out.print(table)
+    out.print(f"  RMS reduced by {100 * v['rms_reduction']:.1f}%")
+    ptable = Table(title="Identified parameter errors")
+    for col in ("Parameter", "Unit", "Nominal", "Error", "Std"):
+        ptable.add_column(col, justify="left" if col == "Parameter" else "right")
+    for p in d["parameters"]:
+        ptable.add_row(p["name"], p["unit"], f"{p['nominal']:.6g}", f"{p['error']:+.5f}",
+                       f"{p['std']:.5f}")  # fmt: skip
+    out.print(ptable)
+    for a, b, rho in result.correlations:
+        out.print(f"  [yellow]correlated:[/yellow] {a} and {b} (rho = {rho:+.3f})")
+    for s in result.outliers + result.tcp_flags:
+        kept = "left out" if s.row in result.dropped_rows else "kept"
+        out.print(f"  [yellow]suspect row {s.row}[/yellow] ({kept}): {s.reason}")
+    for w in result.warnings:
+        out.print(f"  [yellow]warning:[/yellow] {w}")
+    out.print(f"  wrote {', '.join(str(p) for p in files.values())}")
+
+
+@app.command()
+def simulate(
+    robot: Annotated[
+        str, typer.Option(help="Built-in robot name or robot YAML file.")
+    ] = "er20_c10",
+    poses: Annotated[int, typer.Option(help="Number of poses.")] = 100,
+    stations: Annotated[int, typer.Option(help="Number of draw-wire stations.")] = 1,
+    errors: Annotated[
+        str, typer.Option(help="'seed' (Table 2, er20_c10 only) or 'random'.")
+    ] = "random",
+    noise: Annotated[float, typer.Option(help="Uniform noise half-width (mm).")] = 0.02,
+    offset: Annotated[float, typer.Option(help="Sensor zero offset of every station (mm).")] = 0.0,
+    out_dir: Annotated[Path, typer.Option("--out", help="Folder for the files.")] = Path(
+        "robcal-simulation"
+    ),
+    fmt: Annotated[str, typer.Option("--format", help="csv, xlsx or parquet.")] = "csv",
+    seed: Annotated[int, typer.Option(help="Seed of the generator.")] = 0,
+) -> None:
+    """Write a synthetic measurement file with the true robot beside it, to test any data path."""
+    from robcal.io.dataset import write_dataset
+    from robcal.io.robot_file import robot_to_yaml
+    from robcal.simulation import SEED_ERRORS, NoiseModel, random_errors, simulate_stations
+
+    try:
+        nominal = load_robot(robot)
+        if fmt not in ("csv", "xlsx", "parquet"):
+            raise InputError(f"--format must be csv, xlsx or parquet, got {fmt!r}")
+        if poses < 1 or stations < 1:
+            raise InputError("--poses and --stations must be at least 1")
+        rng = np.random.default_rng(seed)
+        if errors == "seed":
+            if nominal.name != "er20_c10":
+                raise InputError("--errors seed applies to er20_c10 only; use --errors random")
+            errs = dict(SEED_ERRORS)
+        elif errors == "random":
+            errs = random_errors(nominal, rng)
+        else:
+            raise InputError(f"--errors must be 'seed' or 'random', got {errors!r}")
+        sim = simulate_stations(
+            nominal, errs, poses, rng, n_stations=stations,
+            noise=NoiseModel("uniform", noise), offsets=(offset,) * stations,
+        )  # fmt: skip
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except (RobcalError, OSError) as exc:
+        _fail(str(exc))
+        return
+    data_path = write_dataset(
+        out_dir / f"data.{fmt}",
+        sim.q,
+        sim.measured,
+        [sim.labels[k] for k in sim.station] if stations > 1 else None,
+        extra={"true_distance": sim.true},
+    )
+    (out_dir / "true_robot.yaml").write_text(
+        robot_to_yaml(sim.true_robot, f"true robot of a robcal simulation (seed {seed})")
+    )
+    truth = {
+        "units": "mm, deg",
+        "errors": {k: float(np.degrees(v)) if is_angle(k) else v for k, v in errs.items()},
+        "stations": {
+            label: {"anchor": list(s.anchor), "offset": s.offset, "scale": s.scale}
+            for label, s in zip(sim.labels, sim.sensors, strict=True)
+        },
+        "noise": {"kind": "uniform", "half_width_mm": noise},
+    }
+    (out_dir / "truth.json").write_text(json.dumps(truth, indent=2))
+    out.print(
+        f"wrote {data_path} ({poses} poses, {stations} station(s)), "
+        f"{out_dir / 'true_robot.yaml'} and {out_dir / 'truth.json'}"
+    )
+
+
 @app.command()
 def robots() -> None:
     """List the built-in robot models and their sources."""

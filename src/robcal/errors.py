@@ -20,5 +20,9 @@ class InputError(RobcalError):
     """Arrays or options passed to robcal have the wrong shape or meaning."""
 
 
+class DataError(RobcalError):
+    """A measurement file holds a value robcal cannot use (names file, row and column)."""
+
+
 class IdentifiabilityError(RobcalError):
     """A requested parameter subset cannot be identified from the data."""

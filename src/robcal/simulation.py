@@ -235,3 +235,73 @@ def seed_scenario(
         n_identify=n_identify,
         n_validate=n_validate,
     )
+
+
+def random_errors(
+    robot: Robot, rng: np.random.Generator, length_mm: float = 0.5, angle_deg: float = 0.02
+) -> dict[str, float]:
+    """Gaussian errors on every MDH parameter: ``length_mm`` (mm) and ``angle_deg`` (deg) std."""
+    out: dict[str, float] = {}
+    for name in robot.parameter_names()[: 4 * robot.n_joints]:
+        is_len = name.startswith(("a[", "d["))
+        out[name] = float(rng.normal(0.0, length_mm if is_len else np.radians(angle_deg)))
+    return out
+
+
+@dataclass(frozen=True)
+class SyntheticStations:
+    """A simulated measurement campaign: true robot and stations, and what they read.
+
+    Attributes
+    ----------
+    true_robot : Robot
+    sensors : tuple of PointDistance
+        The true stations (anchor, offset, scale).
+    labels : tuple of str
+    q : array (n_poses, n_joints), rad
+    station : array (n_poses,) of station indices
+    measured, true : arrays (n_poses,), mm
+    """
+
+    true_robot: Robot
+    sensors: tuple[PointDistance, ...]
+    labels: tuple[str, ...]
+    q: FloatArray
+    station: NDArray[np.intp]
+    measured: FloatArray
+    true: FloatArray
+
+
+def simulate_stations(
+    nominal: Robot,
+    errors: dict[str, float],
+    n_poses: int,
+    rng: np.random.Generator,
+    n_stations: int = 1,
+    noise: NoiseModel | None = None,
+    offsets: tuple[float, ...] | None = None,
+    joint_ranges: FloatArray | None = None,
+) -> SyntheticStations:
+    """Poses uniform in ``joint_ranges`` (default: the limits, 5% inside), read by stations placed
+    around :func:`default_anchor` and turned by 120 deg about z from one to the next."""
+    true_robot = nominal.with_errors(errors)
+    if joint_ranges is None:
+        span = nominal.q_max - nominal.q_min
+        joint_ranges = np.stack([nominal.q_min + 0.05 * span, nominal.q_max - 0.05 * span], axis=1)
+    q = sample_configurations(rng, joint_ranges, n_poses)
+    base = np.array(default_anchor(nominal))
+    labels = tuple(chr(ord("A") + k) for k in range(n_stations))
+    sensors = []
+    for k in range(n_stations):
+        c, s = np.cos(2 * np.pi * k / 3), np.sin(2 * np.pi * k / 3)
+        a = (c * base[0] - s * base[1], s * base[0] + c * base[1], base[2])
+        off = offsets[k] if offsets is not None else 0.0
+        sensors.append(PointDistance((float(a[0]), float(a[1]), float(a[2])), offset=off))
+    station = np.arange(n_poses, dtype=np.intp) % n_stations
+    points = tool_points(true_robot, q)
+    true = np.empty(n_poses)
+    for k, sensor in enumerate(sensors):
+        rows = station == k
+        true[rows] = sensor.predict(points[rows])
+    measured = true + (noise or NoiseModel("uniform", 0.02)).sample(rng, n_poses)
+    return SyntheticStations(true_robot, tuple(sensors), labels, q, station, measured, true)

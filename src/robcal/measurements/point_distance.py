@@ -121,6 +121,28 @@ class PointDistance:
         return g * dist + self.offset, d_point, d_own
 
 
+def fit_anchor_and_offset(points: ArrayLike, distances: ArrayLike) -> tuple[FloatArray, float]:
+    """Anchor and sensor offset that best explain ``distances`` (mm): Gauss-Newton from
+    :func:`fit_anchor`'s zero-offset sphere fit. Needs five points not in one plane."""
+    p = np.asarray(points, dtype=np.float64)
+    L = np.asarray(distances, dtype=np.float64)
+    if p.shape[0] < 5:
+        raise InputError(
+            f"fitting an anchor and an offset needs at least 5 poses, got {p.shape[0]}"
+        )
+    x = np.append(fit_anchor(p, L), 0.0)
+    for _ in range(50):
+        diff = p - x[:3]
+        dist = np.linalg.norm(diff, axis=1)
+        r = dist + x[3] - L
+        J = np.column_stack([-diff / dist[:, None], np.ones(p.shape[0])])
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        x = x + step
+        if np.linalg.norm(step) < 1e-12 * (1.0 + np.linalg.norm(x)):
+            break
+    return np.asarray(x[:3]), float(x[3])
+
+
 def fit_anchor(points: ArrayLike, distances: ArrayLike) -> FloatArray:
     """The anchor that best explains ``distances`` from ``points``: trilateration, Gauss-Newton.
 

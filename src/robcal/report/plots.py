@@ -6,11 +6,15 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
+import numpy as np
+from numpy.typing import NDArray
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from robcal.study import StudyRow
+
+FloatArray = NDArray[np.float64]
 
 LABELS = {
     "before": "before",
@@ -53,6 +57,65 @@ def study_boxplot(
     axes[0][0].set_ylabel("validation RMS vs true distances (mm)")
     n_seeds = len({r.seed for r in rows})
     fig.suptitle(f"Seed scenario, {n_seeds} seeds per noise model")
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def validation_histograms(before: FloatArray, after: FloatArray, path: str | Path) -> Path:
+    """Histograms of validation distance errors before and after calibration (mm)."""
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    for ax, errors, title, color in (
+        (axes[0], before, "before (nominal model)", "tab:red"),
+        (axes[1], after, "after calibration", "tab:green"),
+    ):
+        ax.hist(errors, bins=min(40, max(5, errors.size // 4)), color=color, alpha=0.8)
+        rms = float(np.sqrt(np.mean(errors**2))) if errors.size else float("nan")
+        ax.set_title(f"{title}: RMS {rms:.4f} mm")
+        ax.set_xlabel("predicted - measured distance (mm)")
+        ax.set_ylabel("poses")
+        ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def error_per_pose(
+    rows: NDArray[np.intp], before: FloatArray, after: FloatArray, path: str | Path
+) -> Path:
+    """Absolute validation error of each pose (by file row), before and after (mm, log scale)."""
+    order = np.argsort(rows)
+    fig, ax = plt.subplots(figsize=(10, 3.8))
+    ax.semilogy(rows[order], np.abs(before[order]), "o", ms=3, color="tab:red", label="before")
+    ax.semilogy(rows[order], np.abs(after[order]), "o", ms=3, color="tab:green", label="after")
+    ax.set_xlabel("row in the data file")
+    ax.set_ylabel("|distance error| (mm)")
+    ax.legend()
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def singular_values(values: FloatArray, rank: int, rtol: float, path: str | Path) -> Path:
+    """Singular values of the scaled Jacobian, relative to the largest, with the tolerance."""
+    rel = values / values[0]
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    colors = ["tab:blue" if i < rank else "tab:grey" for i in range(rel.size)]
+    ax.bar(np.arange(1, rel.size + 1), np.maximum(rel, 1e-17), color=colors)
+    ax.axhline(rtol, color="tab:red", ls="--", lw=0.8, label=f"rank tolerance {rtol:g}")
+    ax.set_yscale("log")
+    ax.set_xlabel("index")
+    ax.set_ylabel("singular value / largest")
+    ax.set_title(f"identifiability: rank {rank} of {rel.size}")
+    ax.legend()
+    ax.grid(True, which="both", axis="y", alpha=0.3)
     fig.tight_layout()
     out = Path(path)
     fig.savefig(out, dpi=110)

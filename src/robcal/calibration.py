@@ -1,0 +1,361 @@
+"""Calibrate a robot from a measurement file: check, analyse, identify, validate.
+
+:func:`calibrate` takes a nominal :class:`~robcal.robot.Robot` and a
+:class:`~robcal.io.dataset.Dataset` of draw-wire readings (one or several stations) and returns a
+:class:`CalibrationResult`. It prints nothing; the CLI and ``report/`` present the result.
+
+Validation is on poses the fit never saw: a random hold-out fraction (default 20%) or k-fold
+cross-validation. "Before" is the nominal robot with the anchors (and offsets) that best fit the
+calibration poses, i.e. what a user has without calibrating the robot itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robcal.checks import (
+    Suspect,
+    check_dataset,
+    check_pose_count,
+    robust_outliers,
+    tcp_contradictions,
+)
+from robcal.errors import DataError, InputError
+from robcal.estimators import METHODS, Estimate
+from robcal.identifiability import IdentifiabilityReport, analyze
+from robcal.io.dataset import Dataset
+from robcal.kinematics import tool_points
+from robcal.measurements.point_distance import (
+    DistanceStations,
+    PointDistance,
+    fit_anchor,
+    fit_anchor_and_offset,
+)
+from robcal.metrics import ErrorStats, error_stats
+from robcal.problem import Problem
+from robcal.robot import Robot, mdh_names
+
+FloatArray = NDArray[np.float64]
+Model = PointDistance | DistanceStations
+EXTRAS = ("tool", "offset", "scale")
+CORRELATION_LIMIT = 0.95
+
+
+@dataclass(frozen=True)
+class CalibrationOptions:
+    """How :func:`calibrate` runs.
+
+    Attributes
+    ----------
+    method : str
+        An estimator of :data:`robcal.estimators.METHODS`.
+    holdout : float
+        Fraction of poses kept out of the fit for validation (ignored when ``kfold > 1``).
+    kfold : int
+        k-fold cross-validation when greater than 1.
+    extras : tuple of str
+        Candidates beyond the MDH parameters and anchors: ``tool`` (tool.x/y/z), ``offset``
+        (each station's zero) and ``scale`` (each station's scale error).
+    subset : tuple of str, optional
+        Identify exactly these parameters (checked for full rank).
+    drop_outliers : bool
+        Leave out suspected outliers and TCP contradictions (listed either way).
+    seed : int
+        Seed of the hold-out split and of any estimator that draws.
+    min_move_mm : float
+        Minimum tool movement between consecutive poses (mm); 0 disables the check.
+    tcp_tol_mm : float
+        Tolerance of the controller-TCP consistency check (mm).
+    """
+
+    method: str = "lm"
+    holdout: float = 0.2
+    kfold: int = 0
+    extras: tuple[str, ...] = ()
+    subset: tuple[str, ...] | None = None
+    drop_outliers: bool = False
+    seed: int = 0
+    min_move_mm: float = 10.0
+    tcp_tol_mm: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise InputError(f"unknown method {self.method!r}; known: {', '.join(METHODS)}")
+        bad = [e for e in self.extras if e not in EXTRAS]
+        if bad:
+            raise InputError(f"unknown extra candidate(s) {bad}; expected {', '.join(EXTRAS)}")
+        if self.kfold <= 1 and not 0.0 < self.holdout < 1.0:
+            raise InputError(f"the hold-out fraction must lie in (0, 1), got {self.holdout}")
+
+
+@dataclass(frozen=True)
+class ParameterRow:
+    """One identified parameter: nominal value, identified error and its standard deviation."""
+
+    name: str
+    unit: str
+    nominal: float
+    error: float
+    std: float
+
+
+@dataclass(frozen=True)
+class Validation:
+    """Distance errors (predicted - measured, mm) on poses the fit did not use."""
+
+    kind: str
+    rows: NDArray[np.intp]
+    before: FloatArray
+    after: FloatArray
+
+    @property
+    def stats_before(self) -> ErrorStats:
+        """Max, mean, RMS of the nominal model's errors."""
+        return error_stats(self.before)
+
+    @property
+    def stats_after(self) -> ErrorStats:
+        """Max, mean, RMS of the calibrated model's errors."""
+        return error_stats(self.after)
+
+    @property
+    def reduction(self) -> float:
+        """Relative reduction of the RMS error (0.8 = 80% less)."""
+        b = self.stats_before.rms
+        return 1.0 - self.stats_after.rms / b if b > 0 else float("nan")
+
+
+@dataclass(frozen=True)
+class CalibrationResult:
+    """Everything :func:`calibrate` found. Rows are the file's row numbers (header = 1)."""
+
+    nominal: Robot
+    calibrated: Robot
+    model: Model
+    report: IdentifiabilityReport
+    estimate: Estimate
+    parameters: list[ParameterRow]
+    correlations: list[tuple[str, str, float]]
+    outliers: list[Suspect]
+    tcp_flags: list[Suspect]
+    dropped_rows: list[int]
+    calibration_rows: NDArray[np.intp]
+    fit_before: FloatArray
+    fit_after: FloatArray
+    validation: Validation
+    dataset: Dataset
+    options: CalibrationOptions
+    warnings: list[str] = field(default_factory=list)
+
+
+def start_model(robot: Robot, data: Dataset, with_offset: bool) -> Model:
+    """Anchors (and offsets) that best fit the readings with the nominal robot, per station."""
+    points = tool_points(robot, data.q)
+    sensors = []
+    for k, label in enumerate(data.station_labels):
+        rows = data.station == k
+        need = 5 if with_offset else 4
+        if int(rows.sum()) < need:
+            where = f"station {label!r}" if label else "the data"
+            raise DataError(f"{data.path}: {where} has {int(rows.sum())} poses; fitting its anchor "
+                            f"needs at least {need}")  # fmt: skip
+        if with_offset:
+            anchor, offset = fit_anchor_and_offset(points[rows], data.distance[rows])
+        else:
+            anchor, offset = fit_anchor(points[rows], data.distance[rows]), 0.0
+        sensors.append(PointDistance((anchor[0], anchor[1], anchor[2]), offset=offset))
+    if len(sensors) == 1 and data.station_labels == ("",):
+        return sensors[0]
+    return DistanceStations(tuple(sensors), data.station_labels)
+
+
+def candidates(robot: Robot, model: Model, extras: Sequence[str]) -> list[str]:
+    """MDH parameters, every anchor, and the requested extras."""
+    names = mdh_names(robot.n_joints)
+    for n in model.parameter_names():
+        if n.startswith("anchor"):
+            names.append(n)
+        elif n.endswith(".offset") and "offset" in extras:
+            names.append(n)
+        elif n.endswith(".scale") and "scale" in extras:
+            names.append(n)
+    if "tool" in extras:
+        names += ["tool.x", "tool.y", "tool.z"]
+    return names
+
+
+def _problem(robot: Robot, data: Dataset, options: CalibrationOptions) -> Problem:
+    model = start_model(robot, data, "offset" in options.extras)
+    return Problem(robot, model, data.q, data.distance,
+                   tuple(candidates(robot, model, options.extras)), data.station)  # fmt: skip
+
+
+def _fit(
+    robot: Robot, data: Dataset, options: CalibrationOptions
+) -> tuple[Problem, IdentifiabilityReport, Estimate]:
+    problem = _problem(robot, data, options)
+    report = analyze(problem, subset=options.subset)
+    check_pose_count(problem.n_measurements, len(report.chosen), data.path)
+    free = problem.with_free(report.chosen)
+    estimate = METHODS[options.method](free, np.random.default_rng(options.seed))
+    return free, report, estimate
+
+
+def _predict_other(problem: Problem, estimate_full: FloatArray, data: Dataset) -> FloatArray:
+    """Errors (mm) of a fitted problem's model on other poses of the same stations."""
+    return problem.predict(estimate_full, data.q, data.station) - data.distance
+
+
+def _correlations(estimate: Estimate) -> list[tuple[str, str, float]]:
+    cov = estimate.covariance
+    if not np.all(np.isfinite(cov)):
+        return []
+    sd = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
+    rho = cov / np.outer(sd, sd)
+    out = []
+    for i in range(rho.shape[0]):
+        for j in range(i + 1, rho.shape[0]):
+            if abs(rho[i, j]) > CORRELATION_LIMIT:
+                out.append((estimate.names[i], estimate.names[j], float(rho[i, j])))
+    return sorted(out, key=lambda t: -abs(t[2]))
+
+
+def calibrate(
+    robot: Robot,
+    dataset: Dataset,
+    options: CalibrationOptions | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> CalibrationResult:
+    """Check the data, identify the robot on part of it and validate on the rest.
+
+    Parameters
+    ----------
+    robot : Robot
+        The nominal model.
+    dataset : Dataset
+        From :func:`robcal.io.dataset.read_dataset`.
+    options : CalibrationOptions, optional
+    progress : callable ``(stage) -> None``, optional
+        Told the name of each stage as it starts.
+
+    Returns
+    -------
+    CalibrationResult
+    """
+    opts = options or CalibrationOptions()
+    say = progress or (lambda stage: None)
+    say("checking the data")
+    check_dataset(dataset, robot, opts.min_move_mm)
+    warnings: list[str] = []
+    if dataset.ignored:
+        warnings.append(f"columns not used: {', '.join(dataset.ignored)}")
+    tcp_flags = tcp_contradictions(dataset, robot, opts.tcp_tol_mm)
+    dropped: list[int] = []
+    data = dataset
+    if tcp_flags and opts.drop_outliers:
+        flagged = {s.row for s in tcp_flags}
+        dropped += sorted(flagged)
+        data = data.select(~np.isin(data.rows, list(flagged)))
+
+    rng = np.random.default_rng(opts.seed)
+    order = rng.permutation(data.n_poses)
+    if opts.kfold > 1:
+        if data.n_poses < 2 * opts.kfold:
+            raise DataError(f"{data.path}: {data.n_poses} poses are too few for {opts.kfold} folds")
+        folds = np.array_split(order, opts.kfold)
+        fit_rows = np.arange(data.n_poses)
+    else:
+        n_val = max(1, round(opts.holdout * data.n_poses))
+        folds = [order[:n_val]]
+        fit_rows = np.sort(order[n_val:])
+
+    say("identifying")
+    problem, report, estimate = _fit(robot, data.select(fit_rows), opts)
+    suspects = robust_outliers(estimate.residuals, data.rows[fit_rows])
+    if suspects and opts.drop_outliers:
+        bad = {s.row for s in suspects}
+        dropped += sorted(bad)
+        keep = ~np.isin(data.rows, list(bad))
+        kept_index = np.flatnonzero(keep)
+        data = data.select(keep)
+        remap = {old: new for new, old in enumerate(kept_index)}
+        fit_rows = np.array([remap[i] for i in fit_rows if i in remap], dtype=np.intp)
+        folds = [np.array([remap[i] for i in f if i in remap], dtype=np.intp) for f in folds]
+        say("identifying without the outliers")
+        problem, report, estimate = _fit(robot, data.select(fit_rows), opts)
+
+    say("validating")
+    before_parts, after_parts, val_rows = [], [], []
+    for k, fold in enumerate(folds):
+        train = np.setdiff1d(np.arange(data.n_poses), fold) if opts.kfold > 1 else fit_rows
+        if opts.kfold > 1:
+            say(f"validating fold {k + 1} of {len(folds)}")
+            fold_problem, _, fold_est = _fit(robot, data.select(train), opts)
+        else:
+            fold_problem, fold_est = problem, estimate
+        held = data.select(np.sort(fold))
+        before_parts.append(_predict_other(fold_problem, fold_problem.full(), held))
+        after_parts.append(_predict_other(fold_problem, fold_est.full, held))
+        val_rows.append(held.rows)
+    validation = Validation(
+        f"{opts.kfold}-fold cross-validation" if opts.kfold > 1 else
+        f"hold-out of {len(folds[0])} poses ({opts.holdout:.0%})",
+        np.concatenate(val_rows),
+        np.concatenate(before_parts),
+        np.concatenate(after_parts),
+    )  # fmt: skip
+
+    calibrated_robot, fitted_model = problem.split(estimate.full)
+    calibrated_robot = _renamed(calibrated_robot, robot, dataset.path, opts.method)
+    parameters = [
+        ParameterRow(n, problem.units[i], float(problem.x_ref[i]), float(d), float(s))
+        for n, i, d, s in zip(
+            problem.free, problem.free_index, estimate.delta, estimate.std, strict=True
+        )
+    ]
+    correlations = _correlations(estimate)
+    if correlations:
+        warnings.append(
+            f"{len(correlations)} parameter pair(s) correlated beyond |rho| > "
+            f"{CORRELATION_LIMIT}: their individual values are poorly determined"
+        )
+    if report.weak:
+        warnings.append(
+            f"{len(report.weak)} direction(s) barely identifiable (see singular values)"
+        )
+    if suspects and not opts.drop_outliers:
+        warnings.append(f"{len(suspects)} suspected outlier(s) kept; rerun with --drop-outliers "
+                        "to leave them out")  # fmt: skip
+    return CalibrationResult(
+        nominal=robot,
+        calibrated=calibrated_robot,
+        model=fitted_model,
+        report=report,
+        estimate=estimate,
+        parameters=parameters,
+        correlations=correlations,
+        outliers=suspects,
+        tcp_flags=tcp_flags,
+        dropped_rows=sorted(set(dropped)),
+        calibration_rows=data.rows[fit_rows],
+        fit_before=problem.residuals(np.zeros(problem.n_free)),
+        fit_after=estimate.residuals,
+        validation=validation,
+        dataset=dataset,
+        options=opts,
+        warnings=warnings,
+    )
+
+
+def _renamed(calibrated: Robot, nominal: Robot, path: str, method: str) -> Robot:
+    from dataclasses import replace
+
+    return replace(
+        calibrated,
+        name=f"{nominal.name}_calibrated",
+        source=f"robcal calibrate ({method}) of {nominal.name} from {path}",
+    )

@@ -1,0 +1,143 @@
+"""Checks of measurement data against a robot, before and after a first fit.
+
+Hard errors (:class:`~robcal.errors.DataError`, exit status 2 in the CLI) stop a calibration:
+joints outside the robot's limits, duplicate rows, distances that are not positive, poses too
+close to the one before, too few poses. Suspicions are returned, never acted on silently:
+readings that a robust residual test marks as outliers after a first fit, and rows whose
+controller TCP columns contradict the nominal model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robcal.errors import DataError
+from robcal.io.dataset import ANGLE_UNITS, Dataset
+from robcal.kinematics import tool_points
+from robcal.robot import Robot
+
+FloatArray = NDArray[np.float64]
+
+#: The seed (§3.2): distances used in identification should differ by more than 10 mm.
+MIN_MOVE_MM = 10.0
+#: Robust z-score above which a residual is a suspected outlier.
+OUTLIER_Z = 3.5
+#: Default tolerance between the controller's TCP columns and the nominal model (mm).
+TCP_TOL_MM = 1.0
+
+
+def check_dataset(dataset: Dataset, robot: Robot, min_move_mm: float = MIN_MOVE_MM) -> None:
+    """Raise :class:`DataError` for the first value that cannot be calibrated on.
+
+    Parameters
+    ----------
+    dataset : Dataset
+    robot : Robot
+        The nominal model (limits, and tool points for the move check).
+    min_move_mm : float
+        Each pose's nominal tool point must be at least this far (mm) from the previous pose's;
+        0 disables the check.
+    """
+    where = dataset.path
+    cols = dataset.columns
+    joints = cols.joints or ()
+    unit = cols.joint_unit
+    to_unit = 1.0 / ANGLE_UNITS[unit]
+    low = dataset.q < robot.q_min - 1e-12
+    high = dataset.q > robot.q_max + 1e-12
+    bad = np.argwhere(low | high)
+    if bad.size:
+        i, j = (int(v) for v in bad[0])
+        raise DataError(
+            f"{where} row {dataset.rows[i]}, column '{joints[j]}': {dataset.q[i, j] * to_unit:g} "
+            f"{unit} is outside joint {j + 1}'s limits [{robot.q_min[j] * to_unit:g}, "
+            f"{robot.q_max[j] * to_unit:g}] {unit} of robot {robot.name}"
+        )
+    nonpositive = np.flatnonzero(dataset.distance <= 0)
+    if nonpositive.size:
+        i = int(nonpositive[0])
+        raise DataError(
+            f"{where} row {dataset.rows[i]}, column '{cols.distance}': distance "
+            f"{dataset.distance[i]:g} mm; a distance must be greater than 0"
+        )
+    key = np.column_stack([dataset.q, dataset.distance, dataset.station])
+    _, first, inverse, counts = np.unique(
+        key, axis=0, return_index=True, return_inverse=True, return_counts=True
+    )
+    dup = np.flatnonzero(counts[inverse.reshape(-1)] > 1)
+    if dup.size:
+        i = int(dup[np.argmax(dup != first[inverse.reshape(-1)][dup])])
+        original = int(first[inverse.reshape(-1)][i])
+        raise DataError(
+            f"{where} row {dataset.rows[i]}: duplicates row {dataset.rows[original]} (same joints "
+            "and reading); remove one, or give repeated readings of a pose their own station"
+        )
+    if min_move_mm > 0 and dataset.n_poses > 1:
+        points = tool_points(robot, dataset.q)
+        step = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        close = np.flatnonzero(step < min_move_mm)
+        if close.size:
+            i = int(close[0]) + 1
+            raise DataError(
+                f"{where} row {dataset.rows[i]}, columns {', '.join(joints)}: the tool moves only "
+                f"{step[i - 1]:.2f} mm from row {dataset.rows[i - 1]}; the seed asks for more than "
+                f"{min_move_mm:g} mm between calibration poses (change with --min-move)"
+            )
+
+
+def check_pose_count(n_measurements: int, n_free: int, where: str) -> None:
+    """Raise if there are not more measurements than free parameters (and say how many)."""
+    if n_measurements <= n_free:
+        raise DataError(
+            f"{where}: {n_measurements} distances for {n_free} free parameters; at least "
+            f"{n_free + 1} are needed to fit and estimate the noise, about {3 * n_free} to "
+            "calibrate well"
+        )
+
+
+@dataclass(frozen=True)
+class Suspect:
+    """A row that looks wrong, and why."""
+
+    row: int
+    reason: str
+
+
+def robust_outliers(
+    residuals: FloatArray, rows: NDArray[np.intp], z: float = OUTLIER_Z
+) -> list[Suspect]:
+    """Rows whose residual is more than ``z`` robust standard deviations from the median.
+
+    The scale is ``1.4826 * MAD`` of the residuals, which outliers do not inflate.
+    """
+    med = float(np.median(residuals))
+    scale = 1.4826 * float(np.median(np.abs(residuals - med)))
+    if scale <= 0:
+        return []
+    score = np.abs(residuals - med) / scale
+    return [
+        Suspect(
+            int(rows[i]),
+            f"residual {residuals[i]:+.4f} mm is {score[i]:.1f} robust sigma "
+            f"from the median (scale {scale:.4f} mm)",
+        )
+        for i in np.flatnonzero(score > z)
+    ]
+
+
+def tcp_contradictions(dataset: Dataset, robot: Robot, tol_mm: float = TCP_TOL_MM) -> list[Suspect]:
+    """Rows whose controller TCP columns differ from the nominal model's tool point by > tol."""
+    if dataset.tcp is None:
+        return []
+    gap = np.linalg.norm(tool_points(robot, dataset.q) - dataset.tcp, axis=1)
+    return [
+        Suspect(
+            int(dataset.rows[i]),
+            f"controller TCP is {gap[i]:.3f} mm from the nominal "
+            f"model's tool point (tolerance {tol_mm:g} mm)",
+        )
+        for i in np.flatnonzero(gap > tol_mm)
+    ]
