@@ -25,7 +25,7 @@ from robcal.checks import (
     tcp_contradictions,
 )
 from robcal.errors import DataError, InputError
-from robcal.estimators import METHODS, Estimate
+from robcal.estimators import METHODS, Estimate, robust_lm
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.io.dataset import Dataset
 from robcal.kinematics import tool_points
@@ -194,10 +194,28 @@ def _problem(robot: Robot, data: Dataset, options: CalibrationOptions) -> Proble
                    tuple(candidates(robot, model, options.extras)), data.station)  # fmt: skip
 
 
+def structural_rank(problem: Problem, seed: int = 0) -> int:
+    """How many parameters this robot and these stations can identify with plenty of poses.
+
+    The rank of the Jacobian at ``3 n + 30`` random configurations within the robot's limits,
+    spread over the stations: independent of how many poses the data has, so that too few poses
+    can be told apart from parameters that no data would identify.
+    """
+    rng = np.random.default_rng(seed)
+    n = 3 * problem.n_free + 30
+    q = rng.uniform(problem.robot.q_min, problem.robot.q_max, (n, problem.robot.n_joints))
+    n_st = len(problem.model.labels) if isinstance(problem.model, DistanceStations) else 1
+    station = np.arange(n) % n_st
+    synthetic = Problem(problem.robot, problem.model, q, np.zeros(n), problem.free, station)
+    return analyze(synthetic).rank
+
+
 def _fit(
     robot: Robot, data: Dataset, options: CalibrationOptions
 ) -> tuple[Problem, IdentifiabilityReport, Estimate]:
     problem = _problem(robot, data, options)
+    needed = len(options.subset) if options.subset else structural_rank(problem, options.seed)
+    check_pose_count(problem.n_measurements, needed, data.path)
     report = analyze(problem, subset=options.subset)
     check_pose_count(problem.n_measurements, len(report.chosen), data.path)
     free = problem.with_free(report.chosen)
@@ -275,7 +293,10 @@ def calibrate(
 
     say("identifying")
     problem, report, estimate = _fit(robot, data.select(fit_rows), opts)
-    suspects = robust_outliers(estimate.residuals, data.rows[fit_rows])
+    # Outliers are judged on a robust fit's residuals: a plain fit spreads a gross error over
+    # its neighbours and would flag good readings with it.
+    screening = estimate if opts.method == "lm_robust" else robust_lm(problem)
+    suspects = robust_outliers(screening.residuals, data.rows[fit_rows])
     if suspects and opts.drop_outliers:
         bad = {s.row for s in suspects}
         dropped += sorted(bad)

@@ -92,7 +92,7 @@ def check_pose_count(n_measurements: int, n_free: int, where: str) -> None:
     """Raise if there are not more measurements than free parameters (and say how many)."""
     if n_measurements <= n_free:
         raise DataError(
-            f"{where}: {n_measurements} distances for {n_free} free parameters; at least "
+            f"{where}: {n_measurements} distances for {n_free} identifiable parameters; at least "
             f"{n_free + 1} are needed to fit and estimate the noise, about {3 * n_free} to "
             "calibrate well"
         )

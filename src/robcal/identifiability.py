@@ -28,7 +28,7 @@ FloatArray = NDArray[np.float64]
 DEFAULT_RTOL = 1e-9
 WEAK_RTOL = 1e-6
 ZERO_RTOL = 1e-10
-ORDER = ("anchor.", "sensor.", "alpha[", "beta[", "theta[", "a[", "d[", "base.", "tool.")
+ORDER = ("anchor", "sensor", "alpha[", "beta[", "theta[", "a[", "d[", "base.", "tool.")
 
 
 @dataclass(frozen=True)
@@ -168,9 +168,11 @@ def _partners(
 
 def _joint_of(name: str) -> int | None:
     """The joint a parameter belongs to (1-based), in MDH indexing: alpha/a[i-1] -> joint i."""
-    if "[" not in name:
+    if not name.endswith("]") or "[" not in name:
         return None
-    kind, idx = name[:-1].split("[")
+    kind, idx = name[:-1].split("[", 1)
+    if not idx.isdigit():
+        return None
     i = int(idx)
     return i + 1 if kind in ("alpha", "a") else i
 
@@ -192,8 +194,8 @@ def _reason(name: str, partners: tuple[tuple[str, float], ...], robot: Robot) ->
                 f"{robot.n_joints}, so turning about it leaves the point where it is"
             )
         return f"{name} has no effect on any measurement at these poses"
-    frame_free = all(p.startswith(("anchor.", "base.")) or _joint_of(p) == 1 for p in pnames)
-    if frame_free and (_joint_of(name) == 1 or name.startswith(("base.", "anchor."))):
+    frame_free = all(p.startswith(("anchor", "base.")) or _joint_of(p) == 1 for p in pnames)
+    if frame_free and (_joint_of(name) == 1 or name.startswith(("base.", "anchor"))):
         return (
             f"{name} cannot be separated from {', '.join(pnames)}: it moves the whole robot "
             "relative to the instrument, and distances do not see where the base frame is"

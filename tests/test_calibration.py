@@ -1,0 +1,133 @@
+"""robcal calibrate end to end on simulated files whose truth is known."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from robcal.calibration import CalibrationOptions, calibrate
+from robcal.cli import app
+from robcal.io import load_robot, read_dataset, write_dataset
+from robcal.kinematics import tool_points
+from robcal.robot import Robot
+from robcal.simulation import random_errors, simulate_stations
+
+runner = CliRunner()
+
+
+def _files(tmp_path: Path, er20: Robot, n: int = 150, stations: int = 1, offset: float = 0.0,
+           seed: int = 1):  # type: ignore[no-untyped-def]  # fmt: skip
+    rng = np.random.default_rng(seed)
+    sim = simulate_stations(er20, random_errors(er20, rng), n, rng, n_stations=stations,
+                            offsets=(offset,) * stations)  # fmt: skip
+    labels = [sim.labels[k] for k in sim.station] if stations > 1 else None
+    return sim, write_dataset(tmp_path / "data.csv", sim.q, sim.measured, labels)
+
+
+def test_calibration_reaches_the_noise_floor(tmp_path: Path, er20: Robot) -> None:
+    sim, path = _files(tmp_path, er20)
+    res = calibrate(er20, read_dataset(path, 6))
+    v = res.validation
+    assert v.rows.size == 30 and res.calibration_rows.size == 120
+    assert set(v.rows).isdisjoint(res.calibration_rows)  # validated on poses it never saw
+    assert v.stats_after.rms < 0.02 < 0.2 < v.stats_before.rms
+    assert v.reduction > 0.9
+    # The calibrated robot predicts the TRUE robot's tool-point distances between poses.
+    q = np.random.default_rng(9).uniform(er20.q_min * 0.8, er20.q_max * 0.8, (200, 6))
+    pair = lambda r: np.linalg.norm(np.diff(tool_points(r, q), axis=0), axis=1)  # noqa: E731
+    assert np.sqrt(np.mean((pair(res.calibrated) - pair(sim.true_robot)) ** 2)) < 0.03
+
+
+def test_two_stations_with_offsets(tmp_path: Path, er20: Robot) -> None:
+    _, path = _files(tmp_path, er20, n=200, stations=2, offset=-123.0)
+    data = read_dataset(path, 6)
+    assert data.station_labels == ("A", "B")
+    res = calibrate(er20, data, CalibrationOptions(extras=("offset",)))
+    assert "anchor[B].z" in res.report.chosen
+    assert res.validation.stats_after.rms < 0.02
+    # Without the offsets the fit cannot explain the readings as well.
+    worse = calibrate(er20, data, CalibrationOptions())
+    assert worse.validation.stats_after.rms > 2 * res.validation.stats_after.rms
+
+
+def test_outliers_are_listed_and_dropped_only_on_request(tmp_path: Path, er20: Robot) -> None:
+    sim, _ = _files(tmp_path, er20)
+    measured = sim.measured.copy()
+    measured[[10, 40, 77]] += [1.0, -0.8, 1.5]
+    path = write_dataset(tmp_path / "dirty.csv", sim.q, measured)
+    data = read_dataset(path, 6)
+    res = calibrate(er20, data, CalibrationOptions(holdout=0.1, seed=3))
+    flagged = {s.row for s in res.outliers}
+    in_fit = {int(r) for r in res.calibration_rows} & {12, 42, 79}  # file rows = index + 2
+    assert in_fit <= flagged and len(flagged) <= len(in_fit) + 2
+    assert res.dropped_rows == [] and any("suspected outlier" in w for w in res.warnings)
+    clean = calibrate(er20, data, CalibrationOptions(holdout=0.1, seed=3, drop_outliers=True))
+    assert set(clean.dropped_rows) >= in_fit
+    assert clean.estimate.rms_residual < 0.5 * res.estimate.rms_residual
+
+
+def test_tcp_columns_check_the_nominal_model(tmp_path: Path, er20: Robot) -> None:
+    sim, _ = _files(tmp_path, er20)
+    tcp = tool_points(er20, sim.q)
+    tcp[5] += [0.0, 4.0, 0.0]  # the controller disagrees with the model at row 7
+    extra = {"tcp_x": tcp[:, 0], "tcp_y": tcp[:, 1], "tcp_z": tcp[:, 2]}
+    path = write_dataset(tmp_path / "tcp.csv", sim.q, sim.measured, extra=extra)
+    from robcal.io import ColumnMap
+
+    data = read_dataset(path, 6, ColumnMap(tcp=("tcp_x", "tcp_y", "tcp_z")))
+    res = calibrate(er20, data)
+    assert [s.row for s in res.tcp_flags] == [7]
+    assert "4.000 mm" in res.tcp_flags[0].reason
+
+
+def test_kfold(tmp_path: Path, er20: Robot) -> None:
+    _, path = _files(tmp_path, er20)
+    res = calibrate(er20, read_dataset(path, 6), CalibrationOptions(kfold=5))
+    assert res.validation.rows.size == 150  # every pose validated once
+    assert sorted(res.validation.rows) == list(range(2, 152))
+    assert res.validation.stats_after.rms < 0.02
+
+
+def test_cli_writes_every_output(tmp_path: Path, er20: Robot) -> None:
+    _, path = _files(tmp_path, er20)
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--data", str(path),
+                              "--out", str(out)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert "RMS reduced by" in res.stdout
+    calibrated = load_robot(out / "calibrated_robot.yaml")
+    assert calibrated.name == "er20_c10_calibrated" and calibrated.n_joints == 6
+    doc = json.loads((out / "result.json").read_text())
+    assert doc["identifiability"]["rank"] == 19
+    assert doc["validation"]["after"]["rms"] < doc["validation"]["before"]["rms"]
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 3 and "RMS" in html
+    for name in ("validation_histograms.png", "error_per_pose.png", "singular_values.png",
+                 "calibrated_robot.urdf"):  # fmt: skip
+        assert (out / name).stat().st_size > 1000
+
+
+def test_simulate_command(tmp_path: Path) -> None:
+    res = runner.invoke(app, ["simulate", "--robot", "puma560", "--poses", "50", "--stations",
+                              "2", "--format", "xlsx", "--out", str(tmp_path)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    data = read_dataset(tmp_path / "data.xlsx", 6)
+    assert data.n_poses == 50 and data.station_labels == ("A", "B")
+    truth = json.loads((tmp_path / "truth.json").read_text())
+    assert set(truth["stations"]) == {"A", "B"}
+    assert load_robot(tmp_path / "true_robot.yaml").n_joints == 6
+
+
+@pytest.mark.parametrize("bad", [["--method", "magic"], ["--holdout", "1.5"], ["--extras", "x"]])
+def test_bad_options_exit_2(bad: list[str], tmp_path: Path, er20: Robot) -> None:
+    _, path = _files(tmp_path, er20, n=60)
+    res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--data", str(path), *bad])
+    assert res.exit_code == 2 and res.output.startswith("robcal: error:")
+
+
+def test_nominal_robot_file_check(er20: Robot) -> None:
+    assert load_robot("er20_c10").name == er20.name
