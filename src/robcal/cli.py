@@ -8,7 +8,7 @@ import os
 import sys
 from dataclasses import fields
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import typer
@@ -646,6 +646,71 @@ def simulate(
         f"wrote {data_path} ({poses} poses, {stations} station(s)), "
         f"{out_dir / 'true_robot.yaml'} and {out_dir / 'truth.json'}"
     )
+
+
+@app.command()
+def compensate(
+    model: Annotated[Path, typer.Option(help="Calibrated robot YAML (from robcal calibrate).")],
+    targets: Annotated[
+        Path,
+        typer.Option(help="Targets: joint programs (j1..jN, deg) or tool positions (x, y, z, mm)."),
+    ],
+    nominal: Annotated[
+        str | None,
+        typer.Option(
+            help="The controller's nominal robot (default: the built-in the model "
+            "was calibrated from)."
+        ),
+    ] = None,
+    out_file: Annotated[
+        Path, typer.Option("--out", help="CSV of corrected joint commands.")
+    ] = Path("compensated.csv"),
+    match: Annotated[str, typer.Option(help="pose (default) or position.")] = "pose",
+) -> None:
+    """Corrected joint commands that make the calibrated robot reach the nominal targets."""
+    import pandas as pd
+
+    from robcal.compensation import compensate_joints, compensate_positions
+    from robcal.io.dataset import read_targets
+
+    try:
+        calibrated = load_robot(model)
+        base = nominal or calibrated.name.removesuffix("_calibrated")
+        if base not in builtin_names() and nominal is None:
+            raise InputError(f"{model}: name the nominal robot with --nominal")
+        nominal_robot = load_robot(base)
+        if match not in ("pose", "position"):
+            raise InputError(f"--match must be pose or position, got {match!r}")
+        wanted = read_targets(targets, nominal_robot.n_joints)
+        if wanted.positions is not None:
+            result = compensate_positions(nominal_robot, calibrated, wanted.positions, wanted.q)
+            kind = "tool positions"
+        else:
+            assert wanted.q is not None
+            how: Literal["pose", "position"] = "pose" if match == "pose" else "position"
+            result = compensate_joints(nominal_robot, calibrated, wanted.q, match=how)
+            kind = "joint programs"
+    except RobcalError as exc:
+        _fail(str(exc))
+        return
+    frame = pd.DataFrame(
+        np.degrees(result.q), columns=[f"j{k + 1}" for k in range(result.q.shape[1])]
+    )
+    frame["predicted_error_mm"] = result.predicted_error
+    frame["ok"] = result.ok
+    frame["reason"] = list(result.reasons)
+    frame.to_csv(out_file, index=False, float_format="%.10g")
+    n = result.q.shape[0]
+    out.print(
+        f"{n} {kind}: {n - result.n_refused} compensated (largest predicted residual "
+        f"{float(np.max(result.predicted_error[result.ok], initial=0.0)):.2e} mm), "
+        f"{result.n_refused} refused; wrote {out_file}"
+    )
+    for reason in result.reasons:
+        if reason:
+            out.print(f"  [yellow]refused:[/yellow] {reason}", soft_wrap=True)
+    if result.n_refused:
+        raise typer.Exit(1)
 
 
 @app.command()

@@ -321,3 +321,56 @@ def write_dataset(
     else:
         frame.to_parquet(p, index=False)
     return p
+
+
+@dataclass(frozen=True)
+class Targets:
+    """What a robot should reach: joint programs, tool positions, or positions with start joints.
+
+    Attributes
+    ----------
+    q : array (n, n_joints) of rad, optional
+        Joint programs (the nominal model maps them to targets), or the start of the search when
+        ``positions`` are given too.
+    positions : array (n, 3) of mm, optional
+        Desired tool positions, columns ``x, y, z``.
+    rows : array (n,)
+        Row numbers in the file (header = 1).
+    """
+
+    q: FloatArray | None
+    positions: FloatArray | None
+    rows: NDArray[np.intp]
+
+
+def read_targets(
+    path: str | Path, n_joints: int, joint_unit: str = "deg", length_unit: str = "mm"
+) -> Targets:
+    """Read a targets file: columns ``x, y, z`` (positions) and/or joint columns ``j1..jN``."""
+    p = Path(path)
+    where = str(p)
+    cmap = ColumnMap(joint_unit=joint_unit, length_unit=length_unit)
+    table = _read_table(p)
+    names = [str(c) for c in table.columns]
+    table.columns = names
+    if len(table) == 0:
+        raise DataError(f"{where}: the table has no rows")
+    has_xyz = all(c in names for c in ("x", "y", "z"))
+    try:
+        joints = _find_joints(names, n_joints, where)
+    except DataError:
+        if not has_xyz:
+            raise DataError(
+                f"{where}: expected tool positions in columns x, y, z ({length_unit}) "
+                f"or joint programs in columns j1..j{n_joints} ({joint_unit})"
+            ) from None
+        joints = ()
+    q = None
+    if joints:
+        q = np.stack([_numbers(table, c, where, joint_unit) for c in joints], 1)
+        q = q * ANGLE_UNITS[cmap.joint_unit]
+    positions = None
+    if has_xyz:
+        positions = np.stack([_numbers(table, c, where, length_unit) for c in "xyz"], 1)
+        positions = positions * LENGTH_UNITS[cmap.length_unit]
+    return Targets(q, positions, np.arange(2, len(table) + 2, dtype=np.intp))
