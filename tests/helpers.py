@@ -22,3 +22,26 @@ def perturbed(robot: Robot, rng: np.random.Generator) -> Robot:
     v[4 * n : 4 * n + 6] = [120.0, -80.0, 45.0, 0.3, -0.2, 1.1]
     v[4 * n + 6 :] = [15.0, -7.0, 110.0]
     return robot.with_vector(v)
+
+
+def ur5_distance_table(grid_csv: str, random_csv: str, out_dir: str) -> tuple[str, str]:
+    """Distance-only files from the UR5 laser-tracker set: each measured point's distance to one
+    measured point taken as the anchor (the grid point farthest from the grid's centroid, then
+    left out). Measured point = nominal TCP minus the "target minus actual" deviation."""
+    import pandas as pd
+
+    paths = []
+    grid = pd.read_csv(grid_csv)
+    measured = grid[["x_t", "y_t", "z_t"]].to_numpy() - grid[["x_dif", "y_dif", "z_dif"]].to_numpy()
+    k = int(np.argmax(np.linalg.norm(measured - measured.mean(axis=0), axis=1)))
+    anchor = measured[k]
+    for name, src in (("grid", grid.drop(index=k)), ("random", pd.read_csv(random_csv))):
+        m = src[["x_t", "y_t", "z_t"]].to_numpy() - src[["x_dif", "y_dif", "z_dif"]].to_numpy()
+        table = pd.DataFrame({f"j{j}": src[f"joint_{j}"].to_numpy() for j in range(1, 7)})
+        table["distance"] = np.linalg.norm(m - anchor, axis=1)
+        for c in ("x_t", "y_t", "z_t"):
+            table[c] = src[c].to_numpy()
+        path = f"{out_dir}/ur5_{name}_distances.csv"
+        table.to_csv(path, index=False, float_format="%.10g")
+        paths.append(path)
+    return paths[0], paths[1]

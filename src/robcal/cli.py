@@ -78,15 +78,15 @@ def _display_unit(name: str, unit: str) -> str:
     return "deg" if is_angle(name) else unit
 
 
-def _parse_anchor(text: str | None) -> tuple[float, float, float] | None:
+def _parse_xyz(text: str | None, option: str = "--anchor") -> tuple[float, float, float] | None:
     if text is None:
         return None
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise InputError(f"--anchor must be three numbers x,y,z in mm, got {text!r}") from None
+        raise InputError(f"{option} must be three numbers x,y,z in mm, got {text!r}") from None
     if len(values) != 3:
-        raise InputError(f"--anchor must be three numbers x,y,z in mm, got {text!r}")
+        raise InputError(f"{option} must be three numbers x,y,z in mm, got {text!r}")
     return values[0], values[1], values[2]
 
 
@@ -281,7 +281,7 @@ def demo(
     try:
         robot = load_robot("er20_c10")
         kwargs: dict[str, Any] = {}
-        a = _parse_anchor(anchor)
+        a = _parse_xyz(anchor)
         if a is not None:
             kwargs["anchor"] = a
         chosen: str | list[str] = subset if subset in ("seed", "auto") else subset.split(",")
@@ -320,7 +320,7 @@ def identifiability(
         model = load_robot(robot)
         if poses < 1:
             raise InputError(f"--poses must be at least 1, got {poses}")
-        a = _parse_anchor(anchor) or default_anchor(model)
+        a = _parse_xyz(anchor) or default_anchor(model)
         rng = np.random.default_rng(seed)
         q = sample_configurations(rng, np.stack([model.q_min, model.q_max], axis=1), poses)
         sensor = PointDistance(a)
@@ -509,6 +509,10 @@ def calibrate(
         float, typer.Option(help="Minimum tool move between consecutive poses (mm); 0: off.")
     ] = 10.0,
     seed: Annotated[int, typer.Option(help="Seed of the hold-out split.")] = 0,
+    tool: Annotated[
+        str | None,
+        typer.Option(help="Tool point x,y,z in the flange frame (mm), if not the file's."),
+    ] = None,
 ) -> None:
     """Calibrate a robot from a measurement file and write model, report and plots."""
     from robcal.calibration import CalibrationOptions
@@ -519,6 +523,10 @@ def calibrate(
     err = Console(stderr=True)
     try:
         model = load_robot(robot)
+        if tool is not None:
+            xyz = _parse_xyz(tool, "--tool")
+            assert xyz is not None
+            model = model.with_tool(xyz)
         cmap = load_column_map(config) if config else ColumnMap()
         cmap = ColumnMap(
             joints=_names(joints) if joints else cmap.joints,
@@ -729,3 +737,7 @@ def robots() -> None:
 def main() -> None:
     """Entry point of the ``robcal`` console script."""
     app()
+
+
+if __name__ == "__main__":
+    main()
