@@ -152,3 +152,23 @@ def test_read_errors_are_data_errors(tmp_path: Path, er20: Robot) -> None:
     path = _write(tmp_path, er20)
     with pytest.raises(DataError, match="joint unit 'grad' is unknown"):
         read_dataset(path, 6, ColumnMap(joint_unit="grad"))
+
+
+def test_column_map_file(tmp_path: Path, er20: Robot) -> None:
+    from robcal.io import load_column_map
+
+    sim = _campaign(er20)
+    lines = ["A1,A2,A3,A4,A5,A6,wire"]
+    for qi, d in zip(sim.q, sim.measured, strict=True):
+        lines.append(",".join(f"{v:.12g}" for v in np.degrees(qi)) + f",{d:.10g}")
+    data = tmp_path / "kuka.csv"
+    data.write_text("\n".join(lines))
+    cfg = tmp_path / "columns.yaml"
+    cfg.write_text("columns: {joints: [A1, A2, A3, A4, A5, A6], distance: wire}\n"
+                   "units: {joints: deg, length: mm}\n")  # fmt: skip
+    assert load_column_map(cfg).distance == "wire"
+    code, output = _cli(data, "--config", str(cfg))
+    assert code == 0, output
+    cfg.write_text("columns: {tcp: [X, Y]}\n")
+    code, output = _cli(data, "--config", str(cfg))
+    assert code == 2 and "must list three column names" in output

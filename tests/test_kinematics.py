@@ -180,3 +180,30 @@ def test_last_joint_turns_the_tool_about_its_axis(seed: int, k: int) -> None:
     q3 = q.copy()
     q3[:, k % 5] += 0.5
     assert np.linalg.norm(tool_points(robot, q3) - tool_points(robot, q), axis=1).min() > 1e-6
+
+
+def test_ur10_matches_the_toolbox_model(rng: np.random.Generator) -> None:
+    rtb = pytest.importorskip("roboticstoolbox")
+    robot = load_robot("ur10")
+    ref = rtb.models.DH.UR10()
+    q = rng.uniform(-np.pi, np.pi, (30, 6))
+    T = forward(robot, q)
+    for i in range(q.shape[0]):
+        np.testing.assert_allclose(T[i, :3, 3], ref.fkine(q[i]).A[:3, 3] * 1000.0, atol=1e-9)
+
+
+def test_ur5_reproduces_the_data_sets_nominal_positions() -> None:
+    """The UR5 laser-tracker set lists the TCP its controller expects (x_t): robcal's UR5 with the
+    set's 31 mm tool gives the same points to 0.1 mm (the file's own rounding of the model)."""
+    from pathlib import Path
+
+    import pandas as pd
+
+    table = pd.read_csv(Path(__file__).parent / "data" / "ur5" / "grid_subset.csv")
+    q = np.radians(table[[f"joint_{k}" for k in range(1, 7)]].to_numpy())
+    robot = load_robot("ur5").with_tool([0.0, 0.0, 31.0])
+    gap = np.abs(tool_points(robot, q) - table[["x_t", "y_t", "z_t"]].to_numpy())
+    assert gap.max() < 0.1
+    # ...and the test can fail: a 1 mm change to d[4] is far outside that.
+    wrong = robot.with_errors({"d[4]": 1.0})
+    assert np.abs(tool_points(wrong, q) - table[["x_t", "y_t", "z_t"]].to_numpy()).max() > 0.5
