@@ -324,7 +324,7 @@ def calibrate(
         val_rows.append(held.rows)
     validation = Validation(
         f"{opts.kfold}-fold cross-validation" if opts.kfold > 1 else
-        f"hold-out of {len(folds[0])} poses ({opts.holdout:.0%})",
+        f"hold-out of {len(folds[0])} poses, {opts.holdout:.0%}",
         np.concatenate(val_rows),
         np.concatenate(before_parts),
         np.concatenate(after_parts),

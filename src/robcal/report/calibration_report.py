@@ -113,7 +113,7 @@ def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
          for label, key in (("before (nominal)", "before"), ("after (calibrated)", "after"))],
     )  # fmt: skip
     params = _table(
-        ["Parameter", "Unit", "Nominal", "Identified error", "Std"],
+        ["Parameter", "Unit", "Nominal or start", "Identified error", "Std"],
         [[p["name"], p["unit"], f"{p['nominal']:.6g}", f"{p['error']:+.5f}", f"{p['std']:.5f}"]
          for p in d["parameters"]],
     )  # fmt: skip
