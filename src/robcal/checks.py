@@ -64,16 +64,14 @@ def check_dataset(dataset: Dataset, robot: Robot, min_move_mm: float = MIN_MOVE_
             f"{dataset.distance[i]:g} mm; a distance must be greater than 0"
         )
     key = np.column_stack([dataset.q, dataset.distance, dataset.station])
-    _, first, inverse, counts = np.unique(
-        key, axis=0, return_index=True, return_inverse=True, return_counts=True
-    )
-    dup = np.flatnonzero(counts[inverse.reshape(-1)] > 1)
-    if dup.size:
-        i = int(dup[np.argmax(dup != first[inverse.reshape(-1)][dup])])
-        original = int(first[inverse.reshape(-1)][i])
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    first_of = first[inverse.reshape(-1)]  # where each row's values first appear
+    repeats = np.flatnonzero(first_of != np.arange(dataset.n_poses))
+    if repeats.size:
+        i = int(repeats[0])
         raise DataError(
-            f"{where} row {dataset.rows[i]}: duplicates row {dataset.rows[original]} (same joints "
-            "and reading); remove one, or give repeated readings of a pose their own station"
+            f"{where} row {dataset.rows[i]}: duplicates row {dataset.rows[first_of[i]]} (same "
+            "joints, station and reading, so a copied row, not a second reading); remove one"
         )
     if min_move_mm > 0 and dataset.n_poses > 1:
         points = tool_points(robot, dataset.q)
