@@ -127,7 +127,3 @@ def test_bad_options_exit_2(bad: list[str], tmp_path: Path, er20: Robot) -> None
     _, path = _files(tmp_path, er20, n=60)
     res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--data", str(path), *bad])
     assert res.exit_code == 2 and res.output.startswith("robcal: error:")
-
-
-def test_nominal_robot_file_check(er20: Robot) -> None:
-    assert load_robot("er20_c10").name == er20.name

@@ -75,10 +75,14 @@ def test_regularization_moments(shrink: bool) -> None:
     mean0, cov0 = weighted_mean_cov(X, w)
     Y = regularize(X, w, h, "gaussian", rng, shrink=shrink)
     mean1, cov1 = weighted_mean_cov(Y, np.full(N, 1 / N))
-    se = np.sqrt(np.diag(cov0) / N) * 1.5  # resampling adds at most about as much again
+    # The new mean differs from the old by resampling noise (at most var/N for systematic
+    # resampling) plus kernel noise (h^2 var/N): together at most (2 + h^2) var/N, 1.5^2 var/N.
+    se = np.sqrt((2 + h * h) * np.diag(cov0) / N)
     assert np.all(np.abs(mean1 - mean0) < 4.5 * se)
     expected = cov0 if shrink else (1 + h * h) * cov0
-    np.testing.assert_allclose(np.diag(cov1), np.diag(expected), rtol=4.5 * np.sqrt(2 / N) * 1.5)
+    # A variance from N draws has relative error sqrt(2/N); resampling duplicates about halve the
+    # independent draws, hence sqrt(2 * 2 / N).
+    np.testing.assert_allclose(np.diag(cov1), np.diag(expected), rtol=4.5 * np.sqrt(4 / N))
 
 
 def _linear_gaussian(seed: int):  # type: ignore[no-untyped-def]
