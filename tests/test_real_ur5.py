@@ -22,12 +22,11 @@ FULL = HERE.parent.parent / "shared" / "datasets" / "ur5_wam_laser_tracker" / "U
 SUBSET = HERE / "data" / "ur5"
 
 
-def _sources() -> list[tuple[str, Path, Path]]:
-    out = [("subset", SUBSET / "grid_subset.csv", SUBSET / "random.csv")]
-    if FULL.is_dir():
-        out.append(("full", FULL / "3D_UR5_uncalibrated_grid_cleaned.csv",
-                    FULL / "3D_UR5_uncalibrated_random_cleaned.csv"))  # fmt: skip
-    return out
+SOURCES = [
+    ("subset", SUBSET / "grid_subset.csv", SUBSET / "random.csv"),
+    ("full", FULL / "3D_UR5_uncalibrated_grid_cleaned.csv",
+     FULL / "3D_UR5_uncalibrated_random_cleaned.csv"),
+]  # fmt: skip
 
 
 def test_the_subset_carries_its_licence() -> None:
@@ -35,10 +34,12 @@ def test_the_subset_carries_its_licence() -> None:
     assert "Paul Jacobi" in (SUBSET / "LICENSE.txt").read_text()
 
 
-@pytest.mark.parametrize(("label", "grid", "random"), _sources(), ids=lambda v: str(v)[:6])
+@pytest.mark.parametrize(("label", "grid", "random"), SOURCES, ids=["subset", "full"])
 def test_ur5_distance_only_calibration(
     label: str, grid: Path, random: Path, tmp_path: Path
 ) -> None:
+    if not grid.is_file():
+        pytest.skip(f"{grid.parent} not found: the full UR5 set lives in ../shared/datasets")
     robot = load_robot("ur5").with_tool([0.0, 0.0, 31.0])
     grid_file, random_file = ur5_distance_table(str(grid), str(random), str(tmp_path))
     cmap = ColumnMap(tcp=("x_t", "y_t", "z_t"))
