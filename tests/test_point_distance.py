@@ -74,7 +74,9 @@ def test_problem_jacobian_matches_differences(er20: Robot, rng: np.random.Genera
 
 def test_problem_checks_its_inputs(er20: Robot) -> None:
     m = PointDistance((1000.0, 0.0, 0.0))
-    with pytest.raises(InputError, match="3 configurations but 2 measurements"):
+    with pytest.raises(
+        InputError, match=r"3 configurations but 2 readings \(expected 1 per configuration\)"
+    ):
         Problem(er20, m, np.zeros((3, 6)), np.ones(2), ("d[2]",))
     with pytest.raises(InputError, match="unknown parameter name"):
         Problem(er20, m, np.zeros((3, 6)), np.ones(3), ("d[7]",))

@@ -35,6 +35,7 @@ from robcal.measurements.point_distance import (
     fit_anchor,
     fit_anchor_and_offset,
 )
+from robcal.measurements.position import Position
 from robcal.metrics import ErrorStats, error_stats
 from robcal.problem import Problem
 from robcal.robot import Robot, mdh_names
@@ -135,7 +136,7 @@ class CalibrationResult:
 
     nominal: Robot
     calibrated: Robot
-    model: Model
+    model: PointDistance | DistanceStations | Position
     report: IdentifiabilityReport
     estimate: Estimate
     parameters: list[ParameterRow]

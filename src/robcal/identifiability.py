@@ -28,7 +28,7 @@ FloatArray = NDArray[np.float64]
 DEFAULT_RTOL = 1e-9
 WEAK_RTOL = 1e-6
 ZERO_RTOL = 1e-10
-ORDER = ("anchor", "sensor", "alpha[", "beta[", "theta[", "a[", "d[", "base.", "tool.")
+ORDER = ("anchor", "sensor", "inst.", "alpha[", "beta[", "theta[", "a[", "d[", "base.", "tool.")
 
 
 @dataclass(frozen=True)
@@ -121,10 +121,10 @@ def _pivoted_subset(Js: FloatArray, rank: int) -> list[int]:
 def preference_order(names: Sequence[str]) -> list[int]:
     """Indices of ``names`` in robcal's preference order for keeping parameters.
 
-    Instrument parameters come first (an anchor is always needed, and it absorbs whatever moves the
-    whole robot), then rotations before lengths: ``alpha``, ``beta``, ``theta``, ``a``, ``d``, then
-    base and tool; within a kind, joint order. On the seed's ER20-C10 this order reproduces the
-    seed's hand-derived subset, eq. 28.
+    Instrument parameters come first (an anchor or a tracker pose is always needed, and it absorbs
+    whatever moves the whole robot), then rotations before lengths: ``alpha``, ``beta``,
+    ``theta``, ``a``, ``d``, then base and tool; within a kind, joint order. On the seed's
+    ER20-C10 this order reproduces the seed's hand-derived subset, eq. 28.
     """
 
     def key(i: int) -> tuple[int, int]:
@@ -194,8 +194,9 @@ def _reason(name: str, partners: tuple[tuple[str, float], ...], robot: Robot) ->
                 f"{robot.n_joints}, so turning about it leaves the point where it is"
             )
         return f"{name} has no effect on any measurement at these poses"
-    frame_free = all(p.startswith(("anchor", "base.")) or _joint_of(p) == 1 for p in pnames)
-    if frame_free and (_joint_of(name) == 1 or name.startswith(("base.", "anchor"))):
+    instrument = ("anchor", "base.", "inst.")
+    frame_free = all(p.startswith(instrument) or _joint_of(p) == 1 for p in pnames)
+    if frame_free and (_joint_of(name) == 1 or name.startswith(instrument)):
         return (
             f"{name} cannot be separated from {', '.join(pnames)}: it moves the whole robot "
             "relative to the instrument, and distances do not see where the base frame is"
@@ -208,6 +209,10 @@ def _reason(name: str, partners: tuple[tuple[str, float], ...], robot: Robot) ->
                 "so a shift along one is the same as a shift along the other"
             )
     n = robot.n_joints
+    if {name, *pnames} == {"tool.z", f"d[{n}]"}:
+        return (
+            f"{name} cannot be separated from {pnames[0]}: both move the tool point along axis {n}"
+        )
     on_last_axis = bool(np.allclose(robot.tool[:2], 0.0))
     wrist = {(f"a[{n - 1}]", f"theta[{n - 1}]"): "moving axis {n} along x{k} looks the same as "
              "turning joint {k} a little",

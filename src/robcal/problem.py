@@ -1,9 +1,11 @@
 """A calibration problem: robot, measurement model, data and the parameters to identify.
 
 The full parameter vector is the robot's geometric parameters (:meth:`Robot.parameter_names`)
-followed by the measurement model's own (:meth:`PointDistance.parameter_names`). An estimator sees
-only the *free* ones, as an error ``delta`` added to the problem's reference values ``x_ref``:
-``full = x_ref; full[free] += delta``. Residuals are ``predicted - measured`` (mm).
+followed by the measurement model's own (e.g. :meth:`PointDistance.parameter_names`). An
+estimator sees only the *free* ones, as an error ``delta`` added to the problem's reference
+values ``x_ref``: ``full = x_ref; full[free] += delta``. Residuals are ``predicted - measured``
+(mm), one per scalar reading: a model with ``n_outputs`` readings per pose (3 for a position)
+gives ``n_outputs`` consecutive rows per pose.
 """
 
 from __future__ import annotations
@@ -17,25 +19,28 @@ from numpy.typing import ArrayLike, NDArray
 from robcal.errors import InputError
 from robcal.kinematics import ManyRobots, tool_point_jacobian, tool_points
 from robcal.measurements.point_distance import DistanceStations, PointDistance
+from robcal.measurements.position import Position
 from robcal.robot import Robot
 
 FloatArray = NDArray[np.float64]
+Model = PointDistance | DistanceStations | Position
 
 
 @dataclass(frozen=True, eq=False)
 class Problem:
-    """Distances from the tool point to an anchor at a set of configurations.
+    """Readings of one instrument at a set of configurations.
 
     Parameters
     ----------
     robot : Robot
         The reference (usually nominal) robot; estimates are errors from it.
-    model : PointDistance or DistanceStations
-        The reference measurement model (anchor guesses, sensor offsets and scales).
+    model : PointDistance, DistanceStations or Position
+        The reference measurement model (anchor guesses, sensor offsets and scales, or the
+        instrument-from-world transform).
     q : array of shape (n_poses, n_joints)
         Joint angles (rad).
-    measured : array of shape (n_poses,)
-        Measured distances (mm).
+    measured : array of shape (n_poses,) or (n_poses, n_outputs)
+        The readings (mm); stored flat, pose by pose.
     free : sequence of str
         Names of the parameters to identify.
     station : array of shape (n_poses,), optional
@@ -43,7 +48,7 @@ class Problem:
     """
 
     robot: Robot
-    model: PointDistance | DistanceStations
+    model: Model
     q: FloatArray
     measured: FloatArray
     free: tuple[str, ...]
@@ -56,8 +61,12 @@ class Problem:
     def __post_init__(self) -> None:
         q = self.robot.check_configurations(self.q)
         measured = np.asarray(self.measured, dtype=np.float64).reshape(-1)
-        if measured.shape[0] != q.shape[0]:
-            raise InputError(f"{q.shape[0]} configurations but {measured.shape[0]} measurements")
+        k = self.model.n_outputs
+        if measured.shape[0] != k * q.shape[0]:
+            raise InputError(
+                f"{q.shape[0]} configurations but {measured.shape[0]} readings "
+                f"(expected {k} per configuration)"
+            )
         names = tuple(self.robot.parameter_names() + self.model.parameter_names())
         units = tuple(self.robot.parameter_units() + self.model.parameter_units())
         index = {n: i for i, n in enumerate(names)}
@@ -96,6 +105,16 @@ class Problem:
         return int(self.measured.size)
 
     @property
+    def n_poses(self) -> int:
+        """Number of configurations."""
+        return int(self.q.shape[0])
+
+    @property
+    def pose_of_row(self) -> NDArray[np.intp]:
+        """The configuration each scalar reading belongs to, shape (n_measurements,)."""
+        return np.repeat(np.arange(self.n_poses), self.model.n_outputs)
+
+    @property
     def n_free(self) -> int:
         """Number of free parameters."""
         return len(self.free)
@@ -118,13 +137,13 @@ class Problem:
         """The same problem with another free set."""
         return Problem(self.robot, self.model, self.q, self.measured, tuple(free), self.station)
 
-    def subset(self, rows: ArrayLike) -> Problem:
-        """The same problem restricted to the measurements ``rows``."""
-        idx = np.asarray(rows)
+    def subset(self, poses: ArrayLike) -> Problem:
+        """The same problem restricted to the configurations ``poses`` (and all their readings)."""
+        idx = np.asarray(poses)
         assert self.station is not None
-        return Problem(
-            self.robot, self.model, self.q[idx], self.measured[idx], self.free, self.station[idx]
-        )
+        k = self.model.n_outputs
+        readings = self.measured.reshape(self.n_poses, k)[idx].reshape(-1)
+        return Problem(self.robot, self.model, self.q[idx], readings, self.free, self.station[idx])
 
     # --- parameter vectors ---------------------------------------------------------------------
     def full(self, delta: ArrayLike | None = None) -> FloatArray:
@@ -137,7 +156,7 @@ class Problem:
             x[self.free_index] += d
         return x
 
-    def split(self, full: ArrayLike) -> tuple[Robot, PointDistance | DistanceStations]:
+    def split(self, full: ArrayLike) -> tuple[Robot, Model]:
         """The robot and measurement model a full parameter vector describes."""
         x = np.asarray(full, dtype=np.float64)
         k = self.robot.n_parameters
@@ -162,13 +181,15 @@ class Problem:
 
         Returns
         -------
-        readings : array of shape (n_poses,)
-        jacobian : array of shape (n_poses, n_parameters_total)
+        readings : array of shape (n_measurements,)
+        jacobian : array of shape (n_measurements, n_parameters_total)
             Columns in the order of :attr:`names`.
         """
         robot, model = self.split(full)
         points, dp = tool_point_jacobian(robot, self.q)
         readings, d_point, d_own = model.jacobians(points, self.station)
+        if model.n_outputs > 1:
+            dp = dp[self.pose_of_row]
         J = np.concatenate([np.einsum("nk,nkp->np", d_point, dp), d_own], axis=1)
         return readings, J
 
@@ -222,6 +243,11 @@ class ResidualsMany:
         p = self._problem
         assert p.station is not None
         idx = np.arange(p.n_measurements) if rows is None else np.atleast_1d(np.asarray(rows))
-        points = self._robots.tool_points(p.q[idx])
-        predicted = p.model.predict_many(points, self._own, p.station[idx])
+        k = p.model.n_outputs
+        poses = idx // k
+        points = self._robots.tool_points(p.q[poses])
+        predicted = p.model.predict_many(points, self._own, p.station[poses])
+        if k > 1:  # every output of each pose was predicted: keep the asked-for one
+            predicted = predicted.reshape(predicted.shape[0], idx.size, k)
+            predicted = predicted[:, np.arange(idx.size), idx % k]
         return np.asarray(predicted - p.measured[idx])

@@ -38,6 +38,7 @@ class PointDistance:
     anchor: tuple[float, float, float]
     offset: float = 0.0
     scale: float = 0.0
+    n_outputs = 1
 
     def __post_init__(self) -> None:
         a = np.asarray(self.anchor, dtype=np.float64).reshape(-1)
@@ -201,6 +202,7 @@ class DistanceStations:
 
     sensors: tuple[PointDistance, ...]
     labels: tuple[str, ...]
+    n_outputs = 1
 
     def __post_init__(self) -> None:
         if len(self.sensors) != len(self.labels) or not self.sensors:

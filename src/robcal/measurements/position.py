@@ -1,0 +1,102 @@
+"""Tool positions measured by a laser tracker (or any 3D instrument) in its own frame.
+
+The instrument reads ``p_inst = R p + t`` for the tool point ``p`` in the robot's world frame,
+with ``R = Rz(rz) Ry(ry) Rx(rx)`` and ``t = (x, y, z)``: the instrument-from-world transform,
+unknown and identified along with the robot (parameters ``inst.x/y/z`` in mm and
+``inst.rx/ry/rz`` in rad). Each pose gives three readings, in the order x, y, z.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robcal.errors import InputError
+from robcal.kinematics import rpy_matrices, rpy_matrix
+
+FloatArray = NDArray[np.float64]
+
+NAMES = ("inst.x", "inst.y", "inst.z", "inst.rx", "inst.ry", "inst.rz")
+UNITS = ("mm", "mm", "mm", "rad", "rad", "rad")
+
+
+def _rotation_derivatives(rx: float, ry: float, rz: float) -> FloatArray:
+    """d R / d (rx, ry, rz) for ``R = Rz Ry Rx``, shape (3, 3, 3)."""
+    cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)
+    Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    dRx = np.array([[0, 0, 0], [0, -sx, -cx], [0, cx, -sx]])
+    dRy = np.array([[-sy, 0, cy], [0, 0, 0], [-cy, 0, -sy]])
+    dRz = np.array([[-sz, -cz, 0], [cz, -sz, 0], [0, 0, 0]])
+    return np.stack([Rz @ Ry @ dRx, Rz @ dRy @ Rx, dRz @ Ry @ Rx])
+
+
+@dataclass(frozen=True)
+class Position:
+    """A 3D instrument: tool positions in its own frame.
+
+    Parameters
+    ----------
+    inst : tuple of 6 floats
+        Instrument-from-world transform: x, y, z (mm), rx, ry, rz (rad).
+    """
+
+    inst: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    n_outputs = 3
+
+    def __post_init__(self) -> None:
+        a = np.asarray(self.inst, dtype=np.float64).reshape(-1)
+        if a.shape != (6,) or not np.all(np.isfinite(a)):
+            raise InputError(f"the instrument transform must be 6 finite numbers, got {self.inst}")
+        object.__setattr__(self, "inst", tuple(float(v) for v in a))
+
+    @staticmethod
+    def parameter_names() -> list[str]:
+        """``inst.x/y/z`` (mm) and ``inst.rx/ry/rz`` (rad)."""
+        return list(NAMES)
+
+    @staticmethod
+    def parameter_units() -> list[str]:
+        """Units of :meth:`parameter_names`."""
+        return list(UNITS)
+
+    def to_vector(self) -> FloatArray:
+        """The transform as a vector, shape (6,)."""
+        return np.array(self.inst, dtype=np.float64)
+
+    def with_vector(self, v: ArrayLike) -> Position:
+        """The instrument with transform ``v``."""
+        a = np.asarray(v, dtype=np.float64)
+        return Position((a[0], a[1], a[2], a[3], a[4], a[5]))
+
+    def predict(self, points: ArrayLike, station: ArrayLike | None = None) -> FloatArray:
+        """Readings for tool points (n_poses, 3): shape (3 n_poses,), x, y, z of each pose."""
+        p = np.asarray(points, dtype=np.float64)
+        R = rpy_matrix(*self.inst[3:])
+        return np.asarray((p @ R.T + np.asarray(self.inst[:3])).reshape(-1))
+
+    @staticmethod
+    def predict_many(points: FloatArray, own: FloatArray, station: ArrayLike) -> FloatArray:
+        """Readings of many parameter sets: ``points`` (s, p, 3), ``own`` (s, 6) -> (s, 3 p)."""
+        R = rpy_matrices(own[:, 3:6])
+        out = np.einsum("sij,spj->spi", R, points) + own[:, None, 0:3]
+        return np.asarray(out.reshape(points.shape[0], -1))
+
+    def jacobians(
+        self, points: ArrayLike, station: ArrayLike | None = None
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Readings (3 n,), d reading / d point (3 n, 3) and d reading / d own (3 n, 6)."""
+        p = np.asarray(points, dtype=np.float64)
+        n = p.shape[0]
+        R = rpy_matrix(*self.inst[3:])
+        readings = (p @ R.T + np.asarray(self.inst[:3])).reshape(-1)
+        d_point = np.tile(R, (n, 1))
+        d_own = np.zeros((3 * n, 6))
+        d_own[:, 0:3] = np.tile(np.eye(3), (n, 1))
+        dR = _rotation_derivatives(*self.inst[3:])
+        for k in range(3):
+            d_own[:, 3 + k] = (p @ dR[k].T).reshape(-1)
+        return readings, d_point, d_own

@@ -1,0 +1,115 @@
+"""The laser-tracker position model, and the estimators running on it unchanged."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from helpers import random_q
+from robcal.estimators import METHODS, levenberg_marquardt
+from robcal.identifiability import analyze
+from robcal.io import load_robot
+from robcal.kinematics import tool_points
+from robcal.measurements.position import Position
+from robcal.problem import Problem
+from robcal.robot import Robot, mdh_names
+from robcal.simulation import SEED_ERRORS
+
+INST = (250.0, -1800.0, 400.0, 0.02, -0.03, 2.5)  # tracker pose: mm, rad
+
+
+def test_reading_is_the_instrument_frame_point() -> None:
+    m = Position((10.0, 20.0, 30.0, 0.0, 0.0, np.pi / 2))
+    np.testing.assert_allclose(m.predict([[1.0, 0.0, 0.0]]), [10.0, 21.0, 30.0], atol=1e-12)
+
+
+def test_jacobians_match_differences(rng: np.random.Generator) -> None:
+    m = Position(INST)
+    p = rng.normal(0, 800, (6, 3))
+    _, d_point, d_own = m.jacobians(p)
+    h = 1e-6
+    for k in range(6):
+        e = np.zeros(6)
+        e[k] = h
+        fd = (m.with_vector(m.to_vector() + e).predict(p) - m.with_vector(m.to_vector() - e)
+              .predict(p)) / (2 * h)  # fmt: skip
+        np.testing.assert_allclose(d_own[:, k], fd, rtol=1e-6, atol=1e-6)
+    for c in range(3):
+        e = np.zeros(3)
+        e[c] = 1e-3  # readings are linear in the point: a large step has no truncation error
+        fd = (m.predict(p + e) - m.predict(p - e)) / 2e-3
+        np.testing.assert_allclose(d_point[:, c], fd, rtol=1e-6, atol=1e-9)
+
+
+def _problem(robot: Robot, rng: np.random.Generator, noise: float = 0.0) -> tuple[Problem, Robot]:
+    true = robot.with_errors(SEED_ERRORS).with_tool([5.0, -3.0, 120.0])
+    q = random_q(robot, rng, 60)
+    measured = Position(INST).predict(tool_points(true, q)) + rng.normal(0, noise, 180)
+    start = Position((252.0, -1797.0, 398.0, 0.021, -0.031, 2.501))
+    free = (*mdh_names(6), "tool.x", "tool.y", "tool.z", *Position.parameter_names())
+    return Problem(robot.with_tool([0.0, 0.0, 120.0]), start, q, measured, free), true
+
+
+def test_position_problem_jacobian_and_particles(er20: Robot, rng: np.random.Generator) -> None:
+    problem, _ = _problem(er20, rng)
+    assert problem.n_measurements == 180 and problem.n_poses == 60
+    delta = rng.normal(0, 1e-4, problem.n_free)
+    J = problem.jacobian(delta)
+    fd = np.empty_like(J)
+    for k in range(problem.n_free):
+        h = 1e-6 if problem.free_units[k] == "rad" else 1e-4
+        e = np.zeros(problem.n_free)
+        e[k] = h
+        fd[:, k] = (problem.residuals(delta + e) - problem.residuals(delta - e)) / (2 * h)
+    rel = np.abs(J - fd).max(axis=0) / np.maximum(np.abs(J).max(axis=0), 1.0)
+    assert rel.max() < 1e-6, problem.free[int(np.argmax(rel))]
+    D = rng.normal(0, 1e-4, (3, problem.n_free))
+    rows = np.array([0, 4, 5, 179])  # x of pose 0, y and z of pose 1, z of pose 59
+    many = problem.residuals_many(D)
+    np.testing.assert_allclose(many(rows), [problem.residuals(d)[rows] for d in D], atol=1e-9)
+    np.testing.assert_allclose(many(), [problem.residuals(d) for d in D], atol=1e-9)
+
+
+def test_lm_identifies_robot_tool_and_tracker(er20: Robot, rng: np.random.Generator) -> None:
+    problem, true = _problem(er20, rng)
+    report = analyze(problem)
+    fit = levenberg_marquardt(problem.with_free(report.chosen))
+    assert fit.rms_residual < 1e-8  # noise-free data are explained exactly
+    robot, model = problem.with_free(report.chosen).split(fit.full)
+    q = random_q(er20, np.random.default_rng(5), 100)
+    predicted = model.predict(tool_points(robot, q))
+    np.testing.assert_allclose(predicted, Position(INST).predict(tool_points(true, q)), atol=1e-6)
+
+
+@pytest.mark.parametrize("name", sorted(METHODS))
+def test_every_estimator_runs_on_the_position_model(name: str, er20: Robot) -> None:
+    """The estimators of the EKF/RPF issue, unchanged, on tracker positions."""
+    problem, _ = _problem(er20, np.random.default_rng(2), noise=0.01)
+    report = analyze(problem)
+    free = problem.with_free(report.chosen)
+    start = float(np.sqrt(np.mean(free.residuals(np.zeros(free.n_free)) ** 2)))
+    est = METHODS[name](free, np.random.default_rng(3))
+    assert est.residuals.shape == (180,)
+    if name == "rpf":  # started from the seed's narrow prior it cannot reach mm errors
+        assert est.rms_residual < start
+    else:
+        assert est.rms_residual < 0.05 * start, (name, start, est.rms_residual)
+
+
+def test_ur5_position_rank() -> None:
+    ur5 = load_robot("ur5").with_tool([0.0, 0.0, 31.0])
+    q = random_q(ur5, np.random.default_rng(0), 80)
+    m = Position()
+    free = (*mdh_names(6), "tool.x", "tool.y", "tool.z", *Position.parameter_names())
+    problem = Problem(ur5, m, q, m.predict(tool_points(ur5, q)), free)
+    report = analyze(problem)
+    # 24 MDH + 3 tool + 6 tracker = 33, less: joint 1's four (the tracker pose absorbs them),
+    # d[3] and d[4] (parallel axes 2-3-4), a[5] and d[5] (the tool lies on axis 6), theta[6],
+    # and tool.z (the same as d[6]).
+    assert report.rank == 23
+    eliminated = {e.name: e.reason for e in report.eliminated}
+    assert set(eliminated) == {"alpha[0]", "a[0]", "theta[1]", "d[1]", "d[3]", "d[4]", "a[5]",
+                               "d[5]", "theta[6]", "tool.z"}  # fmt: skip
+    assert "whole robot relative to the instrument" in eliminated["theta[1]"]
+    assert "axes 2 and 4 are parallel" in eliminated["d[4]"]
+    assert "along axis 6" in eliminated["tool.z"]
