@@ -17,10 +17,13 @@ the textbook formulas to round-off.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal import _kernels
+from robcal.errors import InputError
 from robcal.robot import Robot
 
 FloatArray = NDArray[np.float64]
@@ -35,6 +38,60 @@ def rpy_matrix(rx: float, ry: float, rz: float) -> FloatArray:
     rot_y = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
     rot_z = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
     return np.asarray(rot_z @ rot_y @ rot_x, dtype=np.float64)
+
+
+#: cos(pitch) below which a rotation counts as at gimbal lock (yaw set to 0).
+_LOCK = 8 * np.finfo(np.float64).eps
+
+
+def rpy_from_matrix(rotation: ArrayLike) -> tuple[float, float, float]:
+    """URDF roll, pitch, yaw (rad) of a rotation matrix, ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+
+    The inverse of :func:`robcal.kinematics.rpy_matrix` (fixed axes x, then y, then z).
+
+    Parameters
+    ----------
+    rotation : array of shape (3, 3)
+        A proper rotation matrix.
+
+    Returns
+    -------
+    roll, pitch, yaw : float
+        Angles in rad; ``pitch`` in ``[-pi/2, pi/2]``, ``roll`` and ``yaw`` in ``[-pi, pi]``.
+
+    Raises
+    ------
+    InputError
+        If ``rotation`` is not a finite 3x3 rotation matrix (to 1e-9).
+
+    Notes
+    -----
+    The yaw is taken first, from the first column, and removed: ``M = Rz(yaw)^T R`` is then
+    ``Ry(pitch) Rx(roll)`` and pitch and roll are read from entries of ``M`` whose sizes stay
+    near 1. Near the gimbal lock (``pitch = +-pi/2``) the yaw is poorly determined, but the roll
+    is computed from it, so the product of the three rotations still equals ``R`` to round-off.
+    At the lock itself (``cos(pitch)`` below ``8 eps``) the yaw is set to 0 and the roll takes
+    the whole rotation about the common axis; the rest of the rotation is unchanged, so the result
+    still reproduces ``R`` to about ``1e-15``.
+    """
+    R = np.asarray(rotation, dtype=np.float64)
+    if R.shape != (3, 3):
+        raise InputError(f"rotation has shape {R.shape}, expected (3, 3)")
+    if not np.all(np.isfinite(R)):
+        raise InputError("rotation holds a value that is not finite")
+    if np.max(np.abs(R.T @ R - np.eye(3))) > 1e-9 or np.linalg.det(R) <= 0.0:
+        raise InputError("rotation is not a proper rotation matrix (R^T R = I, det R = +1)")
+    # At (or within round-off of) the lock the first column is (0, 0, -+1): put the whole
+    # rotation about the common axis into the roll.
+    yaw = 0.0 if math.hypot(R[0, 0], R[1, 0]) < _LOCK else math.atan2(R[1, 0], R[0, 0])
+    cz, sz = math.cos(yaw), math.sin(yaw)
+    # M = Rz(yaw)^T R = [[cy, sy sx, sy cx], [0, cx, -sx], [-sy, cy sx, cy cx]]
+    m00 = math.hypot(R[0, 0], R[1, 0])  # = cz R00 + sz R10 = cos(pitch) >= 0
+    m11 = -sz * R[0, 1] + cz * R[1, 1]
+    m12 = -sz * R[0, 2] + cz * R[1, 2]
+    pitch = math.atan2(-R[2, 0], m00)
+    roll = math.atan2(-m12, m11)
+    return roll, pitch, yaw
 
 
 def base_transform(robot: Robot) -> FloatArray:

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike
 
 import robcal
 from robcal.errors import InputError
-from robcal.kinematics import rpy_matrix
+from robcal.kinematics import rpy_from_matrix, rpy_matrix
 from robcal.robot import Robot
 
 __all__ = ["DEFAULT_EFFORT", "DEFAULT_VELOCITY", "robot_to_urdf", "rpy_from_matrix", "write_urdf"]
@@ -44,60 +44,9 @@ DEFAULT_VELOCITY = 1.0
 
 MM_PER_M = 1000.0
 
-_LOCK = 8 * np.finfo(np.float64).eps
 """Below this ``hypot(R[0, 0], R[1, 0]) = cos(pitch)`` an rpy extraction treats pitch as +-pi/2."""
 
 _FIXED_NAMES = ("base_joint", "flange_joint", "tool0_joint", "world", "flange", "tool0")
-
-
-def rpy_from_matrix(rotation: ArrayLike) -> tuple[float, float, float]:
-    """URDF roll, pitch, yaw (rad) of a rotation matrix, ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
-
-    The inverse of :func:`robcal.kinematics.rpy_matrix` (fixed axes x, then y, then z).
-
-    Parameters
-    ----------
-    rotation : array of shape (3, 3)
-        A proper rotation matrix.
-
-    Returns
-    -------
-    roll, pitch, yaw : float
-        Angles in rad; ``pitch`` in ``[-pi/2, pi/2]``, ``roll`` and ``yaw`` in ``[-pi, pi]``.
-
-    Raises
-    ------
-    InputError
-        If ``rotation`` is not a finite 3x3 rotation matrix (to 1e-9).
-
-    Notes
-    -----
-    The yaw is taken first, from the first column, and removed: ``M = Rz(yaw)^T R`` is then
-    ``Ry(pitch) Rx(roll)`` and pitch and roll are read from entries of ``M`` whose sizes stay
-    near 1. Near the gimbal lock (``pitch = +-pi/2``) the yaw is poorly determined, but the roll
-    is computed from it, so the product of the three rotations still equals ``R`` to round-off.
-    At the lock itself (``cos(pitch)`` below ``8 eps``) the yaw is set to 0 and the roll takes
-    the whole rotation about the common axis; the rest of the rotation is unchanged, so the result
-    still reproduces ``R`` to about ``1e-15``.
-    """
-    R = np.asarray(rotation, dtype=np.float64)
-    if R.shape != (3, 3):
-        raise InputError(f"rotation has shape {R.shape}, expected (3, 3)")
-    if not np.all(np.isfinite(R)):
-        raise InputError("rotation holds a value that is not finite")
-    if np.max(np.abs(R.T @ R - np.eye(3))) > 1e-9 or np.linalg.det(R) <= 0.0:
-        raise InputError("rotation is not a proper rotation matrix (R^T R = I, det R = +1)")
-    # At (or within round-off of) the lock the first column is (0, 0, -+1): put the whole
-    # rotation about the common axis into the roll.
-    yaw = 0.0 if math.hypot(R[0, 0], R[1, 0]) < _LOCK else math.atan2(R[1, 0], R[0, 0])
-    cz, sz = math.cos(yaw), math.sin(yaw)
-    # M = Rz(yaw)^T R = [[cy, sy sx, sy cx], [0, cx, -sx], [-sy, cy sx, cy cx]]
-    m00 = math.hypot(R[0, 0], R[1, 0])  # = cz R00 + sz R10 = cos(pitch) >= 0
-    m11 = -sz * R[0, 1] + cz * R[1, 1]
-    m12 = -sz * R[0, 2] + cz * R[1, 2]
-    pitch = math.atan2(-R[2, 0], m00)
-    roll = math.atan2(-m12, m11)
-    return roll, pitch, yaw
 
 
 def _num(value: float) -> str:

@@ -6,5 +6,13 @@ from robcal.measurements.point_distance import (
     fit_anchor,
     fit_anchor_and_offset,
 )
+from robcal.measurements.position import Position, fit_instrument
 
-__all__ = ["DistanceStations", "PointDistance", "fit_anchor", "fit_anchor_and_offset"]
+__all__ = [
+    "DistanceStations",
+    "PointDistance",
+    "Position",
+    "fit_anchor",
+    "fit_anchor_and_offset",
+    "fit_instrument",
+]

@@ -100,3 +100,29 @@ class Position:
         for k in range(3):
             d_own[:, 3 + k] = (p @ dR[k].T).reshape(-1)
         return readings, d_point, d_own
+
+
+def fit_instrument(points: ArrayLike, measured: ArrayLike) -> Position:
+    """The rigid instrument-from-world transform that best maps ``points`` onto ``measured``.
+
+    Least squares over rotations and translations (Kabsch: SVD of the centred cross-covariance,
+    with the sign fix that keeps a proper rotation). ``points`` are tool points of the nominal
+    model (n, 3), ``measured`` the instrument's readings of them (n, 3), both in mm; needs three
+    points not on one line.
+    """
+    from robcal.kinematics import rpy_from_matrix
+
+    P = np.asarray(points, dtype=np.float64)
+    M = np.asarray(measured, dtype=np.float64)
+    if P.shape != M.shape or P.ndim != 2 or P.shape[1] != 3 or P.shape[0] < 3:
+        raise InputError(f"fitting an instrument needs matching (n >= 3, 3) arrays, got "
+                         f"{P.shape} and {M.shape}")  # fmt: skip
+    cp, cm = P.mean(axis=0), M.mean(axis=0)
+    U, s, Vt = np.linalg.svd((M - cm).T @ (P - cp))
+    if s[1] <= 1e-9 * s[0]:
+        raise InputError("the points lie on one line: the instrument's rotation is ambiguous")
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
+    R = U @ D @ Vt
+    t = cm - R @ cp
+    rx, ry, rz = rpy_from_matrix(R)
+    return Position((float(t[0]), float(t[1]), float(t[2]), rx, ry, rz))
