@@ -12,15 +12,20 @@ def random_q(robot: Robot, rng: np.random.Generator, n: int) -> np.ndarray:
     return rng.uniform(robot.q_min, robot.q_max, (n, robot.n_joints))
 
 
-def perturbed(robot: Robot, rng: np.random.Generator) -> Robot:
-    """The robot with a non-trivial base, tool and small errors on every parameter."""
+def perturbed(robot: Robot, rng: np.random.Generator, beta: bool = False) -> Robot:
+    """The robot with a non-trivial base, tool and small errors on every parameter.
+
+    Hayati's beta stays zero unless ``beta`` (the peer libraries know only plain MDH).
+    """
     v = robot.to_vector().copy()
     units = robot.parameter_units()
     for i, u in enumerate(units):
         v[i] += rng.normal(0, 0.01) if u == "rad" else rng.normal(0, 1.0)
     n = robot.n_joints
+    if not beta:
+        v[4 * n + 9 :] = robot.beta
     v[4 * n : 4 * n + 6] = [120.0, -80.0, 45.0, 0.3, -0.2, 1.1]
-    v[4 * n + 6 :] = [15.0, -7.0, 110.0]
+    v[4 * n + 6 : 4 * n + 9] = [15.0, -7.0, 110.0]
     return robot.with_vector(v)
 
 

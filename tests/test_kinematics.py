@@ -55,7 +55,7 @@ def test_er20_home_pose_by_hand(er20: Robot) -> None:
 def test_analytic_jacobian_matches_central_differences(
     builtin: Robot, rng: np.random.Generator
 ) -> None:
-    robot = perturbed(builtin, rng)
+    robot = perturbed(builtin, rng, beta=True)  # Hayati's beta too, away from zero
     q = random_q(robot, rng, 25)
     _, J = tool_point_jacobian(robot, q)
     J_fd = _central_differences(robot, q)
@@ -153,8 +153,9 @@ def test_change_of_base_keeps_every_distance(
     robot = load_robot("er20_c10").with_tool([10.0, 20.0, 30.0])
     rng = np.random.default_rng(seed)
     q = random_q(robot, rng, 12)
-    moved = robot.with_vector(np.concatenate([robot.to_vector()[:24], [x, y, z, rx, ry, rz],
-                                              robot.tool]))  # fmt: skip
+    moved = robot.with_vector(
+        np.concatenate([robot.to_vector()[:24], [x, y, z, rx, ry, rz], robot.tool, robot.beta])
+    )
     p, pm = tool_points(robot, q), tool_points(moved, q)
 
     def pairwise(points: np.ndarray) -> np.ndarray:

@@ -11,8 +11,10 @@ def test_parameter_names_follow_mdh_indexing(er20: Robot) -> None:
     names = er20.parameter_names()
     assert names[:6] == [f"alpha[{j}]" for j in range(6)]
     assert names[12:18] == [f"theta[{j}]" for j in range(1, 7)]
-    assert names[-9:] == ["base.x", "base.y", "base.z", "base.rx", "base.ry", "base.rz",
-                          "tool.x", "tool.y", "tool.z"]  # fmt: skip
+    assert names[24:33] == ["base.x", "base.y", "base.z", "base.rx", "base.ry", "base.rz",
+                            "tool.x", "tool.y", "tool.z"]  # fmt: skip
+    assert names[33:] == [f"beta[{j}]" for j in range(6)]
+    assert er20.parameter_units()[names.index("beta[2]")] == "rad"
     assert len(names) == er20.n_parameters == len(set(names))
     assert er20.parameter_units()[names.index("theta[2]")] == "rad"
     assert er20.parameter_units()[names.index("d[4]")] == "mm"
@@ -55,3 +57,12 @@ def test_configurations_are_checked(er20: Robot) -> None:
     q[1, 2] = np.nan
     with pytest.raises(InputError, match="row 1"):
         er20.check_configurations(q)
+
+
+def test_parallel_axes_get_beta() -> None:
+    from robcal.io import load_robot
+    from robcal.robot import parallel_betas
+
+    assert parallel_betas(load_robot("er20_c10")) == ["beta[2]"]  # axes 2 and 3
+    assert parallel_betas(load_robot("ur5")) == ["beta[2]", "beta[3]"]  # axes 2, 3 and 4
+    assert parallel_betas(load_robot("kr5")) == ["beta[2]"]

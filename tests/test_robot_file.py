@@ -56,7 +56,7 @@ def test_units_are_applied() -> None:
 
 
 def test_yaml_round_trip(builtin: Robot, rng: np.random.Generator) -> None:
-    robot = perturbed(builtin, rng)
+    robot = perturbed(builtin, rng, beta=True)
     again = parse_robot(robot_to_yaml(robot), "round-trip")
     q = random_q(robot, rng, 20)
     np.testing.assert_allclose(forward(again, q), forward(robot, q), atol=1e-7)

@@ -26,8 +26,9 @@ ROTATION_TOL = 1e-9
 
 
 def _calibrated(name: str, seed: int) -> Robot:
-    """A built-in robot with errors on every MDH parameter, a rotated base and a tool point."""
-    robot = perturbed(load_robot(name), np.random.default_rng(seed))
+    """A built-in robot with errors on every MDH parameter and Hayati's beta, a rotated base and
+    a tool point."""
+    robot = perturbed(load_robot(name), np.random.default_rng(seed), beta=True)
     assert np.all(robot.base[3:] != 0.0)
     np.testing.assert_array_equal(robot.tool, [15.0, -7.0, 110.0])
     return robot

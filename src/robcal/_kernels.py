@@ -16,11 +16,12 @@ _JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": False, "error_
 
 
 @njit(**_JIT, inline="always")
-def _frames(alpha, a, theta, d, R0, t0, qi, ca, sa, F, keep, xp, op, zs, os):  # type: ignore[no-untyped-def]
+def _frames(alpha, a, theta, d, R0, t0, qi, ca, sa, cb, sb, F, keep, xp, op, zs, os, ym, om):  # type: ignore[no-untyped-def]
     """Compose one pose: flange axes into F[:, 0..2] and origin into F[:, 3].
 
-    With ``keep``, also the X axis and origin before each joint (xp, op, shape (n, 3)) and the Z
-    axis and origin after it (zs, os), which the Jacobian needs.
+    With ``keep``, also the X axis and origin before each joint (xp, op, shape (n, 3)), the Z
+    axis and origin after it (zs, os), and the Y axis and origin about which its beta turns
+    (ym, om), which the Jacobian needs. ``cb, sb`` are cos and sin of beta.
     """
     n = alpha.shape[0]
     x0, x1, x2 = R0[0, 0], R0[1, 0], R0[2, 0]
@@ -40,6 +41,16 @@ def _frames(alpha, a, theta, d, R0, t0, qi, ca, sa, F, keep, xp, op, zs, os):  #
         w1 = c * y1 + s * z1
         w2 = c * y2 + s * z2
         z0, z1, z2 = c * z0 - s * y0, c * z1 - s * y1, c * z2 - s * y2
+        if keep:
+            ym[j, 0], ym[j, 1], ym[j, 2] = w0, w1, w2
+            om[j, 0], om[j, 1], om[j, 2] = o0, o1, o2
+        if sb[j] != 0.0:  # Rot(y, beta): X and Z turn about the new Y (w)
+            c = cb[j]
+            s = sb[j]
+            x0, x1, x2, z0, z1, z2 = (
+                c * x0 - s * z0, c * x1 - s * z1, c * x2 - s * z2,
+                s * x0 + c * z0, s * x1 + c * z1, s * x2 + c * z2,
+            )  # fmt: skip
         ang = qi[j] + theta[j]
         ct = np.cos(ang)
         st = np.sin(ang)
@@ -60,13 +71,16 @@ def _frames(alpha, a, theta, d, R0, t0, qi, ca, sa, F, keep, xp, op, zs, os):  #
 
 
 @njit(**_JIT)
-def forward(alpha, a, theta, d, R0, t0, q, out):  # type: ignore[no-untyped-def]
+def forward(alpha, a, theta, d, beta, R0, t0, q, out):  # type: ignore[no-untyped-def]
     """World-from-flange transforms into ``out`` (n_poses, 4, 4)."""
     ca = np.cos(alpha)
     sa = np.sin(alpha)
+    cb = np.cos(beta)
+    sb = np.sin(beta)
     none = np.empty((0, 3))
     for i in range(q.shape[0]):
-        _frames(alpha, a, theta, d, R0, t0, q[i], ca, sa, out[i], False, none, none, none, none)
+        _frames(alpha, a, theta, d, R0, t0, q[i], ca, sa, cb, sb, out[i], False,
+                none, none, none, none, none, none)  # fmt: skip
         out[i, 3, 0] = 0.0
         out[i, 3, 1] = 0.0
         out[i, 3, 2] = 0.0
@@ -74,35 +88,42 @@ def forward(alpha, a, theta, d, R0, t0, q, out):  # type: ignore[no-untyped-def]
 
 
 @njit(**_JIT)
-def tool_points(alpha, a, theta, d, R0, t0, tool, q, out):  # type: ignore[no-untyped-def]
+def tool_points(alpha, a, theta, d, beta, R0, t0, tool, q, out):  # type: ignore[no-untyped-def]
     """Tool points into ``out`` (n_poses, 3)."""
     ca = np.cos(alpha)
     sa = np.sin(alpha)
+    cb = np.cos(beta)
+    sb = np.sin(beta)
     none = np.empty((0, 3))
     F = np.empty((3, 4))
     for i in range(q.shape[0]):
-        _frames(alpha, a, theta, d, R0, t0, q[i], ca, sa, F, False, none, none, none, none)
+        _frames(alpha, a, theta, d, R0, t0, q[i], ca, sa, cb, sb, F, False,
+                none, none, none, none, none, none)  # fmt: skip
         for r in range(3):
             out[i, r] = F[r, 3] + F[r, 0] * tool[0] + F[r, 1] * tool[1] + F[r, 2] * tool[2]
 
 
 @njit(**_JIT)
-def tool_point_jacobian(alpha, a, theta, d, R0, t0, tool, base_axes, q, points, J):  # type: ignore[no-untyped-def]
-    """Tool points into ``points`` (n_poses, 3) and their Jacobian into ``J`` (n_poses, 3, 4n+9).
+def tool_point_jacobian(alpha, a, theta, d, beta, R0, t0, tool, base_axes, q, points, J):  # type: ignore[no-untyped-def]
+    """Tool points into ``points`` (n_poses, 3) and their Jacobian into ``J`` (n_poses, 3, 5n+9).
 
     ``base_axes`` (3, 3) holds, as rows, the world axes the base angles rx, ry, rz turn about.
     """
     n_poses, n = q.shape
     ca = np.cos(alpha)
     sa = np.sin(alpha)
+    cb = np.cos(beta)
+    sb = np.sin(beta)
     xp = np.empty((n, 3))
     op = np.empty((n, 3))
     zs = np.empty((n, 3))
     os = np.empty((n, 3))
+    ym = np.empty((n, 3))
+    om = np.empty((n, 3))
     F = np.empty((3, 4))
     p = np.empty(3)
     for i in range(n_poses):
-        _frames(alpha, a, theta, d, R0, t0, q[i], ca, sa, F, True, xp, op, zs, os)
+        _frames(alpha, a, theta, d, R0, t0, q[i], ca, sa, cb, sb, F, True, xp, op, zs, os, ym, om)
         for r in range(3):
             p[r] = F[r, 3] + F[r, 0] * tool[0] + F[r, 1] * tool[1] + F[r, 2] * tool[2]
             points[i, r] = p[r]
@@ -142,13 +163,21 @@ def tool_point_jacobian(alpha, a, theta, d, R0, t0, tool, base_axes, q, points, 
         for r in range(3):
             for c in range(3):
                 J[i, r, k + 6 + c] = F[r, c]
+        for j in range(n):
+            # beta[j]: turn about the Y axis after alpha[j] through the origin after a[j].
+            v0 = p[0] - om[j, 0]
+            v1 = p[1] - om[j, 1]
+            v2 = p[2] - om[j, 2]
+            J[i, 0, k + 9 + j] = ym[j, 1] * v2 - ym[j, 2] * v1
+            J[i, 1, k + 9 + j] = ym[j, 2] * v0 - ym[j, 0] * v2
+            J[i, 2, k + 9 + j] = ym[j, 0] * v1 - ym[j, 1] * v0
 
 
 @njit(**_JIT)
-def tool_points_many(alpha, a, theta, d, R0, t0, tool, q, out):  # type: ignore[no-untyped-def]
+def tool_points_many(alpha, a, theta, d, beta, R0, t0, tool, q, out):  # type: ignore[no-untyped-def]
     """Tool points of many robots at the same configurations: one robot per row.
 
-    ``alpha, a, theta, d`` are (n_robots, n), ``R0`` (n_robots, 3, 3), ``t0`` and ``tool``
+    ``alpha, a, theta, d, beta`` are (n_robots, n), ``R0`` (n_robots, 3, 3), ``t0`` and ``tool``
     (n_robots, 3), ``q`` (n_poses, n); ``out`` is (n_robots, n_poses, 3).
     """
     n_robots = alpha.shape[0]
@@ -157,13 +186,17 @@ def tool_points_many(alpha, a, theta, d, R0, t0, tool, q, out):  # type: ignore[
     F = np.empty((3, 4))
     ca = np.empty(n)
     sa = np.empty(n)
+    cb = np.empty(n)
+    sb = np.empty(n)
     for r in range(n_robots):
         for j in range(n):
             ca[j] = np.cos(alpha[r, j])
             sa[j] = np.sin(alpha[r, j])
+            cb[j] = np.cos(beta[r, j])
+            sb[j] = np.sin(beta[r, j])
         tx, ty, tz = tool[r, 0], tool[r, 1], tool[r, 2]
         for i in range(q.shape[0]):
-            _frames(alpha[r], a[r], theta[r], d[r], R0[r], t0[r], q[i], ca, sa, F, False,
-                    none, none, none, none)  # fmt: skip
+            _frames(alpha[r], a[r], theta[r], d[r], R0[r], t0[r], q[i], ca, sa, cb, sb, F, False,
+                    none, none, none, none, none, none)  # fmt: skip
             for c in range(3):
                 out[r, i, c] = F[c, 3] + F[c, 0] * tx + F[c, 1] * ty + F[c, 2] * tz

@@ -104,7 +104,8 @@ def base_transform(robot: Robot) -> FloatArray:
 
 def _args(robot: Robot) -> tuple[FloatArray, ...]:
     R0 = rpy_matrix(*robot.base[3:])
-    return robot.alpha, robot.a, robot.theta, robot.d, R0, np.ascontiguousarray(robot.base[:3])
+    return (robot.alpha, robot.a, robot.theta, robot.d, robot.beta, R0,
+            np.ascontiguousarray(robot.base[:3]))  # fmt: skip
 
 
 def forward(robot: Robot, q: ArrayLike) -> FloatArray:
@@ -193,7 +194,7 @@ class ManyRobots:
 
     Parameters
     ----------
-    parameters : array of shape (n_robots, 4 n + 9)
+    parameters : array of shape (n_robots, 5 n + 9)
         Geometric parameter vectors in the order of ``Robot.parameter_names()``.
     n_joints : int
     """
@@ -201,16 +202,17 @@ class ManyRobots:
     def __init__(self, parameters: ArrayLike, n_joints: int) -> None:
         P = np.asarray(parameters, dtype=np.float64)
         n = n_joints
-        if P.ndim != 2 or P.shape[1] != 4 * n + 9:
-            raise ValueError(f"parameters must have shape (n_robots, {4 * n + 9}), got {P.shape}")
+        if P.ndim != 2 or P.shape[1] != 5 * n + 9:
+            raise ValueError(f"parameters must have shape (n_robots, {5 * n + 9}), got {P.shape}")
         self._args = (
             np.ascontiguousarray(P[:, 0:n]),
             np.ascontiguousarray(P[:, n : 2 * n]),
             np.ascontiguousarray(P[:, 2 * n : 3 * n]),
             np.ascontiguousarray(P[:, 3 * n : 4 * n]),
+            np.ascontiguousarray(P[:, 4 * n + 9 :]),
             rpy_matrices(P[:, 4 * n + 3 : 4 * n + 6]),
             np.ascontiguousarray(P[:, 4 * n : 4 * n + 3]),
-            np.ascontiguousarray(P[:, 4 * n + 6 :]),
+            np.ascontiguousarray(P[:, 4 * n + 6 : 4 * n + 9]),
         )
         self.n_robots = P.shape[0]
 

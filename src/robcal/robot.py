@@ -2,7 +2,12 @@
 
 Convention (Craig; the seed's eq. 1). Joint ``i`` (1-based) is reached from frame ``i-1`` by::
 
-    T[i-1, i] = Rot(x, alpha[i-1]) Trans(x, a[i-1]) Rot(z, theta[i] + q[i]) Trans(z, d[i])
+    T[i-1, i] = Rot(x, alpha[i-1]) Trans(x, a[i-1]) Rot(y, beta[i-1]) Rot(z, theta[i] + q[i])
+                Trans(z, d[i])
+
+``beta`` is Hayati's extra rotation about y, zero in the nominal models; it lets a calibration tilt
+an axis that is nominally parallel to the one before without the huge ``d`` and ``a`` an MDH
+chain would need. Without it the chain is the seed's eq. 1.
 
 so the twist and length that precede joint ``i`` carry the index ``i-1`` and the joint's own offset
 and distance carry ``i``. Parameter names follow this indexing exactly, which makes the seed's
@@ -83,6 +88,8 @@ class Robot:
     joint_names : tuple of str
     source : str
         Where the nominal values come from.
+    beta : array of shape (n_joints,), optional
+        Hayati's rotation about y before joint ``j+1``'s ``theta`` (rad); default zeros.
     """
 
     name: str
@@ -96,11 +103,15 @@ class Robot:
     tool: FloatArray = field(default_factory=lambda: np.zeros(3))
     joint_names: tuple[str, ...] = ()
     source: str = ""
+    beta: FloatArray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         n = np.asarray(self.alpha).size
         if n < 1:
             raise InputError(f"robot {self.name!r} has no joints")
+        if np.asarray(self.beta).size == 0:
+            object.__setattr__(self, "beta", np.zeros(n))
+        object.__setattr__(self, "beta", _frozen(self.beta, n, f"robot {self.name!r} beta"))
         for kind in ("alpha", "a", "theta", "d", "q_min", "q_max"):
             object.__setattr__(
                 self, kind, _frozen(getattr(self, kind), n, f"robot {self.name!r} {kind}")
@@ -126,8 +137,16 @@ class Robot:
         return int(self.alpha.size)
 
     def parameter_names(self) -> list[str]:
-        """Names of every geometric parameter, in the order of :meth:`to_vector`."""
-        return mdh_names(self.n_joints) + list(BASE_NAMES) + list(TOOL_NAMES)
+        """Names of every geometric parameter, in the order of :meth:`to_vector`.
+
+        MDH (``4 n``), base (6), tool (3), then Hayati's ``beta[0..n-1]`` (``n``).
+        """
+        return (
+            mdh_names(self.n_joints)
+            + list(BASE_NAMES)
+            + list(TOOL_NAMES)
+            + [f"beta[{j}]" for j in range(self.n_joints)]
+        )
 
     def parameter_units(self) -> list[str]:
         """Unit of each parameter of :meth:`parameter_names` (``"rad"`` or ``"mm"``)."""
@@ -135,13 +154,15 @@ class Robot:
 
     @property
     def n_parameters(self) -> int:
-        """Length of :meth:`to_vector`: ``4 n + 6 + 3``."""
-        return 4 * self.n_joints + 9
+        """Length of :meth:`to_vector`: ``4 n + 6 + 3 + n``."""
+        return 5 * self.n_joints + 9
 
     # --- vector view ------------------------------------------------------------------------
     def to_vector(self) -> FloatArray:
-        """Every geometric parameter as one vector, shape ``(4 n + 9,)``, rad and mm."""
-        return np.concatenate([self.alpha, self.a, self.theta, self.d, self.base, self.tool])
+        """Every geometric parameter as one vector, shape ``(5 n + 9,)``, rad and mm."""
+        return np.concatenate(
+            [self.alpha, self.a, self.theta, self.d, self.base, self.tool, self.beta]
+        )
 
     def with_vector(self, vector: ArrayLike) -> Robot:
         """A copy whose geometric parameters are ``vector`` (order of :meth:`to_vector`)."""
@@ -158,7 +179,8 @@ class Robot:
             theta=v[2 * n : 3 * n],
             d=v[3 * n : 4 * n],
             base=v[4 * n : 4 * n + 6],
-            tool=v[4 * n + 6 :],
+            tool=v[4 * n + 6 : 4 * n + 9],
+            beta=v[4 * n + 9 :],
         )
 
     def with_errors(self, errors: Mapping[str, float]) -> Robot:
@@ -190,3 +212,12 @@ class Robot:
             row = int(np.argwhere(~np.isfinite(arr))[0, 0])
             raise InputError(f"{what} row {row} holds a value that is not finite")
         return arr
+
+
+def parallel_betas(robot: Robot, tol: float = 1e-9) -> list[str]:
+    """``beta[j]`` for every joint ``j + 1`` whose axis is nominally parallel to joint ``j``'s.
+
+    Those are the joints where MDH's ``d`` cannot describe a small tilt about ``y`` without
+    huge compensating lengths, and where Hayati's ``beta`` can.
+    """
+    return [f"beta[{j}]" for j in range(1, robot.n_joints) if abs(np.sin(robot.alpha[j])) < tol]

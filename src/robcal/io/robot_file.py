@@ -9,6 +9,7 @@ Format (units are stated in the file; lengths ``mm`` or ``m``, angles ``deg`` or
     units: {length: mm, angle: deg}
     joints: [j1, j2, j3, j4, j5, j6]     # optional names
     mdh:                   # one value per joint; row i holds alpha[i-1], a[i-1], theta[i], d[i]
+                           # (optional beta: Hayati's rotation about y after a[i-1], deg)
       alpha: [0, 90, 0, -90, 90, -90]
       a:     [0, 166.605, -782.27, -138.826, 0, 0]
       theta: [0, -90, 0, 0, 0, 0]
@@ -118,6 +119,7 @@ def parse_robot(text: str, where: str) -> Robot:
     values = {"alpha": alpha}
     for key in MDH_FIELDS[1:]:
         values[key] = _array(_need(mdh, key, where, f"mdh.{key}"), n, where, f"mdh.{key}")
+    beta = _array(mdh["beta"], n, where, "mdh.beta") if "beta" in mdh else np.zeros(n)
     limits = _need(doc, "limits", where, "limits")
     q_min = _array(_need(limits, "min", where, "limits.min"), n, where, "limits.min") * rad
     q_max = _array(_need(limits, "max", where, "limits.max"), n, where, "limits.max") * rad
@@ -149,6 +151,7 @@ def parse_robot(text: str, where: str) -> Robot:
         tool=tool,
         joint_names=tuple(str(j) for j in joint_names),
         source=str(doc.get("source", "")),
+        beta=beta * rad,
     )
 
 
@@ -176,7 +179,8 @@ def robot_to_yaml(robot: Robot, description: str = "") -> str:
             "a": mm(robot.a),
             "theta": deg(robot.theta),
             "d": mm(robot.d),
-        },
+        }
+        | ({"beta": deg(robot.beta)} if np.any(robot.beta) else {}),
         "limits": {"min": deg(robot.q_min), "max": deg(robot.q_max)},
         "base": dict(zip(("x", "y", "z"), mm(robot.base[:3]), strict=True))
         | dict(zip(("rx", "ry", "rz"), deg(robot.base[3:]), strict=True)),

@@ -158,10 +158,14 @@ def robot_to_urdf(robot: Robot, *, tool_frame: bool = True) -> str:
     lines += _fixed("base_joint", "world", "link0", _origin(robot.base[:3], robot.base[3:]))
     for j in range(n):
         alpha, theta = float(robot.alpha[j]), float(robot.theta[j])
-        a, d = float(robot.a[j]), float(robot.d[j])
-        # Rot(x, alpha) Trans(x, a) Rot(z, theta) Trans(z, d): rotation Rx Rz, origin Rx (a, 0, d)
-        xyz = (a, -math.sin(alpha) * d, math.cos(alpha) * d)
-        rpy = rpy_from_matrix(rpy_matrix(alpha, 0.0, 0.0) @ rpy_matrix(0.0, 0.0, theta))
+        a, d, beta = float(robot.a[j]), float(robot.d[j]), float(robot.beta[j])
+        # Rot(x, alpha) Trans(x, a) Rot(y, beta) Rot(z, theta) Trans(z, d):
+        # rotation Rx Ry Rz, origin (a, 0, 0) + Rx Ry (0, 0, d)
+        turn = rpy_matrix(alpha, 0.0, 0.0) @ rpy_matrix(0.0, beta, 0.0)
+        xyz = (a + turn[0, 2] * d, turn[1, 2] * d, turn[2, 2] * d)
+        if beta == 0.0:  # the exact products of the plain MDH joint, as robcal's kernels compute
+            xyz = (a, -math.sin(alpha) * d, math.cos(alpha) * d)
+        rpy = rpy_from_matrix(turn @ rpy_matrix(0.0, 0.0, theta))
         lines += [
             f'  <joint name={quoteattr(robot.joint_names[j])} type="revolute">',
             f"    <parent link={quoteattr(links[j])}/>",
