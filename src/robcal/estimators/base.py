@@ -66,6 +66,17 @@ class Estimate:
         return float(np.sqrt(np.mean(self.residuals**2)))
 
 
+#: The seed's measurement noise variance R (mm^2): 0.01 mm standard deviation.
+SEED_R = 1e-4
+
+
+def reading_variance(problem: object) -> float:
+    """The variance the filters assume for one residual: the problem's own ``noise_variance``
+    if it states one (1 for sigma-weighted residuals), else the seed's ``R = 1e-4`` mm^2."""
+    value = getattr(problem, "noise_variance", None)
+    return float(value) if value is not None else SEED_R
+
+
 def least_squares_covariance(J: FloatArray, residuals: FloatArray) -> FloatArray:
     """``s^2 (J^T J)^-1`` from the SVD of ``J``, with ``s^2 = |r|^2 / (m - n)``.
 

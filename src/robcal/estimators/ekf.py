@@ -24,7 +24,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from robcal.errors import InputError
-from robcal.estimators.base import Estimate, make_estimate
+from robcal.estimators.base import Estimate, make_estimate, reading_variance
 from robcal.problem import Problem
 
 FloatArray = NDArray[np.float64]
@@ -113,7 +113,7 @@ def ekf(
     *,
     p0: float = 1e-4,
     q: float = 1e-4,
-    r: float = 1e-4,
+    r: float | None = None,
     linearization: str = "nominal",
     state_units: str = "deg",
     max_iterations: int = 10_000,
@@ -129,8 +129,10 @@ def ekf(
         Unused (the EKF draws nothing); accepted so that every estimator has one signature.
     p0, q : float
         ``P0 = p0 I`` and ``Q = q I`` in (mm or ``state_units``) squared; the seed's 1e-4.
-    r : float
-        ``R`` in mm squared; the seed's 1e-4.
+    r : float, optional
+        ``R`` in the residuals' units squared: the seed's 1e-4 mm^2 by default, 1 for a
+        :class:`~robcal.combined.CombinedProblem`, whose residuals are already divided by sigma
+        (see :func:`~robcal.estimators.base.reading_variance`).
     state_units : {"deg", "rad"}
         The angle unit in which ``p0`` and ``q`` are read (lengths are always mm).
     linearization : {"nominal", "iterated"}
@@ -149,6 +151,7 @@ def ekf(
     Estimate
         ``covariance`` is the filter's ``P``; ``history`` the objective after each pass.
     """
+    r = reading_variance(problem) if r is None else r
     if linearization not in LINEARIZATIONS:
         raise InputError(f"unknown linearization {linearization!r}; use one of {LINEARIZATIONS}")
     start = time.perf_counter()

@@ -28,7 +28,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from robcal.errors import InputError
-from robcal.estimators.base import Estimate, make_estimate
+from robcal.estimators.base import Estimate, make_estimate, reading_variance
 from robcal.problem import Problem
 
 FloatArray = NDArray[np.float64]
@@ -320,7 +320,7 @@ def rpf(
     n_particles: int = 2000,
     prior_mean: FloatArray | None = None,
     prior_cov: FloatArray | None = None,
-    r: float = 1e-4,
+    r: float | None = None,
     model: str = "linearized",
     bandwidth: float | str = 0.42,
     kernel: str = "gaussian",
@@ -342,8 +342,9 @@ def rpf(
         The initial cloud is Gaussian around them (the hybrid passes the EKF's estimate and
         covariance). Default: the reference model with a standard deviation of 0.01 mm on lengths
         and 0.01 deg on angles, the seed's ``P0`` in the EKF's units.
-    r : float
-        Distance noise variance ``R`` in the likelihood (mm^2); the seed's 1e-4.
+    r : float, optional
+        Reading noise variance ``R`` in the likelihood: the seed's 1e-4 mm^2 by default, 1 for
+        problems whose residuals are divided by sigma (see ``base.reading_variance``).
     model : {"linearized", "nonlinear"}
         Residuals from the seed's linearized error model at the reference, or from the full
         kinematics of every particle.
@@ -355,6 +356,7 @@ def rpf(
     Estimate
         ``delta`` is the MMSE estimate and ``covariance`` the particles' weighted covariance.
     """
+    r = reading_variance(problem) if r is None else r
     if model not in MODELS:
         raise InputError(f"unknown model {model!r}; use one of {MODELS}")
     if n_particles < 2:

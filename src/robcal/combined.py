@@ -1,0 +1,348 @@
+"""Pair distances, and several measurement sets in one calibration problem.
+
+:class:`PairProblem` is the ballbar / ISO 9283 counterpart of :class:`~robcal.problem.Problem`:
+each reading involves two configurations. :class:`CombinedProblem` stacks any number of such
+problems (distances to anchors, tracker positions, pair distances) that share one robot, each
+weighted by its standard deviation: its residuals are ``(predicted - measured) / sigma`` and hence
+dimensionless. Both offer the interface the estimators and the identifiability analysis use
+(``free``, ``free_units``, ``full``, ``residuals``, ``jacobian``, ``residuals_and_jacobian``,
+``residuals_many``, ``with_free``), so every estimator runs on them unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robcal.errors import InputError
+from robcal.kinematics import ManyRobots, tool_point_jacobian, tool_points
+from robcal.measurements.pair_distance import PairDistance
+from robcal.problem import Problem
+from robcal.robot import Robot
+
+FloatArray = NDArray[np.float64]
+
+
+def _free_index(names: Sequence[str], free: Sequence[str]) -> NDArray[np.intp]:
+    index = {n: i for i, n in enumerate(names)}
+    unknown = [n for n in free if n not in index]
+    if unknown:
+        raise InputError(f"unknown parameter name(s) {unknown}; known: {', '.join(names)}")
+    if len(set(free)) != len(free):
+        raise InputError("a parameter is named twice in the free set")
+    return np.array([index[n] for n in free], dtype=np.intp)
+
+
+class _Free:
+    """The free-parameter bookkeeping shared by the problems of this module."""
+
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+    free: tuple[str, ...]
+    free_index: NDArray[np.intp]
+    x_ref: FloatArray
+
+    @property
+    def n_free(self) -> int:
+        """Number of free parameters."""
+        return len(self.free)
+
+    @property
+    def free_units(self) -> tuple[str, ...]:
+        """Unit of each free parameter."""
+        return tuple(self.units[i] for i in self.free_index)
+
+    def full(self, delta: ArrayLike | None = None) -> FloatArray:
+        """Full parameter vector for the free-parameter error ``delta`` (zeros if None)."""
+        x = self.x_ref.copy()
+        if delta is not None:
+            d = np.asarray(delta, dtype=np.float64)
+            if d.shape != (self.n_free,):
+                raise InputError(f"delta has shape {d.shape}, expected ({self.n_free},)")
+            x[self.free_index] += d
+        return x
+
+    def _full_many(self, deltas: ArrayLike) -> FloatArray:
+        D = np.atleast_2d(np.asarray(deltas, dtype=np.float64))
+        if D.shape[1] != self.n_free:
+            raise InputError(f"deltas have {D.shape[1]} columns, expected {self.n_free}")
+        X = np.broadcast_to(self.x_ref, (D.shape[0], self.x_ref.size)).copy()
+        X[:, self.free_index] += D
+        return X
+
+
+@dataclass(frozen=True, eq=False)
+class PairProblem(_Free):
+    """Distances between the tool points of pairs of configurations.
+
+    Parameters
+    ----------
+    robot : Robot
+    model : PairDistance
+    q : array (n_poses, n_joints), rad
+    pairs : array (n_measurements, 2) of pose indices
+        Use :func:`robcal.measurements.pair_distance.consecutive_pairs` for a path.
+    measured : array (n_measurements,), mm
+    free : sequence of str
+    """
+
+    robot: Robot
+    model: PairDistance
+    q: FloatArray
+    pairs: NDArray[np.intp]
+    measured: FloatArray
+    free: tuple[str, ...]
+    names: tuple[str, ...] = field(init=False)
+    units: tuple[str, ...] = field(init=False)
+    free_index: NDArray[np.intp] = field(init=False)
+    x_ref: FloatArray = field(init=False)
+
+    def __post_init__(self) -> None:
+        q = self.robot.check_configurations(self.q)
+        pairs = np.asarray(self.pairs, dtype=np.intp).reshape(-1, 2)
+        measured = np.asarray(self.measured, dtype=np.float64).reshape(-1)
+        if measured.size != pairs.shape[0]:
+            raise InputError(f"{pairs.shape[0]} pairs but {measured.size} measured distances")
+        if pairs.size and (pairs.min() < 0 or pairs.max() >= q.shape[0]):
+            raise InputError(f"pair indices must lie in 0..{q.shape[0] - 1}")
+        if np.any(pairs[:, 0] == pairs[:, 1]):
+            raise InputError(f"pair {int(np.flatnonzero(pairs[:, 0] == pairs[:, 1])[0])} "
+                             "joins a pose with itself")  # fmt: skip
+        names = tuple(self.robot.parameter_names() + self.model.parameter_names())
+        units = tuple(self.robot.parameter_units() + self.model.parameter_units())
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "pairs", pairs)
+        object.__setattr__(self, "measured", measured)
+        object.__setattr__(self, "free", tuple(self.free))
+        object.__setattr__(self, "names", names)
+        object.__setattr__(self, "units", units)
+        object.__setattr__(self, "free_index", _free_index(names, self.free))
+        x_ref = np.concatenate([self.robot.to_vector(), self.model.to_vector()])
+        x_ref.setflags(write=False)
+        object.__setattr__(self, "x_ref", x_ref)
+
+    @property
+    def n_measurements(self) -> int:
+        """Number of pair distances."""
+        return int(self.measured.size)
+
+    @property
+    def characteristic_length(self) -> float:
+        """The RMS measured distance (mm), at least 1 mm."""
+        return float(max(1.0, np.sqrt(np.mean(self.measured**2))))
+
+    def with_free(self, free: Sequence[str]) -> PairProblem:
+        """The same problem with another free set."""
+        return PairProblem(self.robot, self.model, self.q, self.pairs, self.measured, tuple(free))
+
+    def split(self, full: ArrayLike) -> tuple[Robot, PairDistance]:
+        """The robot and the pair model of a full parameter vector."""
+        x = np.asarray(full, dtype=np.float64)
+        k = self.robot.n_parameters
+        return self.robot.with_vector(x[:k]), self.model.with_vector(x[k:])
+
+    def predict_with_jacobian(self, full: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Readings (m,) and their Jacobian (m, n_parameters_total)."""
+        robot, model = self.split(full)
+        points, dp = tool_point_jacobian(robot, self.q)
+        readings, d_first, d_own = model.jacobians(points, self.pairs)
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        J_robot = np.einsum("mc,mcp->mp", d_first, dp[i] - dp[j])
+        return readings, np.concatenate([J_robot, d_own], axis=1)
+
+    def predict(self, full: ArrayLike) -> FloatArray:
+        """Predicted pair distances (mm) for a full parameter vector."""
+        robot, model = self.split(full)
+        return model.predict(tool_points(robot, self.q), self.pairs)
+
+    def residuals(self, delta: ArrayLike) -> FloatArray:
+        """``predicted - measured`` (mm)."""
+        return self.predict(self.full(delta)) - self.measured
+
+    def jacobian(self, delta: ArrayLike) -> FloatArray:
+        """Jacobian of :meth:`residuals` for the free parameters."""
+        return self.predict_with_jacobian(self.full(delta))[1][:, self.free_index]
+
+    def residuals_and_jacobian(self, delta: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """:meth:`residuals` and :meth:`jacobian` from one kinematics pass."""
+        pred, J = self.predict_with_jacobian(self.full(delta))
+        return pred - self.measured, J[:, self.free_index]
+
+    def residuals_many(self, deltas: ArrayLike) -> _PairsMany:
+        """Residuals of many ``deltas`` (n_sets, n_free), as a function of measurement rows."""
+        return _PairsMany(self, self._full_many(deltas))
+
+    def residuals_many_full(self, full: FloatArray) -> _PairsMany:
+        """As :meth:`residuals_many`, from full parameter vectors (n_sets, n_total)."""
+        return _PairsMany(self, full)
+
+
+class _PairsMany:
+    def __init__(self, problem: PairProblem, full: FloatArray) -> None:
+        k = problem.robot.n_parameters
+        self._p = problem
+        self._robots = ManyRobots(full[:, :k], problem.robot.n_joints)
+        self._offset = full[:, k, None]
+        self._gain = 1.0 + full[:, k + 1, None]
+
+    def __call__(self, rows: ArrayLike | None = None) -> FloatArray:
+        p = self._p
+        idx = np.arange(p.n_measurements) if rows is None else np.atleast_1d(np.asarray(rows))
+        ij = p.pairs[idx]
+        a = self._robots.tool_points(p.q[ij[:, 0]])
+        b = self._robots.tool_points(p.q[ij[:, 1]])
+        dist = np.linalg.norm(a - b, axis=2)
+        return np.asarray(self._gain * dist + self._offset - p.measured[idx])
+
+
+Part = Problem | PairProblem
+
+
+@dataclass(frozen=True, eq=False)
+class CombinedProblem(_Free):
+    """Several measurement sets of one robot, each weighted by its standard deviation.
+
+    Parameters
+    ----------
+    parts : sequence of Problem or PairProblem
+        They must share the robot (the first one's is used) and have distinct instrument
+        parameter names (e.g. use :class:`~robcal.measurements.DistanceStations` for several
+        anchors rather than several single-anchor parts).
+    sigmas : sequence of float
+        Standard deviation of each part's readings (mm); residuals are divided by it.
+    free : sequence of str
+        Free parameters, from the robot's and every part's instrument names.
+    """
+
+    parts: tuple[Part, ...]
+    sigmas: tuple[float, ...]
+    free: tuple[str, ...]
+    names: tuple[str, ...] = field(init=False)
+    units: tuple[str, ...] = field(init=False)
+    free_index: NDArray[np.intp] = field(init=False)
+    x_ref: FloatArray = field(init=False)
+    _maps: tuple[NDArray[np.intp], ...] = field(init=False)
+    _rows: NDArray[np.intp] = field(init=False)
+
+    def __post_init__(self) -> None:
+        if not self.parts or len(self.parts) != len(self.sigmas):
+            raise InputError("give one sigma per part, and at least one part")
+        if any(s <= 0 for s in self.sigmas):
+            raise InputError(f"every sigma must be positive (mm), got {list(self.sigmas)}")
+        robot = self.parts[0].robot
+        k = robot.n_parameters
+        names = list(robot.parameter_names())
+        units = list(robot.parameter_units())
+        x_ref = [robot.to_vector()]
+        maps = []
+        for part in self.parts:
+            if not np.array_equal(part.robot.to_vector(), robot.to_vector()):
+                raise InputError("every part must start from the same robot")
+            own = list(part.names[k:])
+            clash = [n for n in own if n in names]
+            if clash:
+                raise InputError(
+                    f"two parts both have parameters {clash}; give each instrument its own "
+                    "names (e.g. one DistanceStations for several anchors)"
+                )
+            maps.append(np.concatenate([np.arange(k), len(names) + np.arange(len(own))]))
+            names += own
+            units += list(part.units[k:])
+            x_ref.append(part.x_ref[k:])
+        full = np.concatenate(x_ref)
+        full.setflags(write=False)
+        object.__setattr__(self, "parts", tuple(self.parts))
+        object.__setattr__(self, "sigmas", tuple(float(s) for s in self.sigmas))
+        object.__setattr__(self, "free", tuple(self.free))
+        object.__setattr__(self, "names", tuple(names))
+        object.__setattr__(self, "units", tuple(units))
+        object.__setattr__(self, "free_index", _free_index(names, self.free))
+        object.__setattr__(self, "x_ref", full)
+        object.__setattr__(self, "_maps", tuple(maps))
+        starts = np.cumsum([0] + [p.n_measurements for p in self.parts])
+        object.__setattr__(self, "_rows", starts.astype(np.intp))
+
+    @property
+    def robot(self) -> Robot:
+        """The shared reference robot."""
+        return self.parts[0].robot
+
+    @property
+    def noise_variance(self) -> float:
+        """Variance of one weighted residual: 1, the readings being divided by their sigma."""
+        return 1.0
+
+    @property
+    def n_measurements(self) -> int:
+        """Readings of every part."""
+        return int(self._rows[-1])
+
+    @property
+    def characteristic_length(self) -> float:
+        """The largest of the parts' characteristic lengths (mm)."""
+        return max(p.characteristic_length for p in self.parts)
+
+    def with_free(self, free: Sequence[str]) -> CombinedProblem:
+        """The same problem with another free set."""
+        return CombinedProblem(self.parts, self.sigmas, tuple(free))
+
+    def split_part(self, full: ArrayLike, k: int) -> FloatArray:
+        """Part ``k``'s own full parameter vector taken from a combined one."""
+        return np.asarray(np.asarray(full, dtype=np.float64)[self._maps[k]])
+
+    def residuals_and_jacobian(self, delta: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Weighted residuals (dimensionless) and their Jacobian for the free parameters."""
+        x = self.full(delta)
+        res, jac = [], []
+        for k, (part, sigma) in enumerate(zip(self.parts, self.sigmas, strict=True)):
+            pred, Jp = part.predict_with_jacobian(x[self._maps[k]])
+            J = np.zeros((part.n_measurements, x.size))
+            J[:, self._maps[k]] = Jp
+            res.append((pred - part.measured) / sigma)
+            jac.append(J[:, self.free_index] / sigma)
+        return np.concatenate(res), np.vstack(jac)
+
+    def residuals(self, delta: ArrayLike) -> FloatArray:
+        """Weighted residuals ``(predicted - measured) / sigma``."""
+        x = self.full(delta)
+        return np.concatenate([
+            (part.predict(x[m]) - part.measured) / sigma
+            for part, m, sigma in zip(self.parts, self._maps, self.sigmas, strict=True)
+        ])  # fmt: skip
+
+    def jacobian(self, delta: ArrayLike) -> FloatArray:
+        """Jacobian of :meth:`residuals` for the free parameters."""
+        return self.residuals_and_jacobian(delta)[1]
+
+    def residuals_many(self, deltas: ArrayLike) -> _CombinedMany:
+        """Weighted residuals of many ``deltas``, as a function of measurement rows."""
+        return _CombinedMany(self, self._full_many(deltas))
+
+
+class _CombinedMany:
+    def __init__(self, problem: CombinedProblem, full: FloatArray) -> None:
+        self._p = problem
+        self._parts = [
+            (part.residuals_many_full(full[:, m]) if isinstance(part, PairProblem)
+             else _problem_many(part, full[:, m]))
+            for part, m in zip(problem.parts, problem._maps, strict=True)
+        ]  # fmt: skip
+
+    def __call__(self, rows: ArrayLike | None = None) -> FloatArray:
+        p = self._p
+        idx = np.arange(p.n_measurements) if rows is None else np.atleast_1d(np.asarray(rows))
+        part_of = np.searchsorted(p._rows, idx, side="right") - 1
+        out = np.empty((self._parts[0](np.array([0])).shape[0], idx.size))
+        for k in np.unique(part_of):
+            sel = np.flatnonzero(part_of == k)
+            out[:, sel] = self._parts[k](idx[sel] - p._rows[k]) / p.sigmas[k]
+        return out
+
+
+def _problem_many(part: Problem, full: FloatArray):  # type: ignore[no-untyped-def]
+    from robcal.problem import ResidualsMany
+
+    return ResidualsMany(part, full)
