@@ -127,3 +127,10 @@ def test_bad_options_exit_2(bad: list[str], tmp_path: Path, er20: Robot) -> None
     _, path = _files(tmp_path, er20, n=60)
     res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--data", str(path), *bad])
     assert res.exit_code == 2 and res.output.startswith("robcal: error:")
+
+
+def test_beta_extra_adds_the_parallel_axes(tmp_path: Path, er20: Robot) -> None:
+    _, path = _files(tmp_path, er20)
+    res = calibrate(er20, read_dataset(path, 6), CalibrationOptions(extras=("beta",)))
+    assert "beta[2]" in res.report.candidates  # axes 2 and 3 of the ER20-C10 are parallel
+    assert res.validation.stats_after.rms < 0.02

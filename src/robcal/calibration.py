@@ -38,11 +38,11 @@ from robcal.measurements.point_distance import (
 from robcal.measurements.position import Position
 from robcal.metrics import ErrorStats, error_stats
 from robcal.problem import Problem
-from robcal.robot import Robot, mdh_names
+from robcal.robot import Robot, mdh_names, parallel_betas
 
 FloatArray = NDArray[np.float64]
 Model = PointDistance | DistanceStations
-EXTRAS = ("tool", "offset", "scale")
+EXTRAS = ("tool", "offset", "scale", "beta")
 CORRELATION_LIMIT = 0.95
 
 
@@ -60,7 +60,8 @@ class CalibrationOptions:
         k-fold cross-validation when greater than 1.
     extras : tuple of str
         Candidates beyond the MDH parameters and anchors: ``tool`` (tool.x/y/z), ``offset``
-        (each station's zero) and ``scale`` (each station's scale error).
+        (each station's zero), ``scale`` (each station's scale error) and ``beta`` (Hayati's
+        tilt for every joint whose nominal axis is parallel to the previous one).
     subset : tuple of str, optional
         Identify exactly these parameters (checked for full rank).
     drop_outliers : bool
@@ -186,6 +187,8 @@ def candidates(robot: Robot, model: Model, extras: Sequence[str]) -> list[str]:
             names.append(n)
     if "tool" in extras:
         names += ["tool.x", "tool.y", "tool.z"]
+    if "beta" in extras:
+        names += parallel_betas(robot)
     return names
 
 

@@ -500,7 +500,7 @@ def calibrate(
     length_unit: Annotated[str | None, typer.Option(help="mm (default) or m.")] = None,
     holdout: Annotated[float, typer.Option(help="Fraction of poses kept for validation.")] = 0.2,
     kfold: Annotated[int, typer.Option(help="k-fold cross-validation instead (k > 1).")] = 0,
-    extras: Annotated[str, typer.Option(help="Also identify: tool, offset, scale.")] = "",
+    extras: Annotated[str, typer.Option(help="Also identify: tool, offset, scale, beta.")] = "",
     subset: Annotated[str | None, typer.Option(help="Identify exactly these names.")] = None,
     drop_outliers: Annotated[
         bool, typer.Option("--drop-outliers", help="Leave out suspected outliers (listed).")
