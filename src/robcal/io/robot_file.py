@@ -47,12 +47,17 @@ def builtin_names() -> list[str]:
 
 
 def load_robot(name_or_path: str | Path) -> Robot:
-    """A built-in robot by name (see :func:`builtin_names`) or a robot YAML file by path."""
+    """A built-in robot by name (see :func:`builtin_names`), a robot YAML file, or a URDF file
+    (converted to MDH by :func:`robcal.io.urdf_import.robot_from_urdf`)."""
     text_path = str(name_or_path)
     if text_path in builtin_names():
         res = resources.files("robcal") / "robots" / f"{text_path}.yaml"
         return parse_robot(res.read_text(encoding="utf-8"), f"built-in robot {text_path}")
     path = Path(name_or_path)
+    if path.suffix.lower() == ".urdf" and path.is_file():
+        from robcal.io.urdf_import import robot_from_urdf
+
+        return robot_from_urdf(path)
     if not path.is_file():
         raise RobotFileError(
             f"{path}: no such robot file and no built-in robot of that name "
