@@ -113,3 +113,59 @@ def test_ur5_position_rank() -> None:
     assert "whole robot relative to the instrument" in eliminated["theta[1]"]
     assert "axes 2 and 4 are parallel" in eliminated["d[4]"]
     assert "along axis 6" in eliminated["tool.z"]
+
+
+def _pose_problem(robot: Robot, rng: np.random.Generator, noise: bool = True):  # type: ignore[no-untyped-def]
+    from robcal.combined import POSE_NAMES, PoseProblem
+    from robcal.kinematics import forward, rpy_matrix
+
+    true = robot.with_errors(SEED_ERRORS).with_tool([5.0, -3.0, 120.0])
+    inst = np.array([*INST, 0.01, -0.02, 0.3])  # tracker pose, then the probe on the flange
+    q = random_q(robot, rng, 40)
+    R_inst, R_probe = rpy_matrix(*inst[3:6]), rpy_matrix(*inst[6:9])
+    positions = tool_points(true, q) @ R_inst.T + inst[:3]
+    rotations = R_inst @ forward(true, q)[:, :3, :3] @ R_probe
+    if noise:
+        from scipy.spatial.transform import Rotation
+
+        positions = positions + rng.normal(0, 0.01, positions.shape)
+        jitter = Rotation.from_rotvec(rng.normal(0, 1e-5, (40, 3))).as_matrix()
+        rotations = jitter @ rotations
+    start = inst + np.array([2.0, -3.0, 1.0, 0.001, -0.002, 0.001, 0.002, 0.001, -0.001])
+    free = (*mdh_names(6), "tool.x", "tool.y", "tool.z", *POSE_NAMES)
+    nominal = robot.with_tool([0.0, 0.0, 120.0])
+    return PoseProblem(nominal, start, q, positions, rotations, 0.01, 1e-5, free), true
+
+
+def test_pose_problem_jacobian_is_exact(er20: Robot, rng: np.random.Generator) -> None:
+    problem, _ = _pose_problem(er20, rng)
+    delta = rng.normal(0, 1e-3, problem.n_free)  # far from the solution: large rotation residuals
+    J = problem.jacobian(delta)
+    fd = np.empty_like(J)
+    for k in range(problem.n_free):
+        h = 1e-7 if problem.free_units[k] == "rad" else 1e-5
+        e = np.zeros(problem.n_free)
+        e[k] = h
+        fd[:, k] = (problem.residuals(delta + e) - problem.residuals(delta - e)) / (2 * h)
+    scale = np.maximum(np.abs(J).max(axis=0), 1e-3 * np.abs(J).max())
+    rel = np.abs(J - fd).max(axis=0) / scale
+    assert rel.max() < 1e-5, problem.free[int(np.argmax(rel))]
+
+
+def test_orientation_makes_more_identifiable_and_fits(
+    er20: Robot, rng: np.random.Generator
+) -> None:
+    problem, true = _pose_problem(er20, rng)
+    report = analyze(problem)
+    assert "theta[6]" in report.chosen  # turning about the last axis is seen by orientation
+    chosen = problem.with_free(report.chosen)
+    est = levenberg_marquardt(chosen)
+    assert 0.7 < est.rms_residual < 1.3  # weighted residuals: about one sigma each
+    robot, _ = chosen.split(est.full)
+    q = random_q(er20, np.random.default_rng(3), 100)
+    rel = tool_points(robot, q) - tool_points(robot, q)[:1]
+    rel_true = tool_points(true, q) - tool_points(true, q)[:1]
+    assert np.abs(np.linalg.norm(rel, axis=1) - np.linalg.norm(rel_true, axis=1)).max() < 0.02
+    ekf_est = METHODS["ekf"](chosen, np.random.default_rng(0))
+    assert ekf_est.rms_residual < 0.05 * float(np.sqrt(np.mean(chosen.residuals(
+        np.zeros(chosen.n_free)) ** 2)))  # fmt: skip

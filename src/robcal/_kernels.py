@@ -104,11 +104,14 @@ def tool_points(alpha, a, theta, d, beta, R0, t0, tool, q, out):  # type: ignore
 
 
 @njit(**_JIT)
-def tool_point_jacobian(alpha, a, theta, d, beta, R0, t0, tool, base_axes, q, points, J):  # type: ignore[no-untyped-def]
+def tool_point_jacobian(alpha, a, theta, d, beta, R0, t0, tool, base_axes, q, points, J, Jr, Rf):  # type: ignore[no-untyped-def]
     """Tool points into ``points`` (n_poses, 3) and their Jacobian into ``J`` (n_poses, 3, 5n+9).
 
     ``base_axes`` (3, 3) holds, as rows, the world axes the base angles rx, ry, rz turn about.
+    If ``Jr`` has rows, it receives the flange's angular Jacobian (world-frame rotation axis of
+    each parameter, zero for lengths) and ``Rf`` the flange rotations (n_poses, 3, 3).
     """
+    rot = Jr.shape[0] > 0
     n_poses, n = q.shape
     ca = np.cos(alpha)
     sa = np.sin(alpha)
@@ -171,6 +174,18 @@ def tool_point_jacobian(alpha, a, theta, d, beta, R0, t0, tool, base_axes, q, po
             J[i, 0, k + 9 + j] = ym[j, 1] * v2 - ym[j, 2] * v1
             J[i, 1, k + 9 + j] = ym[j, 2] * v0 - ym[j, 0] * v2
             J[i, 2, k + 9 + j] = ym[j, 0] * v1 - ym[j, 1] * v0
+        if rot:
+            for r in range(3):
+                for c in range(3):
+                    Rf[i, r, c] = F[r, c]
+                for c in range(Jr.shape[2]):
+                    Jr[i, r, c] = 0.0
+                for j in range(n):
+                    Jr[i, r, j] = xp[j, r]
+                    Jr[i, r, 2 * n + j] = zs[j, r]
+                    Jr[i, r, k + 9 + j] = ym[j, r]
+                for c in range(3):
+                    Jr[i, r, k + 3 + c] = base_axes[c, r]
 
 
 @njit(**_JIT)

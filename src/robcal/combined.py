@@ -346,3 +346,193 @@ def _problem_many(part: Problem, full: FloatArray):  # type: ignore[no-untyped-d
     from robcal.problem import ResidualsMany
 
     return ResidualsMany(part, full)
+
+
+POSE_NAMES = ("inst.x", "inst.y", "inst.z", "inst.rx", "inst.ry", "inst.rz",
+              "probe.rx", "probe.ry", "probe.rz")  # fmt: skip
+POSE_UNITS = ("mm", "mm", "mm", "rad", "rad", "rad", "rad", "rad", "rad")
+
+
+def _hat(v: FloatArray) -> FloatArray:
+    """Skew matrices of vectors (..., 3) -> (..., 3, 3)."""
+    out = np.zeros((*v.shape[:-1], 3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def rotation_log(R: FloatArray) -> FloatArray:
+    """Rotation vectors (..., 3) of rotation matrices (..., 3, 3), angles below pi."""
+    from scipy.spatial.transform import Rotation
+
+    flat = np.asarray(R).reshape(-1, 3, 3)
+    return np.asarray(Rotation.from_matrix(flat).as_rotvec().reshape(*np.shape(R)[:-2], 3))
+
+
+def _left_jacobian_inverse(e: FloatArray) -> FloatArray:
+    """``J_l(e)^-1`` (..., 3, 3): how ``log(exp(u x) exp(e x))`` moves with small ``u``."""
+    theta = np.linalg.norm(e, axis=-1)[..., None, None]
+    E = _hat(e)
+    small = theta < 1e-8
+    safe = np.where(small, 1.0, theta)
+    coef = np.where(
+        small,
+        1.0 / 12.0,
+        1.0 / safe**2 - (1.0 + np.cos(safe)) / (2.0 * safe * np.sin(np.where(small, 1.0, safe))),
+    )
+    return np.asarray(np.eye(3) - 0.5 * E + coef * (E @ E))
+
+
+@dataclass(frozen=True, eq=False)
+class PoseProblem(_Free):
+    """Full poses from a 6D probe on a laser tracker: position and orientation, each weighted.
+
+    The instrument reads ``p = R_inst p_tool + t_inst`` and ``R = R_inst R_flange R_probe``, where
+    ``R_probe`` (``probe.rx/ry/rz``, rad) is the probe's orientation on the flange. Residuals per
+    pose: the position error over ``sigma_mm`` (3 rows), then the rotation
+    ``log(R_measured^T R_predicted)`` over ``sigma_rad`` (3 rows): dimensionless, so the filters
+    take ``R = 1`` (:attr:`noise_variance`).
+
+    Parameters
+    ----------
+    robot : Robot
+    inst : array (9,)
+        Start values of ``inst.x/y/z`` (mm), ``inst.rx/ry/rz`` and ``probe.rx/ry/rz`` (rad).
+    q : array (n_poses, n_joints), rad
+    positions : array (n_poses, 3), mm, instrument frame
+    rotations : array (n_poses, 3, 3), instrument frame
+    sigma_mm, sigma_rad : float
+        Stated standard deviations of the position and orientation readings.
+    free : sequence of str
+    """
+
+    robot: Robot
+    inst: FloatArray
+    q: FloatArray
+    positions: FloatArray
+    rotations: FloatArray
+    sigma_mm: float
+    sigma_rad: float
+    free: tuple[str, ...]
+    names: tuple[str, ...] = field(init=False)
+    units: tuple[str, ...] = field(init=False)
+    free_index: NDArray[np.intp] = field(init=False)
+    x_ref: FloatArray = field(init=False)
+    noise_variance = 1.0
+
+    def __post_init__(self) -> None:
+        q = self.robot.check_configurations(self.q)
+        n = q.shape[0]
+        pos = np.asarray(self.positions, dtype=np.float64).reshape(n, 3)
+        rot = np.asarray(self.rotations, dtype=np.float64).reshape(n, 3, 3)
+        if self.sigma_mm <= 0 or self.sigma_rad <= 0:
+            raise InputError("sigma_mm and sigma_rad must be positive")
+        names = tuple(self.robot.parameter_names()) + POSE_NAMES
+        units = tuple(self.robot.parameter_units()) + POSE_UNITS
+        inst = np.asarray(self.inst, dtype=np.float64).reshape(9)
+        for key, value in (("q", q), ("positions", pos), ("rotations", rot), ("inst", inst)):
+            object.__setattr__(self, key, value)
+        object.__setattr__(self, "free", tuple(self.free))
+        object.__setattr__(self, "names", names)
+        object.__setattr__(self, "units", units)
+        object.__setattr__(self, "free_index", _free_index(names, self.free))
+        x_ref = np.concatenate([self.robot.to_vector(), inst])
+        x_ref.setflags(write=False)
+        object.__setattr__(self, "x_ref", x_ref)
+
+    @property
+    def n_measurements(self) -> int:
+        """Six weighted rows per pose."""
+        return 6 * int(self.q.shape[0])
+
+    @property
+    def characteristic_length(self) -> float:
+        """A thousand: the rows are dimensionless, of order one per sigma."""
+        return 1000.0
+
+    def with_free(self, free: Sequence[str]) -> PoseProblem:
+        """The same problem with another free set."""
+        return PoseProblem(self.robot, self.inst, self.q, self.positions, self.rotations,
+                           self.sigma_mm, self.sigma_rad, tuple(free))  # fmt: skip
+
+    def split(self, full: ArrayLike) -> tuple[Robot, FloatArray]:
+        """The robot and the nine instrument/probe parameters of a full vector."""
+        x = np.asarray(full, dtype=np.float64)
+        k = self.robot.n_parameters
+        return self.robot.with_vector(x[:k]), x[k:]
+
+    def _evaluate(self, full: ArrayLike, jac: bool) -> tuple[FloatArray, FloatArray | None]:
+        from robcal.kinematics import rpy_matrix, tool_pose_jacobian
+        from robcal.measurements.position import _rotation_derivatives
+
+        robot, own = self.split(full)
+        p, Rwf, Jp, Ja = tool_pose_jacobian(robot, self.q)
+        R_inst = rpy_matrix(*own[3:6])
+        R_probe = rpy_matrix(*own[6:9])
+        pos = p @ R_inst.T + own[:3]
+        R_pred = R_inst @ Rwf @ R_probe
+        E = np.swapaxes(self.rotations, 1, 2) @ R_pred
+        e = rotation_log(E)
+        n = p.shape[0]
+        res = np.concatenate([(pos - self.positions) / self.sigma_mm, e / self.sigma_rad], axis=1)
+        if not jac:
+            return res.reshape(-1), None
+        k = robot.n_parameters
+        J = np.zeros((n, 6, k + 9))
+        J[:, 0:3, :k] = np.einsum("ij,njp->nip", R_inst, Jp) / self.sigma_mm
+        J[:, 0:3, k : k + 3] = np.eye(3) / self.sigma_mm
+        dR = _rotation_derivatives(*own[3:6])
+        for c in range(3):
+            J[:, 0:3, k + 3 + c] = p @ dR[c].T / self.sigma_mm
+        # Rotation rows: each parameter turns R_pred on the left by v; the residual moves by
+        # J_l(e)^-1 R_meas^T v.
+        Jl = _left_jacobian_inverse(e)
+        M = Jl @ np.swapaxes(self.rotations, 1, 2)  # (n, 3, 3)
+        V_robot = np.einsum("ij,njp->nip", R_inst, Ja)
+        J[:, 3:6, :k] = np.einsum("nij,njp->nip", M, V_robot) / self.sigma_rad
+        cz, sz = np.cos(own[5]), np.sin(own[5])
+        Rz = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
+        Rzy = rpy_matrix(0.0, own[4], own[5])
+        inst_axes = [Rzy[:, 0], Rz[:, 1], np.array([0.0, 0.0, 1.0])]  # rx, ry, rz
+        for c, v in enumerate(inst_axes):
+            J[:, 3:6, k + 3 + c] = (M @ v) / self.sigma_rad
+        pz, psz = np.cos(own[8]), np.sin(own[8])
+        Pz = np.array([[pz, -psz, 0.0], [psz, pz, 0.0], [0.0, 0.0, 1.0]])
+        Pzy = rpy_matrix(0.0, own[7], own[8])
+        probe_axes = [Pzy[:, 0], Pz[:, 1], np.array([0.0, 0.0, 1.0])]
+        RW = R_inst @ Rwf  # (n, 3, 3)
+        for c, v in enumerate(probe_axes):
+            J[:, 3:6, k + 6 + c] = np.einsum("nij,nj->ni", M, RW @ v) / self.sigma_rad
+        return res.reshape(-1), J.reshape(6 * n, k + 9)
+
+    def residuals(self, delta: ArrayLike) -> FloatArray:
+        """Weighted residuals, six per pose (position over sigma_mm, rotation over sigma_rad)."""
+        return self._evaluate(self.full(delta), jac=False)[0]
+
+    def residuals_and_jacobian(self, delta: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """:meth:`residuals` and their Jacobian for the free parameters."""
+        r, J = self._evaluate(self.full(delta), jac=True)
+        assert J is not None
+        return r, J[:, self.free_index]
+
+    def jacobian(self, delta: ArrayLike) -> FloatArray:
+        """Jacobian of :meth:`residuals` for the free parameters."""
+        return self.residuals_and_jacobian(delta)[1]
+
+    def residuals_many(self, deltas: ArrayLike) -> _PosesMany:
+        """Residuals of many ``deltas``, as a function of rows (one set at a time)."""
+        return _PosesMany(self, self._full_many(deltas))
+
+
+class _PosesMany:
+    """Particles on full poses: evaluated set by set (the kinematics of rotations are not batched
+    over parameter sets), so the nonlinear RPF is slow here; the linearized one is not."""
+
+    def __init__(self, problem: PoseProblem, full: FloatArray) -> None:
+        self._p = problem
+        self._full = full
+
+    def __call__(self, rows: ArrayLike | None = None) -> FloatArray:
+        idx = np.arange(self._p.n_measurements) if rows is None else np.atleast_1d(rows)
+        return np.stack([self._p._evaluate(x, jac=False)[0][idx] for x in self._full])

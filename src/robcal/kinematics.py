@@ -160,12 +160,45 @@ def tool_point_jacobian(robot: Robot, q: ArrayLike) -> tuple[FloatArray, FloatAr
     n_poses = qa.shape[0]
     points = np.empty((n_poses, 3))
     J = np.empty((n_poses, 3, robot.n_parameters))
+    none = np.empty((0, 3, robot.n_parameters))
+    _kernels.tool_point_jacobian(
+        *_args(robot), robot.tool, _base_axes(robot), qa, points, J, none, np.empty((0, 3, 3))
+    )
+    return points, J
+
+
+def _base_axes(robot: Robot) -> FloatArray:
     _, ry, rz = robot.base[3:]
-    base_axes = np.stack(
+    return np.stack(
         [rpy_matrix(0.0, ry, rz)[:, 0], rpy_matrix(0.0, 0.0, rz)[:, 1], np.array([0.0, 0.0, 1.0])]
     )
-    _kernels.tool_point_jacobian(*_args(robot), robot.tool, base_axes, qa, points, J)
-    return points, J
+
+
+def tool_pose_jacobian(
+    robot: Robot, q: ArrayLike
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Tool points, flange rotations, and the point and angular Jacobians of every parameter.
+
+    Returns
+    -------
+    points : array (n_poses, 3), mm
+    rotations : array (n_poses, 3, 3)
+        World-from-flange rotations.
+    J_point : array (n_poses, 3, n_parameters)
+        As :func:`tool_point_jacobian`.
+    J_angle : array (n_poses, 3, n_parameters)
+        The flange's rotation per unit parameter, as a world-frame rotation vector (rad per rad;
+        zero for lengths): the axis each angle turns about.
+    """
+    qa = np.ascontiguousarray(robot.check_configurations(q))
+    n_poses = qa.shape[0]
+    points = np.empty((n_poses, 3))
+    J = np.empty((n_poses, 3, robot.n_parameters))
+    Jr = np.empty((n_poses, 3, robot.n_parameters))
+    Rf = np.empty((n_poses, 3, 3))
+    _kernels.tool_point_jacobian(*_args(robot), robot.tool, _base_axes(robot), qa, points, J,
+                                 Jr, Rf)  # fmt: skip
+    return points, Rf, J, Jr
 
 
 def rpy_matrices(angles: ArrayLike) -> FloatArray:
