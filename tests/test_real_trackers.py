@@ -122,3 +122,25 @@ def test_ur10_series_c_and_d(which: str) -> None:
         f"{d_before:.3f} -> {d_after:.3f} mm"
     )
     assert d_after < d_before, (d_before, d_after)
+
+
+def test_cli_calibrates_from_a_tracker_file_with_decimal_commas(tmp_path: Path) -> None:
+    """The UR10 file as recorded (';' between fields, decimal commas), through robcal calibrate."""
+    from typer.testing import CliRunner
+
+    from robcal.cli import app
+
+    args = ["calibrate", "--robot", "ur10", "--tool", "0,0,109",
+            "--data", str(HERE / "data/ur10/series_c_subset.csv"), "--joints",
+            ",".join(UR10_JOINTS), "--joint-unit", "rad",
+            "--position", "measurement_x,measurement_y,measurement_z", "--decimal", ",",
+            "--out", str(tmp_path)]  # fmt: skip
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    import json
+
+    doc = json.loads((tmp_path / "result.json").read_text())
+    assert doc["measurements"] == "position"
+    assert doc["validation"]["rms_reduction"] >= 0.85
+    assert "inst.rz" in doc["identifiability"]["chosen"]
+    assert "Validation position error" in res.stdout

@@ -35,7 +35,7 @@ from robcal.measurements.point_distance import (
     fit_anchor,
     fit_anchor_and_offset,
 )
-from robcal.measurements.position import Position
+from robcal.measurements.position import Position, fit_instrument
 from robcal.metrics import ErrorStats, error_stats
 from robcal.problem import Problem
 from robcal.robot import Robot, mdh_names, parallel_betas
@@ -154,9 +154,15 @@ class CalibrationResult:
     warnings: list[str] = field(default_factory=list)
 
 
-def start_model(robot: Robot, data: Dataset, with_offset: bool) -> Model:
-    """Anchors (and offsets) that best fit the readings with the nominal robot, per station."""
+def start_model(robot: Robot, data: Dataset, with_offset: bool) -> Model | Position:
+    """Anchors (and offsets) that best fit the readings with the nominal robot, per station; for
+    a position file, the tracker pose that best maps the nominal tool points onto the readings."""
     points = tool_points(robot, data.q)
+    if data.positions is not None:
+        if len(data.station_labels) > 1:
+            raise DataError(f"{data.path}: positions from several instruments in one file are not "
+                            "supported; calibrate from one tracker set-up at a time")  # fmt: skip
+        return fit_instrument(points, data.positions)
     sensors = []
     for k, label in enumerate(data.station_labels):
         rows = data.station == k
@@ -175,9 +181,12 @@ def start_model(robot: Robot, data: Dataset, with_offset: bool) -> Model:
     return DistanceStations(tuple(sensors), data.station_labels)
 
 
-def candidates(robot: Robot, model: Model, extras: Sequence[str]) -> list[str]:
-    """MDH parameters, every anchor, and the requested extras."""
+def candidates(robot: Robot, model: Model | Position, extras: Sequence[str]) -> list[str]:
+    """MDH parameters, every anchor (or the tracker pose and the tool point), and the extras."""
     names = mdh_names(robot.n_joints)
+    if isinstance(model, Position):
+        names += ["tool.x", "tool.y", "tool.z", *model.parameter_names()]
+        return names + (parallel_betas(robot) if "beta" in extras else [])
     for n in model.parameter_names():
         if n.startswith("anchor"):
             names.append(n)
@@ -194,7 +203,8 @@ def candidates(robot: Robot, model: Model, extras: Sequence[str]) -> list[str]:
 
 def _problem(robot: Robot, data: Dataset, options: CalibrationOptions) -> Problem:
     model = start_model(robot, data, "offset" in options.extras)
-    return Problem(robot, model, data.q, data.distance,
+    readings = data.distance if data.positions is None else data.positions.reshape(-1)
+    return Problem(robot, model, data.q, readings,
                    tuple(candidates(robot, model, options.extras)), data.station)  # fmt: skip
 
 
@@ -210,7 +220,8 @@ def structural_rank(problem: Problem, seed: int = 0) -> int:
     q = rng.uniform(problem.robot.q_min, problem.robot.q_max, (n, problem.robot.n_joints))
     n_st = len(problem.model.labels) if isinstance(problem.model, DistanceStations) else 1
     station = np.arange(n) % n_st
-    synthetic = Problem(problem.robot, problem.model, q, np.zeros(n), problem.free, station)
+    readings = np.zeros(n * problem.model.n_outputs)
+    synthetic = Problem(problem.robot, problem.model, q, readings, problem.free, station)
     return analyze(synthetic).rank
 
 
@@ -227,9 +238,16 @@ def _fit(
     return free, report, estimate
 
 
+def per_pose(problem: Problem, residuals: FloatArray) -> FloatArray:
+    """One error per pose (mm): the residual itself for distances, its length for positions."""
+    k = problem.model.n_outputs
+    return residuals if k == 1 else np.linalg.norm(residuals.reshape(-1, k), axis=1)
+
+
 def _predict_other(problem: Problem, estimate_full: FloatArray, data: Dataset) -> FloatArray:
     """Errors (mm) of a fitted problem's model on other poses of the same stations."""
-    return problem.predict(estimate_full, data.q, data.station) - data.distance
+    readings = data.distance if data.positions is None else data.positions.reshape(-1)
+    return per_pose(problem, problem.predict(estimate_full, data.q, data.station) - readings)
 
 
 def _correlations(estimate: Estimate) -> list[tuple[str, str, float]]:
@@ -300,7 +318,7 @@ def calibrate(
     # Outliers are judged on a robust fit's residuals: a plain fit spreads a gross error over
     # its neighbours and would flag good readings with it.
     screening = estimate if opts.method == "lm_robust" else robust_lm(problem)
-    suspects = robust_outliers(screening.residuals, data.rows[fit_rows])
+    suspects = robust_outliers(per_pose(problem, screening.residuals), data.rows[fit_rows])
     if suspects and opts.drop_outliers:
         bad = {s.row for s in suspects}
         dropped += sorted(bad)
@@ -367,8 +385,8 @@ def calibrate(
         tcp_flags=tcp_flags,
         dropped_rows=sorted(set(dropped)),
         calibration_rows=data.rows[fit_rows],
-        fit_before=problem.residuals(np.zeros(problem.n_free)),
-        fit_after=estimate.residuals,
+        fit_before=per_pose(problem, problem.residuals(np.zeros(problem.n_free))),
+        fit_after=per_pose(problem, estimate.residuals),
         validation=validation,
         dataset=dataset,
         options=opts,

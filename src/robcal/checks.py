@@ -56,14 +56,15 @@ def check_dataset(dataset: Dataset, robot: Robot, min_move_mm: float = MIN_MOVE_
             f"{unit} is outside joint {j + 1}'s limits [{robot.q_min[j] * to_unit:g}, "
             f"{robot.q_max[j] * to_unit:g}] {unit} of robot {robot.name}"
         )
-    nonpositive = np.flatnonzero(dataset.distance <= 0)
+    nonpositive = np.flatnonzero(dataset.distance <= 0)  # empty for a position file
     if nonpositive.size:
         i = int(nonpositive[0])
         raise DataError(
             f"{where} row {dataset.rows[i]}, column '{cols.distance}': distance "
             f"{dataset.distance[i]:g} mm; a distance must be greater than 0"
         )
-    key = np.column_stack([dataset.q, dataset.distance, dataset.station])
+    readings = dataset.distance[:, None] if dataset.positions is None else dataset.positions
+    key = np.column_stack([dataset.q, readings, dataset.station])
     _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     first_of = first[inverse.reshape(-1)]  # where each row's values first appear
     repeats = np.flatnonzero(first_of != np.arange(dataset.n_poses))

@@ -498,6 +498,11 @@ def calibrate(
     ] = None,
     joint_unit: Annotated[str | None, typer.Option(help="deg (default) or rad.")] = None,
     length_unit: Annotated[str | None, typer.Option(help="mm (default) or m.")] = None,
+    position: Annotated[
+        str | None,
+        typer.Option(help="Tracker position columns x,y,z: calibrate from positions instead."),
+    ] = None,
+    decimal: Annotated[str | None, typer.Option(help="Decimal mark of a CSV: . or ,")] = None,
     holdout: Annotated[float, typer.Option(help="Fraction of poses kept for validation.")] = 0.2,
     kfold: Annotated[int, typer.Option(help="k-fold cross-validation instead (k > 1).")] = 0,
     extras: Annotated[str, typer.Option(help="Also identify: tool, offset, scale, beta.")] = "",
@@ -535,9 +540,13 @@ def calibrate(
             tcp=tuple(_names(tcp)) if tcp else cmap.tcp,  # type: ignore[arg-type]
             joint_unit=joint_unit or cmap.joint_unit,
             length_unit=length_unit or cmap.length_unit,
+            position=tuple(_names(position)) if position else cmap.position,  # type: ignore[arg-type]
+            decimal=decimal or cmap.decimal,
         )
         if cmap.tcp is not None and len(cmap.tcp) != 3:
             raise InputError("--tcp needs three column names x,y,z")
+        if cmap.position is not None and len(cmap.position) != 3:
+            raise InputError("--position needs three column names x,y,z")
         options = CalibrationOptions(
             method=method, holdout=holdout, kfold=kfold, extras=_names(extras),
             subset=_names(subset) if subset else None, drop_outliers=drop_outliers,
@@ -560,7 +569,7 @@ def calibrate(
         f"({len(result.calibration_rows)} to identify), method {method}"
     )
     _print_identifiability(result.report, "Identifiability")
-    table = Table(title=f"Validation distance error (mm), {v['kind']}")
+    table = Table(title=f"Validation {d['measurements']} error (mm), {v['kind']}")
     for col in ("", "Max", "Mean", "RMS"):
         table.add_column(col, justify="left" if not col else "right")
     for label, key in (("before (nominal)", "before"), ("after (calibrated)", "after")):

@@ -48,6 +48,11 @@ class ColumnMap:
         used only if the file has such a column.
     tcp : tuple of 3 str, optional
         The controller's nominal TCP position (x, y, z), for a consistency check.
+    position : tuple of 3 str, optional
+        Measured tool positions (x, y, z) in the instrument's frame (a laser tracker): the file
+        then holds positions instead of distances, and ``distance`` is not read.
+    decimal : {".", ","}
+        Decimal mark of a CSV file (``","`` for decimal commas, with ``;`` between fields).
     joint_unit : {"deg", "rad"}
     length_unit : {"mm", "m"}
         Unit of the distance and TCP columns.
@@ -59,12 +64,16 @@ class ColumnMap:
     tcp: tuple[str, str, str] | None = None
     joint_unit: str = "deg"
     length_unit: str = "mm"
+    position: tuple[str, str, str] | None = None
+    decimal: str = "."
 
     def __post_init__(self) -> None:
         if self.joint_unit not in ANGLE_UNITS:
             raise DataError(f"joint unit {self.joint_unit!r} is unknown; expected deg or rad")
         if self.length_unit not in LENGTH_UNITS:
             raise DataError(f"length unit {self.length_unit!r} is unknown; expected mm or m")
+        if self.decimal not in (".", ","):
+            raise DataError(f"decimal mark {self.decimal!r} is unknown; expected . or ,")
 
 
 def load_column_map(path: str | Path) -> ColumnMap:
@@ -90,6 +99,9 @@ def load_column_map(path: str | Path) -> ColumnMap:
     tcp = cols.get("tcp")
     if tcp is not None and (not isinstance(tcp, list) or len(tcp) != 3):
         raise DataError(f"{where}: field 'columns.tcp' must list three column names (x, y, z)")
+    position = cols.get("position")
+    if position is not None and (not isinstance(position, list) or len(position) != 3):
+        raise DataError(f"{where}: field 'columns.position' must list three column names")
     if joints is not None and not isinstance(joints, list):
         raise DataError(f"{where}: field 'columns.joints' must be a list of column names")
     return ColumnMap(
@@ -99,6 +111,8 @@ def load_column_map(path: str | Path) -> ColumnMap:
         tcp=(str(tcp[0]), str(tcp[1]), str(tcp[2])) if tcp else None,
         joint_unit=str(units.get("joints", "deg")),
         length_unit=str(units.get("length", "mm")),
+        position=(str(position[0]), str(position[1]), str(position[2])) if position else None,
+        decimal=str(doc.get("decimal", ".")),
     )
 
 
@@ -112,7 +126,7 @@ class Dataset:
     q : array of shape (n_poses, n_joints)
         Joint angles (rad).
     distance : array of shape (n_poses,)
-        Readings (mm).
+        Distance readings (mm); empty for a position file.
     station : array of shape (n_poses,)
         Index into ``station_labels`` for each reading.
     station_labels : tuple of str
@@ -124,6 +138,8 @@ class Dataset:
         Controller TCP positions (mm).
     ignored : tuple of str
         Columns present in the file but not used.
+    positions : array of shape (n_poses, 3), optional
+        Measured tool positions in the instrument frame (mm), for a position file.
     """
 
     path: str
@@ -135,24 +151,31 @@ class Dataset:
     columns: ColumnMap
     tcp: FloatArray | None = None
     ignored: tuple[str, ...] = field(default=())
+    positions: FloatArray | None = None
 
     @property
     def n_poses(self) -> int:
         """Number of poses (rows)."""
-        return int(self.distance.size)
+        return int(self.q.shape[0])
+
+    @property
+    def kind(self) -> str:
+        """``"distance"`` or ``"position"``."""
+        return "distance" if self.positions is None else "position"
 
     def select(self, keep: NDArray[np.bool_] | NDArray[np.intp]) -> Dataset:
         """The poses ``keep`` (boolean mask or indices)."""
         return Dataset(
             self.path,
             self.q[keep],
-            self.distance[keep],
+            self.distance[keep] if self.distance.size else self.distance,
             self.station[keep],
             self.station_labels,
             self.rows[keep],
             self.columns,
             None if self.tcp is None else self.tcp[keep],
             self.ignored,
+            None if self.positions is None else self.positions[keep],
         )
 
 
@@ -168,7 +191,9 @@ def _read_table(path: Path) -> Any:
         raise DataError(f"{path}: no such file")
     try:
         if kind == "csv":
-            return pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
+            # sep=None: pandas sniffs ',' or ';' (files with decimal commas use ';').
+            return pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True,
+                               sep=None, engine="python")  # fmt: skip
         if kind == "xlsx":
             return pd.read_excel(path, dtype=object)
         return pd.read_parquet(path)
@@ -197,11 +222,13 @@ def _find_joints(columns: Sequence[str], n_joints: int, where: str) -> tuple[str
     )
 
 
-def _numbers(table: Any, column: str, where: str, unit: str) -> FloatArray:
+def _numbers(table: Any, column: str, where: str, unit: str, decimal: str = ".") -> FloatArray:
     """Column ``column`` as floats; missing or non-numeric cells raise with row and column."""
     import pandas as pd
 
     raw = table[column]
+    if decimal == ",":
+        raw = raw.astype(str).str.replace(",", ".", regex=False)
     values: FloatArray = pd.to_numeric(raw, errors="coerce").to_numpy(dtype=np.float64)
     for i in np.flatnonzero(~np.isfinite(values)):
         cell = raw.iloc[i]
@@ -244,18 +271,28 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
     if len(joints) != n_joints:
         raise DataError(f"{where}: {len(joints)} joint columns named ({', '.join(joints)}) but "
                         f"the robot has {n_joints} joints")  # fmt: skip
-    wanted = [*joints, cmap.distance, *(cmap.tcp or ())]
+    readings = list(cmap.position) if cmap.position else [cmap.distance]
+    wanted = [*joints, *readings, *(cmap.tcp or ())]
     missing = [c for c in wanted if c not in names]
     if missing:
         raise DataError(f"{where}: missing column(s) {', '.join(missing)}; "
                         f"the file has {', '.join(names)}")  # fmt: skip
     angle = ANGLE_UNITS[cmap.joint_unit]
     length = LENGTH_UNITS[cmap.length_unit]
-    q = np.stack([_numbers(table, c, where, cmap.joint_unit) for c in joints], axis=1) * angle
-    distance = _numbers(table, cmap.distance, where, cmap.length_unit) * length
+
+    def column(name: str, unit: str) -> FloatArray:
+        return _numbers(table, name, where, unit, cmap.decimal)
+
+    q = np.stack([column(c, cmap.joint_unit) for c in joints], axis=1) * angle
+    positions = None
+    if cmap.position:
+        positions = np.stack([column(c, cmap.length_unit) for c in cmap.position], 1) * length
+        distance = np.zeros(0)
+    else:
+        distance = column(cmap.distance, cmap.length_unit) * length
     tcp = None
     if cmap.tcp:
-        tcp = np.stack([_numbers(table, c, where, cmap.length_unit) for c in cmap.tcp], 1) * length
+        tcp = np.stack([column(c, cmap.length_unit) for c in cmap.tcp], 1) * length
     station_col = cmap.station if cmap.station in names else None
     if station_col is not None:
         labels_raw = [str(v).strip() for v in table[station_col]]
@@ -270,7 +307,7 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
         station = np.zeros(len(table), dtype=np.intp)
     used = {*wanted, *([station_col] if station_col else [])}
     resolved = ColumnMap(tuple(joints), cmap.distance, station_col, cmap.tcp, cmap.joint_unit,
-                         cmap.length_unit)  # fmt: skip
+                         cmap.length_unit, cmap.position, cmap.decimal)  # fmt: skip
     return Dataset(
         path=where,
         q=q,
@@ -281,6 +318,7 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
         columns=resolved,
         tcp=tcp,
         ignored=tuple(c for c in names if c not in used),
+        positions=positions,
     )
 
 

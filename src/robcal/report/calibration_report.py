@@ -39,6 +39,7 @@ def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
         "data": res.dataset.path,
         "robot": res.nominal.name,
         "method": res.options.method,
+        "measurements": res.dataset.kind,
         "units": "lengths mm, angles deg, rows as numbered in the data file (header = 1)",
         "n_poses": res.dataset.n_poses,
         "stations": list(res.dataset.station_labels),
@@ -103,7 +104,8 @@ def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
     e = html.escape
     when = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     verdict = (
-        f"The calibrated model cuts the validation distance error from {v['before']['rms']:.4f} "
+        f"The calibrated model cuts the validation {d['measurements']} error from "
+        f"{v['before']['rms']:.4f} "
         f"to {v['after']['rms']:.4f} mm RMS ({100 * v['rms_reduction']:.0f}% less), on "
         f"{v['n']} poses the fit did not use ({e(v['kind'])})."
     )
@@ -166,17 +168,18 @@ def write_outputs(res: CalibrationResult, out_dir: str | Path) -> dict[str, Path
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     v = res.validation
+    kind = res.dataset.kind
     files: dict[str, Path] = {}
     robot_path = out / "calibrated_robot.yaml"
     robot_path.write_text(robot_to_yaml(res.calibrated, "calibrated by robcal"), encoding="utf-8")
     files["robot"] = robot_path
     files["urdf"] = write_urdf(res.calibrated, out / "calibrated_robot.urdf")
     figures = {
-        "Validation distance errors before and after": plots.validation_histograms(
-            v.before, v.after, out / "validation_histograms.png"
+        f"Validation {kind} errors before and after": plots.validation_histograms(
+            v.before, v.after, out / "validation_histograms.png", kind
         ),
         "Validation error per pose": plots.error_per_pose(
-            v.rows, v.before, v.after, out / "error_per_pose.png"
+            v.rows, v.before, v.after, out / "error_per_pose.png", kind
         ),
         "Singular values of the scaled Jacobian": plots.singular_values(
             res.report.singular_values, res.report.rank, res.report.rtol,

@@ -64,8 +64,13 @@ def study_boxplot(
     return out
 
 
-def validation_histograms(before: FloatArray, after: FloatArray, path: str | Path) -> Path:
-    """Histograms of validation distance errors before and after calibration (mm)."""
+def validation_histograms(
+    before: FloatArray, after: FloatArray, path: str | Path, quantity: str = "distance"
+) -> Path:
+    """Histograms of validation errors before and after calibration (mm).
+
+    ``quantity`` is ``"distance"`` (signed errors) or ``"position"`` (error lengths).
+    """
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
     for ax, errors, title, color in (
         (axes[0], before, "before (nominal model)", "tab:red"),
@@ -74,7 +79,8 @@ def validation_histograms(before: FloatArray, after: FloatArray, path: str | Pat
         ax.hist(errors, bins=min(40, max(5, errors.size // 4)), color=color, alpha=0.8)
         rms = float(np.sqrt(np.mean(errors**2))) if errors.size else float("nan")
         ax.set_title(f"{title}: RMS {rms:.4f} mm")
-        ax.set_xlabel("predicted - measured distance (mm)")
+        ax.set_xlabel("predicted - measured distance (mm)" if quantity == "distance"
+                      else "|predicted - measured position| (mm)")  # fmt: skip
         ax.set_ylabel("poses")
         ax.grid(True, alpha=0.3)
     fig.tight_layout()
@@ -85,7 +91,11 @@ def validation_histograms(before: FloatArray, after: FloatArray, path: str | Pat
 
 
 def error_per_pose(
-    rows: NDArray[np.intp], before: FloatArray, after: FloatArray, path: str | Path
+    rows: NDArray[np.intp],
+    before: FloatArray,
+    after: FloatArray,
+    path: str | Path,
+    quantity: str = "distance",
 ) -> Path:
     """Absolute validation error of each pose (by file row), before and after (mm, log scale)."""
     order = np.argsort(rows)
@@ -93,7 +103,7 @@ def error_per_pose(
     ax.semilogy(rows[order], np.abs(before[order]), "o", ms=3, color="tab:red", label="before")
     ax.semilogy(rows[order], np.abs(after[order]), "o", ms=3, color="tab:green", label="after")
     ax.set_xlabel("row in the data file")
-    ax.set_ylabel("|distance error| (mm)")
+    ax.set_ylabel(f"|{quantity} error| (mm)")
     ax.legend()
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
