@@ -50,3 +50,19 @@ def ur5_distance_table(grid_csv: str, random_csv: str, out_dir: str) -> tuple[st
         table.to_csv(path, index=False, float_format="%.10g")
         paths.append(path)
     return paths[0], paths[1]
+
+
+def assert_jacobian_matches(problem, rng: np.random.Generator, spread: float = 1e-4) -> None:  # type: ignore[no-untyped-def]
+    """A problem's analytic Jacobian against central differences of its residuals, relative
+    1e-6 per column (or to a thousandth of the largest entry, for columns near zero)."""
+    delta = rng.normal(0, spread, problem.n_free)
+    J = problem.jacobian(delta)
+    fd = np.empty_like(J)
+    for k in range(problem.n_free):
+        h = 1e-6 if problem.free_units[k] in ("rad", "1") else 1e-4
+        e = np.zeros(problem.n_free)
+        e[k] = h
+        fd[:, k] = (problem.residuals(delta + e) - problem.residuals(delta - e)) / (2 * h)
+    scale = np.maximum(np.abs(J).max(axis=0), 1e-3 * np.abs(J).max())
+    rel = np.abs(J - fd).max(axis=0) / scale
+    assert rel.max() < 1e-6, problem.free[int(np.argmax(rel))]

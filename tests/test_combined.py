@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import random_q
+from helpers import assert_jacobian_matches, random_q
 from robcal.combined import CombinedProblem, PairProblem
 from robcal.errors import InputError
 from robcal.estimators import METHODS, levenberg_marquardt
@@ -19,19 +19,7 @@ from robcal.simulation import SEED_ERRORS
 
 
 def _fd_check(problem, rng) -> None:  # type: ignore[no-untyped-def]
-    delta = rng.normal(0, 1e-4, problem.n_free)
-    J = problem.jacobian(delta)
-    fd = np.empty_like(J)
-    for k in range(problem.n_free):
-        h = 1e-6 if problem.free_units[k] in ("rad", "1") else 1e-4
-        e = np.zeros(problem.n_free)
-        e[k] = h
-        fd[:, k] = (problem.residuals(delta + e) - problem.residuals(delta - e)) / (2 * h)
-    # Relative to each column, or to a thousandth of the largest entry for columns near zero
-    # (weighted residuals are large, and so is the round-off of a difference of them).
-    scale = np.maximum(np.abs(J).max(axis=0), 1e-3 * np.abs(J).max())
-    rel = np.abs(J - fd).max(axis=0) / scale
-    assert rel.max() < 1e-6, problem.free[int(np.argmax(rel))]
+    assert_jacobian_matches(problem, rng)
     D = rng.normal(0, 1e-4, (3, problem.n_free))
     rows = np.array([0, 3, problem.n_measurements - 1])
     many = problem.residuals_many(D)

@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import perturbed, random_q
+from helpers import assert_jacobian_matches, perturbed, random_q
 from robcal.errors import InputError
 from robcal.estimators import levenberg_marquardt
 from robcal.kinematics import tool_points
@@ -60,16 +60,7 @@ def test_problem_jacobian_matches_differences(er20: Robot, rng: np.random.Genera
     measured = model.predict(tool_points(robot, q)) + 0.1
     free = tuple(n for n in robot.parameter_names() + model.parameter_names())
     problem = Problem(robot, model, q, measured, free)
-    delta = rng.normal(0, 1e-4, problem.n_free)
-    J = problem.jacobian(delta)
-    fd = np.empty_like(J)
-    for k in range(problem.n_free):
-        h = 1e-6 if problem.free_units[k] in ("rad", "1") else 1e-4
-        e = np.zeros(problem.n_free)
-        e[k] = h
-        fd[:, k] = (problem.residuals(delta + e) - problem.residuals(delta - e)) / (2 * h)
-    rel = np.abs(J - fd).max(axis=0) / np.maximum(np.abs(J).max(axis=0), 1e-12)
-    assert rel.max() < 1e-6
+    assert_jacobian_matches(problem, rng)
 
 
 def test_problem_checks_its_inputs(er20: Robot) -> None:

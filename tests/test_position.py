@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import random_q
+from helpers import assert_jacobian_matches, random_q
 from robcal.estimators import METHODS, levenberg_marquardt
 from robcal.identifiability import analyze
 from robcal.io import load_robot
@@ -53,16 +53,7 @@ def _problem(robot: Robot, rng: np.random.Generator, noise: float = 0.0) -> tupl
 def test_position_problem_jacobian_and_particles(er20: Robot, rng: np.random.Generator) -> None:
     problem, _ = _problem(er20, rng)
     assert problem.n_measurements == 180 and problem.n_poses == 60
-    delta = rng.normal(0, 1e-4, problem.n_free)
-    J = problem.jacobian(delta)
-    fd = np.empty_like(J)
-    for k in range(problem.n_free):
-        h = 1e-6 if problem.free_units[k] == "rad" else 1e-4
-        e = np.zeros(problem.n_free)
-        e[k] = h
-        fd[:, k] = (problem.residuals(delta + e) - problem.residuals(delta - e)) / (2 * h)
-    rel = np.abs(J - fd).max(axis=0) / np.maximum(np.abs(J).max(axis=0), 1.0)
-    assert rel.max() < 1e-6, problem.free[int(np.argmax(rel))]
+    assert_jacobian_matches(problem, rng)
     D = rng.normal(0, 1e-4, (3, problem.n_free))
     rows = np.array([0, 4, 5, 179])  # x of pose 0, y and z of pose 1, z of pose 59
     many = problem.residuals_many(D)

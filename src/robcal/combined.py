@@ -20,62 +20,14 @@ from numpy.typing import ArrayLike, NDArray
 from robcal.errors import InputError
 from robcal.kinematics import ManyRobots, tool_point_jacobian, tool_points
 from robcal.measurements.pair_distance import PairDistance
-from robcal.problem import Problem
+from robcal.problem import FreeParameters, Problem, free_index
 from robcal.robot import Robot
 
 FloatArray = NDArray[np.float64]
 
 
-def _free_index(names: Sequence[str], free: Sequence[str]) -> NDArray[np.intp]:
-    index = {n: i for i, n in enumerate(names)}
-    unknown = [n for n in free if n not in index]
-    if unknown:
-        raise InputError(f"unknown parameter name(s) {unknown}; known: {', '.join(names)}")
-    if len(set(free)) != len(free):
-        raise InputError("a parameter is named twice in the free set")
-    return np.array([index[n] for n in free], dtype=np.intp)
-
-
-class _Free:
-    """The free-parameter bookkeeping shared by the problems of this module."""
-
-    names: tuple[str, ...]
-    units: tuple[str, ...]
-    free: tuple[str, ...]
-    free_index: NDArray[np.intp]
-    x_ref: FloatArray
-
-    @property
-    def n_free(self) -> int:
-        """Number of free parameters."""
-        return len(self.free)
-
-    @property
-    def free_units(self) -> tuple[str, ...]:
-        """Unit of each free parameter."""
-        return tuple(self.units[i] for i in self.free_index)
-
-    def full(self, delta: ArrayLike | None = None) -> FloatArray:
-        """Full parameter vector for the free-parameter error ``delta`` (zeros if None)."""
-        x = self.x_ref.copy()
-        if delta is not None:
-            d = np.asarray(delta, dtype=np.float64)
-            if d.shape != (self.n_free,):
-                raise InputError(f"delta has shape {d.shape}, expected ({self.n_free},)")
-            x[self.free_index] += d
-        return x
-
-    def _full_many(self, deltas: ArrayLike) -> FloatArray:
-        D = np.atleast_2d(np.asarray(deltas, dtype=np.float64))
-        if D.shape[1] != self.n_free:
-            raise InputError(f"deltas have {D.shape[1]} columns, expected {self.n_free}")
-        X = np.broadcast_to(self.x_ref, (D.shape[0], self.x_ref.size)).copy()
-        X[:, self.free_index] += D
-        return X
-
-
 @dataclass(frozen=True, eq=False)
-class PairProblem(_Free):
+class PairProblem(FreeParameters):
     """Distances between the tool points of pairs of configurations.
 
     Parameters
@@ -119,7 +71,7 @@ class PairProblem(_Free):
         object.__setattr__(self, "free", tuple(self.free))
         object.__setattr__(self, "names", names)
         object.__setattr__(self, "units", units)
-        object.__setattr__(self, "free_index", _free_index(names, self.free))
+        object.__setattr__(self, "free_index", free_index(names, self.free))
         x_ref = np.concatenate([self.robot.to_vector(), self.model.to_vector()])
         x_ref.setflags(write=False)
         object.__setattr__(self, "x_ref", x_ref)
@@ -202,7 +154,7 @@ Part = Problem | PairProblem
 
 
 @dataclass(frozen=True, eq=False)
-class CombinedProblem(_Free):
+class CombinedProblem(FreeParameters):
     """Several measurement sets of one robot, each weighted by its standard deviation.
 
     Parameters
@@ -259,7 +211,7 @@ class CombinedProblem(_Free):
         object.__setattr__(self, "free", tuple(self.free))
         object.__setattr__(self, "names", tuple(names))
         object.__setattr__(self, "units", tuple(units))
-        object.__setattr__(self, "free_index", _free_index(names, self.free))
+        object.__setattr__(self, "free_index", free_index(names, self.free))
         object.__setattr__(self, "x_ref", full)
         object.__setattr__(self, "_maps", tuple(maps))
         starts = np.cumsum([0] + [p.n_measurements for p in self.parts])
@@ -385,7 +337,7 @@ def _left_jacobian_inverse(e: FloatArray) -> FloatArray:
 
 
 @dataclass(frozen=True, eq=False)
-class PoseProblem(_Free):
+class PoseProblem(FreeParameters):
     """Full poses from a 6D probe on a laser tracker: position and orientation, each weighted.
 
     The instrument reads ``p = R_inst p_tool + t_inst`` and ``R = R_inst R_flange R_probe``, where
@@ -436,7 +388,7 @@ class PoseProblem(_Free):
         object.__setattr__(self, "free", tuple(self.free))
         object.__setattr__(self, "names", names)
         object.__setattr__(self, "units", units)
-        object.__setattr__(self, "free_index", _free_index(names, self.free))
+        object.__setattr__(self, "free_index", free_index(names, self.free))
         x_ref = np.concatenate([self.robot.to_vector(), inst])
         x_ref.setflags(write=False)
         object.__setattr__(self, "x_ref", x_ref)

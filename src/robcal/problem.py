@@ -26,8 +26,58 @@ FloatArray = NDArray[np.float64]
 Model = PointDistance | DistanceStations | Position
 
 
+def free_index(names: Sequence[str], free: Sequence[str]) -> NDArray[np.intp]:
+    """Positions of the ``free`` names among ``names``; unknown or repeated names raise."""
+    index = {n: i for i, n in enumerate(names)}
+    unknown = [n for n in free if n not in index]
+    if unknown:
+        raise InputError(f"unknown parameter name(s) {unknown}; known: {', '.join(names)}")
+    if len(set(free)) != len(free):
+        raise InputError("a parameter is named twice in the free set")
+    return np.array([index[n] for n in free], dtype=np.intp)
+
+
+class FreeParameters:
+    """Free-parameter bookkeeping shared by every problem class: names, units, reference values,
+    the free subset, and the mapping between free errors and full parameter vectors."""
+
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+    free: tuple[str, ...]
+    free_index: NDArray[np.intp]
+    x_ref: FloatArray
+
+    @property
+    def n_free(self) -> int:
+        """Number of free parameters."""
+        return len(self.free)
+
+    @property
+    def free_units(self) -> tuple[str, ...]:
+        """Unit of each free parameter."""
+        return tuple(self.units[i] for i in self.free_index)
+
+    def full(self, delta: ArrayLike | None = None) -> FloatArray:
+        """Full parameter vector for the free-parameter error ``delta`` (zeros if None)."""
+        x = self.x_ref.copy()
+        if delta is not None:
+            d = np.asarray(delta, dtype=np.float64)
+            if d.shape != (self.n_free,):
+                raise InputError(f"delta has shape {d.shape}, expected ({self.n_free},)")
+            x[self.free_index] += d
+        return x
+
+    def _full_many(self, deltas: ArrayLike) -> FloatArray:
+        D = np.atleast_2d(np.asarray(deltas, dtype=np.float64))
+        if D.shape[1] != self.n_free:
+            raise InputError(f"deltas have {D.shape[1]} columns, expected {self.n_free}")
+        X = np.broadcast_to(self.x_ref, (D.shape[0], self.x_ref.size)).copy()
+        X[:, self.free_index] += D
+        return X
+
+
 @dataclass(frozen=True, eq=False)
-class Problem:
+class Problem(FreeParameters):
     """Readings of one instrument at a set of configurations.
 
     Parameters
@@ -69,12 +119,6 @@ class Problem:
             )
         names = tuple(self.robot.parameter_names() + self.model.parameter_names())
         units = tuple(self.robot.parameter_units() + self.model.parameter_units())
-        index = {n: i for i, n in enumerate(names)}
-        unknown = [n for n in self.free if n not in index]
-        if unknown:
-            raise InputError(f"unknown parameter name(s) {unknown}; known: {', '.join(names)}")
-        if len(set(self.free)) != len(self.free):
-            raise InputError("a parameter is named twice in the free set")
         station = (
             np.zeros(q.shape[0], dtype=np.intp)
             if self.station is None
@@ -91,9 +135,7 @@ class Problem:
         object.__setattr__(self, "free", tuple(self.free))
         object.__setattr__(self, "names", names)
         object.__setattr__(self, "units", units)
-        object.__setattr__(
-            self, "free_index", np.array([index[n] for n in self.free], dtype=np.intp)
-        )
+        object.__setattr__(self, "free_index", free_index(names, self.free))
         x_ref = np.concatenate([self.robot.to_vector(), self.model.to_vector()])
         x_ref.setflags(write=False)
         object.__setattr__(self, "x_ref", x_ref)
@@ -113,16 +155,6 @@ class Problem:
     def pose_of_row(self) -> NDArray[np.intp]:
         """The configuration each scalar reading belongs to, shape (n_measurements,)."""
         return np.repeat(np.arange(self.n_poses), self.model.n_outputs)
-
-    @property
-    def n_free(self) -> int:
-        """Number of free parameters."""
-        return len(self.free)
-
-    @property
-    def free_units(self) -> tuple[str, ...]:
-        """Unit of each free parameter."""
-        return tuple(self.units[i] for i in self.free_index)
 
     @property
     def characteristic_length(self) -> float:
@@ -146,16 +178,6 @@ class Problem:
         return Problem(self.robot, self.model, self.q[idx], readings, self.free, self.station[idx])
 
     # --- parameter vectors ---------------------------------------------------------------------
-    def full(self, delta: ArrayLike | None = None) -> FloatArray:
-        """Full parameter vector for the free-parameter error ``delta`` (zeros if None)."""
-        x = self.x_ref.copy()
-        if delta is not None:
-            d = np.asarray(delta, dtype=np.float64)
-            if d.shape != (self.n_free,):
-                raise InputError(f"delta has shape {d.shape}, expected ({self.n_free},)")
-            x[self.free_index] += d
-        return x
-
     def split(self, full: ArrayLike) -> tuple[Robot, Model]:
         """The robot and measurement model a full parameter vector describes."""
         x = np.asarray(full, dtype=np.float64)
@@ -221,12 +243,7 @@ class Problem:
             Call it with an index array of measurements to get ``predicted - measured`` (mm),
             shape (n_sets, n_rows). The kinematics of every set is prepared once.
         """
-        D = np.atleast_2d(np.asarray(deltas, dtype=np.float64))
-        if D.shape[1] != self.n_free:
-            raise InputError(f"deltas have {D.shape[1]} columns, expected {self.n_free}")
-        X = np.broadcast_to(self.x_ref, (D.shape[0], self.x_ref.size)).copy()
-        X[:, self.free_index] += D
-        return ResidualsMany(self, X)
+        return ResidualsMany(self, self._full_many(deltas))
 
 
 class ResidualsMany:
