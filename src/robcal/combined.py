@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from robcal.errors import InputError
 from robcal.kinematics import ManyRobots, tool_point_jacobian, tool_points
 from robcal.measurements.pair_distance import PairDistance
-from robcal.problem import FreeParameters, Problem, free_index
+from robcal.problem import FreeParameters, Problem
 from robcal.robot import Robot
 
 FloatArray = NDArray[np.float64]
@@ -68,13 +68,7 @@ class PairProblem(FreeParameters):
         object.__setattr__(self, "q", q)
         object.__setattr__(self, "pairs", pairs)
         object.__setattr__(self, "measured", measured)
-        object.__setattr__(self, "free", tuple(self.free))
-        object.__setattr__(self, "names", names)
-        object.__setattr__(self, "units", units)
-        object.__setattr__(self, "free_index", free_index(names, self.free))
-        x_ref = np.concatenate([self.robot.to_vector(), self.model.to_vector()])
-        x_ref.setflags(write=False)
-        object.__setattr__(self, "x_ref", x_ref)
+        self._bind(names, units, np.concatenate([self.robot.to_vector(), self.model.to_vector()]))
 
     @property
     def n_measurements(self) -> int:
@@ -205,14 +199,9 @@ class CombinedProblem(FreeParameters):
             units += list(part.units[k:])
             x_ref.append(part.x_ref[k:])
         full = np.concatenate(x_ref)
-        full.setflags(write=False)
         object.__setattr__(self, "parts", tuple(self.parts))
         object.__setattr__(self, "sigmas", tuple(float(s) for s in self.sigmas))
-        object.__setattr__(self, "free", tuple(self.free))
-        object.__setattr__(self, "names", tuple(names))
-        object.__setattr__(self, "units", tuple(units))
-        object.__setattr__(self, "free_index", free_index(names, self.free))
-        object.__setattr__(self, "x_ref", full)
+        self._bind(names, units, full)
         object.__setattr__(self, "_maps", tuple(maps))
         starts = np.cumsum([0] + [p.n_measurements for p in self.parts])
         object.__setattr__(self, "_rows", starts.astype(np.intp))
@@ -385,13 +374,7 @@ class PoseProblem(FreeParameters):
         inst = np.asarray(self.inst, dtype=np.float64).reshape(9)
         for key, value in (("q", q), ("positions", pos), ("rotations", rot), ("inst", inst)):
             object.__setattr__(self, key, value)
-        object.__setattr__(self, "free", tuple(self.free))
-        object.__setattr__(self, "names", names)
-        object.__setattr__(self, "units", units)
-        object.__setattr__(self, "free_index", free_index(names, self.free))
-        x_ref = np.concatenate([self.robot.to_vector(), inst])
-        x_ref.setflags(write=False)
-        object.__setattr__(self, "x_ref", x_ref)
+        self._bind(names, units, np.concatenate([self.robot.to_vector(), inst]))
 
     @property
     def n_measurements(self) -> int:

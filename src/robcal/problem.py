@@ -47,6 +47,16 @@ class FreeParameters:
     free_index: NDArray[np.intp]
     x_ref: FloatArray
 
+    def _bind(self, names: Sequence[str], units: Sequence[str], x_ref: FloatArray) -> None:
+        """Set names, units, reference values and the free subset on a frozen dataclass."""
+        x = np.array(x_ref, dtype=np.float64)
+        x.setflags(write=False)
+        object.__setattr__(self, "free", tuple(self.free))
+        object.__setattr__(self, "names", tuple(names))
+        object.__setattr__(self, "units", tuple(units))
+        object.__setattr__(self, "free_index", free_index(names, self.free))
+        object.__setattr__(self, "x_ref", x)
+
     @property
     def n_free(self) -> int:
         """Number of free parameters."""
@@ -132,13 +142,7 @@ class Problem(FreeParameters):
         object.__setattr__(self, "station", station)
         object.__setattr__(self, "q", q)
         object.__setattr__(self, "measured", measured)
-        object.__setattr__(self, "free", tuple(self.free))
-        object.__setattr__(self, "names", names)
-        object.__setattr__(self, "units", units)
-        object.__setattr__(self, "free_index", free_index(names, self.free))
-        x_ref = np.concatenate([self.robot.to_vector(), self.model.to_vector()])
-        x_ref.setflags(write=False)
-        object.__setattr__(self, "x_ref", x_ref)
+        self._bind(names, units, np.concatenate([self.robot.to_vector(), self.model.to_vector()]))
 
     # --- sizes --------------------------------------------------------------------------------
     @property
