@@ -31,6 +31,21 @@ def error_stats(errors: ArrayLike) -> ErrorStats:
     return ErrorStats(float(e.max()), float(e.mean()), float(np.sqrt(np.mean(e**2))), int(e.size))
 
 
+#: ``1 / Phi^-1(3/4)``: turns a median absolute deviation into a Gaussian standard deviation.
+MAD_TO_SIGMA = 1.4826
+
+
+def robust_scale(residuals: ArrayLike, floor: float = 0.0) -> float:
+    """``1.4826 * MAD``: a noise standard deviation that outliers do not inflate.
+
+    The median absolute deviation from the median, scaled so that it estimates the standard
+    deviation of Gaussian noise; at least ``floor``.
+    """
+    r = np.asarray(residuals, dtype=np.float64).reshape(-1)
+    mad = float(np.median(np.abs(r - np.median(r))))
+    return max(MAD_TO_SIGMA * mad, floor)
+
+
 @dataclass(frozen=True)
 class Recovery:
     """One identified parameter error against its true value (rad or mm)."""

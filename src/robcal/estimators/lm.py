@@ -7,12 +7,13 @@ import time
 import numpy as np
 from scipy.optimize import least_squares
 
+from robcal import metrics
 from robcal.estimators.base import Estimate, make_estimate
-from robcal.problem import Problem
+from robcal.problems.protocols import CalibrationProblem
 
 
 def levenberg_marquardt(
-    problem: Problem,
+    problem: CalibrationProblem,
     rng: np.random.Generator | None = None,
     *,
     max_iterations: int = 100,
@@ -85,12 +86,11 @@ CAUCHY_C = 2.385
 
 
 def robust_scale(residuals: np.ndarray) -> float:
-    """``1.4826 * MAD``: a noise standard deviation that outliers do not inflate (mm)."""
-    mad = float(np.median(np.abs(residuals - np.median(residuals))))
-    return max(1.4826 * mad, 1e-12)
+    """``1.4826 * MAD`` of ``residuals``, at least 1e-12 mm (see :func:`robcal.metrics.robust_scale`)."""
+    return metrics.robust_scale(residuals, floor=1e-12)
 
 
-def robust_lm(problem: Problem, rng: np.random.Generator | None = None) -> Estimate:
+def robust_lm(problem: CalibrationProblem, rng: np.random.Generator | None = None) -> Estimate:
     """Least squares with a Cauchy loss whose scale comes from the data.
 
     A plain LM fit gives residuals, their median absolute deviation a robust noise scale ``s``;
@@ -123,7 +123,7 @@ def robust_lm(problem: Problem, rng: np.random.Generator | None = None) -> Estim
     )  # fmt: skip
 
 
-def linearized_step(problem: Problem, rng: np.random.Generator | None = None) -> Estimate:
+def linearized_step(problem: CalibrationProblem, rng: np.random.Generator | None = None) -> Estimate:
     """The seed's "LS": one linearized least-squares step from the reference model.
 
     Solves ``J0 delta = -(predicted0 - measured)`` with the Jacobian ``J0`` at the reference

@@ -1,0 +1,47 @@
+"""Units: the tables that convert file units to robcal's internal ones, and display units.
+
+Inside robcal lengths are millimetres and angles radians; scale errors are dimensionless
+(``"1"``). Files state their units (``deg``/``rad``, ``mm``/``m``) and are converted on reading;
+what users read shows angles in degrees. This module is the only place that knows those factors.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+#: Factor from a file's angle unit to rad.
+ANGLE_UNITS = {"deg": math.pi / 180.0, "rad": 1.0}
+#: Factor from a file's length unit to mm.
+LENGTH_UNITS = {"mm": 1.0, "m": 1000.0}
+
+#: Internal unit -> (display unit, factor from internal to display).
+DISPLAY = {
+    "rad": ("deg", 180.0 / math.pi),
+    "mm": ("mm", 1.0),
+    "1": ("1", 1.0),
+    "rad/(N m)": ("deg/(kN m)", 180.0 / math.pi * 1000.0),
+}
+
+
+def display_unit(unit: str) -> str:
+    """The unit a value of internal unit ``unit`` is shown in (``rad`` -> ``deg``)."""
+    return DISPLAY.get(unit, (unit, 1.0))[0]
+
+
+def display_factor(unit: str) -> float:
+    """The factor that turns a value of internal unit ``unit`` into its display unit."""
+    return DISPLAY.get(unit, (unit, 1.0))[1]
+
+
+def to_display(value: float, unit: str) -> float:
+    """``value`` (internal unit ``unit``) in its display unit, e.g. rad -> deg."""
+    return float(value) * display_factor(unit)
+
+
+def to_display_array(values: ArrayLike, units: list[str] | tuple[str, ...]) -> NDArray[np.float64]:
+    """Each of ``values`` in the display unit of its own entry of ``units``."""
+    factors = np.array([display_factor(u) for u in units], dtype=np.float64)
+    return np.asarray(values, dtype=np.float64) * factors
