@@ -104,14 +104,17 @@ def tool_points(alpha, a, theta, d, beta, R0, t0, tool, q, out):  # type: ignore
 
 
 @njit(**_JIT)
-def tool_point_jacobian(alpha, a, theta, d, beta, R0, t0, tool, base_axes, q, points, J, Jr, Rf):  # type: ignore[no-untyped-def]
-    """Tool points into ``points`` (n_poses, 3) and their Jacobian into ``J`` (n_poses, 3, 5n+9).
+def tool_point_jacobian(alpha, a, theta, d, beta, R0, t0, tool, base_axes, cols, q, points, J, Jr, Rf):  # type: ignore[no-untyped-def]
+    """Tool points into ``points`` (n_poses, 3) and their Jacobian into ``J`` (n_poses, 3, P).
 
+    ``cols`` (7,) holds the first column of each geometric block in ``J``: alpha, a, theta, d,
+    base (x, y, z, rx, ry, rz), tool (x, y, z), beta (see ``robcal.robot.geometry_layout``).
     ``base_axes`` (3, 3) holds, as rows, the world axes the base angles rx, ry, rz turn about.
     If ``Jr`` has rows, it receives the flange's angular Jacobian (world-frame rotation axis of
     each parameter, zero for lengths) and ``Rf`` the flange rotations (n_poses, 3, 3).
     """
     rot = Jr.shape[0] > 0
+    c_al, c_a, c_th, c_d, c_b, c_t, c_be = cols[0], cols[1], cols[2], cols[3], cols[4], cols[5], cols[6]
     n_poses, n = q.shape
     ca = np.cos(alpha)
     sa = np.sin(alpha)
@@ -135,45 +138,44 @@ def tool_point_jacobian(alpha, a, theta, d, beta, R0, t0, tool, base_axes, q, po
             v0 = p[0] - op[j, 0]
             v1 = p[1] - op[j, 1]
             v2 = p[2] - op[j, 2]
-            J[i, 0, j] = xp[j, 1] * v2 - xp[j, 2] * v1
-            J[i, 1, j] = xp[j, 2] * v0 - xp[j, 0] * v2
-            J[i, 2, j] = xp[j, 0] * v1 - xp[j, 1] * v0
-            J[i, 0, n + j] = xp[j, 0]
-            J[i, 1, n + j] = xp[j, 1]
-            J[i, 2, n + j] = xp[j, 2]
+            J[i, 0, c_al + j] = xp[j, 1] * v2 - xp[j, 2] * v1
+            J[i, 1, c_al + j] = xp[j, 2] * v0 - xp[j, 0] * v2
+            J[i, 2, c_al + j] = xp[j, 0] * v1 - xp[j, 1] * v0
+            J[i, 0, c_a + j] = xp[j, 0]
+            J[i, 1, c_a + j] = xp[j, 1]
+            J[i, 2, c_a + j] = xp[j, 2]
             # theta[j+1]: turn about Z through o; d[j+1]: along Z.
             v0 = p[0] - os[j, 0]
             v1 = p[1] - os[j, 1]
             v2 = p[2] - os[j, 2]
-            J[i, 0, 2 * n + j] = zs[j, 1] * v2 - zs[j, 2] * v1
-            J[i, 1, 2 * n + j] = zs[j, 2] * v0 - zs[j, 0] * v2
-            J[i, 2, 2 * n + j] = zs[j, 0] * v1 - zs[j, 1] * v0
-            J[i, 0, 3 * n + j] = zs[j, 0]
-            J[i, 1, 3 * n + j] = zs[j, 1]
-            J[i, 2, 3 * n + j] = zs[j, 2]
-        k = 4 * n
+            J[i, 0, c_th + j] = zs[j, 1] * v2 - zs[j, 2] * v1
+            J[i, 1, c_th + j] = zs[j, 2] * v0 - zs[j, 0] * v2
+            J[i, 2, c_th + j] = zs[j, 0] * v1 - zs[j, 1] * v0
+            J[i, 0, c_d + j] = zs[j, 0]
+            J[i, 1, c_d + j] = zs[j, 1]
+            J[i, 2, c_d + j] = zs[j, 2]
         for r in range(3):
             for c in range(3):
-                J[i, r, k + c] = 1.0 if r == c else 0.0
+                J[i, r, c_b + c] = 1.0 if r == c else 0.0
         v0 = p[0] - t0[0]
         v1 = p[1] - t0[1]
         v2 = p[2] - t0[2]
         for c in range(3):
             e0, e1, e2 = base_axes[c, 0], base_axes[c, 1], base_axes[c, 2]
-            J[i, 0, k + 3 + c] = e1 * v2 - e2 * v1
-            J[i, 1, k + 3 + c] = e2 * v0 - e0 * v2
-            J[i, 2, k + 3 + c] = e0 * v1 - e1 * v0
+            J[i, 0, c_b + 3 + c] = e1 * v2 - e2 * v1
+            J[i, 1, c_b + 3 + c] = e2 * v0 - e0 * v2
+            J[i, 2, c_b + 3 + c] = e0 * v1 - e1 * v0
         for r in range(3):
             for c in range(3):
-                J[i, r, k + 6 + c] = F[r, c]
+                J[i, r, c_t + c] = F[r, c]
         for j in range(n):
             # beta[j]: turn about the Y axis after alpha[j] through the origin after a[j].
             v0 = p[0] - om[j, 0]
             v1 = p[1] - om[j, 1]
             v2 = p[2] - om[j, 2]
-            J[i, 0, k + 9 + j] = ym[j, 1] * v2 - ym[j, 2] * v1
-            J[i, 1, k + 9 + j] = ym[j, 2] * v0 - ym[j, 0] * v2
-            J[i, 2, k + 9 + j] = ym[j, 0] * v1 - ym[j, 1] * v0
+            J[i, 0, c_be + j] = ym[j, 1] * v2 - ym[j, 2] * v1
+            J[i, 1, c_be + j] = ym[j, 2] * v0 - ym[j, 0] * v2
+            J[i, 2, c_be + j] = ym[j, 0] * v1 - ym[j, 1] * v0
         if rot:
             for r in range(3):
                 for c in range(3):
@@ -181,11 +183,11 @@ def tool_point_jacobian(alpha, a, theta, d, beta, R0, t0, tool, base_axes, q, po
                 for c in range(Jr.shape[2]):
                     Jr[i, r, c] = 0.0
                 for j in range(n):
-                    Jr[i, r, j] = xp[j, r]
-                    Jr[i, r, 2 * n + j] = zs[j, r]
-                    Jr[i, r, k + 9 + j] = ym[j, r]
+                    Jr[i, r, c_al + j] = xp[j, r]
+                    Jr[i, r, c_th + j] = zs[j, r]
+                    Jr[i, r, c_be + j] = ym[j, r]
                 for c in range(3):
-                    Jr[i, r, k + 3 + c] = base_axes[c, r]
+                    Jr[i, r, c_b + 3 + c] = base_axes[c, r]
 
 
 @njit(**_JIT)

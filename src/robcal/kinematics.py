@@ -17,81 +17,27 @@ the textbook formulas to round-off.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal import _kernels
 from robcal.errors import InputError
-from robcal.robot import Robot
+from robcal.robot import Robot, geometry_layout
+from robcal.rotations import rpy_axes, rpy_from_matrix, rpy_matrices, rpy_matrix
+
+__all__ = [
+    "ManyRobots",
+    "base_transform",
+    "forward",
+    "rpy_from_matrix",
+    "rpy_matrices",
+    "rpy_matrix",
+    "tool_point_jacobian",
+    "tool_points",
+    "tool_pose_jacobian",
+]
 
 FloatArray = NDArray[np.float64]
-
-
-def rpy_matrix(rx: float, ry: float, rz: float) -> FloatArray:
-    """Rotation ``Rz(rz) Ry(ry) Rx(rx)`` (fixed axes x, then y, then z), shape (3, 3)."""
-    cx, sx = np.cos(rx), np.sin(rx)
-    cy, sy = np.cos(ry), np.sin(ry)
-    cz, sz = np.cos(rz), np.sin(rz)
-    rot_x = np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]])
-    rot_y = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
-    rot_z = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
-    return np.asarray(rot_z @ rot_y @ rot_x, dtype=np.float64)
-
-
-#: cos(pitch) below which a rotation counts as at gimbal lock (yaw set to 0).
-_LOCK = 8 * np.finfo(np.float64).eps
-
-
-def rpy_from_matrix(rotation: ArrayLike) -> tuple[float, float, float]:
-    """URDF roll, pitch, yaw (rad) of a rotation matrix, ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
-
-    The inverse of :func:`robcal.kinematics.rpy_matrix` (fixed axes x, then y, then z).
-
-    Parameters
-    ----------
-    rotation : array of shape (3, 3)
-        A proper rotation matrix.
-
-    Returns
-    -------
-    roll, pitch, yaw : float
-        Angles in rad; ``pitch`` in ``[-pi/2, pi/2]``, ``roll`` and ``yaw`` in ``[-pi, pi]``.
-
-    Raises
-    ------
-    InputError
-        If ``rotation`` is not a finite 3x3 rotation matrix (to 1e-9).
-
-    Notes
-    -----
-    The yaw is taken first, from the first column, and removed: ``M = Rz(yaw)^T R`` is then
-    ``Ry(pitch) Rx(roll)`` and pitch and roll are read from entries of ``M`` whose sizes stay
-    near 1. Near the gimbal lock (``pitch = +-pi/2``) the yaw is poorly determined, but the roll
-    is computed from it, so the product of the three rotations still equals ``R`` to round-off.
-    At the lock itself (``cos(pitch)`` below ``8 eps``) the yaw is set to 0 and the roll takes
-    the whole rotation about the common axis; the rest of the rotation is unchanged, so the result
-    still reproduces ``R`` to about ``1e-15``.
-    """
-    R = np.asarray(rotation, dtype=np.float64)
-    if R.shape != (3, 3):
-        raise InputError(f"rotation has shape {R.shape}, expected (3, 3)")
-    if not np.all(np.isfinite(R)):
-        raise InputError("rotation holds a value that is not finite")
-    if np.max(np.abs(R.T @ R - np.eye(3))) > 1e-9 or np.linalg.det(R) <= 0.0:
-        raise InputError("rotation is not a proper rotation matrix (R^T R = I, det R = +1)")
-    # At (or within round-off of) the lock the first column is (0, 0, -+1): put the whole
-    # rotation about the common axis into the roll.
-    yaw = 0.0 if math.hypot(R[0, 0], R[1, 0]) < _LOCK else math.atan2(R[1, 0], R[0, 0])
-    cz, sz = math.cos(yaw), math.sin(yaw)
-    # M = Rz(yaw)^T R = [[cy, sy sx, sy cx], [0, cx, -sx], [-sy, cy sx, cy cx]]
-    m00 = math.hypot(R[0, 0], R[1, 0])  # = cz R00 + sz R10 = cos(pitch) >= 0
-    m11 = -sz * R[0, 1] + cz * R[1, 1]
-    m12 = -sz * R[0, 2] + cz * R[1, 2]
-    pitch = math.atan2(-R[2, 0], m00)
-    roll = math.atan2(-m12, m11)
-    return roll, pitch, yaw
 
 
 def base_transform(robot: Robot) -> FloatArray:
@@ -161,17 +107,20 @@ def tool_point_jacobian(robot: Robot, q: ArrayLike) -> tuple[FloatArray, FloatAr
     points = np.empty((n_poses, 3))
     J = np.empty((n_poses, 3, robot.n_parameters))
     none = np.empty((0, 3, robot.n_parameters))
-    _kernels.tool_point_jacobian(
-        *_args(robot), robot.tool, _base_axes(robot), qa, points, J, none, np.empty((0, 3, 3))
-    )
+    _kernels.tool_point_jacobian(*_args(robot), robot.tool, _base_axes(robot), _columns(robot),
+                                 qa, points, J, none, np.empty((0, 3, 3)))  # fmt: skip
     return points, J
 
 
 def _base_axes(robot: Robot) -> FloatArray:
-    _, ry, rz = robot.base[3:]
-    return np.stack(
-        [rpy_matrix(0.0, ry, rz)[:, 0], rpy_matrix(0.0, 0.0, rz)[:, 1], np.array([0.0, 0.0, 1.0])]
-    )
+    return rpy_axes(robot.base[4], robot.base[5])
+
+
+def _columns(robot: Robot) -> NDArray[np.int64]:
+    """First Jacobian column of each geometric block, in the kernel's order."""
+    lay = geometry_layout(robot.n_joints)
+    order = ("alpha", "a", "theta", "d", "base", "tool", "beta")
+    return np.array([lay[f].start for f in order], dtype=np.int64)
 
 
 def tool_pose_jacobian(
@@ -196,27 +145,9 @@ def tool_pose_jacobian(
     J = np.empty((n_poses, 3, robot.n_parameters))
     Jr = np.empty((n_poses, 3, robot.n_parameters))
     Rf = np.empty((n_poses, 3, 3))
-    _kernels.tool_point_jacobian(*_args(robot), robot.tool, _base_axes(robot), qa, points, J,
-                                 Jr, Rf)  # fmt: skip
+    _kernels.tool_point_jacobian(*_args(robot), robot.tool, _base_axes(robot), _columns(robot),
+                                 qa, points, J, Jr, Rf)  # fmt: skip
     return points, Rf, J, Jr
-
-
-def rpy_matrices(angles: ArrayLike) -> FloatArray:
-    """Rotations ``Rz Ry Rx`` for rows of ``angles`` (n, 3) = (rx, ry, rz); shape (n, 3, 3)."""
-    ang = np.asarray(angles, dtype=np.float64).reshape(-1, 3)
-    cx, cy, cz = np.cos(ang).T
-    sx, sy, sz = np.sin(ang).T
-    R = np.empty((ang.shape[0], 3, 3))
-    R[:, 0, 0] = cz * cy
-    R[:, 0, 1] = cz * sy * sx - sz * cx
-    R[:, 0, 2] = cz * sy * cx + sz * sx
-    R[:, 1, 0] = sz * cy
-    R[:, 1, 1] = sz * sy * sx + cz * cx
-    R[:, 1, 2] = sz * sy * cx - cz * sx
-    R[:, 2, 0] = -sy
-    R[:, 2, 1] = cy * sx
-    R[:, 2, 2] = cy * cx
-    return R
 
 
 class ManyRobots:
@@ -227,25 +158,24 @@ class ManyRobots:
 
     Parameters
     ----------
-    parameters : array of shape (n_robots, 5 n + 9)
+    parameters : array of shape (n_robots, n_parameters)
         Geometric parameter vectors in the order of ``Robot.parameter_names()``.
     n_joints : int
     """
 
     def __init__(self, parameters: ArrayLike, n_joints: int) -> None:
         P = np.asarray(parameters, dtype=np.float64)
-        n = n_joints
-        if P.ndim != 2 or P.shape[1] != 5 * n + 9:
-            raise ValueError(f"parameters must have shape (n_robots, {5 * n + 9}), got {P.shape}")
+        lay = geometry_layout(n_joints)
+        if P.ndim != 2 or P.shape[1] != lay["beta"].stop:
+            raise ValueError(
+                f"parameters must have shape (n_robots, {lay['beta'].stop}), got {P.shape}"
+            )
+        base = P[:, lay["base"]]
         self._args = (
-            np.ascontiguousarray(P[:, 0:n]),
-            np.ascontiguousarray(P[:, n : 2 * n]),
-            np.ascontiguousarray(P[:, 2 * n : 3 * n]),
-            np.ascontiguousarray(P[:, 3 * n : 4 * n]),
-            np.ascontiguousarray(P[:, 4 * n + 9 :]),
-            rpy_matrices(P[:, 4 * n + 3 : 4 * n + 6]),
-            np.ascontiguousarray(P[:, 4 * n : 4 * n + 3]),
-            np.ascontiguousarray(P[:, 4 * n + 6 : 4 * n + 9]),
+            *(np.ascontiguousarray(P[:, lay[f]]) for f in ("alpha", "a", "theta", "d", "beta")),
+            rpy_matrices(base[:, 3:6]),
+            np.ascontiguousarray(base[:, 0:3]),
+            np.ascontiguousarray(P[:, lay["tool"]]),
         )
         self.n_robots = P.shape[0]
 

@@ -30,13 +30,56 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
+from robcal.parameters import Parameter
 
 FloatArray = NDArray[np.float64]
 
 BASE_NAMES = ("base.x", "base.y", "base.z", "base.rx", "base.ry", "base.rz")
-BASE_UNITS = ("mm", "mm", "mm", "rad", "rad", "rad")
+BASE_KINDS = ("length", "length", "length", "angle", "angle", "angle")
 TOOL_NAMES = ("tool.x", "tool.y", "tool.z")
 KINDS = ("alpha", "a", "theta", "d")
+
+#: The geometric blocks, in the order of :meth:`Robot.to_vector`: field of :class:`Robot`,
+#: whether it has one entry per joint, and the kind of its entries. Hayati's ``beta`` comes last
+#: so that adding it moved no earlier index.
+GEOMETRY = (
+    ("alpha", True, "angle"),
+    ("a", True, "length"),
+    ("theta", True, "angle"),
+    ("d", True, "length"),
+    ("base", False, "length"),
+    ("tool", False, "length"),
+    ("beta", True, "angle"),
+)
+_FIXED_SIZES = {"base": 6, "tool": 3}
+
+
+def geometry_layout(n_joints: int) -> dict[str, slice]:
+    """Where each geometric block sits in :meth:`Robot.to_vector` (field -> slice)."""
+    out, start = {}, 0
+    for field_name, per_joint, _ in GEOMETRY:
+        size = n_joints if per_joint else _FIXED_SIZES[field_name]
+        out[field_name] = slice(start, start + size)
+        start += size
+    return out
+
+
+def _geometry_name(field_name: str, j: int) -> str:
+    """Name of entry ``j`` (0-based) of a geometric block, in Craig's MDH indexing."""
+    if field_name == "base":
+        return BASE_NAMES[j]
+    if field_name == "tool":
+        return TOOL_NAMES[j]
+    return f"{field_name}[{j + 1 if field_name in ('theta', 'd') else j}]"
+
+
+def _geometry_record(field_name: str, kind: str, j: int, value: float) -> Parameter:
+    name = _geometry_name(field_name, j)
+    if field_name == "base":
+        return Parameter(name, BASE_KINDS[j], "base", None, value)
+    if field_name == "tool":
+        return Parameter(name, kind, "tool", None, value)
+    return Parameter(name, kind, field_name, j + 1, value)
 
 
 def _frozen(values: ArrayLike, n: int, what: str) -> FloatArray:
@@ -51,21 +94,12 @@ def _frozen(values: ArrayLike, n: int, what: str) -> FloatArray:
 
 def mdh_names(n_joints: int) -> list[str]:
     """Names of the ``4 n`` MDH parameters, grouped by kind: alphas, a's, thetas, d's."""
-    return (
-        [f"alpha[{j}]" for j in range(n_joints)]
-        + [f"a[{j}]" for j in range(n_joints)]
-        + [f"theta[{j + 1}]" for j in range(n_joints)]
-        + [f"d[{j + 1}]" for j in range(n_joints)]
-    )
+    return [_geometry_name(f, j) for f in KINDS for j in range(n_joints)]
 
 
 def is_angle(name: str) -> bool:
-    """True if the parameter called ``name`` is an angle (rad inside robcal)."""
-    return name.startswith(("alpha[", "theta[", "beta[")) or name in (
-        "base.rx",
-        "base.ry",
-        "base.rz",
-    )
+    """True if the geometric parameter called ``name`` is an angle (prefer a record's kind)."""
+    return name.startswith(("alpha[", "theta[", "beta[")) or name in BASE_NAMES[3:]
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,52 +170,42 @@ class Robot:
         """Number of joints."""
         return int(self.alpha.size)
 
-    def parameter_names(self) -> list[str]:
-        """Names of every geometric parameter, in the order of :meth:`to_vector`.
+    def parameters(self) -> list[Parameter]:
+        """Every geometric parameter as a record (name, kind, block, joint, value), in the
+        order of :meth:`to_vector`: MDH (``4 n``), base (6), tool (3), then ``beta`` (``n``)."""
+        return [
+            _geometry_record(f, kind, j, float(v))
+            for f, _, kind in GEOMETRY
+            for j, v in enumerate(getattr(self, f))
+        ]
 
-        MDH (``4 n``), base (6), tool (3), then Hayati's ``beta[0..n-1]`` (``n``).
-        """
-        return (
-            mdh_names(self.n_joints)
-            + list(BASE_NAMES)
-            + list(TOOL_NAMES)
-            + [f"beta[{j}]" for j in range(self.n_joints)]
-        )
+    def parameter_names(self) -> list[str]:
+        """Names of every geometric parameter, in the order of :meth:`to_vector`."""
+        return [p.name for p in self.parameters()]
 
     def parameter_units(self) -> list[str]:
         """Unit of each parameter of :meth:`parameter_names` (``"rad"`` or ``"mm"``)."""
-        return ["rad" if is_angle(n) else "mm" for n in self.parameter_names()]
+        return [p.unit for p in self.parameters()]
 
     @property
     def n_parameters(self) -> int:
-        """Length of :meth:`to_vector`: ``4 n + 6 + 3 + n``."""
-        return 5 * self.n_joints + 9
+        """Length of :meth:`to_vector`."""
+        return geometry_layout(self.n_joints)["beta"].stop
 
     # --- vector view ------------------------------------------------------------------------
     def to_vector(self) -> FloatArray:
-        """Every geometric parameter as one vector, shape ``(5 n + 9,)``, rad and mm."""
-        return np.concatenate(
-            [self.alpha, self.a, self.theta, self.d, self.base, self.tool, self.beta]
-        )
+        """Every geometric parameter as one vector (rad and mm), blocks in :data:`GEOMETRY`
+        order."""
+        return np.concatenate([getattr(self, f) for f, _, _ in GEOMETRY])
 
     def with_vector(self, vector: ArrayLike) -> Robot:
         """A copy whose geometric parameters are ``vector`` (order of :meth:`to_vector`)."""
         v = np.asarray(vector, dtype=np.float64)
-        n = self.n_joints
         if v.shape != (self.n_parameters,):
             raise InputError(
                 f"parameter vector has shape {v.shape}, expected ({self.n_parameters},)"
             )
-        return replace(
-            self,
-            alpha=v[0:n],
-            a=v[n : 2 * n],
-            theta=v[2 * n : 3 * n],
-            d=v[3 * n : 4 * n],
-            base=v[4 * n : 4 * n + 6],
-            tool=v[4 * n + 6 : 4 * n + 9],
-            beta=v[4 * n + 9 :],
-        )
+        return replace(self, **{f: v[s] for f, s in geometry_layout(self.n_joints).items()})
 
     def with_errors(self, errors: Mapping[str, float]) -> Robot:
         """A copy with ``errors`` (name -> value in rad or mm) added to the named parameters."""

@@ -15,11 +15,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
+from robcal.parameters import Parameter, block_records
 
 FloatArray = NDArray[np.float64]
 
 NAMES = ("pair.offset", "pair.scale")
 UNITS = ("mm", "1")
+KINDS = ("length", "scale")
 
 
 def consecutive_pairs(n_poses: int) -> NDArray[np.intp]:
@@ -38,10 +40,20 @@ class PairDistance:
         Added to every reading (mm).
     scale : float
         Relative scale error of the readings.
+    sigma : float
+        Stated standard deviation of one reading (mm); 0.01 mm by default.
     """
 
     offset: float = 0.0
     scale: float = 0.0
+    sigma: float = 0.01
+    n_outputs = 1
+    instrument = "ballbar"
+    frame_note = "pair distances do not change when the whole robot moves or turns"
+
+    def parameters(self) -> list[Parameter]:
+        """``pair.offset`` and ``pair.scale`` as records (block ``pair``)."""
+        return block_records(NAMES, KINDS, "pair", self.to_vector())
 
     @staticmethod
     def parameter_names() -> list[str]:
@@ -60,7 +72,7 @@ class PairDistance:
     def with_vector(self, v: ArrayLike) -> PairDistance:
         """The model with parameters ``v``."""
         a = np.asarray(v, dtype=np.float64)
-        return PairDistance(float(a[0]), float(a[1]))
+        return PairDistance(float(a[0]), float(a[1]), self.sigma)
 
     def predict(self, points: ArrayLike, pairs: ArrayLike) -> FloatArray:
         """Readings for the ``pairs`` (m, 2) of tool points ``points`` (n_poses, 3), mm."""

@@ -14,11 +14,26 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
+from robcal.parameters import Parameter, block_records
 
 FloatArray = NDArray[np.float64]
 
 NAMES = ("anchor.x", "anchor.y", "anchor.z", "sensor.offset", "sensor.scale")
+KINDS = ("length", "length", "length", "length", "scale")
 UNITS = ("mm", "mm", "mm", "mm", "1")
+#: The paper's reading variance R = 1e-4 mm^2, as a standard deviation (mm).
+DEFAULT_SIGMA_MM = 0.01
+INSTRUMENT = "draw-wire sensor"
+FRAME_NOTE = "distances to a fixed anchor do not see where the base frame is"
+
+
+def _station_records(values: FloatArray, label: str | None) -> list[Parameter]:
+    """anchor.x/y/z (block ``anchor``) and sensor.offset/scale (block ``sensor``)."""
+    names = list(NAMES) if label is None else [
+        f"{n.split('.')[0]}[{label}].{n.split('.')[1]}" for n in NAMES
+    ]
+    return (block_records(names[:3], KINDS[:3], "anchor", values[:3])
+            + block_records(names[3:], KINDS[3:], "sensor", values[3:]))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -33,12 +48,17 @@ class PointDistance:
         Reading at zero cable length (mm).
     scale : float
         Relative scale error of the reading (dimensionless).
+    sigma : float
+        Stated standard deviation of one reading (mm); the paper's 0.01 mm by default.
     """
 
     anchor: tuple[float, float, float]
     offset: float = 0.0
     scale: float = 0.0
+    sigma: float = DEFAULT_SIGMA_MM
     n_outputs = 1
+    instrument = INSTRUMENT
+    frame_note = FRAME_NOTE
 
     def __post_init__(self) -> None:
         a = np.asarray(self.anchor, dtype=np.float64).reshape(-1)
@@ -49,6 +69,10 @@ class PointDistance:
         object.__setattr__(self, "anchor", (float(a[0]), float(a[1]), float(a[2])))
         object.__setattr__(self, "offset", float(self.offset))
         object.__setattr__(self, "scale", float(self.scale))
+
+    def parameters(self) -> list[Parameter]:
+        """The model's own parameters as records, in the order of :meth:`to_vector`."""
+        return _station_records(self.to_vector(), None)
 
     @staticmethod
     def parameter_names() -> list[str]:
@@ -74,7 +98,8 @@ class PointDistance:
 
     def with_vector(self, v: ArrayLike) -> PointDistance:
         """The same kind of model with parameters ``v`` (see :meth:`from_vector`)."""
-        return PointDistance.from_vector(v)
+        a = PointDistance.from_vector(v)
+        return PointDistance(a.anchor, a.offset, a.scale, self.sigma)
 
     def predict(self, points: ArrayLike, station: ArrayLike | None = None) -> FloatArray:
         """Sensor readings for tool points ``points`` (n_poses, 3), mm; shape (n_poses,).
@@ -203,12 +228,27 @@ class DistanceStations:
     sensors: tuple[PointDistance, ...]
     labels: tuple[str, ...]
     n_outputs = 1
+    instrument = INSTRUMENT
+    frame_note = FRAME_NOTE
 
     def __post_init__(self) -> None:
         if len(self.sensors) != len(self.labels) or not self.sensors:
             raise InputError("give one label per station, and at least one station")
         if len(set(self.labels)) != len(self.labels):
             raise InputError(f"station labels must be unique, got {list(self.labels)}")
+
+    @property
+    def sigma(self) -> float:
+        """Stated standard deviation of one reading (mm): the first station's."""
+        return self.sensors[0].sigma
+
+    def parameters(self) -> list[Parameter]:
+        """Every station's records, station by station (see :meth:`parameter_names`)."""
+        return [
+            r
+            for s, label in zip(self.sensors, self.labels, strict=True)
+            for r in _station_records(s.to_vector(), label)
+        ]
 
     def parameter_names(self) -> list[str]:
         """``anchor[L].x/y/z``, ``sensor[L].offset``, ``sensor[L].scale`` for each label L."""
@@ -227,7 +267,9 @@ class DistanceStations:
     def with_vector(self, v: ArrayLike) -> DistanceStations:
         """The stations with parameters ``v`` (order of :meth:`parameter_names`)."""
         a = np.asarray(v, dtype=np.float64).reshape(len(self.labels), 5)
-        return DistanceStations(tuple(PointDistance.from_vector(row) for row in a), self.labels)
+        return DistanceStations(
+            tuple(s.with_vector(row) for s, row in zip(self.sensors, a, strict=True)), self.labels
+        )
 
     def predict(self, points: ArrayLike, station: ArrayLike | None = None) -> FloatArray:
         """Readings (n_poses,) for tool points (n_poses, 3) measured by ``station`` (n_poses,)."""

@@ -14,24 +14,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
-from robcal.kinematics import rpy_matrices, rpy_matrix
+from robcal.parameters import Parameter, block_records
+from robcal.rotations import rpy_derivatives, rpy_matrices, rpy_matrix
 
 FloatArray = NDArray[np.float64]
 
 NAMES = ("inst.x", "inst.y", "inst.z", "inst.rx", "inst.ry", "inst.rz")
 UNITS = ("mm", "mm", "mm", "rad", "rad", "rad")
-
-
-def _rotation_derivatives(rx: float, ry: float, rz: float) -> FloatArray:
-    """d R / d (rx, ry, rz) for ``R = Rz Ry Rx``, shape (3, 3, 3)."""
-    cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)
-    Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    dRx = np.array([[0, 0, 0], [0, -sx, -cx], [0, cx, -sx]])
-    dRy = np.array([[-sy, 0, cy], [0, 0, 0], [-cy, 0, -sy]])
-    dRz = np.array([[-sz, -cz, 0], [cz, -sz, 0], [0, 0, 0]])
-    return np.stack([Rz @ Ry @ dRx, Rz @ dRy @ Rx, dRz @ Ry @ Rx])
+KINDS = ("length", "length", "length", "angle", "angle", "angle")
 
 
 @dataclass(frozen=True)
@@ -42,16 +32,28 @@ class Position:
     ----------
     inst : tuple of 6 floats
         Instrument-from-world transform: x, y, z (mm), rx, ry, rz (rad).
+    sigma : float
+        Stated standard deviation of one coordinate (mm); 0.01 mm by default.
     """
 
     inst: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    sigma: float = 0.01
     n_outputs = 3
+    instrument = "laser tracker"
+    frame_note = (
+        "a tracker measures in its own frame, whose pose (inst.*) absorbs where the robot's "
+        "base stands"
+    )
 
     def __post_init__(self) -> None:
         a = np.asarray(self.inst, dtype=np.float64).reshape(-1)
         if a.shape != (6,) or not np.all(np.isfinite(a)):
             raise InputError(f"the instrument transform must be 6 finite numbers, got {self.inst}")
         object.__setattr__(self, "inst", tuple(float(v) for v in a))
+
+    def parameters(self) -> list[Parameter]:
+        """The tracker pose as records (block ``instrument``)."""
+        return block_records(NAMES, KINDS, "instrument", self.to_vector())
 
     @staticmethod
     def parameter_names() -> list[str]:
@@ -70,7 +72,7 @@ class Position:
     def with_vector(self, v: ArrayLike) -> Position:
         """The instrument with transform ``v``."""
         a = np.asarray(v, dtype=np.float64)
-        return Position((a[0], a[1], a[2], a[3], a[4], a[5]))
+        return Position((a[0], a[1], a[2], a[3], a[4], a[5]), self.sigma)
 
     def predict(self, points: ArrayLike, station: ArrayLike | None = None) -> FloatArray:
         """Readings for tool points (n_poses, 3): shape (3 n_poses,), x, y, z of each pose."""
@@ -96,7 +98,7 @@ class Position:
         d_point = np.tile(R, (n, 1))
         d_own = np.zeros((3 * n, 6))
         d_own[:, 0:3] = np.tile(np.eye(3), (n, 1))
-        dR = _rotation_derivatives(*self.inst[3:])
+        dR = rpy_derivatives(*self.inst[3:])
         for k in range(3):
             d_own[:, 3 + k] = (p @ dR[k].T).reshape(-1)
         return readings, d_point, d_own
@@ -110,7 +112,7 @@ def fit_instrument(points: ArrayLike, measured: ArrayLike) -> Position:
     model (n, 3), ``measured`` the instrument's readings of them (n, 3), both in mm; needs three
     points not on one line.
     """
-    from robcal.kinematics import rpy_from_matrix
+    from robcal.rotations import rpy_from_matrix
 
     P = np.asarray(points, dtype=np.float64)
     M = np.asarray(measured, dtype=np.float64)

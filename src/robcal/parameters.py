@@ -1,0 +1,270 @@
+"""Parameters as records, and the space that maps free errors to full parameter vectors.
+
+Every quantity robcal can identify is a :class:`Parameter`: a name (``alpha[2]``, ``tool.z``,
+``anchor[A].x``), a kind (length, angle, scale, ...), the block it belongs to (MDH, base, tool,
+an anchor, a tracker pose, ...), the joint it belongs to, its reference value and, where one is
+known, a tolerance. Units follow from the kind, so no code guesses a unit from a name.
+
+A :class:`ParameterSpace` is the ordered list of a problem's records plus the names of the free
+ones. An estimator sees only the free parameters, as an error ``delta`` added to the reference
+values: ``full = x_ref; full[free] += delta``. The space also gives every consumer its column
+scaling (:meth:`ParameterSpace.angle_mask`) and display units (:mod:`robcal.units`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robcal.errors import InputError
+from robcal.units import display_unit, to_display
+
+FloatArray = NDArray[np.float64]
+
+#: Internal unit of each kind of parameter.
+KIND_UNITS = {"length": "mm", "angle": "rad", "scale": "1", "compliance": "rad/(N m)"}
+
+#: Preference of each block when a subset is chosen (lower is kept first): instrument
+#: parameters first (an anchor or a tracker pose is always needed, and it absorbs whatever moves
+#: the whole robot), then rotations before lengths, then base and tool. A ballbar's own offset
+#: and scale and a 6D probe's mounting come last: the bar's certified length is what fixes the
+#: robot's scale, and a probe turned about the flange axis looks like ``theta[n]``, so when they
+#: cannot be told from the robot's own parameters the robot's are kept (they carry over to the
+#: next tool). Blocks not listed come last, in their order in the problem.
+PREFERENCE = {
+    "anchor": 0,
+    "sensor": 1,
+    "instrument": 2,
+    "alpha": 3,
+    "beta": 4,
+    "theta": 5,
+    "a": 6,
+    "d": 7,
+    "base": 8,
+    "tool": 9,
+    "probe": 10,
+    "pair": 10,
+}
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One identifiable quantity.
+
+    Attributes
+    ----------
+    name : str
+        Stable name, e.g. ``"alpha[2]"``, ``"tool.z"``, ``"anchor[A].x"``.
+    kind : {"length", "angle", "scale", "compliance"}
+        Sets the internal unit (:data:`KIND_UNITS`).
+    block : str
+        The group it belongs to and that explains it: ``alpha``, ``a``, ``theta``, ``d``,
+        ``beta``, ``base``, ``tool``, ``anchor``, ``sensor``, ``instrument``, ``probe``, ``pair``.
+    joint : int or None
+        The joint (1-based) it belongs to: ``alpha[i-1]`` and ``a[i-1]`` precede joint ``i``.
+    nominal : float
+        Reference value, internal unit.
+    tolerance : float or None
+        How far a built robot can plausibly be from ``nominal`` (internal unit); ``None`` when
+        no bound is stated.
+    """
+
+    name: str
+    kind: str
+    block: str
+    joint: int | None = None
+    nominal: float = 0.0
+    tolerance: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in KIND_UNITS:
+            raise InputError(
+                f"parameter {self.name!r}: unknown kind {self.kind!r}; "
+                f"expected one of {', '.join(KIND_UNITS)}"
+            )
+
+    @property
+    def unit(self) -> str:
+        """Internal unit: ``mm``, ``rad``, ``1`` or ``rad/(N m)``."""
+        return KIND_UNITS[self.kind]
+
+    @property
+    def display_unit(self) -> str:
+        """The unit users read (``deg`` for angles)."""
+        return display_unit(self.unit)
+
+    @property
+    def preference(self) -> int:
+        """Rank of the block when a subset is chosen (see :data:`PREFERENCE`)."""
+        return PREFERENCE.get(self.block, len(PREFERENCE))
+
+    def display(self, value: float) -> float:
+        """``value`` (internal unit) in :attr:`display_unit`."""
+        return to_display(value, self.unit)
+
+
+def records_with_values(records: Sequence[Parameter], values: ArrayLike) -> list[Parameter]:
+    """The same records with ``values`` as their nominal values."""
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    if v.size != len(records):
+        raise InputError(f"{v.size} values for {len(records)} parameters")
+    return [replace(r, nominal=float(x)) for r, x in zip(records, v, strict=True)]
+
+
+class ParameterSpace:
+    """An ordered set of parameter records and which of them are free.
+
+    Parameters
+    ----------
+    records : sequence of Parameter
+        Every parameter of a problem, in the order of its full vectors; names must be unique.
+    free : sequence of str
+        Names of the parameters an estimator identifies, in the order of ``delta``.
+    """
+
+    def __init__(self, records: Iterable[Parameter], free: Sequence[str] = ()) -> None:
+        self.records: tuple[Parameter, ...] = tuple(records)
+        self.names: tuple[str, ...] = tuple(r.name for r in self.records)
+        self._index = {n: i for i, n in enumerate(self.names)}
+        if len(self._index) != len(self.names):
+            seen: set[str] = set()
+            twice = [n for n in self.names if n in seen or seen.add(n)]  # type: ignore[func-returns-value]
+            raise InputError(f"parameter names must be unique; repeated: {sorted(set(twice))}")
+        self.free: tuple[str, ...] = tuple(free)
+        self.free_index = self.index_of(self.free)
+        x = np.array([r.nominal for r in self.records], dtype=np.float64)
+        x.setflags(write=False)
+        self.x_ref: FloatArray = x
+
+    # --- lookup -------------------------------------------------------------------------------
+    def index_of(self, names: Sequence[str]) -> NDArray[np.intp]:
+        """Positions of ``names`` in the full vector; unknown or repeated names raise."""
+        unknown = [n for n in names if n not in self._index]
+        if unknown:
+            raise InputError(
+                f"unknown parameter name(s) {unknown}; known: {', '.join(self.names)}"
+            )
+        if len(set(names)) != len(names):
+            raise InputError("a parameter is named twice in the free set")
+        return np.array([self._index[n] for n in names], dtype=np.intp)
+
+    def record(self, name: str) -> Parameter:
+        """The record called ``name``."""
+        return self.records[int(self.index_of([name])[0])]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._index
+
+    # --- the free subset ----------------------------------------------------------------------
+    @property
+    def n_free(self) -> int:
+        """Number of free parameters."""
+        return len(self.free)
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        """Internal unit of every parameter."""
+        return tuple(r.unit for r in self.records)
+
+    @property
+    def free_records(self) -> tuple[Parameter, ...]:
+        """The free parameters' records, in the order of ``delta``."""
+        return tuple(self.records[i] for i in self.free_index)
+
+    @property
+    def free_units(self) -> tuple[str, ...]:
+        """Internal unit of each free parameter."""
+        return tuple(r.unit for r in self.free_records)
+
+    def angle_mask(self) -> NDArray[np.bool_]:
+        """True for each free parameter that is an angle (rad), shape (n_free,)."""
+        return np.array([r.kind == "angle" for r in self.free_records], dtype=bool)
+
+    def with_free(self, free: Sequence[str]) -> ParameterSpace:
+        """The same records with another free set."""
+        return ParameterSpace(self.records, free)
+
+    def with_reference(self, x_ref: ArrayLike) -> ParameterSpace:
+        """The same records and free set with new reference values."""
+        return ParameterSpace(records_with_values(self.records, x_ref), self.free)
+
+    # --- vectors ------------------------------------------------------------------------------
+    def full(self, delta: ArrayLike | None = None) -> FloatArray:
+        """Full parameter vector for the free-parameter error ``delta`` (zeros if None)."""
+        x = self.x_ref.copy()
+        if delta is not None:
+            d = np.asarray(delta, dtype=np.float64)
+            if d.shape != (self.n_free,):
+                raise InputError(f"delta has shape {d.shape}, expected ({self.n_free},)")
+            x[self.free_index] += d
+        return x
+
+    def full_many(self, deltas: ArrayLike) -> FloatArray:
+        """Full vectors (n_sets, n_total) for many free-parameter errors (n_sets, n_free)."""
+        D = np.atleast_2d(np.asarray(deltas, dtype=np.float64))
+        if D.shape[1] != self.n_free:
+            raise InputError(f"deltas have {D.shape[1]} columns, expected {self.n_free}")
+        X = np.broadcast_to(self.x_ref, (D.shape[0], self.x_ref.size)).copy()
+        X[:, self.free_index] += D
+        return X
+
+
+class SpaceView:
+    """Read-only access to a problem's :class:`ParameterSpace` under the names estimators use.
+
+    A problem *has* a space (``self.space``); this base class only forwards to it.
+    """
+
+    space: ParameterSpace
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Every parameter's name, in the order of full vectors."""
+        return self.space.names
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        """Every parameter's internal unit."""
+        return self.space.units
+
+    @property
+    def free(self) -> tuple[str, ...]:
+        """Names of the free parameters, in the order of ``delta``."""
+        return self.space.free
+
+    @property
+    def free_index(self) -> NDArray[np.intp]:
+        """Positions of the free parameters in full vectors."""
+        return self.space.free_index
+
+    @property
+    def x_ref(self) -> FloatArray:
+        """Reference values of every parameter."""
+        return self.space.x_ref
+
+    @property
+    def n_free(self) -> int:
+        """Number of free parameters."""
+        return self.space.n_free
+
+    @property
+    def free_units(self) -> tuple[str, ...]:
+        """Internal unit of each free parameter."""
+        return self.space.free_units
+
+    def full(self, delta: ArrayLike | None = None) -> FloatArray:
+        """Full parameter vector for the free-parameter error ``delta`` (zeros if None)."""
+        return self.space.full(delta)
+
+
+def block_records(
+    names: Sequence[str], kinds: Sequence[str], block: str, values: ArrayLike
+) -> list[Parameter]:
+    """Records of one block whose entries belong to no joint (an anchor, a tracker pose)."""
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    return [
+        Parameter(n, k, block, None, float(x)) for n, k, x in zip(names, kinds, v, strict=True)
+    ]
