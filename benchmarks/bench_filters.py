@@ -24,7 +24,7 @@ from robcal.estimators import ekf, ekf_rpf, levenberg_marquardt, rpf
 from robcal.io import load_robot
 from robcal.kinematics import tool_points
 from robcal.measurements.point_distance import PointDistance, fit_anchor
-from robcal.problem import Problem
+from robcal.problems import Problem
 from robcal.simulation import SEED_SUBSET, seed_scenario, simulate
 from robcal.study import noise_study
 

@@ -27,7 +27,7 @@ from robcal.identifiability import analyze
 from robcal.io import load_robot
 from robcal.kinematics import tool_points
 from robcal.measurements import Position, fit_instrument
-from robcal.problem import Problem
+from robcal.problems import Problem
 from robcal.robot import mdh_names
 
 SHARED = Path(__file__).resolve().parent.parent.parent / "shared" / "datasets"

@@ -45,7 +45,7 @@ from robcal.estimators import levenberg_marquardt
 from robcal.io import load_robot
 from robcal.kinematics import forward, tool_point_jacobian, tool_points
 from robcal.measurements.point_distance import PointDistance, fit_anchor
-from robcal.problem import Problem
+from robcal.problems import Problem
 from robcal.robot import Robot
 from robcal.simulation import SEED_SUBSET, seed_scenario, simulate
 

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from helpers import assert_jacobian_matches, random_q
-from robcal.combined import CombinedProblem, PairProblem
+from robcal.problems import CombinedProblem, PairProblem
 from robcal.errors import InputError
 from robcal.estimators import METHODS, levenberg_marquardt
 from robcal.identifiability import analyze
 from robcal.kinematics import tool_points
 from robcal.measurements import DistanceStations, PointDistance, Position
 from robcal.measurements.pair_distance import PairDistance, consecutive_pairs
-from robcal.problem import Problem
+from robcal.problems import Problem
 from robcal.robot import Robot, mdh_names
 from robcal.simulation import SEED_ERRORS
 

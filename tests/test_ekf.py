@@ -8,7 +8,7 @@ from robcal.errors import InputError
 from robcal.estimators import ekf, kalman_updates, levenberg_marquardt
 from robcal.kinematics import tool_points
 from robcal.measurements import PointDistance
-from robcal.problem import Problem
+from robcal.problems import Problem
 from robcal.robot import Robot
 from robcal.simulation import SEED_ERRORS, SEED_SUBSET
 

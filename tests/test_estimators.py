@@ -6,7 +6,7 @@ from helpers import random_q
 from robcal.estimators import least_squares_covariance, levenberg_marquardt, linearized_step
 from robcal.kinematics import tool_points
 from robcal.measurements import PointDistance
-from robcal.problem import Problem
+from robcal.problems import Problem
 from robcal.robot import Robot
 from robcal.simulation import SEED_ERRORS, SEED_SUBSET
 

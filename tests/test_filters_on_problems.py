@@ -9,7 +9,7 @@ from robcal.estimators import METHODS, Estimate, ekf_rpf, rpf
 from robcal.io import load_robot
 from robcal.kinematics import tool_points
 from robcal.measurements import PointDistance, fit_anchor
-from robcal.problem import Problem
+from robcal.problems import Problem
 from robcal.robot import Robot
 from robcal.simulation import SEED_SUBSET, matched_noise, seed_scenario, simulate
 from robcal.study import SEED_TABLE3, run_seed_study

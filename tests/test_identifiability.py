@@ -8,7 +8,7 @@ from robcal.errors import IdentifiabilityError
 from robcal.identifiability import analyze, preference_order, scaled
 from robcal.kinematics import tool_points
 from robcal.measurements import PointDistance
-from robcal.problem import Problem
+from robcal.problems import Problem
 from robcal.robot import Robot
 from robcal.simulation import DEFAULT_ANCHOR, SEED_JOINT_RANGES_DEG, SEED_SUBSET
 from robcal.study import candidate_parameters
@@ -84,9 +84,11 @@ def test_round_off_columns_count_as_no_effect(er20: Robot, rng: np.random.Genera
     assert norms[0] == 0.0 and not Js[:, 0].any()
 
 
-def test_preference_order() -> None:
+def test_preference_order(er20: Robot) -> None:
+    problem = Problem(er20, PointDistance((1.0, 2.0, 3.0)), np.zeros((1, 6)), [1.0], ())
     names = ["d[1]", "a[0]", "theta[1]", "alpha[0]", "anchor.x", "tool.z"]
-    assert [names[i] for i in preference_order(names)] == [
+    records = [problem.space.record(n) for n in names]
+    assert [names[i] for i in preference_order(records)] == [
         "anchor.x",
         "alpha[0]",
         "theta[1]",

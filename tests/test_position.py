@@ -11,7 +11,7 @@ from robcal.identifiability import analyze
 from robcal.io import load_robot
 from robcal.kinematics import tool_points
 from robcal.measurements.position import Position
-from robcal.problem import Problem
+from robcal.problems import Problem
 from robcal.robot import Robot, mdh_names
 from robcal.simulation import SEED_ERRORS
 
@@ -101,13 +101,15 @@ def test_ur5_position_rank() -> None:
     eliminated = {e.name: e.reason for e in report.eliminated}
     assert set(eliminated) == {"alpha[0]", "a[0]", "theta[1]", "d[1]", "d[3]", "d[4]", "a[5]",
                                "d[5]", "theta[6]", "tool.z"}  # fmt: skip
-    assert "whole robot relative to the instrument" in eliminated["theta[1]"]
+    # The sentence names the instrument used, not the draw-wire's "distances".
+    assert "whole robot relative to the laser tracker" in eliminated["theta[1]"]
+    assert "own frame" in eliminated["theta[1]"] and "distances" not in eliminated["theta[1]"]
     assert "axes 2 and 4 are parallel" in eliminated["d[4]"]
     assert "along axis 6" in eliminated["tool.z"]
 
 
 def _pose_problem(robot: Robot, rng: np.random.Generator, noise: bool = True):  # type: ignore[no-untyped-def]
-    from robcal.combined import POSE_NAMES, PoseProblem
+    from robcal.problems import POSE_NAMES, PoseProblem
     from robcal.kinematics import forward, rpy_matrix
 
     true = robot.with_errors(SEED_ERRORS).with_tool([5.0, -3.0, 120.0])

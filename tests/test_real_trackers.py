@@ -18,7 +18,7 @@ from robcal.identifiability import analyze
 from robcal.io import load_robot
 from robcal.kinematics import tool_points
 from robcal.measurements import Position, fit_instrument
-from robcal.problem import Problem
+from robcal.problems import Problem
 from robcal.robot import Robot, mdh_names
 
 HERE = Path(__file__).parent

@@ -9,7 +9,7 @@ from robcal.estimators import METHODS, Estimate
 from robcal.identifiability import analyze
 from robcal.io import load_robot, read_dataset, robot_from_urdf, robot_to_urdf, robot_to_yaml
 from robcal.kinematics import forward, tool_point_jacobian, tool_points
-from robcal.problem import Problem
+from robcal.problems import Problem
 from robcal.robot import Robot
 
 __version__ = "0.1.0"

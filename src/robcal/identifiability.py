@@ -20,7 +20,8 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from robcal.errors import IdentifiabilityError
-from robcal.problem import Problem
+from robcal.parameters import Parameter
+from robcal.problems.protocols import CalibrationProblem
 from robcal.robot import Robot
 
 FloatArray = NDArray[np.float64]
@@ -28,7 +29,8 @@ FloatArray = NDArray[np.float64]
 DEFAULT_RTOL = 1e-9
 WEAK_RTOL = 1e-6
 ZERO_RTOL = 1e-10
-ORDER = ("anchor", "sensor", "inst.", "alpha[", "beta[", "theta[", "a[", "d[", "base.", "tool.")
+#: Blocks whose parameters move the whole robot relative to the instrument, like joint 1's.
+FRAME_BLOCKS = ("anchor", "base", "instrument")
 
 
 @dataclass(frozen=True)
@@ -98,7 +100,7 @@ def scaled(
     if units is None:
         per_length = norms
     else:
-        factor = np.array([length if u in ("rad", "1") else 1.0 for u in units])
+        factor = np.array([1.0 if u == "mm" else length for u in units])
         per_length = norms / factor
     zero = per_length <= ZERO_RTOL * np.sqrt(J.shape[0])
     out = np.where(zero, 0.0, J / np.where(zero, 1.0, norms))
@@ -118,24 +120,19 @@ def _pivoted_subset(Js: FloatArray, rank: int) -> list[int]:
     return sorted(int(i) for i in piv[:rank])
 
 
-def preference_order(names: Sequence[str]) -> list[int]:
-    """Indices of ``names`` in robcal's preference order for keeping parameters.
+def preference_order(records: Sequence[Parameter]) -> list[int]:
+    """Indices of ``records`` in robcal's preference order for keeping parameters.
 
     Instrument parameters come first (an anchor or a tracker pose is always needed, and it absorbs
     whatever moves the whole robot), then rotations before lengths: ``alpha``, ``beta``,
-    ``theta``, ``a``, ``d``, then base and tool; within a kind, joint order. On the seed's
-    ER20-C10 this order reproduces the seed's hand-derived subset, eq. 28.
+    ``theta``, ``a``, ``d``, then base and tool; within a block, problem order (each record's
+    :attr:`~robcal.parameters.Parameter.preference`). On the ER20-C10 of the distance-based
+    calibration paper this order reproduces the paper's hand-derived subset, its eq. 28.
     """
-
-    def key(i: int) -> tuple[int, int]:
-        name = names[i]
-        rank = next((k for k, p in enumerate(ORDER) if name.startswith(p)), len(ORDER))
-        return rank, i
-
-    return sorted(range(len(names)), key=key)
+    return sorted(range(len(records)), key=lambda i: (records[i].preference, i))
 
 
-def _ordered_subset(Js: FloatArray, names: Sequence[str], tol: float) -> list[int]:
+def _ordered_subset(Js: FloatArray, records: Sequence[Parameter], tol: float) -> list[int]:
     """Greedy basis: walk the columns in preference order, keep each one not in the kept span.
 
     A unit column is dependent when its distance to the span of the kept ones is at most ``tol``
@@ -143,7 +140,7 @@ def _ordered_subset(Js: FloatArray, names: Sequence[str], tol: float) -> list[in
     """
     kept: list[int] = []
     basis = np.zeros((Js.shape[0], 0))
-    for j in preference_order(names):
+    for j in preference_order(records):
         col = Js[:, j]
         if not np.any(col):
             continue
@@ -166,17 +163,6 @@ def _partners(
     return tuple((names[kept[i]], float(coef[i])) for i in order if abs(coef[i]) > 1e-3)
 
 
-def _joint_of(name: str) -> int | None:
-    """The joint a parameter belongs to (1-based), in MDH indexing: alpha/a[i-1] -> joint i."""
-    if not name.endswith("]") or "[" not in name:
-        return None
-    kind, idx = name[:-1].split("[", 1)
-    if not idx.isdigit():
-        return None
-    i = int(idx)
-    return i + 1 if kind in ("alpha", "a") else i
-
-
 def _parallel(robot: Robot, i: int, k: int) -> bool:
     """True if joint axes i and k (1-based, i < k) are nominally parallel."""
     turn = np.sum(robot.alpha[i:k])
@@ -185,54 +171,78 @@ def _parallel(robot: Robot, i: int, k: int) -> bool:
     )
 
 
-def _reason(name: str, partners: tuple[tuple[str, float], ...], robot: Robot) -> str:
-    pnames = [p for p, _ in partners]
-    if not partners:
-        if name == f"theta[{robot.n_joints}]" and np.allclose(robot.tool[:2], 0.0):
-            return (
-                f"{name} moves nothing that is measured: the tool point lies on axis "
-                f"{robot.n_joints}, so turning about it leaves the point where it is"
-            )
-        return f"{name} has no effect on any measurement at these poses"
-    instrument = ("anchor", "base.", "inst.")
-    frame_free = all(p.startswith(instrument) or _joint_of(p) == 1 for p in pnames)
-    if frame_free and (_joint_of(name) == 1 or name.startswith(instrument)):
+def _explain_unseen(rec: Parameter, problem: CalibrationProblem) -> str:
+    """Why a parameter with no effect at all is out."""
+    robot = problem.robot
+    if rec.name == f"theta[{robot.n_joints}]" and np.allclose(robot.tool[:2], 0.0):
         return (
-            f"{name} cannot be separated from {', '.join(pnames)}: it moves the whole robot "
-            "relative to the instrument, and distances do not see where the base frame is"
+            f"{rec.name} moves nothing that is measured: the tool point lies on axis "
+            f"{robot.n_joints}, so turning about it leaves the point where it is"
         )
-    if name.startswith("d[") and len(pnames) == 1 and pnames[0].startswith("d["):
-        i, k = sorted((_joint_of(name) or 0, _joint_of(pnames[0]) or 0))
+    if rec.joint == 1 and rec.block in ("alpha", "a", "theta", "d") or rec.block == "base":
+        return (
+            f"{rec.name} has no effect on any {problem.instrument} reading: it moves the whole "
+            f"robot, and {problem.frame_note}"
+        )
+    return f"{rec.name} has no effect on any measurement at these poses"
+
+
+def _explain_pair(rec: Parameter, partner: Parameter, robot: Robot) -> str | None:
+    """The geometric reasons a parameter duplicates a single partner, if one applies."""
+    name, other = rec.name, partner.name
+    if rec.block == "d" and partner.block == "d":
+        i, k = sorted((rec.joint or 0, partner.joint or 0))
         if _parallel(robot, i, k):
             return (
-                f"{name} cannot be separated from {pnames[0]}: axes {i} and {k} are parallel, "
+                f"{name} cannot be separated from {other}: axes {i} and {k} are parallel, "
                 "so a shift along one is the same as a shift along the other"
             )
     n = robot.n_joints
-    if {name, *pnames} == {"tool.z", f"d[{n}]"}:
-        return (
-            f"{name} cannot be separated from {pnames[0]}: both move the tool point along axis {n}"
-        )
-    on_last_axis = bool(np.allclose(robot.tool[:2], 0.0))
+    if {name, other} == {"tool.z", f"d[{n}]"}:
+        return f"{name} cannot be separated from {other}: both move the tool point along axis {n}"
     wrist = {(f"a[{n - 1}]", f"theta[{n - 1}]"): "moving axis {n} along x{k} looks the same as "
              "turning joint {k} a little",
              (f"d[{n - 1}]", f"alpha[{n - 1}]"): "moving axis {n} along axis {k} looks the same as "
              "tilting axis {n} a little"}  # fmt: skip
-    if on_last_axis and len(pnames) == 1 and (name, pnames[0]) in wrist:
-        how = wrist[(name, pnames[0])].format(n=n, k=n - 1)
+    if np.allclose(robot.tool[:2], 0.0) and (name, other) in wrist:
+        how = wrist[(name, other)].format(n=n, k=n - 1)
         return (
-            f"{name} cannot be separated from {pnames[0]}: the tool point lies on axis {n}, "
+            f"{name} cannot be separated from {other}: the tool point lies on axis {n}, "
             f"so {how}"
         )
+    return None
+
+
+def _moves_frame(rec: Parameter) -> bool:
+    return rec.block in FRAME_BLOCKS or (rec.joint == 1 and rec.block in ("alpha", "a", "theta", "d"))
+
+
+def _reason(
+    rec: Parameter, partners: tuple[tuple[str, float], ...], problem: CalibrationProblem
+) -> str:
+    """A sentence for a user on why ``rec`` is out, naming the instrument actually used."""
+    if not partners:
+        return _explain_unseen(rec, problem)
+    pnames = [p for p, _ in partners]
+    precs = [problem.space.record(p) for p in pnames]
+    if _moves_frame(rec) and all(_moves_frame(p) for p in precs):
+        return (
+            f"{rec.name} cannot be separated from {', '.join(pnames)}: it moves the whole robot "
+            f"relative to the {problem.instrument}, and {problem.frame_note}"
+        )
+    if len(precs) == 1:
+        sentence = _explain_pair(rec, precs[0], problem.robot)
+        if sentence is not None:
+            return sentence
     listed = ", ".join(f"{c:+.3g}·{p}" for p, c in partners)
     return (
-        f"{name} cannot be separated from {', '.join(pnames)}: at these poses its effect equals "
-        f"{listed} (scaled units)"
+        f"{rec.name} cannot be separated from {', '.join(pnames)}: at these poses its effect "
+        f"equals {listed} (scaled units)"
     )
 
 
 def analyze(
-    problem: Problem,
+    problem: CalibrationProblem,
     candidates: Sequence[str] | None = None,
     rtol: float = DEFAULT_RTOL,
     subset: Sequence[str] | None = None,
@@ -242,7 +252,7 @@ def analyze(
 
     Parameters
     ----------
-    problem : Problem
+    problem : CalibrationProblem
         The poses and the measurement model; its reference values are the linearization point.
     candidates : sequence of str, optional
         Parameters to analyse; default ``problem.free``.
@@ -266,7 +276,7 @@ def analyze(
     s = np.asarray(np.linalg.svd(Js, compute_uv=False), dtype=np.float64)
     rank = numerical_rank(s, rtol)
     if subset is None and method == "ordered":
-        kept = _ordered_subset(Js, names, rtol * s[0])
+        kept = _ordered_subset(Js, sub.space.free_records, rtol * s[0])
         if len(kept) != rank:  # the greedy walk disagrees with the SVD: trust the pivoted QR
             kept = _pivoted_subset(Js, rank)
     elif subset is None and method == "qr":
@@ -288,7 +298,9 @@ def analyze(
     chosen = tuple(names[i] for i in kept)
     eliminated = tuple(
         Elimination(
-            names[j], p := _partners(Js, kept, j, names), _reason(names[j], p, problem.robot)
+            names[j],
+            p := _partners(Js, kept, j, names),
+            _reason(sub.space.record(names[j]), p, sub),
         )
         for j in range(len(names))
         if j not in kept

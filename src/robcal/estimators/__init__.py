@@ -1,7 +1,7 @@
 """Estimators: functions ``(problem, rng) -> Estimate``.
 
 ``METHODS`` maps the names the CLI and reports use to the functions; each takes a
-:class:`~robcal.problem.Problem` and a ``numpy.random.Generator`` (ignored by the deterministic
+:class:`~robcal.problems.Problem` and a ``numpy.random.Generator`` (ignored by the deterministic
 ones) and returns an :class:`Estimate`.
 """
 
@@ -14,9 +14,9 @@ from robcal.estimators.ekf import ekf, kalman_updates
 from robcal.estimators.hybrid import ekf_rpf
 from robcal.estimators.lm import levenberg_marquardt, linearized_step, robust_lm
 from robcal.estimators.rpf import particle_filter, rpf
-from robcal.problem import Problem
+from robcal.problems.protocols import CalibrationProblem
 
-Estimator = Callable[[Problem, np.random.Generator], Estimate]
+Estimator = Callable[[CalibrationProblem, np.random.Generator], Estimate]
 
 METHODS: dict[str, Estimator] = {
     "ls": linearized_step,

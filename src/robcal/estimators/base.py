@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from robcal.problem import Problem
+from robcal.problems.protocols import CalibrationProblem
 
 FloatArray = NDArray[np.float64]
 
@@ -70,11 +70,11 @@ class Estimate:
 SEED_R = 1e-4
 
 
-def reading_variance(problem: object) -> float:
-    """The variance the filters assume for one residual: the problem's own ``noise_variance``
-    if it states one (1 for sigma-weighted residuals), else the seed's ``R = 1e-4`` mm^2."""
-    value = getattr(problem, "noise_variance", None)
-    return float(value) if value is not None else SEED_R
+def reading_variance(problem: CalibrationProblem) -> float:
+    """The variance the filters assume for one residual: the problem's ``noise_variance``
+    (1 for sigma-weighted residuals; the stated sigma squared, by default the paper's
+    ``R = 1e-4`` mm^2, for residuals in mm)."""
+    return float(problem.noise_variance)
 
 
 def least_squares_covariance(J: FloatArray, residuals: FloatArray) -> FloatArray:
@@ -103,7 +103,7 @@ def least_squares_covariance(J: FloatArray, residuals: FloatArray) -> FloatArray
 
 
 def make_estimate(
-    problem: Problem,
+    problem: CalibrationProblem,
     method: str,
     delta: FloatArray,
     iterations: int,

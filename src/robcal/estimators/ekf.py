@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from robcal.errors import InputError
 from robcal.estimators.base import Estimate, make_estimate, reading_variance
-from robcal.problem import Problem
+from robcal.problems.protocols import CalibrationProblem
 
 FloatArray = NDArray[np.float64]
 
@@ -108,7 +108,7 @@ def kalman_updates(
 
 
 def ekf(
-    problem: Problem,
+    problem: CalibrationProblem,
     rng: np.random.Generator | None = None,
     *,
     p0: float = 1e-4,
@@ -131,7 +131,7 @@ def ekf(
         ``P0 = p0 I`` and ``Q = q I`` in (mm or ``state_units``) squared; the seed's 1e-4.
     r : float, optional
         ``R`` in the residuals' units squared: the seed's 1e-4 mm^2 by default, 1 for a
-        :class:`~robcal.combined.CombinedProblem`, whose residuals are already divided by sigma
+        :class:`~robcal.problems.CombinedProblem`, whose residuals are already divided by sigma
         (see :func:`~robcal.estimators.base.reading_variance`).
     state_units : {"deg", "rad"}
         The angle unit in which ``p0`` and ``q`` are read (lengths are always mm).
@@ -160,7 +160,7 @@ def ekf(
     if state_units not in ("deg", "rad"):
         raise InputError(f"unknown state_units {state_units!r}; use 'deg' or 'rad'")
     per_unit = np.pi / 180.0 if state_units == "deg" else 1.0
-    f2 = np.array([per_unit**2 if u == "rad" else 1.0 for u in problem.free_units])
+    f2 = np.where(problem.space.angle_mask(), per_unit**2, 1.0)
     P = p0 * np.diag(f2)
     Q = q * np.diag(f2)
     r0, J0 = problem.residuals_and_jacobian(np.zeros(n))

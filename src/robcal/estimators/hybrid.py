@@ -11,11 +11,11 @@ import numpy as np
 from robcal.estimators.base import Estimate
 from robcal.estimators.ekf import ekf
 from robcal.estimators.rpf import rpf
-from robcal.problem import Problem
+from robcal.problems.protocols import CalibrationProblem
 
 
 def ekf_rpf(
-    problem: Problem,
+    problem: CalibrationProblem,
     rng: np.random.Generator | None = None,
     *,
     ekf_options: dict[str, Any] | None = None,

@@ -12,7 +12,7 @@ over the calibration data (mm^2), checked after each pass through the data.
 
 The pieces are pure functions of their inputs (weights, particles, a ``numpy.random.Generator``),
 so they are tested on problems whose posterior is known; :func:`rpf` puts them together for a
-:class:`~robcal.problem.Problem`, on the linearized error model (as in the seed) or on the full
+:class:`~robcal.problems.Problem`, on the linearized error model (as in the seed) or on the full
 nonlinear model.
 """
 
@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from robcal.errors import InputError
 from robcal.estimators.base import Estimate, make_estimate, reading_variance
-from robcal.problem import Problem
+from robcal.problems.protocols import CalibrationProblem
 
 FloatArray = NDArray[np.float64]
 
@@ -260,61 +260,129 @@ def particle_filter(
         invariant and the regularization adds no bias; without it, a particle moved out of what
         earlier measurements allowed is never pulled back. Not in the seed; off by default.
     """
+    _check_filter_options(kernel, move, log_prior, shrink)
+    X = np.array(particles, dtype=np.float64)
+    N, dim = X.shape
+    h = optimal_bandwidth(dim, N, kernel) if bandwidth == "optimal" else float(bandwidth)
+    log_target = log_prior(X) if move and log_prior is not None else np.zeros(N)
+    cloud = _Cloud(X, np.zeros(N), log_target, np.zeros(n_measurements, dtype=np.int64))
+    mcmc_prior = log_prior if move else None
+    history: list[float] = []
+    converged = False
+    it = 0
+    while it < max_iterations:
+        w = _assimilate(cloud, log_likelihood, it % n_measurements, move)
+        it += 1
+        if effective_sample_size(w) < resample_threshold * N and it < max_iterations:
+            _regenerate(cloud, w, h, kernel, rng, shrink, log_likelihood, mcmc_prior)
+        if objective is not None and it % n_measurements == 0:
+            history.append(objective(normalized_weights(cloud.log_w) @ cloud.X))
+            if history[-1] < objective_tol:
+                converged = True
+                break
+    w = normalized_weights(cloud.log_w)
+    mean, cov = weighted_mean_cov(cloud.X, w)
+    return ParticleResult(cloud.X, w, mean, cov, it, cloud.resamples, np.array(history), converged)
+
+
+def _check_filter_options(
+    kernel: str, move: bool, log_prior: Callable[[FloatArray], FloatArray] | None, shrink: bool
+) -> None:
+    """Raise :class:`InputError` for an unknown kernel or a move step without its prior."""
     if move and (log_prior is None or shrink):
         raise InputError("move needs a log_prior and a symmetric kernel step (shrink=False)")
     if kernel not in KERNELS:
         raise InputError(f"unknown kernel {kernel!r}; use one of {KERNELS}")
-    X = np.array(particles, dtype=np.float64)
-    N, dim = X.shape
-    h = optimal_bandwidth(dim, N, kernel) if bandwidth == "optimal" else float(bandwidth)
-    log_w = np.zeros(N)
-    history: list[float] = []
-    resamples = 0
-    converged = False
-    counts = np.zeros(n_measurements, dtype=np.int64)
-    log_target = log_prior(X) if move and log_prior is not None else np.zeros(N)
-    it = 0
-    while it < max_iterations:
-        k = it % n_measurements
-        ll = log_likelihood(k, X)
-        log_w += ll
-        counts[k] += 1
-        if move:
-            log_target += ll
-        it += 1
-        if not np.any(np.isfinite(log_w)):
-            raise InputError(
-                f"every particle has zero likelihood at measurement {k}: the prior does not "
-                "cover the data"
-            )
-        w = normalized_weights(log_w)
-        if effective_sample_size(w) < resample_threshold * N and it < max_iterations:
-            proposal, parents = regularize_with_parents(X, w, h, kernel, rng, shrink)
-            if move and log_prior is not None:
-                proposal_target = log_prior(proposal)
-                for j in np.flatnonzero(counts):
-                    proposal_target += counts[j] * log_likelihood(int(j), proposal)
-                parent_target = log_target[parents]
-                with np.errstate(invalid="ignore"):
-                    accept = np.log(rng.random(N)) < proposal_target - parent_target
-                X = np.where(accept[:, None], proposal, X[parents])
-                log_target = np.where(accept, proposal_target, parent_target)
-            else:
-                X = proposal
-            log_w = np.zeros(N)
-            resamples += 1
-        if objective is not None and it % n_measurements == 0:
-            history.append(objective(normalized_weights(log_w) @ X))
-            if history[-1] < objective_tol:
-                converged = True
-                break
-    w = normalized_weights(log_w)
-    mean, cov = weighted_mean_cov(X, w)
-    return ParticleResult(X, w, mean, cov, it, resamples, np.array(history), converged)
+
+
+@dataclass
+class _Cloud:
+    """The filter's state, updated in place.
+
+    ``X`` (N, n) are the particles and ``log_w`` (N,) their unnormalized log-weights since the
+    last resample; for the MCMC move, ``log_target`` (N,) is each particle's log prior plus every
+    log-likelihood processed so far and ``counts`` (n_measurements,) how often each measurement
+    was processed.
+    """
+
+    X: FloatArray
+    log_w: FloatArray
+    log_target: FloatArray
+    counts: NDArray[np.int64]
+    resamples: int = 0
+
+
+def _assimilate(
+    cloud: _Cloud,
+    log_likelihood: Callable[[int, FloatArray], FloatArray],
+    k: int,
+    move: bool,
+) -> FloatArray:
+    """Weigh the particles by measurement ``k`` (eq. 19-20); return the normalized weights."""
+    ll = log_likelihood(k, cloud.X)
+    cloud.log_w += ll
+    cloud.counts[k] += 1
+    if move:
+        cloud.log_target += ll
+    if not np.any(np.isfinite(cloud.log_w)):
+        raise InputError(
+            f"every particle has zero likelihood at measurement {k}: the prior does not "
+            "cover the data"
+        )
+    return normalized_weights(cloud.log_w)
+
+
+def _regenerate(
+    cloud: _Cloud,
+    weights: FloatArray,
+    h: float,
+    kernel: str,
+    rng: np.random.Generator,
+    shrink: bool,
+    log_likelihood: Callable[[int, FloatArray], FloatArray],
+    mcmc_prior: Callable[[FloatArray], FloatArray] | None,
+) -> None:
+    """Resample and regularize the cloud (eq. 24) and reset its weights.
+
+    With ``mcmc_prior`` (the ``move`` option) each regularized particle then passes the
+    Metropolis-Hastings test of :func:`_metropolis`.
+    """
+    proposal, parents = regularize_with_parents(cloud.X, weights, h, kernel, rng, shrink)
+    if mcmc_prior is not None:
+        cloud.X, cloud.log_target = _metropolis(
+            cloud, proposal, parents, log_likelihood, mcmc_prior, rng
+        )
+    else:
+        cloud.X = proposal
+    cloud.log_w = np.zeros(cloud.X.shape[0])
+    cloud.resamples += 1
+
+
+def _metropolis(
+    cloud: _Cloud,
+    proposal: FloatArray,
+    parents: NDArray[np.intp],
+    log_likelihood: Callable[[int, FloatArray], FloatArray],
+    log_prior: Callable[[FloatArray], FloatArray],
+    rng: np.random.Generator,
+) -> tuple[FloatArray, FloatArray]:
+    """The MCMC move: accept each proposal against the current target, else keep its parent.
+
+    The target is the prior times every likelihood processed so far (``cloud.counts`` times
+    each). Returns the new particles (N, n) and their log targets (N,).
+    """
+    proposal_target = log_prior(proposal)
+    for j in np.flatnonzero(cloud.counts):
+        proposal_target += cloud.counts[j] * log_likelihood(int(j), proposal)
+    parent_target = cloud.log_target[parents]
+    with np.errstate(invalid="ignore"):
+        accept = np.log(rng.random(proposal.shape[0])) < proposal_target - parent_target
+    X = np.where(accept[:, None], proposal, cloud.X[parents])
+    return X, np.where(accept, proposal_target, parent_target)
 
 
 def rpf(
-    problem: Problem,
+    problem: CalibrationProblem,
     rng: np.random.Generator | None = None,
     *,
     n_particles: int = 2000,
@@ -363,47 +431,10 @@ def rpf(
         raise InputError(f"n_particles must be at least 2, got {n_particles}")
     gen = rng if rng is not None else np.random.default_rng(0)
     start = time.perf_counter()
-    n = problem.n_free
-    if prior_mean is None:
-        prior_mean = np.zeros(n)
-    if prior_cov is None:
-        f2 = [(np.pi / 180.0) ** 2 if u == "rad" else 1.0 for u in problem.free_units]
-        prior_cov = 1e-4 * np.diag(f2)
-    prior_mean = np.asarray(prior_mean, dtype=np.float64)
-    prior_sqrt = _sqrt_cov(np.asarray(prior_cov, dtype=np.float64))
-    particles = prior_mean + kernel_draws("gaussian", n_particles, n, gen) @ prior_sqrt.T
-
-    def log_prior(X: FloatArray) -> FloatArray:
-        z = np.linalg.lstsq(prior_sqrt, (X - prior_mean).T, rcond=None)[0]
-        return np.asarray(-0.5 * np.sum(z * z, axis=0))
-
-    r0, J0 = problem.residuals_and_jacobian(np.zeros(n))
-
-    if model == "linearized":
-
-        def log_likelihood(k: int, X: FloatArray) -> FloatArray:
-            res = X @ J0[k]
-            res += r0[k]
-            res *= res
-            res *= -0.5 / r
-            return np.asarray(res)
-
-        def objective(mean: FloatArray) -> float:
-            return float(np.mean((r0 + J0 @ mean) ** 2))
-
-    else:
-        cache: dict[str, object] = {}
-
-        def log_likelihood(k: int, X: FloatArray) -> FloatArray:
-            if cache.get("X") is not X:  # new particles after a resample: prepare their kinematics
-                cache["X"] = X
-                cache["f"] = problem.residuals_many(X)
-            res = cache["f"]([k])[:, 0]  # type: ignore[operator]
-            return np.asarray(-0.5 * res * res / r)
-
-        def objective(mean: FloatArray) -> float:
-            return float(np.mean(problem.residuals(mean) ** 2))
-
+    mean, sqrt = _gaussian_prior(problem, prior_mean, prior_cov)
+    particles = mean + kernel_draws("gaussian", n_particles, problem.n_free, gen) @ sqrt.T
+    make = _linearized_likelihood if model == "linearized" else _nonlinear_likelihood
+    log_likelihood, objective = make(problem, r)
     out = particle_filter(
         log_likelihood,
         problem.n_measurements,
@@ -416,10 +447,92 @@ def rpf(
         objective=objective,
         objective_tol=objective_tol,
         shrink=shrink,
-        log_prior=log_prior,
+        log_prior=_gaussian_log_density(mean, sqrt),
         move=move,
     )
     wall = time.perf_counter() - start
+    return _particle_estimate(problem, out, wall, objective_tol, max_iterations)
+
+
+def _gaussian_prior(
+    problem: CalibrationProblem, prior_mean: FloatArray | None, prior_cov: FloatArray | None
+) -> tuple[FloatArray, FloatArray]:
+    """Mean (n_free,) and a square root (n_free, n_free) of the initial cloud's Gaussian.
+
+    Defaults: the reference model, and the paper's ``P0`` (0.01 mm on lengths, 0.01 deg on
+    angles, as standard deviations).
+    """
+    n = problem.n_free
+    if prior_mean is None:
+        prior_mean = np.zeros(n)
+    if prior_cov is None:
+        f2 = np.where(problem.space.angle_mask(), (np.pi / 180.0) ** 2, 1.0)
+        prior_cov = 1e-4 * np.diag(f2)
+    prior_mean = np.asarray(prior_mean, dtype=np.float64)
+    prior_sqrt = _sqrt_cov(np.asarray(prior_cov, dtype=np.float64))
+    return prior_mean, prior_sqrt
+
+
+def _gaussian_log_density(mean: FloatArray, sqrt: FloatArray) -> Callable[[FloatArray], FloatArray]:
+    """Log density (up to a constant) of the Gaussian ``N(mean, sqrt sqrt^T)``, per particle."""
+
+    def log_prior(X: FloatArray) -> FloatArray:
+        z = np.linalg.lstsq(sqrt, (X - mean).T, rcond=None)[0]
+        return np.asarray(-0.5 * np.sum(z * z, axis=0))
+
+    return log_prior
+
+
+Likelihood = tuple[Callable[[int, FloatArray], FloatArray], Callable[[FloatArray], float]]
+
+
+def _linearized_likelihood(problem: CalibrationProblem, r: float) -> Likelihood:
+    """Log-likelihood ``(k, particles) -> (N,)`` and objective ``(mean) -> mm^2`` of the
+    paper's linearized error model at the reference (residuals ``r0 + J0 delta``)."""
+    r0, J0 = problem.residuals_and_jacobian(np.zeros(problem.n_free))
+
+    def log_likelihood(k: int, X: FloatArray) -> FloatArray:
+        res = X @ J0[k]
+        res += r0[k]
+        res *= res
+        res *= -0.5 / r
+        return np.asarray(res)
+
+    def objective(mean: FloatArray) -> float:
+        return float(np.mean((r0 + J0 @ mean) ** 2))
+
+    return log_likelihood, objective
+
+
+def _nonlinear_likelihood(problem: CalibrationProblem, r: float) -> Likelihood:
+    """Log-likelihood and objective of the full kinematics of every particle.
+
+    The particles' kinematics are prepared once per cloud (after each resample) and reused for
+    every measurement until the next one.
+    """
+    cache: dict[str, object] = {}
+
+    def log_likelihood(k: int, X: FloatArray) -> FloatArray:
+        if cache.get("X") is not X:  # new particles after a resample: prepare their kinematics
+            cache["X"] = X
+            cache["f"] = problem.residuals_many(X)
+        res = cache["f"]([k])[:, 0]  # type: ignore[operator]
+        return np.asarray(-0.5 * res * res / r)
+
+    def objective(mean: FloatArray) -> float:
+        return float(np.mean(problem.residuals(mean) ** 2))
+
+    return log_likelihood, objective
+
+
+def _particle_estimate(
+    problem: CalibrationProblem,
+    out: ParticleResult,
+    wall: float,
+    objective_tol: float,
+    max_iterations: int,
+) -> Estimate:
+    """The :class:`Estimate` of a particle filter run: MMSE mean, weighted covariance, history."""
     message = (
         f"objective below {objective_tol:g} after {out.iterations} iterations"
         if out.converged

@@ -1,0 +1,32 @@
+"""Calibration problems: readings, the robot, and the parameters to identify.
+
+Every class here implements :class:`~robcal.problems.protocols.CalibrationProblem`, which is
+all that estimators, the identifiability analysis and the report use:
+
+- :class:`Problem`: readings of one instrument at each configuration (draw-wire distances to
+  one or several anchors, tracker positions);
+- :class:`PairProblem`: distances between two configurations' tool points (ballbar, ISO 9283);
+- :class:`PoseProblem`: full 6D poses from a probe on a tracker;
+- :class:`CombinedProblem`: any of these together, each weighted by its sigma.
+"""
+
+from robcal.problems.base import ProblemBase
+from robcal.problems.combined import CombinedProblem
+from robcal.problems.pairs import PairProblem
+from robcal.problems.poses import POSE_NAMES, POSE_UNITS, PoseProblem
+from robcal.problems.protocols import CalibrationProblem, MeasurementModel, ResidualsOfRows
+from robcal.problems.readings import Problem, ResidualsMany
+
+__all__ = [
+    "POSE_NAMES",
+    "POSE_UNITS",
+    "CalibrationProblem",
+    "CombinedProblem",
+    "MeasurementModel",
+    "PairProblem",
+    "PoseProblem",
+    "Problem",
+    "ProblemBase",
+    "ResidualsMany",
+    "ResidualsOfRows",
+]

@@ -1,0 +1,196 @@
+"""Readings of one instrument at a set of configurations: draw-wire distances, tracker points.
+
+The full parameter vector is the robot's geometric parameters (:meth:`Robot.parameters`)
+followed by the measurement model's own (e.g. :meth:`PointDistance.parameters`). Residuals are
+``predicted - measured`` (mm), one per scalar reading: a model with ``n_outputs`` readings per
+pose (3 for a position) gives ``n_outputs`` consecutive rows per pose.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robcal.errors import InputError
+from robcal.kinematics import ManyRobots, tool_point_jacobian, tool_points
+from robcal.measurements.point_distance import DistanceStations, PointDistance
+from robcal.measurements.position import Position
+from robcal.parameters import ParameterSpace
+from robcal.problems.base import ProblemBase, check_rows
+from robcal.problems.protocols import ResidualsOfRows
+from robcal.robot import Robot
+
+FloatArray = NDArray[np.float64]
+Model = PointDistance | DistanceStations | Position
+
+
+def _stations(station: ArrayLike | None, n_poses: int, model: Model) -> NDArray[np.intp]:
+    out = (
+        np.zeros(n_poses, dtype=np.intp)
+        if station is None
+        else np.asarray(station, dtype=np.intp).reshape(-1)
+    )
+    if out.shape[0] != n_poses:
+        raise InputError(f"{n_poses} configurations but {out.shape[0]} station indices")
+    n_stations = len(model.labels) if isinstance(model, DistanceStations) else 1
+    if out.size and (out.min() < 0 or out.max() >= n_stations):
+        raise InputError(f"station indices must lie in 0..{n_stations - 1}")
+    return out
+
+
+class Problem(ProblemBase):
+    """Readings of one instrument at a set of configurations.
+
+    Parameters
+    ----------
+    robot : Robot
+        The reference (usually nominal) robot; estimates are errors from it.
+    model : PointDistance, DistanceStations or Position
+        The reference measurement model (anchor guesses, sensor offsets and scales, or the
+        instrument-from-world transform).
+    q : array of shape (n_poses, n_joints)
+        Joint angles (rad).
+    measured : array of shape (n_poses,) or (n_poses, n_outputs)
+        The readings (mm); stored flat, pose by pose.
+    free : sequence of str
+        Names of the parameters to identify.
+    station : array of shape (n_poses,), optional
+        Index of the station that took each measurement (default all 0).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        model: Model,
+        q: ArrayLike,
+        measured: ArrayLike,
+        free: Sequence[str],
+        station: ArrayLike | None = None,
+    ) -> None:
+        qa = robot.check_configurations(q)
+        readings = np.asarray(measured, dtype=np.float64).reshape(-1)
+        k = model.n_outputs
+        if readings.shape[0] != k * qa.shape[0]:
+            raise InputError(
+                f"{qa.shape[0]} configurations but {readings.shape[0]} readings "
+                f"(expected {k} per configuration)"
+            )
+        self.robot = robot
+        self.model = model
+        self.q = qa
+        self.measured = readings
+        self.station = _stations(station, qa.shape[0], model)
+        self.instrument = model.instrument
+        self.frame_note = model.frame_note
+        self.space = ParameterSpace(robot.parameters() + model.parameters(), tuple(free))
+
+    # --- sizes --------------------------------------------------------------------------------
+    @property
+    def n_measurements(self) -> int:
+        """Number of scalar measurements."""
+        return int(self.measured.size)
+
+    @property
+    def n_poses(self) -> int:
+        """Number of configurations."""
+        return int(self.q.shape[0])
+
+    @property
+    def pose_of_row(self) -> NDArray[np.intp]:
+        """The configuration each scalar reading belongs to, shape (n_measurements,)."""
+        return np.repeat(np.arange(self.n_poses), self.model.n_outputs)
+
+    @property
+    def reading_sigma(self) -> FloatArray:
+        """The model's stated sigma for every reading (mm)."""
+        return np.full(self.n_measurements, float(self.model.sigma))
+
+    @property
+    def characteristic_length(self) -> float:
+        """A typical distance of the problem (mm): the RMS measured value, at least 1 mm.
+
+        It turns angle columns (mm per rad) into lengths when deciding whether an effect is
+        negligible.
+        """
+        return float(max(1.0, np.sqrt(np.mean(self.measured**2))))
+
+    def subset(self, poses: ArrayLike) -> Problem:
+        """The same problem restricted to the configurations ``poses`` (and all their readings)."""
+        idx = np.asarray(poses)
+        k = self.model.n_outputs
+        readings = self.measured.reshape(self.n_poses, k)[idx].reshape(-1)
+        return Problem(self.robot, self.model, self.q[idx], readings, self.free, self.station[idx])
+
+    # --- parameter vectors ---------------------------------------------------------------------
+    def split(self, full: ArrayLike) -> tuple[Robot, Model]:
+        """The robot and measurement model a full parameter vector describes."""
+        x = np.asarray(full, dtype=np.float64)
+        k = self.robot.n_parameters
+        return self.robot.with_vector(x[:k]), self.model.with_vector(x[k:])
+
+    # --- model evaluation -------------------------------------------------------------------------
+    def predict(
+        self, full: ArrayLike, q: ArrayLike | None = None, station: ArrayLike | None = None
+    ) -> FloatArray:
+        """Predicted readings (mm) for a full parameter vector.
+
+        At the problem's configurations by default; at other configurations ``q`` measured by
+        ``station`` (default station 0) when given.
+        """
+        robot, model = self.split(full)
+        if q is None:
+            return model.predict(tool_points(robot, self.q), self.station)
+        return model.predict(tool_points(robot, q), station)
+
+    def predict_with_jacobian(self, full: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Predicted readings at the problem's poses and their Jacobian for every parameter.
+
+        Returns
+        -------
+        readings : array of shape (n_measurements,)
+        jacobian : array of shape (n_measurements, n_parameters_total)
+            Columns in the order of :attr:`names`.
+        """
+        robot, model = self.split(full)
+        points, dp = tool_point_jacobian(robot, self.q)
+        readings, d_point, d_own = model.jacobians(points, self.station)
+        if model.n_outputs > 1:
+            dp = dp[self.pose_of_row]
+        J = np.concatenate([np.einsum("nk,nkp->np", d_point, dp), d_own], axis=1)
+        return readings, J
+
+    def raw_residuals(self, full: FloatArray, jac: bool) -> tuple[FloatArray, FloatArray | None]:
+        """``predicted - measured`` (mm) and, with ``jac``, its Jacobian for every parameter."""
+        if not jac:
+            return self.predict(full) - self.measured, None
+        pred, J = self.predict_with_jacobian(full)
+        return pred - self.measured, J
+
+    def raw_residuals_many(self, full: FloatArray) -> ResidualsOfRows:
+        """Residuals of many full vectors (n_sets, n_total) as a function of rows."""
+        return ResidualsMany(self, full)
+
+
+class ResidualsMany:
+    """Residuals of many full parameter vectors of one :class:`Problem` (see
+    :meth:`Problem.residuals_many`)."""
+
+    def __init__(self, problem: Problem, full: FloatArray) -> None:
+        k = problem.robot.n_parameters
+        self._problem = problem
+        self._robots = ManyRobots(full[:, :k], problem.robot.n_joints)
+        self._own = np.ascontiguousarray(full[:, k:])
+
+    def __call__(self, rows: ArrayLike | None = None) -> FloatArray:
+        p = self._problem
+        idx = check_rows(rows, p.n_measurements)
+        k = p.model.n_outputs
+        poses = idx // k
+        points = self._robots.tool_points(p.q[poses])
+        predicted = p.model.predict_many(points, self._own, p.station[poses])
+        if k > 1:  # every output of each pose was predicted: keep the asked-for one
+            predicted = predicted.reshape(predicted.shape[0], idx.size, k)
+            predicted = predicted[:, np.arange(idx.size), idx % k]
+        return np.asarray(predicted - p.measured[idx])
