@@ -105,7 +105,13 @@ def test_other_robots(builtin: Robot, rng: np.random.Generator) -> None:
         builtin, m, q, m.predict(tool_points(builtin, q)), tuple(candidate_parameters(builtin))
     )
     report = analyze(p)
-    # Whatever the robot, the subset has the rank's size and is well conditioned.
-    assert len(report.chosen) == report.rank
+    # Whatever the robot, the chosen subset is itself of full rank and well conditioned, and the
+    # pivoted QR finds the same rank (the rank of each robot is pinned in
+    # test_identifiability_ranks.py against an independent finite-difference rank).
+    assert analyze(p, subset=report.chosen).rank == report.rank
+    assert analyze(p, method="qr").rank == report.rank
     assert report.condition_number < 1e4
-    assert len(report.eliminated) == 27 - report.rank
+    Js, _ = scaled(p.with_free(report.chosen).jacobian(np.zeros(report.rank)),
+                   p.with_free(report.chosen).free_units, 1000.0)  # fmt: skip
+    s = np.linalg.svd(Js, compute_uv=False)
+    assert s[-1] / s[0] > 1e-6

@@ -195,7 +195,8 @@ def tool_points_many(alpha, a, theta, d, beta, R0, t0, tool, q, out):  # type: i
     """Tool points of many robots at the same configurations: one robot per row.
 
     ``alpha, a, theta, d, beta`` are (n_robots, n), ``R0`` (n_robots, 3, 3), ``t0`` and ``tool``
-    (n_robots, 3), ``q`` (n_poses, n); ``out`` is (n_robots, n_poses, 3).
+    (n_robots, 3), ``q`` (n_sets, n_poses, n) with ``n_sets`` 1 (the same configurations for
+    every robot) or ``n_robots`` (each robot its own); ``out`` is (n_robots, n_poses, 3).
     """
     n_robots = alpha.shape[0]
     n = alpha.shape[1]
@@ -212,8 +213,9 @@ def tool_points_many(alpha, a, theta, d, beta, R0, t0, tool, q, out):  # type: i
             cb[j] = np.cos(beta[r, j])
             sb[j] = np.sin(beta[r, j])
         tx, ty, tz = tool[r, 0], tool[r, 1], tool[r, 2]
-        for i in range(q.shape[0]):
-            _frames(alpha[r], a[r], theta[r], d[r], R0[r], t0[r], q[i], ca, sa, cb, sb, F, False,
+        qr = q[r] if q.shape[0] > 1 else q[0]
+        for i in range(qr.shape[0]):
+            _frames(alpha[r], a[r], theta[r], d[r], R0[r], t0[r], qr[i], ca, sa, cb, sb, F, False,
                     none, none, none, none, none, none)  # fmt: skip
             for c in range(3):
                 out[r, i, c] = F[c, 3] + F[c, 0] * tx + F[c, 1] * ty + F[c, 2] * tz

@@ -180,8 +180,19 @@ class ManyRobots:
         self.n_robots = P.shape[0]
 
     def tool_points(self, q: ArrayLike) -> FloatArray:
-        """Tool points at ``q`` (n_poses, n), rad; shape (n_robots, n_poses, 3), mm."""
-        qa = np.ascontiguousarray(np.atleast_2d(q), dtype=np.float64)
-        out = np.empty((self.n_robots, qa.shape[0], 3))
+        """Tool points at ``q``, shape (n_robots, n_poses, 3), mm.
+
+        ``q`` (rad) is (n_poses, n), the same configurations for every robot, or
+        (n_robots, n_poses, n), each robot at its own (e.g. joints deflected by its own
+        compliance).
+        """
+        qa = np.asarray(q, dtype=np.float64)
+        qa = np.ascontiguousarray(qa[None] if qa.ndim < 3 else qa).reshape(
+            qa.shape[0] if qa.ndim == 3 else 1, -1, qa.shape[-1]
+        )
+        if qa.shape[0] not in (1, self.n_robots):
+            raise ValueError(f"q holds {qa.shape[0]} sets of configurations for "
+                             f"{self.n_robots} robots")  # fmt: skip
+        out = np.empty((self.n_robots, qa.shape[1], 3))
         _kernels.tool_points_many(*self._args, qa, out)
         return out

@@ -14,6 +14,7 @@ from robcal.problems.base import ProblemBase
 from robcal.problems.combined import CombinedProblem
 from robcal.problems.pairs import PairProblem
 from robcal.problems.poses import POSE_NAMES, POSE_UNITS, PoseProblem
+from robcal.problems.chain import JointBlock, register_joint_block
 from robcal.problems.protocols import CalibrationProblem, MeasurementModel, ResidualsOfRows
 from robcal.problems.readings import Problem, ResidualsMany
 
@@ -22,6 +23,7 @@ __all__ = [
     "POSE_UNITS",
     "CalibrationProblem",
     "CombinedProblem",
+    "JointBlock",
     "MeasurementModel",
     "PairProblem",
     "PoseProblem",
@@ -29,4 +31,5 @@ __all__ = [
     "ProblemBase",
     "ResidualsMany",
     "ResidualsOfRows",
+    "register_joint_block",
 ]

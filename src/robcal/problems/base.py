@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.parameters import SpaceView
+from robcal.problems.chain import Chain
 from robcal.problems.protocols import ResidualsOfRows
 from robcal.robot import Robot
 
@@ -32,6 +33,7 @@ class ProblemBase(SpaceView):
     """
 
     robot: Robot
+    chain: Chain
     instrument: str
     frame_note: str
     #: Residuals divided by each reading's sigma (dimensionless) rather than in mm.

@@ -25,13 +25,15 @@ FloatArray = NDArray[np.float64]
 def _joined(parts: Sequence[ProblemBase]) -> tuple[list[Parameter], list[NDArray[np.intp]]]:
     """The combined records (robot first, then each part's own) and each part's column map."""
     robot = parts[0].robot
-    k = robot.n_parameters
+    k = parts[0].chain.n_parameters
     records = list(parts[0].space.records[:k])
     names = {r.name for r in records}
     maps = []
     for part in parts:
         if not np.array_equal(part.robot.to_vector(), robot.to_vector()):
             raise InputError("every part must start from the same robot")
+        if [r.name for r in part.space.records[:k]] != [r.name for r in records[:k]]:
+            raise InputError("every part must have the same joint blocks")
         own = part.space.records[k:]
         clash = [r.name for r in own if r.name in names]
         if clash:
@@ -74,6 +76,7 @@ class CombinedProblem(ProblemBase):
         self.sigmas = tuple(None if s is None else float(s) for s in sigmas)
         records, self._maps = _joined(self.parts)
         self.robot = self.parts[0].robot
+        self.chain = self.parts[0].chain
         self.instrument = " and ".join(dict.fromkeys(p.instrument for p in self.parts))
         self.frame_note = "; ".join(dict.fromkeys(p.frame_note for p in self.parts))
         self._starts = np.cumsum([0] + [p.n_measurements for p in self.parts]).astype(np.intp)

@@ -13,10 +13,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
-from robcal.kinematics import ManyRobots, tool_point_jacobian, tool_points
 from robcal.measurements.pair_distance import PairDistance
 from robcal.parameters import ParameterSpace
 from robcal.problems.base import ProblemBase, check_rows
+from robcal.problems.chain import Chain, JointBlock, PoseData
 from robcal.problems.protocols import ResidualsOfRows
 from robcal.robot import Robot
 
@@ -47,6 +47,8 @@ class PairProblem(ProblemBase):
         Use :func:`robcal.measurements.pair_distance.consecutive_pairs` for a path.
     measured : array (n_measurements,), mm
     free : sequence of str
+    blocks, pose_data : optional
+        Joint blocks and their per-pose data, as in :class:`~robcal.problems.Problem`.
     """
 
     def __init__(
@@ -57,6 +59,9 @@ class PairProblem(ProblemBase):
         pairs: ArrayLike,
         measured: ArrayLike,
         free: Sequence[str],
+        *,
+        blocks: Sequence[JointBlock] = (),
+        pose_data: PoseData | None = None,
     ) -> None:
         self.robot = robot
         self.model = model
@@ -65,7 +70,8 @@ class PairProblem(ProblemBase):
         self.pairs = _checked_pairs(pairs, self.q.shape[0], self.measured.size)
         self.instrument = model.instrument
         self.frame_note = model.frame_note
-        self.space = ParameterSpace(robot.parameters() + model.parameters(), tuple(free))
+        self.chain = Chain(robot, blocks, pose_data)
+        self.space = ParameterSpace(self.chain.parameters() + model.parameters(), tuple(free))
 
     @property
     def n_measurements(self) -> int:
@@ -85,13 +91,15 @@ class PairProblem(ProblemBase):
     def split(self, full: ArrayLike) -> tuple[Robot, PairDistance]:
         """The robot and the pair model of a full parameter vector."""
         x = np.asarray(full, dtype=np.float64)
-        k = self.robot.n_parameters
-        return self.robot.with_vector(x[:k]), self.model.with_vector(x[k:])
+        k = self.chain.n_parameters
+        return self.chain.split(x[:k])[0], self.model.with_vector(x[k:])
 
     def predict_with_jacobian(self, full: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Readings (m,) and their Jacobian (m, n_parameters_total)."""
-        robot, model = self.split(full)
-        points, dp = tool_point_jacobian(robot, self.q)
+        x = np.asarray(full, dtype=np.float64)
+        k = self.chain.n_parameters
+        model = self.model.with_vector(x[k:])
+        points, dp = self.chain.points_and_jacobian(x[:k], self.q)
         readings, d_first, d_own = model.jacobians(points, self.pairs)
         i, j = self.pairs[:, 0], self.pairs[:, 1]
         J_robot = np.einsum("mc,mcp->mp", d_first, dp[i] - dp[j])
@@ -99,8 +107,9 @@ class PairProblem(ProblemBase):
 
     def predict(self, full: ArrayLike) -> FloatArray:
         """Predicted pair distances (mm) for a full parameter vector."""
-        robot, model = self.split(full)
-        return model.predict(tool_points(robot, self.q), self.pairs)
+        x = np.asarray(full, dtype=np.float64)
+        k = self.chain.n_parameters
+        return self.model.with_vector(x[k:]).predict(self.chain.points(x[:k], self.q), self.pairs)
 
     def raw_residuals(self, full: FloatArray, jac: bool) -> tuple[FloatArray, FloatArray | None]:
         """``predicted - measured`` (mm) and, with ``jac``, its Jacobian for every parameter."""
@@ -116,9 +125,9 @@ class PairProblem(ProblemBase):
 
 class _PairsMany:
     def __init__(self, problem: PairProblem, full: FloatArray) -> None:
-        k = problem.robot.n_parameters
+        k = problem.chain.n_parameters
         self._p = problem
-        self._robots = ManyRobots(full[:, :k], problem.robot.n_joints)
+        self._chains = problem.chain.many(full[:, :k])
         self._offset = full[:, k, None]
         self._gain = 1.0 + full[:, k + 1, None]
 
@@ -126,7 +135,7 @@ class _PairsMany:
         p = self._p
         idx = check_rows(rows, p.n_measurements)
         ij = p.pairs[idx]
-        a = self._robots.tool_points(p.q[ij[:, 0]])
-        b = self._robots.tool_points(p.q[ij[:, 1]])
+        a = self._chains.tool_points(p.q, ij[:, 0])
+        b = self._chains.tool_points(p.q, ij[:, 1])
         dist = np.linalg.norm(a - b, axis=2)
         return np.asarray(self._gain * dist + self._offset - p.measured[idx])

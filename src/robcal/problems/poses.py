@@ -14,9 +14,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
-from robcal.kinematics import tool_pose_jacobian
 from robcal.parameters import ParameterSpace, block_records
 from robcal.problems.base import ProblemBase, check_rows
+from robcal.problems.chain import Chain, JointBlock, PoseData
 from robcal.problems.protocols import ResidualsOfRows
 from robcal.robot import Robot
 from robcal.rotations import (
@@ -49,6 +49,8 @@ class PoseProblem(ProblemBase):
     sigma_mm, sigma_rad : float
         Stated standard deviations of the position and orientation readings.
     free : sequence of str
+    blocks, pose_data : optional
+        Joint blocks and their per-pose data, as in :class:`~robcal.problems.Problem`.
     """
 
     weighted = True
@@ -68,6 +70,9 @@ class PoseProblem(ProblemBase):
         sigma_mm: float,
         sigma_rad: float,
         free: Sequence[str],
+        *,
+        blocks: Sequence[JointBlock] = (),
+        pose_data: PoseData | None = None,
     ) -> None:
         if sigma_mm <= 0 or sigma_rad <= 0:
             raise InputError("sigma_mm and sigma_rad must be positive")
@@ -81,7 +86,8 @@ class PoseProblem(ProblemBase):
         self.sigma_rad = float(sigma_rad)
         own = block_records(POSE_NAMES[:6], POSE_KINDS[:6], "instrument", self.inst[:6])
         own += block_records(POSE_NAMES[6:], POSE_KINDS[6:], "probe", self.inst[6:])
-        self.space = ParameterSpace(robot.parameters() + own, tuple(free))
+        self.chain = Chain(robot, blocks, pose_data)
+        self.space = ParameterSpace(self.chain.parameters() + own, tuple(free))
 
     @property
     def n_measurements(self) -> int:
@@ -102,13 +108,14 @@ class PoseProblem(ProblemBase):
     def split(self, full: ArrayLike) -> tuple[Robot, FloatArray]:
         """The robot and the nine instrument/probe parameters of a full vector."""
         x = np.asarray(full, dtype=np.float64)
-        k = self.robot.n_parameters
-        return self.robot.with_vector(x[:k]), x[k:]
+        k = self.chain.n_parameters
+        return self.chain.split(x[:k])[0], x[k:]
 
     def raw_residuals(self, full: FloatArray, jac: bool) -> tuple[FloatArray, FloatArray | None]:
         """Position (mm) and rotation (rad) errors, six per pose, and their Jacobian."""
-        robot, own = self.split(full)
-        p, Rwf, Jp, Ja = tool_pose_jacobian(robot, self.q)
+        k = self.chain.n_parameters
+        own = np.asarray(full[k:], dtype=np.float64)
+        p, Rwf, Jp, Ja = self.chain.pose_and_jacobian(full[:k], self.q)
         R_inst = rpy_matrix(*own[3:6])
         R_probe = rpy_matrix(*own[6:9])
         pos = p @ R_inst.T + own[:3]
@@ -128,7 +135,7 @@ class PoseProblem(ProblemBase):
         e: FloatArray,
     ) -> FloatArray:
         """Jacobian of the six rows of each pose for every parameter, (6 n, n_total)."""
-        n, k = p.shape[0], self.robot.n_parameters
+        n, k = p.shape[0], self.chain.n_parameters
         R_inst = rpy_matrix(*own[3:6])
         J = np.zeros((n, 6, k + 9))
         J[:, 0:3, :k] = np.einsum("ij,njp->nip", R_inst, Jp)

@@ -14,11 +14,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
-from robcal.kinematics import ManyRobots, tool_point_jacobian, tool_points
 from robcal.measurements.point_distance import DistanceStations, PointDistance
 from robcal.measurements.position import Position
 from robcal.parameters import ParameterSpace
 from robcal.problems.base import ProblemBase, check_rows
+from robcal.problems.chain import Chain, JointBlock, PoseData
 from robcal.problems.protocols import ResidualsOfRows
 from robcal.robot import Robot
 
@@ -58,6 +58,10 @@ class Problem(ProblemBase):
         Names of the parameters to identify.
     station : array of shape (n_poses,), optional
         Index of the station that took each measurement (default all 0).
+    blocks : sequence of JointBlock, optional
+        Parameter blocks that bend the joints (see :mod:`robcal.problems.chain`).
+    pose_data : mapping of str to array, optional
+        Per-pose quantities those blocks need (one row per configuration).
     """
 
     def __init__(
@@ -68,6 +72,9 @@ class Problem(ProblemBase):
         measured: ArrayLike,
         free: Sequence[str],
         station: ArrayLike | None = None,
+        *,
+        blocks: Sequence[JointBlock] = (),
+        pose_data: PoseData | None = None,
     ) -> None:
         qa = robot.check_configurations(q)
         readings = np.asarray(measured, dtype=np.float64).reshape(-1)
@@ -84,7 +91,8 @@ class Problem(ProblemBase):
         self.station = _stations(station, qa.shape[0], model)
         self.instrument = model.instrument
         self.frame_note = model.frame_note
-        self.space = ParameterSpace(robot.parameters() + model.parameters(), tuple(free))
+        self.chain = Chain(robot, blocks, pose_data)
+        self.space = ParameterSpace(self.chain.parameters() + model.parameters(), tuple(free))
 
     # --- sizes --------------------------------------------------------------------------------
     @property
@@ -121,28 +129,36 @@ class Problem(ProblemBase):
         idx = np.asarray(poses)
         k = self.model.n_outputs
         readings = self.measured.reshape(self.n_poses, k)[idx].reshape(-1)
-        return Problem(self.robot, self.model, self.q[idx], readings, self.free, self.station[idx])
+        return Problem(self.robot, self.model, self.q[idx], readings, self.free, self.station[idx],
+                       blocks=self.chain.blocks, pose_data=self.chain.with_poses(idx).pose_data)  # fmt: skip
 
     # --- parameter vectors ---------------------------------------------------------------------
     def split(self, full: ArrayLike) -> tuple[Robot, Model]:
         """The robot and measurement model a full parameter vector describes."""
         x = np.asarray(full, dtype=np.float64)
-        k = self.robot.n_parameters
-        return self.robot.with_vector(x[:k]), self.model.with_vector(x[k:])
+        k = self.chain.n_parameters
+        return self.chain.split(x[:k])[0], self.model.with_vector(x[k:])
 
     # --- model evaluation -------------------------------------------------------------------------
     def predict(
-        self, full: ArrayLike, q: ArrayLike | None = None, station: ArrayLike | None = None
+        self,
+        full: ArrayLike,
+        q: ArrayLike | None = None,
+        station: ArrayLike | None = None,
+        pose_data: PoseData | None = None,
     ) -> FloatArray:
         """Predicted readings (mm) for a full parameter vector.
 
         At the problem's configurations by default; at other configurations ``q`` measured by
-        ``station`` (default station 0) when given.
+        ``station`` (default station 0), with their ``pose_data``, when given.
         """
-        robot, model = self.split(full)
+        x = np.asarray(full, dtype=np.float64)
+        k = self.chain.n_parameters
+        model = self.model.with_vector(x[k:])
         if q is None:
-            return model.predict(tool_points(robot, self.q), self.station)
-        return model.predict(tool_points(robot, q), station)
+            return model.predict(self.chain.points(x[:k], self.q), self.station)
+        qa = self.robot.check_configurations(q)
+        return model.predict(self.chain.points(x[:k], qa, pose_data or {}), station)
 
     def predict_with_jacobian(self, full: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Predicted readings at the problem's poses and their Jacobian for every parameter.
@@ -153,8 +169,10 @@ class Problem(ProblemBase):
         jacobian : array of shape (n_measurements, n_parameters_total)
             Columns in the order of :attr:`names`.
         """
-        robot, model = self.split(full)
-        points, dp = tool_point_jacobian(robot, self.q)
+        x = np.asarray(full, dtype=np.float64)
+        k = self.chain.n_parameters
+        model = self.model.with_vector(x[k:])
+        points, dp = self.chain.points_and_jacobian(x[:k], self.q)
         readings, d_point, d_own = model.jacobians(points, self.station)
         if model.n_outputs > 1:
             dp = dp[self.pose_of_row]
@@ -178,9 +196,9 @@ class ResidualsMany:
     :meth:`Problem.residuals_many`)."""
 
     def __init__(self, problem: Problem, full: FloatArray) -> None:
-        k = problem.robot.n_parameters
+        k = problem.chain.n_parameters
         self._problem = problem
-        self._robots = ManyRobots(full[:, :k], problem.robot.n_joints)
+        self._chains = problem.chain.many(full[:, :k])
         self._own = np.ascontiguousarray(full[:, k:])
 
     def __call__(self, rows: ArrayLike | None = None) -> FloatArray:
@@ -188,7 +206,7 @@ class ResidualsMany:
         idx = check_rows(rows, p.n_measurements)
         k = p.model.n_outputs
         poses = idx // k
-        points = self._robots.tool_points(p.q[poses])
+        points = self._chains.tool_points(p.q, poses)
         predicted = p.model.predict_many(points, self._own, p.station[poses])
         if k > 1:  # every output of each pose was predicted: keep the asked-for one
             predicted = predicted.reshape(predicted.shape[0], idx.size, k)

@@ -1,0 +1,321 @@
+"""One conformance suite for every measurement model, every problem class and every parameter
+block: a new instrument or block added to the lists below gets all of these checks for free.
+
+For each measurement model: readings against the Jacobians' own readings, both Jacobians against
+central differences, ``predict_many`` against a loop of ``predict``, the vector round trip and
+records that match the vector. For each problem: the Jacobian of every parameter against central
+differences, shapes, the ``with_free`` and ``split`` round trips, batched residuals against a
+loop of single ones, and the units of every record. Reference values are deliberately not zero
+(offsets, scales, tracker poses), so that a term dropped in one path shows.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+from helpers import perturbed, random_q
+from joint_scale_block import JointScale
+from robcal.io import load_robot
+from robcal.kinematics import forward, tool_points
+from robcal.measurements import DistanceStations, PointDistance, Position
+from robcal.measurements.pair_distance import PairDistance, consecutive_pairs
+from robcal.parameters import KIND_UNITS, ParameterSpace
+from robcal.problems import (
+    CalibrationProblem,
+    JointBlock,
+    CombinedProblem,
+    MeasurementModel,
+    PairProblem,
+    PoseProblem,
+    Problem,
+)
+from robcal.rotations import rpy_matrix
+
+N_POSES = 12
+
+
+def _robot() -> Any:
+    return perturbed(load_robot("er20_c10"), np.random.default_rng(3), beta=True)
+
+
+def _q(n: int = N_POSES) -> np.ndarray:
+    return random_q(load_robot("er20_c10"), np.random.default_rng(4), n)
+
+
+# --- measurement models --------------------------------------------------------------------------
+def _point() -> tuple[MeasurementModel, Any]:
+    return PointDistance((1500.0, 900.0, 350.0), offset=37.5, scale=2e-3), None
+
+
+def _stations() -> tuple[MeasurementModel, Any]:
+    model = DistanceStations(
+        (PointDistance((1500.0, 900.0, 350.0), 37.5, 2e-3), PointDistance((-300.0, 1400.0, 80.0),
+                                                                          -12.0, -1e-3)),
+        ("A", "B"),
+    )  # fmt: skip
+    return model, np.arange(N_POSES) % 2
+
+
+def _position() -> tuple[MeasurementModel, Any]:
+    return Position((250.0, -120.0, 40.0, 0.2, -0.1, 0.7)), None
+
+
+def _pair() -> tuple[MeasurementModel, Any]:
+    return PairDistance(offset=3.5, scale=1e-3), consecutive_pairs(N_POSES)
+
+
+MODELS: dict[str, Callable[[], tuple[MeasurementModel, Any]]] = {
+    "point": _point,
+    "stations": _stations,
+    "position": _position,
+    "pair": _pair,
+}
+
+
+@pytest.fixture(params=list(MODELS))
+def model_case(request: pytest.FixtureRequest) -> tuple[MeasurementModel, Any, np.ndarray]:
+    model, index = MODELS[request.param]()
+    return model, index, tool_points(_robot(), _q())
+
+
+def test_model_is_a_measurement_model(model_case: Any) -> None:
+    model, _, _ = model_case
+    assert isinstance(model, MeasurementModel)
+    assert model.instrument and model.frame_note and model.sigma > 0
+
+
+def test_model_records_match_its_vector(model_case: Any) -> None:
+    model, _, _ = model_case
+    records = model.parameters()
+    assert [r.nominal for r in records] == pytest.approx(model.to_vector().tolist(), abs=0)
+    assert np.array_equal(model.with_vector(model.to_vector()).to_vector(), model.to_vector())
+    bumped = model.to_vector() + 0.25
+    assert np.array_equal(model.with_vector(bumped).to_vector(), bumped)
+
+
+def test_model_predict_equals_its_jacobians_readings(model_case: Any) -> None:
+    model, index, points = model_case
+    readings, _, _ = model.jacobians(points, index)
+    assert np.array_equal(model.predict(points, index), readings)
+
+
+def test_model_point_jacobian_matches_central_differences(model_case: Any) -> None:
+    model, index, points = model_case
+    _, d_point, _ = model.jacobians(points, index)
+    h = 1e-4
+    for c in range(3):
+        e = np.zeros(3)
+        e[c] = h
+        if isinstance(model, PairDistance):  # d reading r / d first point of pair r
+            fd = np.empty(len(index))
+            for r, (i, _) in enumerate(np.asarray(index)):
+                plus, minus = points.copy(), points.copy()
+                plus[i] += e
+                minus[i] -= e
+                fd[r] = (model.predict(plus, index)[r] - model.predict(minus, index)[r]) / (2 * h)
+        else:
+            fd = (model.predict(points + e, index) - model.predict(points - e, index)) / (2 * h)
+        np.testing.assert_allclose(d_point[:, c], fd, rtol=1e-7, atol=1e-9)
+
+
+def test_model_own_jacobian_matches_central_differences(model_case: Any) -> None:
+    model, index, points = model_case
+    _, _, d_own = model.jacobians(points, index)
+    v = model.to_vector()
+    for k, rec in enumerate(model.parameters()):
+        h = 1e-7 if rec.kind in ("angle", "scale") else 1e-4
+        e = np.zeros(v.size)
+        e[k] = h
+        fd = (
+            model.with_vector(v + e).predict(points, index)
+            - model.with_vector(v - e).predict(points, index)
+        ) / (2 * h)
+        np.testing.assert_allclose(d_own[:, k], fd, rtol=1e-6, atol=1e-6, err_msg=rec.name)
+
+
+def test_predict_many_equals_a_loop_of_predict(model_case: Any) -> None:
+    model, index, points = model_case
+    if isinstance(model, PairDistance):
+        pytest.skip("pair readings are batched by PairProblem (checked below)")
+    rng = np.random.default_rng(5)
+    sets = model.to_vector() + rng.normal(0, 1.0, (3, model.to_vector().size)) * np.where(
+        [r.kind == "length" for r in model.parameters()], 1.0, 1e-3
+    )
+    shifted = points[None] + rng.normal(0, 2.0, (3, *points.shape))
+    batch = model.predict_many(shifted, sets, np.zeros(points.shape[0], dtype=np.intp)
+                               if index is None else index)  # type: ignore[attr-defined]  # fmt: skip
+    loop = np.stack([model.with_vector(s).predict(p, index) for s, p in zip(sets, shifted,
+                                                                          strict=True)])  # fmt: skip
+    np.testing.assert_allclose(batch, loop, rtol=1e-12, atol=1e-9)
+
+
+# --- problems ----------------------------------------------------------------------------------
+def _readings_problem(model: Any, station: Any, blocks: tuple[JointBlock, ...] = ()) -> Problem:
+    robot, q = _robot(), _q()
+    measured = model.predict(tool_points(robot, q), station) + 0.3
+    return Problem(robot, model, q, measured, (), station, blocks=blocks)
+
+
+def _with_joint_block() -> Problem:
+    """Draw-wire readings with a joint block (a transmission error on every joint)."""
+    return _readings_problem(*_point(), blocks=(JointScale(np.linspace(-2e-3, 3e-3, 6)),))
+
+
+def _pairs_with_joint_block() -> CombinedProblem:
+    """A joint block shared by two instruments."""
+    block = (JointScale(np.linspace(1e-3, -1e-3, 6)),)
+    robot, q = _robot(), _q()
+    model, ij = _pair()
+    pairs = PairProblem(robot, model, q, ij, model.predict(tool_points(robot, q), ij), (),
+                        blocks=block)  # fmt: skip
+    return CombinedProblem((_readings_problem(*_point(), blocks=block), pairs), (0.01, 0.01), ())
+
+
+def _pose_problem() -> PoseProblem:
+    robot, q = _robot(), _q()
+    inst = np.array([100.0, -50.0, 20.0, 0.1, -0.2, 0.3, 0.01, -0.02, 0.3])
+    R_inst = rpy_matrix(*inst[3:6])
+    positions = tool_points(robot, q) @ R_inst.T + inst[:3] + 0.2
+    rng = np.random.default_rng(6)
+    from scipy.spatial.transform import Rotation
+
+    turn = Rotation.from_rotvec(rng.normal(0, 0.02, (N_POSES, 3))).as_matrix()
+    rotations = turn @ R_inst @ forward(robot, q)[:, :3, :3] @ rpy_matrix(*inst[6:9])
+    return PoseProblem(robot, inst, q, positions, rotations, 0.01, 1e-4, ())
+
+
+def _pair_problem() -> PairProblem:
+    robot, q = _robot(), _q()
+    model, ij = _pair()
+    measured = model.predict(tool_points(robot, q), ij) - 0.1
+    return PairProblem(robot, model, q, ij, measured, ())
+
+
+def _combined() -> CombinedProblem:
+    point = _readings_problem(*_point())
+    pairs = _pair_problem()
+    poses = _pose_problem()
+    return CombinedProblem((point, pairs, poses), (0.02, 0.01, None), ())
+
+
+PROBLEMS: dict[str, Callable[[], Any]] = {
+    "point": lambda: _readings_problem(*_point()),
+    "stations": lambda: _readings_problem(*_stations()),
+    "position": lambda: _readings_problem(*_position()),
+    "pairs": _pair_problem,
+    "poses": _pose_problem,
+    "combined": _combined,
+    "joint block": _with_joint_block,
+    "joint block, two instruments": _pairs_with_joint_block,
+}
+
+
+@pytest.fixture(params=list(PROBLEMS))
+def problem(request: pytest.FixtureRequest) -> Any:
+    """A problem with every parameter free except those that have no effect at all."""
+    p = PROBLEMS[request.param]()
+    every = p.with_free(p.names)
+    J = every.jacobian(np.zeros(every.n_free))
+    seen = [n for n, col in zip(every.free, J.T, strict=True) if np.any(col)]
+    return p.with_free(seen)
+
+
+def _step(kind: str) -> float:
+    return 1e-7 if kind in ("angle", "scale") else 1e-4
+
+
+def test_problem_is_a_calibration_problem(problem: Any) -> None:
+    assert isinstance(problem, CalibrationProblem)
+    assert isinstance(problem.space, ParameterSpace)
+    assert problem.instrument and problem.frame_note
+
+
+def test_every_record_has_the_unit_of_its_kind_and_a_known_block(problem: Any) -> None:
+    for rec in problem.space.records:
+        assert rec.unit == KIND_UNITS[rec.kind], rec.name
+        assert isinstance(rec.preference, int) and rec.block, rec.name
+        assert rec.display_unit == ("deg" if rec.kind == "angle" else rec.unit)
+    assert list(problem.units) == [r.unit for r in problem.space.records]
+    assert np.array_equal(problem.x_ref, [r.nominal for r in problem.space.records])
+
+
+def test_problem_jacobian_matches_central_differences(problem: Any) -> None:
+    rng = np.random.default_rng(7)
+    kinds = [r.kind for r in problem.space.free_records]
+    delta = np.array([rng.normal(0, 1e-4 if k != "length" else 0.05) for k in kinds])
+    J = problem.jacobian(delta)
+    assert J.shape == (problem.n_measurements, problem.n_free)
+    fd = np.empty_like(J)
+    for k, kind in enumerate(kinds):
+        e = np.zeros(problem.n_free)
+        e[k] = _step(kind)
+        fd[:, k] = (problem.residuals(delta + e) - problem.residuals(delta - e)) / (2 * e[k])
+    scale = np.maximum(np.abs(J).max(axis=0), 1e-3 * np.abs(J).max())
+    rel = np.abs(J - fd).max(axis=0) / scale
+    assert rel.max() < 1e-5, problem.free[int(np.argmax(rel))]
+
+
+def test_residuals_and_jacobian_agree_with_the_separate_calls(problem: Any) -> None:
+    delta = np.random.default_rng(8).normal(0, 1e-5, problem.n_free)
+    r, J = problem.residuals_and_jacobian(delta)
+    assert r.shape == (problem.n_measurements,)
+    np.testing.assert_array_equal(r, problem.residuals(delta))
+    np.testing.assert_array_equal(J, problem.jacobian(delta))
+
+
+def test_with_free_reordered_maps_the_same_errors(problem: Any) -> None:
+    rng = np.random.default_rng(9)
+    delta = rng.normal(0, 1e-5, problem.n_free)
+    order = rng.permutation(problem.n_free)
+    shuffled = problem.with_free([problem.free[i] for i in order])
+    assert shuffled.free == tuple(problem.free[i] for i in order)
+    np.testing.assert_array_equal(shuffled.full(delta[order]), problem.full(delta))
+    np.testing.assert_allclose(shuffled.residuals(delta[order]), problem.residuals(delta))
+    np.testing.assert_allclose(shuffled.jacobian(delta[order]), problem.jacobian(delta)[:, order])
+    assert problem.with_free(problem.free).free == problem.free  # the original is untouched
+
+
+def test_split_round_trip(problem: Any) -> None:
+    delta = np.random.default_rng(10).normal(0, 1e-5, problem.n_free)
+    full = problem.full(delta)
+    robot, _ = problem.split(full)
+    k = robot.n_parameters
+    np.testing.assert_array_equal(robot.to_vector(), full[:k])
+    assert robot.parameter_names() == list(problem.names[:k])
+    _, blocks = problem.chain.split(full[: problem.chain.n_parameters])
+    values = [v for b in blocks for v in b.to_vector()]
+    np.testing.assert_array_equal(values, full[k : problem.chain.n_parameters])
+
+
+def test_a_registered_joint_block_is_found_by_name() -> None:
+    from robcal.problems.chain import joint_block
+
+    block = joint_block("joint-scale", load_robot("ur5"))
+    assert isinstance(block, JointBlock) and np.array_equal(block.to_vector(), np.zeros(6))
+
+
+def test_batched_residuals_equal_a_loop_of_single_ones(problem: Any) -> None:
+    rng = np.random.default_rng(11)
+    deltas = rng.normal(0, 1e-4, (4, problem.n_free))
+    rows = rng.choice(problem.n_measurements, size=min(9, problem.n_measurements), replace=False)
+    batch = problem.residuals_many(deltas)(rows)
+    assert batch.shape == (4, rows.size)
+    loop = np.stack([problem.residuals(d)[rows] for d in deltas])
+    np.testing.assert_allclose(batch, loop, rtol=1e-10, atol=1e-9)
+    np.testing.assert_allclose(problem.residuals_many(deltas)(None), np.stack(
+        [problem.residuals(d) for d in deltas]), rtol=1e-10, atol=1e-9)  # fmt: skip
+
+
+def test_noise_variance_follows_the_weighting(problem: Any) -> None:
+    sigma = problem.reading_sigma
+    assert sigma.shape == (problem.n_measurements,) and np.all(sigma > 0)
+    if problem.weighted:
+        assert problem.noise_variance == 1.0
+        raw, _ = problem.raw_residuals(problem.full(), False)
+        np.testing.assert_allclose(problem.residuals(np.zeros(problem.n_free)), raw / sigma)
+    else:
+        assert problem.noise_variance == pytest.approx(float(np.mean(sigma**2)))
