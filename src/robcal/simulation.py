@@ -242,9 +242,10 @@ def random_errors(
 ) -> dict[str, float]:
     """Gaussian errors on every MDH parameter: ``length_mm`` (mm) and ``angle_deg`` (deg) std."""
     out: dict[str, float] = {}
-    for name in robot.parameter_names()[: 4 * robot.n_joints]:
-        is_len = name.startswith(("a[", "d["))
-        out[name] = float(rng.normal(0.0, length_mm if is_len else np.radians(angle_deg)))
+    for rec in robot.parameters():
+        if rec.block in ("alpha", "a", "theta", "d"):
+            std = length_mm if rec.kind == "length" else np.radians(angle_deg)
+            out[rec.name] = float(rng.normal(0.0, std))
     return out
 
 
