@@ -115,3 +115,20 @@ def test_other_robots(builtin: Robot, rng: np.random.Generator) -> None:
                    p.with_free(report.chosen).free_units, 1000.0)  # fmt: skip
     s = np.linalg.svd(Js, compute_uv=False)
     assert s[-1] / s[0] > 1e-6
+
+
+def test_the_explanation_names_the_instrument_used(er20: Robot, rng: np.random.Generator) -> None:
+    """Joint 1 moves the whole robot: each instrument says so in its own words."""
+    from robcal.measurements.pair_distance import PairDistance, consecutive_pairs
+    from robcal.problems import PairProblem
+
+    q = random_q(er20, rng, 40)
+    sensor = PointDistance((1645.0, 950.0, 300.0))
+    wire = Problem(er20, sensor, q, sensor.predict(tool_points(er20, q)), ())
+    pairs = PairProblem(er20, PairDistance(), q, consecutive_pairs(40), np.ones(39), ())
+    for problem, words in ((wire, "draw-wire sensor"), (pairs, "ballbar")):
+        free = [n for n in problem.names if n.startswith(("alpha", "a[", "theta", "d[", "anchor"))]
+        reasons = {e.name: e.reason for e in analyze(problem.with_free(free)).eliminated}
+        assert words in reasons["theta[1]"], reasons["theta[1]"]
+        assert problem.frame_note in reasons["theta[1]"]
+    assert "tracker" not in " ".join(reasons.values())

@@ -144,3 +144,12 @@ def test_cli_calibrates_from_a_tracker_file_with_decimal_commas(tmp_path: Path) 
     assert doc["validation"]["rms_reduction"] >= 0.85
     assert "inst.rz" in doc["identifiability"]["chosen"]
     assert "Validation position error" in res.stdout
+    # Every row in the unit it states: the tracker's angles in deg like the robot's.
+    rows = {p["name"]: p for p in doc["parameters"]}
+    assert rows["inst.rz"]["unit"] == "deg" and rows["alpha[1]"]["unit"] == "deg"
+    assert rows["inst.x"]["unit"] == "mm" and rows["a[2]"]["unit"] == "mm"
+    nominal = load_robot("ur10")
+    assert rows["alpha[1]"]["nominal"] == pytest.approx(np.degrees(nominal.alpha[1]))
+    # The tracker sees the base frame through its own pose, and the text says so.
+    reasons = " ".join(e["reason"] for e in doc["identifiability"]["eliminated"])
+    assert "laser tracker" in reasons and "distances" not in reasons
