@@ -103,8 +103,103 @@ def tool_points(alpha, a, theta, d, beta, R0, t0, tool, q, out):  # type: ignore
             out[i, r] = F[r, 3] + F[r, 0] * tool[0] + F[r, 1] * tool[1] + F[r, 2] * tool[2]
 
 
+@njit(**_JIT, inline="always")
+def _mdh_columns(Ji, p, xp, op, zs, os, n, c_al, c_a, c_th, c_d):  # type: ignore[no-untyped-def]
+    """The alpha, a, theta and d columns of one pose's point Jacobian ``Ji`` (3, P).
+
+    ``p`` (3,) is the tool point; ``xp, op, zs, os`` (n, 3) are the frames :func:`_frames` keeps.
+    """
+    for j in range(n):
+        # alpha[j]: turn about X_prev through o_prev; a[j]: along X_prev.
+        v0 = p[0] - op[j, 0]
+        v1 = p[1] - op[j, 1]
+        v2 = p[2] - op[j, 2]
+        Ji[0, c_al + j] = xp[j, 1] * v2 - xp[j, 2] * v1
+        Ji[1, c_al + j] = xp[j, 2] * v0 - xp[j, 0] * v2
+        Ji[2, c_al + j] = xp[j, 0] * v1 - xp[j, 1] * v0
+        Ji[0, c_a + j] = xp[j, 0]
+        Ji[1, c_a + j] = xp[j, 1]
+        Ji[2, c_a + j] = xp[j, 2]
+        # theta[j+1]: turn about Z through o; d[j+1]: along Z.
+        v0 = p[0] - os[j, 0]
+        v1 = p[1] - os[j, 1]
+        v2 = p[2] - os[j, 2]
+        Ji[0, c_th + j] = zs[j, 1] * v2 - zs[j, 2] * v1
+        Ji[1, c_th + j] = zs[j, 2] * v0 - zs[j, 0] * v2
+        Ji[2, c_th + j] = zs[j, 0] * v1 - zs[j, 1] * v0
+        Ji[0, c_d + j] = zs[j, 0]
+        Ji[1, c_d + j] = zs[j, 1]
+        Ji[2, c_d + j] = zs[j, 2]
+
+
+@njit(**_JIT, inline="always")
+def _base_columns(Ji, p, t0, base_axes, c_b):  # type: ignore[no-untyped-def]
+    """The six base columns (x, y, z, rx, ry, rz) of one pose's point Jacobian ``Ji`` (3, P).
+
+    ``p`` (3,) is the tool point, ``t0`` (3,) the base translation, ``base_axes`` (3, 3) the
+    world axes of rx, ry, rz as rows.
+    """
+    for r in range(3):
+        for c in range(3):
+            Ji[r, c_b + c] = 1.0 if r == c else 0.0
+    v0 = p[0] - t0[0]
+    v1 = p[1] - t0[1]
+    v2 = p[2] - t0[2]
+    for c in range(3):
+        e0, e1, e2 = base_axes[c, 0], base_axes[c, 1], base_axes[c, 2]
+        Ji[0, c_b + 3 + c] = e1 * v2 - e2 * v1
+        Ji[1, c_b + 3 + c] = e2 * v0 - e0 * v2
+        Ji[2, c_b + 3 + c] = e0 * v1 - e1 * v0
+
+
+@njit(**_JIT, inline="always")
+def _tool_columns(Ji, F, c_t):  # type: ignore[no-untyped-def]
+    """The three tool columns of ``Ji`` (3, P): the flange axes, columns 0..2 of ``F`` (3, 4)."""
+    for r in range(3):
+        for c in range(3):
+            Ji[r, c_t + c] = F[r, c]
+
+
+@njit(**_JIT, inline="always")
+def _beta_columns(Ji, p, ym, om, n, c_be):  # type: ignore[no-untyped-def]
+    """The beta columns of one pose's point Jacobian ``Ji`` (3, P) at tool point ``p`` (3,).
+
+    ``ym, om`` (n, 3) are the Y axes and origins about which each beta turns.
+    """
+    for j in range(n):
+        # beta[j]: turn about the Y axis after alpha[j] through the origin after a[j].
+        v0 = p[0] - om[j, 0]
+        v1 = p[1] - om[j, 1]
+        v2 = p[2] - om[j, 2]
+        Ji[0, c_be + j] = ym[j, 1] * v2 - ym[j, 2] * v1
+        Ji[1, c_be + j] = ym[j, 2] * v0 - ym[j, 0] * v2
+        Ji[2, c_be + j] = ym[j, 0] * v1 - ym[j, 1] * v0
+
+
+@njit(**_JIT, inline="always")
+def _angular_columns(Jri, Rfi, F, xp, zs, ym, base_axes, n, c_al, c_th, c_be, c_b):  # type: ignore[no-untyped-def]
+    """One pose's flange rotation into ``Rfi`` (3, 3) and angular Jacobian into ``Jri`` (3, P).
+
+    Each angle's column is the world axis it turns about (``xp``, ``zs``, ``ym`` (n, 3) for
+    alpha, theta, beta; rows of ``base_axes`` (3, 3) for rx, ry, rz); all others are zero.
+    """
+    for r in range(3):
+        for c in range(3):
+            Rfi[r, c] = F[r, c]
+        for c in range(Jri.shape[1]):
+            Jri[r, c] = 0.0
+        for j in range(n):
+            Jri[r, c_al + j] = xp[j, r]
+            Jri[r, c_th + j] = zs[j, r]
+            Jri[r, c_be + j] = ym[j, r]
+        for c in range(3):
+            Jri[r, c_b + 3 + c] = base_axes[c, r]
+
+
 @njit(**_JIT)
-def tool_point_jacobian(alpha, a, theta, d, beta, R0, t0, tool, base_axes, cols, q, points, J, Jr, Rf):  # type: ignore[no-untyped-def]
+def tool_point_jacobian(  # type: ignore[no-untyped-def]
+    alpha, a, theta, d, beta, R0, t0, tool, base_axes, cols, q, points, J, Jr, Rf
+):
     """Tool points into ``points`` (n_poses, 3) and their Jacobian into ``J`` (n_poses, 3, P).
 
     ``cols`` (7,) holds the first column of each geometric block in ``J``: alpha, a, theta, d,
@@ -114,7 +209,8 @@ def tool_point_jacobian(alpha, a, theta, d, beta, R0, t0, tool, base_axes, cols,
     each parameter, zero for lengths) and ``Rf`` the flange rotations (n_poses, 3, 3).
     """
     rot = Jr.shape[0] > 0
-    c_al, c_a, c_th, c_d, c_b, c_t, c_be = cols[0], cols[1], cols[2], cols[3], cols[4], cols[5], cols[6]
+    c_al, c_a, c_th, c_d = cols[0], cols[1], cols[2], cols[3]
+    c_b, c_t, c_be = cols[4], cols[5], cols[6]
     n_poses, n = q.shape
     ca = np.cos(alpha)
     sa = np.sin(alpha)
@@ -133,61 +229,12 @@ def tool_point_jacobian(alpha, a, theta, d, beta, R0, t0, tool, base_axes, cols,
         for r in range(3):
             p[r] = F[r, 3] + F[r, 0] * tool[0] + F[r, 1] * tool[1] + F[r, 2] * tool[2]
             points[i, r] = p[r]
-        for j in range(n):
-            # alpha[j]: turn about X_prev through o_prev; a[j]: along X_prev.
-            v0 = p[0] - op[j, 0]
-            v1 = p[1] - op[j, 1]
-            v2 = p[2] - op[j, 2]
-            J[i, 0, c_al + j] = xp[j, 1] * v2 - xp[j, 2] * v1
-            J[i, 1, c_al + j] = xp[j, 2] * v0 - xp[j, 0] * v2
-            J[i, 2, c_al + j] = xp[j, 0] * v1 - xp[j, 1] * v0
-            J[i, 0, c_a + j] = xp[j, 0]
-            J[i, 1, c_a + j] = xp[j, 1]
-            J[i, 2, c_a + j] = xp[j, 2]
-            # theta[j+1]: turn about Z through o; d[j+1]: along Z.
-            v0 = p[0] - os[j, 0]
-            v1 = p[1] - os[j, 1]
-            v2 = p[2] - os[j, 2]
-            J[i, 0, c_th + j] = zs[j, 1] * v2 - zs[j, 2] * v1
-            J[i, 1, c_th + j] = zs[j, 2] * v0 - zs[j, 0] * v2
-            J[i, 2, c_th + j] = zs[j, 0] * v1 - zs[j, 1] * v0
-            J[i, 0, c_d + j] = zs[j, 0]
-            J[i, 1, c_d + j] = zs[j, 1]
-            J[i, 2, c_d + j] = zs[j, 2]
-        for r in range(3):
-            for c in range(3):
-                J[i, r, c_b + c] = 1.0 if r == c else 0.0
-        v0 = p[0] - t0[0]
-        v1 = p[1] - t0[1]
-        v2 = p[2] - t0[2]
-        for c in range(3):
-            e0, e1, e2 = base_axes[c, 0], base_axes[c, 1], base_axes[c, 2]
-            J[i, 0, c_b + 3 + c] = e1 * v2 - e2 * v1
-            J[i, 1, c_b + 3 + c] = e2 * v0 - e0 * v2
-            J[i, 2, c_b + 3 + c] = e0 * v1 - e1 * v0
-        for r in range(3):
-            for c in range(3):
-                J[i, r, c_t + c] = F[r, c]
-        for j in range(n):
-            # beta[j]: turn about the Y axis after alpha[j] through the origin after a[j].
-            v0 = p[0] - om[j, 0]
-            v1 = p[1] - om[j, 1]
-            v2 = p[2] - om[j, 2]
-            J[i, 0, c_be + j] = ym[j, 1] * v2 - ym[j, 2] * v1
-            J[i, 1, c_be + j] = ym[j, 2] * v0 - ym[j, 0] * v2
-            J[i, 2, c_be + j] = ym[j, 0] * v1 - ym[j, 1] * v0
+        _mdh_columns(J[i], p, xp, op, zs, os, n, c_al, c_a, c_th, c_d)
+        _base_columns(J[i], p, t0, base_axes, c_b)
+        _tool_columns(J[i], F, c_t)
+        _beta_columns(J[i], p, ym, om, n, c_be)
         if rot:
-            for r in range(3):
-                for c in range(3):
-                    Rf[i, r, c] = F[r, c]
-                for c in range(Jr.shape[2]):
-                    Jr[i, r, c] = 0.0
-                for j in range(n):
-                    Jr[i, r, c_al + j] = xp[j, r]
-                    Jr[i, r, c_th + j] = zs[j, r]
-                    Jr[i, r, c_be + j] = ym[j, r]
-                for c in range(3):
-                    Jr[i, r, c_b + 3 + c] = base_axes[c, r]
+            _angular_columns(Jr[i], Rf[i], F, xp, zs, ym, base_axes, n, c_al, c_th, c_be, c_b)
 
 
 @njit(**_JIT)

@@ -107,6 +107,76 @@ def kalman_updates(
     return xo, Po
 
 
+def _angle_scales(problem: CalibrationProblem, state_units: str) -> FloatArray:
+    """Squared size (shape (n_free,)) of one state unit of each free parameter.
+
+    ``(pi / 180)^2`` for angles with ``state_units="deg"``, 1 otherwise (mm, or rad with
+    ``"rad"``): ``P0 = p0 diag(f2)`` reads ``p0`` in mm^2 and ``state_units`` squared.
+
+    Raises
+    ------
+    InputError
+        If ``state_units`` is not ``"deg"`` or ``"rad"``.
+    """
+    if state_units not in ("deg", "rad"):
+        raise InputError(f"unknown state_units {state_units!r}; use 'deg' or 'rad'")
+    per_unit = np.pi / 180.0 if state_units == "deg" else 1.0
+    return np.where(problem.space.angle_mask(), per_unit**2, 1.0)
+
+
+def _passes(
+    problem: CalibrationProblem,
+    x: FloatArray,
+    P: FloatArray,
+    Q: FloatArray,
+    r: float,
+    linearization: str,
+    max_iterations: int,
+    objective_tol: float,
+) -> tuple[int, bool, list[float]]:
+    """Pass over the data until the objective is below ``objective_tol`` or the update cap.
+
+    Parameters
+    ----------
+    problem : CalibrationProblem
+    x : array of shape (n_free,)
+        State (the free parameters' error, mm or rad), updated in place.
+    P, Q : arrays of shape (n_free, n_free)
+        Covariance (updated in place) and process noise.
+    r, linearization, max_iterations, objective_tol
+        As in :func:`ekf`.
+
+    Returns
+    -------
+    done : int
+        Scalar updates made.
+    converged : bool
+        Whether the objective fell below ``objective_tol``.
+    history : list of float
+        Mean squared linearized residual (mm^2) after each pass.
+    """
+    n, m = problem.n_free, problem.n_measurements
+    r0, J0 = problem.residuals_and_jacobian(np.zeros(n))
+    H, b = np.ascontiguousarray(J0), r0.copy()
+    history: list[float] = []
+    done = 0
+    converged = False
+    while done < max_iterations:
+        if linearization == "iterated":
+            r_x, J_x = problem.residuals_and_jacobian(x)
+            H, b = np.ascontiguousarray(J_x), r_x - J_x @ x
+        steps = min(m, max_iterations - done)
+        _sweep(x, P, H, b, float(r), Q, steps)
+        done += steps
+        lin_resid = b + H @ x
+        objective = float(np.mean(lin_resid**2))
+        history.append(objective)
+        if objective < objective_tol:
+            converged = True
+            break
+    return done, converged, history
+
+
 def ekf(
     problem: CalibrationProblem,
     rng: np.random.Generator | None = None,
@@ -155,32 +225,14 @@ def ekf(
     if linearization not in LINEARIZATIONS:
         raise InputError(f"unknown linearization {linearization!r}; use one of {LINEARIZATIONS}")
     start = time.perf_counter()
-    n, m = problem.n_free, problem.n_measurements
+    n = problem.n_free
     x = np.zeros(n) if prior_mean is None else np.array(prior_mean, dtype=np.float64)
-    if state_units not in ("deg", "rad"):
-        raise InputError(f"unknown state_units {state_units!r}; use 'deg' or 'rad'")
-    per_unit = np.pi / 180.0 if state_units == "deg" else 1.0
-    f2 = np.where(problem.space.angle_mask(), per_unit**2, 1.0)
+    f2 = _angle_scales(problem, state_units)
     P = p0 * np.diag(f2)
     Q = q * np.diag(f2)
-    r0, J0 = problem.residuals_and_jacobian(np.zeros(n))
-    H, b = np.ascontiguousarray(J0), r0.copy()
-    history: list[float] = []
-    done = 0
-    converged = False
-    while done < max_iterations:
-        if linearization == "iterated":
-            r_x, J_x = problem.residuals_and_jacobian(x)
-            H, b = np.ascontiguousarray(J_x), r_x - J_x @ x
-        steps = min(m, max_iterations - done)
-        _sweep(x, P, H, b, float(r), Q, steps)
-        done += steps
-        lin_resid = b + H @ x
-        objective = float(np.mean(lin_resid**2))
-        history.append(objective)
-        if objective < objective_tol:
-            converged = True
-            break
+    done, converged, history = _passes(
+        problem, x, P, Q, r, linearization, max_iterations, objective_tol
+    )
     wall = time.perf_counter() - start
     message = (
         f"objective {history[-1]:.3g} mm^2 below {objective_tol:g} after {done} updates"

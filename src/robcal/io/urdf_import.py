@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -116,23 +117,59 @@ def _angle(u: FloatArray, v: FloatArray, axis: FloatArray) -> float:
     return math.atan2(float(np.dot(np.cross(u, v), axis)), float(np.dot(u, v)))
 
 
-def robot_from_urdf(path: str | Path, name: str | None = None, tip: str | None = None) -> Robot:
-    """The MDH robot of a URDF serial chain (revolute and fixed joints), lengths in mm.
+class _ZeroPose(NamedTuple):
+    """The revolute joints of a chain at ``q = 0``, in world coordinates (mm, rad)."""
 
-    Parameters
-    ----------
-    path : URDF file
-    name : str, optional
-        Robot name (default: the URDF's).
-    tip : str, optional
-        The link whose origin is the tool point (default: the end of the chain).
-    """
-    where = str(path)
+    axes: list[FloatArray]
+    """Unit axis direction of each joint, shape (3,) each."""
+    points: list[FloatArray]
+    """A point on each axis (the joint's URDF origin), mm, shape (3,) each."""
+    lows: list[float]
+    """Lower joint limits (rad)."""
+    highs: list[float]
+    """Upper joint limits (rad)."""
+    names: list[str]
+    """Joint names."""
+    tool_world: FloatArray
+    """Origin of the chain's last link (the tool point), mm, shape (3,)."""
+
+
+def _parse(path: str | Path, where: str) -> ET.Element:
+    """The root element of the URDF file at ``path``; ``where`` names it in errors."""
     try:
-        root = ET.parse(path).getroot()
+        return ET.parse(path).getroot()
     except (OSError, ET.ParseError) as exc:
         raise RobotFileError(f"{where}: cannot read the URDF ({exc})") from None
-    chain = _chain(root, where, tip)
+
+
+def _joint_axis(joint: ET.Element, T: FloatArray, where: str) -> FloatArray:
+    """World direction, shape (3,), of ``joint``'s unit ``<axis>`` (default x) under pose ``T``.
+
+    ``T`` (4, 4) is the world pose of the joint frame at ``q = 0``.
+    """
+    ax = joint.find("axis")
+    local = _floats(ax.get("xyz") if ax is not None else "1 0 0", 3, f"{where} axis")
+    if np.linalg.norm(local) == 0:
+        raise RobotFileError(f"{where}: joint {joint.get('name')!r} has a zero axis")
+    return T[:3, :3] @ (local / np.linalg.norm(local))
+
+
+def _joint_limits(joint: ET.Element, kind: str | None) -> tuple[float, float]:
+    """Lower and upper limit (rad) of a revolute joint; +-pi if absent or ``continuous``."""
+    lim = joint.find("limit")
+    lo = float(lim.get("lower", -math.pi)) if lim is not None and kind == "revolute" else -math.pi
+    hi = float(lim.get("upper", math.pi)) if lim is not None and kind == "revolute" else math.pi
+    return lo, hi
+
+
+def _zero_pose(chain: list[ET.Element], where: str) -> _ZeroPose:
+    """Walk ``chain`` at ``q = 0``: the revolute joints' axes, limits and names, and the tip.
+
+    Raises
+    ------
+    RobotFileError
+        If a joint is neither fixed, revolute nor continuous, or has a zero axis.
+    """
     T = np.eye(4)  # world frame of the current link at q = 0
     axes: list[FloatArray] = []
     points: list[FloatArray] = []
@@ -147,29 +184,42 @@ def robot_from_urdf(path: str | Path, name: str | None = None, tip: str | None =
         if kind not in ("revolute", "continuous"):
             raise RobotFileError(f"{where}: joint {joint.get('name')!r} is {kind}; robcal "
                                  "handles revolute chains")  # fmt: skip
-        ax = joint.find("axis")
-        local = _floats(ax.get("xyz") if ax is not None else "1 0 0", 3, f"{where} axis")
-        if np.linalg.norm(local) == 0:
-            raise RobotFileError(f"{where}: joint {joint.get('name')!r} has a zero axis")
-        axes.append(T[:3, :3] @ (local / np.linalg.norm(local)))
+        axes.append(_joint_axis(joint, T, where))
         points.append(T[:3, 3].copy())
-        lim = joint.find("limit")
-        lo = (
-            float(lim.get("lower", -math.pi))
-            if lim is not None and kind == "revolute"
-            else -math.pi
-        )
-        hi = float(lim.get("upper", math.pi)) if lim is not None and kind == "revolute" else math.pi
+        lo, hi = _joint_limits(joint, kind)
         lows.append(lo)
         highs.append(hi)
         names.append(joint.get("name", f"j{len(names) + 1}"))
         # Rotating about the axis is the joint itself: the frame continues un-rotated at q = 0.
-    n = len(axes)
-    if n == 0:
-        raise RobotFileError(f"{where}: no revolute joint on the chain")
-    tool_world = T[:3, 3]
-    # Frames on the axes: x[i] along the common normal to axis i+1.
-    z = [np.asarray(a) for a in axes]
+    return _ZeroPose(axes, points, lows, highs, names, T[:3, 3])
+
+
+def _last_x(z: FloatArray, x_prev: FloatArray | None) -> FloatArray:
+    """Unit ``x`` (3,) of the last frame: ``x_prev`` made perpendicular to ``z``, else any."""
+    xi: FloatArray = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+    if x_prev is not None:
+        proj = x_prev - np.dot(x_prev, z) * z
+        if np.linalg.norm(proj) > 1e-6:
+            xi = proj
+    return xi / np.linalg.norm(xi)
+
+
+def _axis_frames(
+    points: list[FloatArray], z: list[FloatArray]
+) -> tuple[list[FloatArray], list[FloatArray]]:
+    """Origins and ``x`` axes of the MDH frames on the joint axes (``x[i]`` along the normal).
+
+    Parameters
+    ----------
+    points, z : lists of n arrays of shape (3,)
+        A point (mm) on each axis and its unit direction.
+
+    Returns
+    -------
+    o, x : lists of n arrays of shape (3,)
+        Frame origins (mm) and unit ``x`` axes.
+    """
+    n = len(z)
     o: list[FloatArray] = []
     x: list[FloatArray] = []
     o_prev = points[0]
@@ -178,15 +228,21 @@ def robot_from_urdf(path: str | Path, name: str | None = None, tip: str | None =
             foot_i, _, xi = _common_normal(points[i], z[i], points[i + 1], z[i + 1], o_prev)
         else:  # last joint: any x perpendicular to z, through the previous foot
             foot_i = points[i] + np.dot(o_prev - points[i], z[i]) * z[i] if i else points[i]
-            xi = np.cross(z[i], [1.0, 0.0, 0.0] if abs(z[i][0]) < 0.9 else [0.0, 1.0, 0.0])
-            if i > 0:
-                proj = x[i - 1] - np.dot(x[i - 1], z[i]) * z[i]
-                if np.linalg.norm(proj) > 1e-6:
-                    xi = proj
-            xi = xi / np.linalg.norm(xi)
+            xi = _last_x(z[i], x[i - 1] if i > 0 else None)
         o.append(foot_i)
         x.append(xi)
         o_prev = foot_i
+    return o, x
+
+
+def _mdh_parameters(
+    z: list[FloatArray], o: list[FloatArray], x: list[FloatArray]
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """MDH ``alpha, a, theta, d`` (rad, mm; shape (n,) each) between consecutive axis frames.
+
+    Entry 0 of each is zero: frame 0 is frame 1 at zero.
+    """
+    n = len(z)
     alpha, a, theta, d = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     for i in range(1, n):
         alpha[i] = _angle(z[i - 1], z[i], x[i - 1])
@@ -195,21 +251,47 @@ def robot_from_urdf(path: str | Path, name: str | None = None, tip: str | None =
         a[i] = float(np.dot(meet - o[i - 1], x[i - 1]))
         d[i] = float(np.dot(o[i] - meet, z[i]))
         theta[i] = _angle(x[i - 1], x[i], z[i])
-    base_R = np.column_stack([x[0], np.cross(z[0], x[0]), z[0]])
-    rx, ry, rz = rpy_from_matrix(base_R)
+    return alpha, a, theta, d
+
+
+def _frame_rotation(x: FloatArray, z: FloatArray) -> FloatArray:
+    """Rotation matrix (3, 3) with columns ``x``, ``z x x`` and ``z``."""
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def robot_from_urdf(path: str | Path, name: str | None = None, tip: str | None = None) -> Robot:
+    """The MDH robot of a URDF serial chain (revolute and fixed joints), lengths in mm.
+
+    Parameters
+    ----------
+    path : URDF file
+    name : str, optional
+        Robot name (default: the URDF's).
+    tip : str, optional
+        The link whose origin is the tool point (default: the end of the chain).
+    """
+    where = str(path)
+    root = _parse(path, where)
+    pose = _zero_pose(_chain(root, where, tip), where)
+    if not pose.axes:
+        raise RobotFileError(f"{where}: no revolute joint on the chain")
+    # Frames on the axes: x[i] along the common normal to axis i+1.
+    z = [np.asarray(a) for a in pose.axes]
+    o, x = _axis_frames(pose.points, z)
+    alpha, a, theta, d = _mdh_parameters(z, o, x)
+    rx, ry, rz = rpy_from_matrix(_frame_rotation(x[0], z[0]))
     base = np.array([*o[0], rx, ry, rz])
-    flange_R = np.column_stack([x[-1], np.cross(z[-1], x[-1]), z[-1]])
-    tool = flange_R.T @ (tool_world - o[-1])
+    tool = _frame_rotation(x[-1], z[-1]).T @ (pose.tool_world - o[-1])
     return Robot(
         name=name or root.get("name") or "urdf_robot",
         alpha=alpha,
         a=a,
         theta=theta,
         d=d,
-        q_min=np.array(lows),
-        q_max=np.array(highs),
+        q_min=np.array(pose.lows),
+        q_max=np.array(pose.highs),
         base=base,
         tool=tool,
-        joint_names=tuple(names),
+        joint_names=tuple(pose.names),
         source=f"converted from URDF {where}",
     )
