@@ -26,8 +26,8 @@ from robcal.measurements.pair_distance import PairDistance, consecutive_pairs
 from robcal.parameters import KIND_UNITS, ParameterSpace
 from robcal.problems import (
     CalibrationProblem,
-    JointBlock,
     CombinedProblem,
+    JointBlock,
     MeasurementModel,
     PairProblem,
     PoseProblem,
@@ -146,10 +146,10 @@ def test_predict_many_equals_a_loop_of_predict(model_case: Any) -> None:
         [r.kind == "length" for r in model.parameters()], 1.0, 1e-3
     )
     shifted = points[None] + rng.normal(0, 2.0, (3, *points.shape))
-    batch = model.predict_many(shifted, sets, np.zeros(points.shape[0], dtype=np.intp)
-                               if index is None else index)  # type: ignore[attr-defined]  # fmt: skip
-    loop = np.stack([model.with_vector(s).predict(p, index) for s, p in zip(sets, shifted,
-                                                                          strict=True)])  # fmt: skip
+    station = np.zeros(points.shape[0], dtype=np.intp) if index is None else index
+    batch = model.predict_many(shifted, sets, station)  # type: ignore[attr-defined]
+    pairs = zip(sets, shifted, strict=True)
+    loop = np.stack([model.with_vector(s).predict(p, index) for s, p in pairs])
     np.testing.assert_allclose(batch, loop, rtol=1e-12, atol=1e-9)
 
 

@@ -109,8 +109,8 @@ def test_ur5_position_rank() -> None:
 
 
 def _pose_problem(robot: Robot, rng: np.random.Generator, noise: bool = True):  # type: ignore[no-untyped-def]
-    from robcal.problems import POSE_NAMES, PoseProblem
     from robcal.kinematics import forward, rpy_matrix
+    from robcal.problems import POSE_NAMES, PoseProblem
 
     true = robot.with_errors(SEED_ERRORS).with_tool([5.0, -3.0, 120.0])
     inst = np.array([*INST, 0.01, -0.02, 0.3])  # tracker pose, then the probe on the flange

@@ -179,7 +179,7 @@ def _explain_unseen(rec: Parameter, problem: CalibrationProblem) -> str:
             f"{rec.name} moves nothing that is measured: the tool point lies on axis "
             f"{robot.n_joints}, so turning about it leaves the point where it is"
         )
-    if rec.joint == 1 and rec.block in ("alpha", "a", "theta", "d") or rec.block == "base":
+    if (rec.joint == 1 and rec.block in ("alpha", "a", "theta", "d")) or rec.block == "base":
         return (
             f"{rec.name} has no effect on any {problem.instrument} reading: it moves the whole "
             f"robot, and {problem.frame_note}"
@@ -206,15 +206,13 @@ def _explain_pair(rec: Parameter, partner: Parameter, robot: Robot) -> str | Non
              "tilting axis {n} a little"}  # fmt: skip
     if np.allclose(robot.tool[:2], 0.0) and (name, other) in wrist:
         how = wrist[(name, other)].format(n=n, k=n - 1)
-        return (
-            f"{name} cannot be separated from {other}: the tool point lies on axis {n}, "
-            f"so {how}"
-        )
+        return f"{name} cannot be separated from {other}: the tool point lies on axis {n}, so {how}"
     return None
 
 
 def _moves_frame(rec: Parameter) -> bool:
-    return rec.block in FRAME_BLOCKS or (rec.joint == 1 and rec.block in ("alpha", "a", "theta", "d"))
+    mdh = ("alpha", "a", "theta", "d")
+    return rec.block in FRAME_BLOCKS or (rec.joint == 1 and rec.block in mdh)
 
 
 def _reason(

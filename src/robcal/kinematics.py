@@ -21,7 +21,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal import _kernels
-from robcal.errors import InputError
 from robcal.robot import Robot, geometry_layout
 from robcal.rotations import rpy_axes, rpy_from_matrix, rpy_matrices, rpy_matrix
 

@@ -144,9 +144,7 @@ class ParameterSpace:
         """Positions of ``names`` in the full vector; unknown or repeated names raise."""
         unknown = [n for n in names if n not in self._index]
         if unknown:
-            raise InputError(
-                f"unknown parameter name(s) {unknown}; known: {', '.join(self.names)}"
-            )
+            raise InputError(f"unknown parameter name(s) {unknown}; known: {', '.join(self.names)}")
         if len(set(names)) != len(names):
             raise InputError("a parameter is named twice in the free set")
         return np.array([self._index[n] for n in names], dtype=np.intp)
@@ -265,6 +263,4 @@ def block_records(
 ) -> list[Parameter]:
     """Records of one block whose entries belong to no joint (an anchor, a tracker pose)."""
     v = np.asarray(values, dtype=np.float64).reshape(-1)
-    return [
-        Parameter(n, k, block, None, float(x)) for n, k, x in zip(names, kinds, v, strict=True)
-    ]
+    return [Parameter(n, k, block, None, float(x)) for n, k, x in zip(names, kinds, v, strict=True)]

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -190,7 +191,7 @@ class Robot:
     @property
     def n_parameters(self) -> int:
         """Length of :meth:`to_vector`."""
-        return geometry_layout(self.n_joints)["beta"].stop
+        return int(geometry_layout(self.n_joints)["beta"].stop)
 
     # --- vector view ------------------------------------------------------------------------
     def to_vector(self) -> FloatArray:
@@ -205,7 +206,8 @@ class Robot:
             raise InputError(
                 f"parameter vector has shape {v.shape}, expected ({self.n_parameters},)"
             )
-        return replace(self, **{f: v[s] for f, s in geometry_layout(self.n_joints).items()})
+        parts: dict[str, Any] = {f: v[s] for f, s in geometry_layout(self.n_joints).items()}
+        return replace(self, **parts)
 
     def with_errors(self, errors: Mapping[str, float]) -> Robot:
         """A copy with ``errors`` (name -> value in rad or mm) added to the named parameters."""

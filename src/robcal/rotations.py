@@ -21,7 +21,7 @@ _LOCK = 8 * np.finfo(np.float64).eps
 
 def rpy_matrix(rx: float, ry: float, rz: float) -> FloatArray:
     """Rotation ``Rz(rz) Ry(ry) Rx(rx)`` (fixed axes x, then y, then z), shape (3, 3)."""
-    return rpy_matrices(np.array([rx, ry, rz], dtype=np.float64))[0]
+    return np.asarray(rpy_matrices(np.array([rx, ry, rz], dtype=np.float64))[0])
 
 
 def rpy_matrices(angles: ArrayLike) -> FloatArray:

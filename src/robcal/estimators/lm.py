@@ -86,7 +86,7 @@ CAUCHY_C = 2.385
 
 
 def robust_scale(residuals: np.ndarray) -> float:
-    """``1.4826 * MAD`` of ``residuals``, at least 1e-12 mm (see :func:`robcal.metrics.robust_scale`)."""
+    """``1.4826 * MAD`` of ``residuals``, at least 1e-12 mm (see ``metrics.robust_scale``)."""
     return metrics.robust_scale(residuals, floor=1e-12)
 
 
@@ -123,7 +123,9 @@ def robust_lm(problem: CalibrationProblem, rng: np.random.Generator | None = Non
     )  # fmt: skip
 
 
-def linearized_step(problem: CalibrationProblem, rng: np.random.Generator | None = None) -> Estimate:
+def linearized_step(
+    problem: CalibrationProblem, rng: np.random.Generator | None = None
+) -> Estimate:
     """The seed's "LS": one linearized least-squares step from the reference model.
 
     Solves ``J0 delta = -(predicted0 - measured)`` with the Jacobian ``J0`` at the reference

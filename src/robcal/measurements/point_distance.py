@@ -29,9 +29,11 @@ FRAME_NOTE = "distances to a fixed anchor do not see where the base frame is"
 
 def _station_records(values: FloatArray, label: str | None) -> list[Parameter]:
     """anchor.x/y/z (block ``anchor``) and sensor.offset/scale (block ``sensor``)."""
-    names = list(NAMES) if label is None else [
-        f"{n.split('.')[0]}[{label}].{n.split('.')[1]}" for n in NAMES
-    ]
+    names = (
+        list(NAMES)
+        if label is None
+        else [f"{n.split('.')[0]}[{label}].{n.split('.')[1]}" for n in NAMES]
+    )
     return (block_records(names[:3], KINDS[:3], "anchor", values[:3])
             + block_records(names[3:], KINDS[3:], "sensor", values[3:]))  # fmt: skip
 

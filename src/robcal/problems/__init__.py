@@ -11,10 +11,10 @@ all that estimators, the identifiability analysis and the report use:
 """
 
 from robcal.problems.base import ProblemBase
+from robcal.problems.chain import JointBlock, register_joint_block
 from robcal.problems.combined import CombinedProblem
 from robcal.problems.pairs import PairProblem
 from robcal.problems.poses import POSE_NAMES, POSE_UNITS, PoseProblem
-from robcal.problems.chain import JointBlock, register_joint_block
 from robcal.problems.protocols import CalibrationProblem, MeasurementModel, ResidualsOfRows
 from robcal.problems.readings import Problem, ResidualsMany
 

@@ -107,9 +107,7 @@ class Chain:
     # --- parameters ---------------------------------------------------------------------------
     def parameters(self) -> list[Parameter]:
         """The robot's records, then each block's."""
-        return self.robot.parameters() + [
-            r for b in self.blocks for r in b.parameters(self.robot)
-        ]
+        return self.robot.parameters() + [r for b in self.blocks for r in b.parameters(self.robot)]
 
     @property
     def n_parameters(self) -> int:

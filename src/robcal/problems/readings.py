@@ -129,8 +129,9 @@ class Problem(ProblemBase):
         idx = np.asarray(poses)
         k = self.model.n_outputs
         readings = self.measured.reshape(self.n_poses, k)[idx].reshape(-1)
+        data = self.chain.with_poses(idx).pose_data
         return Problem(self.robot, self.model, self.q[idx], readings, self.free, self.station[idx],
-                       blocks=self.chain.blocks, pose_data=self.chain.with_poses(idx).pose_data)  # fmt: skip
+                       blocks=self.chain.blocks, pose_data=data)  # fmt: skip
 
     # --- parameter vectors ---------------------------------------------------------------------
     def split(self, full: ArrayLike) -> tuple[Robot, Model]:
