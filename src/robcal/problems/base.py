@@ -75,7 +75,10 @@ class ProblemBase(SpaceView):
         mean stated variance of a reading (the paper's R = 1e-4 mm^2 by default)."""
         if self.weighted:
             return 1.0
-        return float(np.mean(self.reading_sigma**2))
+        sigma = self.reading_sigma
+        if sigma.size and np.all(sigma == sigma[0]):
+            return float(sigma[0]) ** 2  # exactly the stated variance, not a mean's round-off
+        return float(np.mean(sigma**2))
 
     def _weights(self) -> FloatArray | None:
         return 1.0 / self.reading_sigma if self.weighted else None
