@@ -134,3 +134,26 @@ def test_beta_extra_adds_the_parallel_axes(tmp_path: Path, er20: Robot) -> None:
     res = calibrate(er20, read_dataset(path, 6), CalibrationOptions(extras=("beta",)))
     assert "beta[2]" in res.report.candidates  # axes 2 and 3 of the ER20-C10 are parallel
     assert res.validation.stats_after.rms < 0.02
+
+
+def test_too_small_a_move_cites_the_paper(tmp_path: Path, er20: Robot) -> None:
+    sim, _ = _files(tmp_path, er20, n=60)
+    q = sim.q.copy()
+    q[5] = q[4]  # the same pose twice: the tool does not move
+    path = write_dataset(tmp_path / "still.csv", q, sim.measured + np.arange(60) * 1e-3)
+    res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--data", str(path),
+                              "--out", str(tmp_path / "out")])  # fmt: skip
+    assert res.exit_code == 2
+    assert "row 7" in res.output and "the paper asks for more than 10 mm" in res.output
+    assert "seed" not in res.output
+
+
+def test_parse_extras() -> None:
+    from robcal.calibration import EXTRAS, parse_extras
+    from robcal.errors import InputError
+
+    assert parse_extras("") == ()
+    assert parse_extras(" beta, tool,beta ,") == ("beta", "tool")
+    assert set(EXTRAS) == {"tool", "offset", "scale", "beta"}
+    with pytest.raises(InputError, match="unknown 'scales'; expected tool, offset, scale, beta"):
+        parse_extras("offset,scales")

@@ -62,3 +62,47 @@ def test_paired_wins_and_summary() -> None:
     summary = {r.method: r for r in summarize(rows)}
     assert summary["lm"].median == 2.0 and summary["ekf+rpf"].median == 1.0
     assert summary["lm"].n == 3
+
+
+def test_study_verdict_sentences() -> None:
+    """The verdict of a noise study names the winner per noise model by its label, the hybrid
+    against LM data set by data set, and the outlier ratio against the 1.5x target."""
+    from robcal.report.study_report import study_verdict
+    from robcal.study import StudyRow, summarize
+
+    rms = {  # (method, noise) -> rms_true of seeds 0, 1, 2
+        ("lm", "gaussian"): (1.0, 1.0, 1.0),
+        ("ekf+rpf", "gaussian"): (0.5, 2.0, 2.0),
+        ("lm", "gaussian_outliers"): (3.0, 3.0, 3.0),
+        ("lm_robust", "gaussian_outliers"): (1.2, 1.2, 1.2),
+        ("lm_robust", "gaussian"): (1.0, 1.0, 1.0),
+        ("ekf+rpf", "gaussian_outliers"): (9.0, 9.0, 9.0),
+    }
+    rows = [
+        StudyRow(noise, s, 50, m, v, v, v, v, 0.01 if m == "lm" else 1.0)
+        for (m, noise), values in rms.items()
+        for s, v in enumerate(values)
+    ]
+    lines = study_verdict(summarize(rows), rows)
+    assert lines[0] == "gaussian: best median is LM (iterated) (1.0000 mm)."
+    assert lines[1] == "gaussian_outliers: best median is Robust LM (Cauchy) (1.2000 mm)."
+    assert lines[2] == (
+        "gaussian: EKF+RPF against LM, median 2.0000 vs 1.0000 mm; EKF+RPF was closer to the "
+        "truth on 1 of 3 data sets, at 100x the time."
+    )
+    assert lines[4] == (
+        "With 5% outliers the best method, Robust LM (Cauchy), has 1.20x its median without "
+        "outliers (Gaussian noise of the same variance): within the 1.5x target."
+    )
+    assert len(lines) == 5
+
+
+def test_one_list_of_method_labels() -> None:
+    from robcal.estimators import METHODS
+    from robcal.report import plots, study_report
+    from robcal.study import ALL_METHODS, LABELS
+
+    assert set(LABELS) == {"before", *METHODS} == {"before", *ALL_METHODS}
+    assert plots.LABELS is LABELS and study_report.LABELS is LABELS
+    assert LABELS["ekf+rpf"] == "EKF+RPF (the paper's hybrid)"
+    assert not any("seed" in label for label in LABELS.values())

@@ -37,13 +37,74 @@ from robcal.measurements.point_distance import (
 )
 from robcal.measurements.position import Position, fit_instrument
 from robcal.metrics import ErrorStats, error_stats
-from robcal.problem import Problem
+from robcal.problems import Problem
 from robcal.robot import Robot, mdh_names, parallel_betas
+from robcal.simulation import sample_configurations
 
 FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
 Model = PointDistance | DistanceStations
+#: Candidates a user may add beyond the MDH parameters and anchors (``--extras``): ``tool``
+#: (tool.x/y/z), ``offset`` and ``scale`` (each station's zero and scale error), ``beta``
+#: (Hayati's tilt of every joint nominally parallel to the one before).
 EXTRAS = ("tool", "offset", "scale", "beta")
 CORRELATION_LIMIT = 0.95
+
+
+def parse_extras(text: str) -> tuple[str, ...]:
+    """The extra candidates named in ``text`` (comma-separated), each once, in the order given.
+
+    Raises
+    ------
+    InputError
+        Naming the first unknown value and listing :data:`EXTRAS`.
+    """
+    names = tuple(dict.fromkeys(t.strip() for t in text.split(",") if t.strip()))
+    for name in names:
+        if name not in EXTRAS:
+            raise InputError(f"--extras: unknown {name!r}; expected {', '.join(EXTRAS)}")
+    return names
+
+
+def station_candidates(robot: Robot, extras: Sequence[str]) -> list[str]:
+    """Candidates for one draw-wire station named ``anchor``/``sensor`` (no data file).
+
+    The MDH parameters, ``anchor.x/y/z``, then each extra in the order given: ``tool``
+    (``tool.x/y/z``), ``offset`` (``sensor.offset``), ``scale`` (``sensor.scale``) and
+    ``beta`` (:func:`robcal.robot.parallel_betas`). What ``robcal identifiability`` analyses.
+    """
+    names = [*mdh_names(robot.n_joints), "anchor.x", "anchor.y", "anchor.z"]
+    for extra in extras:
+        if extra == "tool":
+            names += ["tool.x", "tool.y", "tool.z"]
+        elif extra in ("offset", "scale"):
+            names.append(f"sensor.{extra}")
+        elif extra == "beta":
+            names += parallel_betas(robot)
+        else:
+            raise InputError(f"unknown extra candidate {extra!r}; expected {', '.join(EXTRAS)}")
+    return names
+
+
+def station_problem(
+    robot: Robot,
+    anchor: tuple[float, float, float],
+    n_poses: int,
+    extras: Sequence[str] = (),
+    seed: int = 0,
+) -> Problem:
+    """A noise-free problem for one draw-wire station at random poses within the joint limits.
+
+    The readings are the nominal robot's distances to ``anchor`` (mm); the candidates are
+    :func:`station_candidates`. What ``robcal identifiability`` analyses, without a data file.
+    """
+    if n_poses < 1:
+        raise InputError(f"--poses must be at least 1, got {n_poses}")
+    rng = np.random.default_rng(seed)
+    q = sample_configurations(rng, np.stack([robot.q_min, robot.q_max], axis=1), n_poses)
+    sensor = PointDistance(anchor)
+    names = station_candidates(robot, extras)
+    return Problem(robot, sensor, q, sensor.predict(tool_points(robot, q)), tuple(names))
 
 
 @dataclass(frozen=True)
@@ -182,23 +243,23 @@ def start_model(robot: Robot, data: Dataset, with_offset: bool) -> Model | Posit
 
 
 def candidates(robot: Robot, model: Model | Position, extras: Sequence[str]) -> list[str]:
-    """MDH parameters, every anchor (or the tracker pose and the tool point), and the extras."""
-    names = mdh_names(robot.n_joints)
+    """MDH parameters, every anchor (or the tracker pose and the tool point), and the extras.
+
+    Chosen by each record's block and kind, never by its name: ``offset`` adds each station's
+    zero (block ``sensor``, a length), ``scale`` its scale error (block ``sensor``, a scale).
+    """
+    names = [r.name for r in robot.parameters() if r.block in ("alpha", "a", "theta", "d")]
+    tool = [r.name for r in robot.parameters() if r.block == "tool"]
+    betas = parallel_betas(robot) if "beta" in extras else []
     if isinstance(model, Position):
-        names += ["tool.x", "tool.y", "tool.z", *model.parameter_names()]
-        return names + (parallel_betas(robot) if "beta" in extras else [])
-    for n in model.parameter_names():
-        if n.startswith("anchor"):
-            names.append(n)
-        elif n.endswith(".offset") and "offset" in extras:
-            names.append(n)
-        elif n.endswith(".scale") and "scale" in extras:
-            names.append(n)
-    if "tool" in extras:
-        names += ["tool.x", "tool.y", "tool.z"]
-    if "beta" in extras:
-        names += parallel_betas(robot)
-    return names
+        return names + tool + [r.name for r in model.parameters()] + betas
+    wanted = {("anchor", "length")}
+    if "offset" in extras:
+        wanted.add(("sensor", "length"))
+    if "scale" in extras:
+        wanted.add(("sensor", "scale"))
+    names += [r.name for r in model.parameters() if (r.block, r.kind) in wanted]
+    return names + (tool if "tool" in extras else []) + betas
 
 
 def _problem(robot: Robot, data: Dataset, options: CalibrationOptions) -> Problem:
@@ -290,9 +351,6 @@ def calibrate(
     say = progress or (lambda stage: None)
     say("checking the data")
     check_dataset(dataset, robot, opts.min_move_mm)
-    warnings: list[str] = []
-    if dataset.ignored:
-        warnings.append(f"columns not used: {', '.join(dataset.ignored)}")
     tcp_flags = tcp_contradictions(dataset, robot, opts.tcp_tol_mm)
     dropped: list[int] = []
     data = dataset
@@ -300,57 +358,20 @@ def calibrate(
         flagged = {s.row for s in tcp_flags}
         dropped += sorted(flagged)
         data = data.select(~np.isin(data.rows, list(flagged)))
-
-    rng = np.random.default_rng(opts.seed)
-    order = rng.permutation(data.n_poses)
-    if opts.kfold > 1:
-        if data.n_poses < 2 * opts.kfold:
-            raise DataError(f"{data.path}: {data.n_poses} poses are too few for {opts.kfold} folds")
-        folds = np.array_split(order, opts.kfold)
-        fit_rows = np.arange(data.n_poses)
-    else:
-        n_val = max(1, round(opts.holdout * data.n_poses))
-        folds = [order[:n_val]]
-        fit_rows = np.sort(order[n_val:])
+    folds, fit_rows = _split(data, opts)
 
     say("identifying")
     problem, report, estimate = _fit(robot, data.select(fit_rows), opts)
-    # Outliers are judged on a robust fit's residuals: a plain fit spreads a gross error over
-    # its neighbours and would flag good readings with it.
-    screening = estimate if opts.method == "lm_robust" else robust_lm(problem)
-    suspects = robust_outliers(per_pose(problem, screening.residuals), data.rows[fit_rows])
+    suspects = _suspects(problem, estimate, opts.method, data.rows[fit_rows])
     if suspects and opts.drop_outliers:
         bad = {s.row for s in suspects}
         dropped += sorted(bad)
-        keep = ~np.isin(data.rows, list(bad))
-        kept_index = np.flatnonzero(keep)
-        data = data.select(keep)
-        remap = {old: new for new, old in enumerate(kept_index)}
-        fit_rows = np.array([remap[i] for i in fit_rows if i in remap], dtype=np.intp)
-        folds = [np.array([remap[i] for i in f if i in remap], dtype=np.intp) for f in folds]
+        data, fit_rows, folds = _without_rows(data, bad, fit_rows, folds)
         say("identifying without the outliers")
         problem, report, estimate = _fit(robot, data.select(fit_rows), opts)
 
     say("validating")
-    before_parts, after_parts, val_rows = [], [], []
-    for k, fold in enumerate(folds):
-        train = np.setdiff1d(np.arange(data.n_poses), fold) if opts.kfold > 1 else fit_rows
-        if opts.kfold > 1:
-            say(f"validating fold {k + 1} of {len(folds)}")
-            fold_problem, _, fold_est = _fit(robot, data.select(train), opts)
-        else:
-            fold_problem, fold_est = problem, estimate
-        held = data.select(np.sort(fold))
-        before_parts.append(_predict_other(fold_problem, fold_problem.full(), held))
-        after_parts.append(_predict_other(fold_problem, fold_est.full, held))
-        val_rows.append(held.rows)
-    validation = Validation(
-        f"{opts.kfold}-fold cross-validation" if opts.kfold > 1 else
-        f"hold-out of {len(folds[0])} poses, {opts.holdout:.0%}",
-        np.concatenate(val_rows),
-        np.concatenate(before_parts),
-        np.concatenate(after_parts),
-    )  # fmt: skip
+    validation = _validate(robot, data, folds, fit_rows, (problem, estimate), opts, say)
 
     calibrated_robot, fitted_model = problem.split(estimate.full)
     calibrated_robot = _renamed(calibrated_robot, robot, dataset.path, opts.method)
@@ -361,18 +382,7 @@ def calibrate(
         )
     ]
     correlations = _correlations(estimate)
-    if correlations:
-        warnings.append(
-            f"{len(correlations)} parameter pair(s) correlated beyond |rho| > "
-            f"{CORRELATION_LIMIT}: their individual values are poorly determined"
-        )
-    if report.weak:
-        warnings.append(
-            f"{len(report.weak)} direction(s) barely identifiable (see singular values)"
-        )
-    if suspects and not opts.drop_outliers:
-        warnings.append(f"{len(suspects)} suspected outlier(s) kept; rerun with --drop-outliers "
-                        "to leave them out")  # fmt: skip
+    warnings = _warnings(dataset, correlations, report, suspects, opts)
     return CalibrationResult(
         nominal=robot,
         calibrated=calibrated_robot,
@@ -392,6 +402,112 @@ def calibrate(
         options=opts,
         warnings=warnings,
     )
+
+
+def _split(data: Dataset, options: CalibrationOptions) -> tuple[list[IntArray], IntArray]:
+    """Validation folds and the poses the fit uses (indices into ``data``).
+
+    One random permutation from ``options.seed``: k folds that together cover every pose (the
+    fit then uses them all), or one hold-out fold of ``options.holdout`` of the poses and the
+    rest, sorted, to fit.
+    """
+    rng = np.random.default_rng(options.seed)
+    order = rng.permutation(data.n_poses)
+    if options.kfold > 1:
+        if data.n_poses < 2 * options.kfold:
+            raise DataError(
+                f"{data.path}: {data.n_poses} poses are too few for {options.kfold} folds"
+            )
+        return np.array_split(order, options.kfold), np.arange(data.n_poses)
+    n_val = max(1, round(options.holdout * data.n_poses))
+    return [order[:n_val]], np.sort(order[n_val:])
+
+
+def _suspects(
+    problem: Problem, estimate: Estimate, method: str, rows: NDArray[np.intp]
+) -> list[Suspect]:
+    """Readings a robust fit puts far off, by file row (``rows``: those of the fit's poses).
+
+    Outliers are judged on a robust fit's residuals (the estimate itself for ``lm_robust``): a
+    plain fit spreads a gross error over its neighbours and would flag good readings with it.
+    """
+    screening = estimate if method == "lm_robust" else robust_lm(problem)
+    return robust_outliers(per_pose(problem, screening.residuals), rows)
+
+
+def _without_rows(
+    data: Dataset, bad: set[int], fit_rows: IntArray, folds: list[IntArray]
+) -> tuple[Dataset, IntArray, list[IntArray]]:
+    """``data`` without the file rows ``bad``, and the fit poses and folds renumbered to match."""
+    keep = ~np.isin(data.rows, list(bad))
+    kept_index = np.flatnonzero(keep)
+    remap = {old: new for new, old in enumerate(kept_index)}
+    fit = np.array([remap[i] for i in fit_rows if i in remap], dtype=np.intp)
+    new_folds = [np.array([remap[i] for i in f if i in remap], dtype=np.intp) for f in folds]
+    return data.select(keep), fit, new_folds
+
+
+def _validate(
+    robot: Robot,
+    data: Dataset,
+    folds: list[IntArray],
+    fit_rows: IntArray,
+    fitted: tuple[Problem, Estimate],
+    options: CalibrationOptions,
+    say: Callable[[str], None],
+) -> Validation:
+    """Errors before and after calibration on poses the fit did not use.
+
+    Hold-out: the ``fitted`` problem and estimate on the one fold. k-fold: each fold predicted
+    by a fit on the other folds.
+    """
+    kfold = options.kfold > 1
+    before_parts, after_parts, val_rows = [], [], []
+    for k, fold in enumerate(folds):
+        if kfold:
+            say(f"validating fold {k + 1} of {len(folds)}")
+            train = np.setdiff1d(np.arange(data.n_poses), fold)
+            fold_problem, _, fold_est = _fit(robot, data.select(train), options)
+        else:
+            fold_problem, fold_est = fitted
+        held = data.select(np.sort(fold))
+        before_parts.append(_predict_other(fold_problem, fold_problem.full(), held))
+        after_parts.append(_predict_other(fold_problem, fold_est.full, held))
+        val_rows.append(held.rows)
+    return Validation(
+        f"{options.kfold}-fold cross-validation" if kfold else
+        f"hold-out of {len(folds[0])} poses, {options.holdout:.0%}",
+        np.concatenate(val_rows),
+        np.concatenate(before_parts),
+        np.concatenate(after_parts),
+    )  # fmt: skip
+
+
+def _warnings(
+    dataset: Dataset,
+    correlations: list[tuple[str, str, float]],
+    report: IdentifiabilityReport,
+    suspects: list[Suspect],
+    options: CalibrationOptions,
+) -> list[str]:
+    """Sentences on what the user should know: unused columns, correlated pairs, weak
+    directions and kept suspects."""
+    warnings: list[str] = []
+    if dataset.ignored:
+        warnings.append(f"columns not used: {', '.join(dataset.ignored)}")
+    if correlations:
+        warnings.append(
+            f"{len(correlations)} parameter pair(s) correlated beyond |rho| > "
+            f"{CORRELATION_LIMIT}: their individual values are poorly determined"
+        )
+    if report.weak:
+        warnings.append(
+            f"{len(report.weak)} direction(s) barely identifiable (see singular values)"
+        )
+    if suspects and not options.drop_outliers:
+        warnings.append(f"{len(suspects)} suspected outlier(s) kept; rerun with --drop-outliers "
+                        "to leave them out")  # fmt: skip
+    return warnings
 
 
 def _renamed(calibrated: Robot, nominal: Robot, path: str, method: str) -> Robot:

@@ -17,11 +17,12 @@ from numpy.typing import NDArray
 from robcal.errors import DataError
 from robcal.io.dataset import ANGLE_UNITS, Dataset
 from robcal.kinematics import tool_points
+from robcal.metrics import robust_scale
 from robcal.robot import Robot
 
 FloatArray = NDArray[np.float64]
 
-#: The seed (§3.2): distances used in identification should differ by more than 10 mm.
+#: The paper (§3.2): distances used in identification should differ by more than 10 mm.
 MIN_MOVE_MM = 10.0
 #: Robust z-score above which a residual is a suspected outlier.
 OUTLIER_Z = 3.5
@@ -82,8 +83,8 @@ def check_dataset(dataset: Dataset, robot: Robot, min_move_mm: float = MIN_MOVE_
             i = int(close[0]) + 1
             raise DataError(
                 f"{where} row {dataset.rows[i]}, columns {', '.join(joints)}: the tool moves only "
-                f"{step[i - 1]:.2f} mm from row {dataset.rows[i - 1]}; the seed asks for more than "
-                f"{min_move_mm:g} mm between calibration poses (change with --min-move)"
+                f"{step[i - 1]:.2f} mm from row {dataset.rows[i - 1]}; the paper asks for more "
+                f"than {min_move_mm:g} mm between calibration poses (change with --min-move)"
             )
 
 
@@ -110,10 +111,11 @@ def robust_outliers(
 ) -> list[Suspect]:
     """Rows whose residual is more than ``z`` robust standard deviations from the median.
 
-    The scale is ``1.4826 * MAD`` of the residuals, which outliers do not inflate.
+    The scale is :func:`robcal.metrics.robust_scale` (``1.4826 * MAD``) of the residuals,
+    which outliers do not inflate.
     """
     med = float(np.median(residuals))
-    scale = 1.4826 * float(np.median(np.abs(residuals - med)))
+    scale = robust_scale(residuals)
     if scale <= 0:
         return []
     score = np.abs(residuals - med) / scale

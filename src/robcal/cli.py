@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import sys
-from dataclasses import fields
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -23,27 +22,42 @@ from rich.progress import (
 )
 from rich.table import Table
 
+from robcal.calibration import (
+    EXTRAS,
+    CalibrationOptions,
+    CalibrationResult,
+    parse_extras,
+    station_problem,
+)
+from robcal.calibration import calibrate as run_calibration
 from robcal.errors import InputError, RobcalError
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.io import builtin_names, load_robot
-from robcal.kinematics import tool_points
-from robcal.measurements.point_distance import PointDistance
-from robcal.problem import Problem
+from robcal.io.dataset import ColumnMap, load_column_map, read_dataset
+from robcal.report.calibration_report import result_to_dict, write_outputs
+from robcal.report.identifiability_report import identifiability_json
 from robcal.report.plots import study_boxplot
-from robcal.robot import is_angle
-from robcal.simulation import NOISE_KINDS, default_anchor, sample_configurations
+from robcal.report.study_report import (
+    PAPER_ROW_LABELS,
+    label,
+    study_json,
+    study_verdict,
+    verdict,
+    write_study_csv,
+)
+from robcal.robot import Robot
+from robcal.simulation import NOISE_KINDS, default_anchor
 from robcal.study import (
     ALL_METHODS,
     SEED_TABLE3,
     StudyResult,
     StudyRow,
     SummaryRow,
-    candidate_parameters,
     noise_study,
-    paired_wins,
     run_seed_study,
     summarize,
 )
+from robcal.units import display_unit, to_display
 
 app = typer.Typer(
     add_completion=False,
@@ -52,16 +66,10 @@ app = typer.Typer(
 )
 out = Console(highlight=False, width=None if sys.stdout.isatty() else 110)
 
-LABELS = {
-    "before": "Before (nominal)",
-    "ls": "LS (one linear step)",
-    "lm": "LM (iterated)",
-    "lm_robust": "Robust LM (Cauchy)",
-    "ekf": "EKF",
-    "rpf": "RPF alone",
-    "ekf+rpf": "EKF+RPF (seed's hybrid)",
-}
-SEED_LABELS = {"before": "before", "ls": "LS", "ekf": "EKF", "ekf+rpf": "EKF+RPF"}
+#: ``--subset`` values that mean the paper's eq. 28 (``seed`` kept for existing scripts).
+SUBSET_PAPER = ("paper", "seed")
+#: ``--errors`` values of ``robcal simulate`` that mean the paper's Table 2.
+ERRORS_PAPER = ("paper", "seed")
 
 
 def _fail(message: str) -> None:
@@ -69,13 +77,10 @@ def _fail(message: str) -> None:
     raise typer.Exit(2)
 
 
-def _display(name: str, value: float) -> str:
-    """A parameter value in display units: degrees for angles, mm for lengths."""
-    return f"{np.degrees(value):+.5f}" if is_angle(name) else f"{value:+.4f}"
-
-
-def _display_unit(name: str, unit: str) -> str:
-    return "deg" if is_angle(name) else unit
+def _display(unit: str, value: float) -> str:
+    """A parameter value (internal ``unit``) in its display unit: degrees for angles."""
+    shown = to_display(value, unit)
+    return f"{shown:+.5f}" if unit == "rad" else f"{shown:+.4f}"
 
 
 def _parse_xyz(text: str | None, option: str = "--anchor") -> tuple[float, float, float] | None:
@@ -121,144 +126,86 @@ def _stats_cells(stats: Any) -> list[str]:
     return [f"{stats.max:.4f}", f"{stats.mean:.4f}", f"{stats.rms:.4f}"]
 
 
-def _print_study(res: StudyResult) -> None:
+def _print_scenario(res: StudyResult) -> None:
+    """The demo's first lines: robot, data, noise and anchor of the simulated study."""
     sc = res.scenario
     noise = sc.noise
     out.print(
-        f"[bold]robcal demo[/bold]: the seed's distance calibration of the "
-        f"{sc.nominal.name.upper().replace('_', '-')}, simulated (seed {res.seed})"
+        f"[bold]robcal demo[/bold]: the hybrid identification paper's distance calibration of "
+        f"the {sc.nominal.name.upper().replace('_', '-')}, simulated (seed {res.seed})"
     )
     out.print(
-        f"  true robot = nominal + seed Table 2 errors; {sc.n_identify} poses identify, "
-        f"{sc.n_validate} validate, uniform in the seed's joint ranges"
+        f"  true robot = nominal + the paper's Table 2 errors; {sc.n_identify} poses identify, "
+        f"{sc.n_validate} validate, uniform in the paper's joint ranges"
     )
     out.print(
         f"  noise: {noise.kind} {noise.scale:g} mm (std {noise.std:.4f} mm) on each distance; "
         f"true anchor at ({', '.join(f'{v:g}' for v in sc.anchor)}) mm, unknown to the estimators"
     )
-    out.print()
-    _print_identifiability(
-        res.report,
-        "Identifiability (parameter subset: "
-        f"{'seed eq. 28' if res.subset_source == 'seed' else res.subset_source})",
-    )
-    out.print()
-    table = Table(title="Validation distance error (mm), beside the seed's Table 3")
+
+
+def _method_table(res: StudyResult) -> Table:
+    """Validation errors of every method, with the paper's Table 3 beside them (mm)."""
+    table = Table(title="Validation distance error (mm), beside the paper's Table 3")
     table.add_column("Method")
     for col in ("Max", "Mean", "RMS", "RMS vs true", "RMS 1000 fresh", "Wall (ms)"):
         table.add_column(col, justify="right")
     for name, m in res.methods.items():
         table.add_row(
-            LABELS.get(name, name),
+            label(name),
             *_stats_cells(m.validation_measured),
             f"{m.validation_true.rms:.4f}",
             f"{m.fresh_true.rms:.4f}",
             f"{m.wall_s * 1e3:.1f}" if m.estimate is not None else "-",
         )
-    for name, seed in SEED_TABLE3.items():
+    for name, paper in SEED_TABLE3.items():
         table.add_row(
-            f"[dim]seed: {SEED_LABELS[name]}[/dim]",
-            *(f"[dim]{seed[k]:.4f}[/dim]" for k in ("max", "mean", "rms")),
+            f"[dim]paper: {PAPER_ROW_LABELS[name]}[/dim]",
+            *(f"[dim]{paper[k]:.4f}[/dim]" for k in ("max", "mean", "rms")),
             "", "", "",
             end_section=False,
         )  # fmt: skip
-    out.print(table)
-    out.print(
-        f"  'RMS vs true': against noise-free distances. Noise alone gives an RMS of about "
-        f"{noise.std:.4f} mm against measured distances."
-    )
-    for sentence in verdict(res):
-        out.print(f"  {sentence}", soft_wrap=True)
-    out.print()
+    return table
+
+
+def _recovery_table(res: StudyResult) -> Table:
+    """The LM estimate of each parameter error against the true one (deg or mm)."""
     ptable = Table(title="Identified against true parameter errors (LM)")
     for col in ("Parameter", "Unit", "True error", "Identified", "Std", "(id - true)/std"):
         ptable.add_column(col, justify="right" if col != "Parameter" else "left")
     for p in res.parameters:
-        scale = np.degrees(1.0) if is_angle(p.name) else 1.0
         ptable.add_row(
             p.name,
-            _display_unit(p.name, p.unit),
-            _display(p.name, p.true),
-            _display(p.name, p.identified),
-            f"{p.std * scale:.5f}",
+            display_unit(p.unit),
+            _display(p.unit, p.true),
+            _display(p.unit, p.identified),
+            f"{to_display(p.std, p.unit):.5f}",
             f"{p.z:+.2f}",
         )
-    out.print(ptable)
+    return ptable
+
+
+def _print_study(res: StudyResult) -> None:
+    """The demo's text: scenario, identifiability, method table, verdict, parameter table."""
+    _print_scenario(res)
+    out.print()
+    subset = "the paper's eq. 28" if res.subset_source == "seed" else res.subset_source
+    _print_identifiability(res.report, f"Identifiability (parameter subset: {subset})")
+    out.print()
+    out.print(_method_table(res))
+    out.print(
+        f"  'RMS vs true': against noise-free distances. Noise alone gives an RMS of about "
+        f"{res.scenario.noise.std:.4f} mm against measured distances."
+    )
+    for sentence in verdict(res):
+        out.print(f"  {sentence}", soft_wrap=True)
+    out.print()
+    out.print(_recovery_table(res))
     if res.subset_source != "seed":
         out.print(
-            "  With a subset other than the seed's, kept parameters absorb eliminated ones, so "
+            "  With a subset other than the paper's, kept parameters absorb eliminated ones, so "
             "their identified errors need not equal the true ones."
         )
-
-
-def verdict(res: StudyResult) -> list[str]:
-    """Plain sentences: which method won on this data, and how the seed's claim fares."""
-    fitted = {k: v for k, v in res.methods.items() if v.estimate is not None}
-    if not fitted:
-        return []
-    win = min(fitted.values(), key=lambda m: m.validation_true.rms)
-    lines = [
-        f"On this data {LABELS.get(win.method, win.method)} predicts the true distances best "
-        f"({win.validation_true.rms:.4f} mm RMS)."
-    ]
-    hybrid, lm = fitted.get("ekf+rpf"), fitted.get("lm")
-    if hybrid is not None and lm is not None:
-        seed = SEED_TABLE3["ekf+rpf"]
-        reached = (
-            hybrid.validation_measured.mean <= seed["mean"]
-            and hybrid.validation_measured.rms <= seed["rms"]
-        )
-        better = hybrid.validation_true.rms < lm.validation_true.rms
-        lines.append(
-            f"EKF+RPF: {hybrid.validation_measured.rms:.4f} mm RMS against measured distances, "
-            f"{'within' if reached else 'outside'} the seed's own {seed['rms']:.4f} mm; against "
-            f"the true distances it is {'better' if better else 'worse'} than LM "
-            f"({hybrid.validation_true.rms:.4f} vs {lm.validation_true.rms:.4f} mm) and took "
-            f"{hybrid.wall_s / max(lm.wall_s, 1e-9):.0f}x LM's time."
-        )
-    return lines
-
-
-def _study_json(res: StudyResult) -> dict[str, Any]:
-    methods = {
-        name: {
-            "validation_measured": m.validation_measured.as_dict(),
-            "validation_true": m.validation_true.as_dict(),
-            "fresh_true": m.fresh_true.as_dict(),
-            "wall_s": m.wall_s,
-            **(
-                {"iterations": m.estimate.iterations, "converged": m.estimate.converged}
-                if m.estimate is not None
-                else {}
-            ),
-        }
-        for name, m in res.methods.items()
-    }
-    return {
-        "seed": res.seed,
-        "rank": res.report.rank,
-        "n_identify": res.scenario.n_identify,
-        "n_validate": res.scenario.n_validate,
-        "subset": list(res.subset),
-        "subset_source": res.subset_source,
-        "condition_number": res.report.condition_number,
-        "noise": {"kind": res.scenario.noise.kind, "scale_mm": res.scenario.noise.scale},
-        "anchor_mm": list(res.scenario.anchor),
-        "units": "distances and lengths in mm, angles in rad, wall times in s",
-        "methods": methods,
-        "seed_table3": SEED_TABLE3,
-        "parameters": [
-            {
-                "name": p.name,
-                "unit": p.unit,
-                "true_error": p.true,
-                "identified_error": p.identified,
-                "std": p.std,
-                "z": p.z,
-            }
-            for p in res.parameters
-        ],
-    }
 
 
 @app.command()
@@ -270,27 +217,30 @@ def demo(
     subset: Annotated[
         str,
         typer.Option(
-            help="'seed' (its eq. 28), 'auto' (robcal's SVD choice) or names, comma-separated."
+            help="'paper' or 'seed' (the paper's eq. 28), 'auto' (robcal's SVD choice) or "
+            "names, comma-separated."
         ),
-    ] = "seed",
+    ] = "paper",
     anchor: Annotated[
         str | None, typer.Option(help="True anchor x,y,z in mm (default: see robcal.simulation).")
     ] = None,
 ) -> None:
-    """Run the seed's study: calibrate the simulated ER20-C10 from distances alone."""
+    """Run the paper's study: calibrate the simulated ER20-C10 from distances alone."""
     try:
         robot = load_robot("er20_c10")
         kwargs: dict[str, Any] = {}
         a = _parse_xyz(anchor)
         if a is not None:
             kwargs["anchor"] = a
-        chosen: str | list[str] = subset if subset in ("seed", "auto") else subset.split(",")
+        chosen: str | list[str] = (
+            "seed" if subset in SUBSET_PAPER else subset if subset == "auto" else subset.split(",")
+        )
         res = run_seed_study(robot, seed=seed, subset=chosen, **kwargs)
     except RobcalError as exc:
         _fail(str(exc))
         return
     if as_json:
-        sys.stdout.write(json.dumps(_study_json(res)) + "\n")
+        sys.stdout.write(json.dumps(study_json(res)) + "\n")
     else:
         _print_study(res)
 
@@ -306,7 +256,7 @@ def identifiability(
     seed: Annotated[int, typer.Option(help="Seed of the pose generator.")] = 0,
     anchor: Annotated[str | None, typer.Option(help="Anchor x,y,z in mm.")] = None,
     extras: Annotated[
-        str, typer.Option(help="Extra candidates, comma-separated: tool, offset, scale.")
+        str, typer.Option(help="Extra candidates, comma-separated: " + ", ".join(EXTRAS) + ".")
     ] = "",
     subset: Annotated[
         str | None,
@@ -318,42 +268,14 @@ def identifiability(
     """Which parameters distances to one anchor can identify, and why the others cannot."""
     try:
         model = load_robot(robot)
-        if poses < 1:
-            raise InputError(f"--poses must be at least 1, got {poses}")
         a = _parse_xyz(anchor) or default_anchor(model)
-        rng = np.random.default_rng(seed)
-        q = sample_configurations(rng, np.stack([model.q_min, model.q_max], axis=1), poses)
-        sensor = PointDistance(a)
-        names = candidate_parameters(model)
-        for extra in filter(None, (e.strip() for e in extras.split(","))):
-            if extra == "tool":
-                names += ["tool.x", "tool.y", "tool.z"]
-            elif extra in ("offset", "scale"):
-                names.append(f"sensor.{extra}")
-            else:
-                raise InputError(f"--extras: unknown {extra!r}; expected tool, offset or scale")
-        problem = Problem(model, sensor, q, sensor.predict(tool_points(model, q)), tuple(names))
+        problem = station_problem(model, a, poses, parse_extras(extras), seed)
         report = analyze(problem, subset=subset.split(",") if subset else None, method=method)
     except RobcalError as exc:
         _fail(str(exc))
         return
     if as_json:
-        doc = {
-            "robot": model.name,
-            "poses": poses,
-            "anchor_mm": list(a),
-            "candidates": list(report.candidates),
-            "singular_values": report.singular_values.tolist(),
-            "rank": report.rank,
-            "rtol": report.rtol,
-            "chosen": list(report.chosen),
-            "condition_number": report.condition_number,
-            "eliminated": [
-                {"name": e.name, "partners": [list(p) for p in e.partners], "reason": e.reason}
-                for e in report.eliminated
-            ],
-        }
-        sys.stdout.write(json.dumps(doc) + "\n")
+        sys.stdout.write(json.dumps(identifiability_json(report, model.name, poses, a)) + "\n")
         return
     out.print(
         f"Robot {model.name}: distances from the tool point to an anchor at "
@@ -365,7 +287,9 @@ def identifiability(
 @app.command()
 def study(
     seeds: Annotated[int, typer.Option(help="Seeds (simulated data sets) per noise model.")] = 20,
-    poses: Annotated[int, typer.Option(help="Identification poses per data set (seed: 50).")] = 50,
+    poses: Annotated[
+        int, typer.Option(help="Identification poses per data set (the paper: 50).")
+    ] = 50,
     noise: Annotated[
         str, typer.Option(help="Noise models, comma-separated, or 'all': " + ", ".join(NOISE_KINDS))
     ] = "all",
@@ -377,17 +301,11 @@ def study(
     ] = Path("robcal-study"),
     workers: Annotated[int, typer.Option(help="Worker processes (default: all cores).")] = 0,
 ) -> None:
-    """Every method on many simulated data sets of the seed scenario, under four noise models."""
+    """Every method on many simulated data sets of the paper's scenario, under four noise models."""
     try:
         robot = load_robot("er20_c10")
-        kinds = list(NOISE_KINDS) if noise == "all" else [k.strip() for k in noise.split(",")]
-        bad = [k for k in kinds if k not in NOISE_KINDS]
-        if bad:
-            raise InputError(f"--noise: unknown {bad}; expected {', '.join(NOISE_KINDS)}")
-        names = list(ALL_METHODS) if methods == "all" else [m.strip() for m in methods.split(",")]
-        bad = [m for m in names if m not in ALL_METHODS]
-        if bad:
-            raise InputError(f"--methods: unknown {bad}; expected {', '.join(ALL_METHODS)}")
+        kinds = _choices(noise, NOISE_KINDS, "--noise")
+        names = _choices(methods, ALL_METHODS, "--methods")
         if seeds < 1 or poses < 1:
             raise InputError("--seeds and --poses must be at least 1")
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -395,84 +313,64 @@ def study(
         _fail(str(exc))
         return
     n_workers = workers if workers > 0 else (os.cpu_count() or 1)
-    err = Console(stderr=True)
+    rows = _noise_study_with_progress(robot, seeds, kinds, names, poses, n_workers)
+    csv_path = write_study_csv(rows, out_dir / "study.csv")
+    png = study_boxplot(rows, out_dir / "study.png", noise_floor=None)
+    summary = summarize(rows)
+    out.print(_summary_table(summary, seeds, poses))
+    for sentence in study_verdict(summary, rows):
+        out.print(f"  {sentence}", soft_wrap=True)
+    out.print(f"  wrote {csv_path} and {png}")
+
+
+def _choices(text: str, known: Sequence[str], option: str) -> list[str]:
+    """Comma-separated names out of ``known``, or all of them for ``'all'``."""
+    names = list(known) if text == "all" else [k.strip() for k in text.split(",")]
+    bad = [k for k in names if k not in known]
+    if bad:
+        raise InputError(f"{option}: unknown {bad}; expected {', '.join(known)}")
+    return names
+
+
+def _noise_study_with_progress(
+    robot: Robot, seeds: int, kinds: list[str], names: list[str], poses: int, workers: int
+) -> list[StudyRow]:
+    """:func:`robcal.study.noise_study` with a progress bar on stderr."""
     with Progress(
         TextColumn("[progress.description]{task.description}"),
         BarColumn(),
         MofNCompleteColumn(),
         TimeElapsedColumn(),
         TimeRemainingColumn(),
-        console=err,
+        console=Console(stderr=True),
     ) as bar:
         task = bar.add_task(f"{len(kinds)} noise models x {seeds} seeds", total=len(kinds) * seeds)
-        rows = noise_study(
+        return noise_study(
             robot,
             range(seeds),
             kinds,
             names,
             n_identify=poses,
-            workers=n_workers,
+            workers=workers,
             progress=lambda done, total: bar.update(task, completed=done),
         )
-    csv_path = out_dir / "study.csv"
-    with csv_path.open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow([f.name for f in fields(StudyRow)])
-        for r in rows:
-            writer.writerow([getattr(r, f.name) for f in fields(StudyRow)])
-    png = study_boxplot(rows, out_dir / "study.png", noise_floor=None)
-    summary = summarize(rows)
+
+
+def _summary_table(summary: list[SummaryRow], seeds: int, poses: int) -> Table:
+    """Median, P10, P90 of the validation RMS and median wall time per method and noise."""
     table = Table(title=f"Validation RMS against true distances (mm), {seeds} seeds, {poses} poses")
     for col in ("Method", "Noise", "Median", "P10", "P90", "Median wall (ms)"):
         table.add_column(col, justify="left" if col in ("Method", "Noise") else "right")
     for row in summary:
         table.add_row(
-            LABELS.get(row.method, row.method),
+            label(row.method),
             row.noise,
             f"{row.median:.4f}",
             f"{row.p10:.4f}",
             f"{row.p90:.4f}",
             f"{row.median_wall_s * 1e3:.1f}",
         )
-    out.print(table)
-    for sentence in study_verdict(summary, rows):
-        out.print(f"  {sentence}", soft_wrap=True)
-    out.print(f"  wrote {csv_path} and {png}")
-
-
-def study_verdict(summary: list[SummaryRow], rows: list[StudyRow]) -> list[str]:
-    """Plain sentences on a noise study: the best method per noise model, the seed's hybrid
-    against LM data set by data set, and robustness to outliers."""
-    lines = []
-    by = {(r.method, r.noise): r for r in summary}
-    fitted = [r for r in summary if r.method != "before"]
-    for kind in dict.fromkeys(r.noise for r in summary):
-        best = min((r for r in fitted if r.noise == kind), key=lambda r: r.median)
-        lines.append(
-            f"{kind}: best median is {LABELS.get(best.method, best.method)} ({best.median:.4f} mm)."
-        )
-    for kind in dict.fromkeys(r.noise for r in summary):
-        hybrid, lm = by.get(("ekf+rpf", kind)), by.get(("lm", kind))
-        if hybrid is not None and lm is not None:
-            wins, n = paired_wins(rows, "ekf+rpf", "lm", kind)
-            lines.append(
-                f"{kind}: EKF+RPF against LM, median {hybrid.median:.4f} vs {lm.median:.4f} mm; "
-                f"EKF+RPF was closer to the truth on {wins} of {n} data sets, at "
-                f"{hybrid.median_wall_s / max(lm.median_wall_s, 1e-9):.0f}x the time."
-            )
-    if any(r.noise == "gaussian_outliers" for r in fitted) and any(
-        r.noise == "gaussian" for r in fitted
-    ):
-        best = min((r for r in fitted if r.noise == "gaussian_outliers"), key=lambda r: r.median)
-        clean = by.get((best.method, "gaussian"))
-        if clean is not None:
-            ratio = best.median / clean.median
-            lines.append(
-                f"With 5% outliers the best method, {LABELS.get(best.method, best.method)}, has "
-                f"{ratio:.2f}x its median without outliers (Gaussian noise of the same variance)"
-                f": {'within' if ratio <= 1.5 else 'beyond'} the 1.5x target."
-            )
-    return lines
+    return table
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -505,7 +403,9 @@ def calibrate(
     decimal: Annotated[str | None, typer.Option(help="Decimal mark of a CSV: . or ,")] = None,
     holdout: Annotated[float, typer.Option(help="Fraction of poses kept for validation.")] = 0.2,
     kfold: Annotated[int, typer.Option(help="k-fold cross-validation instead (k > 1).")] = 0,
-    extras: Annotated[str, typer.Option(help="Also identify: tool, offset, scale, beta.")] = "",
+    extras: Annotated[
+        str, typer.Option(help="Also identify, comma-separated: " + ", ".join(EXTRAS) + ".")
+    ] = "",
     subset: Annotated[str | None, typer.Option(help="Identify exactly these names.")] = None,
     drop_outliers: Annotated[
         bool, typer.Option("--drop-outliers", help="Leave out suspected outliers (listed).")
@@ -520,40 +420,22 @@ def calibrate(
     ] = None,
 ) -> None:
     """Calibrate a robot from a measurement file and write model, report and plots."""
-    from robcal.calibration import CalibrationOptions
-    from robcal.calibration import calibrate as run_calibration
-    from robcal.io.dataset import ColumnMap, load_column_map, read_dataset
-    from robcal.report.calibration_report import result_to_dict, write_outputs
-
-    err = Console(stderr=True)
     try:
         model = load_robot(robot)
         if tool is not None:
             xyz = _parse_xyz(tool, "--tool")
             assert xyz is not None
             model = model.with_tool(xyz)
-        cmap = load_column_map(config) if config else ColumnMap()
-        cmap = ColumnMap(
-            joints=_names(joints) if joints else cmap.joints,
-            distance=distance or cmap.distance,
-            station=station or cmap.station,
-            tcp=tuple(_names(tcp)) if tcp else cmap.tcp,  # type: ignore[arg-type]
-            joint_unit=joint_unit or cmap.joint_unit,
-            length_unit=length_unit or cmap.length_unit,
-            position=tuple(_names(position)) if position else cmap.position,  # type: ignore[arg-type]
-            decimal=decimal or cmap.decimal,
+        cmap = _column_map(
+            config, joints, distance, station, tcp, joint_unit, length_unit, position, decimal
         )
-        if cmap.tcp is not None and len(cmap.tcp) != 3:
-            raise InputError("--tcp needs three column names x,y,z")
-        if cmap.position is not None and len(cmap.position) != 3:
-            raise InputError("--position needs three column names x,y,z")
         options = CalibrationOptions(
-            method=method, holdout=holdout, kfold=kfold, extras=_names(extras),
+            method=method, holdout=holdout, kfold=kfold, extras=parse_extras(extras),
             subset=_names(subset) if subset else None, drop_outliers=drop_outliers,
             seed=seed, min_move_mm=min_move,
         )  # fmt: skip
         dataset = read_dataset(data, model.n_joints, cmap)
-        with err.status("calibrating") as status:
+        with Console(stderr=True).status("calibrating") as status:
             result = run_calibration(
                 model, dataset, options, progress=lambda stage: status.update(stage)
             )
@@ -562,18 +444,54 @@ def calibrate(
     except RobcalError as exc:
         _fail(str(exc))
         return
+    _print_calibration(result, files)
+
+
+def _column_map(
+    config: Path | None,
+    joints: str | None,
+    distance: str | None,
+    station: str | None,
+    tcp: str | None,
+    joint_unit: str | None,
+    length_unit: str | None,
+    position: str | None,
+    decimal: str | None,
+) -> ColumnMap:
+    """The column map of ``--config`` (or the defaults), overridden by the column options."""
+    cmap = load_column_map(config) if config else ColumnMap()
+    cmap = ColumnMap(
+        joints=_names(joints) if joints else cmap.joints,
+        distance=distance or cmap.distance,
+        station=station or cmap.station,
+        tcp=tuple(_names(tcp)) if tcp else cmap.tcp,  # type: ignore[arg-type]
+        joint_unit=joint_unit or cmap.joint_unit,
+        length_unit=length_unit or cmap.length_unit,
+        position=tuple(_names(position)) if position else cmap.position,  # type: ignore[arg-type]
+        decimal=decimal or cmap.decimal,
+    )
+    if cmap.tcp is not None and len(cmap.tcp) != 3:
+        raise InputError("--tcp needs three column names x,y,z")
+    if cmap.position is not None and len(cmap.position) != 3:
+        raise InputError("--position needs three column names x,y,z")
+    return cmap
+
+
+def _print_calibration(result: CalibrationResult, files: dict[str, Path]) -> None:
+    """What ``robcal calibrate`` prints: data, identifiability, validation, parameters, flags."""
     d = result_to_dict(result)
     v = d["validation"]
     out.print(
-        f"[bold]{model.name}[/bold] from {dataset.path}: {dataset.n_poses} poses "
-        f"({len(result.calibration_rows)} to identify), method {method}"
+        f"[bold]{result.nominal.name}[/bold] from {result.dataset.path}: "
+        f"{result.dataset.n_poses} poses ({len(result.calibration_rows)} to identify), "
+        f"method {result.options.method}"
     )
     _print_identifiability(result.report, "Identifiability")
     table = Table(title=f"Validation {d['measurements']} error (mm), {v['kind']}")
     for col in ("", "Max", "Mean", "RMS"):
         table.add_column(col, justify="left" if not col else "right")
-    for label, key in (("before (nominal)", "before"), ("after (calibrated)", "after")):
-        table.add_row(label, *(f"{v[key][k]:.4f}" for k in ("max", "mean", "rms")))
+    for row_label, key in (("before (nominal)", "before"), ("after (calibrated)", "after")):
+        table.add_row(row_label, *(f"{v[key][k]:.4f}" for k in ("max", "mean", "rms")))
     out.print(table)
     out.print(f"  RMS reduced by {100 * v['rms_reduction']:.1f}%")
     ptable = Table(title="Identified parameter errors")
@@ -583,6 +501,12 @@ def calibrate(
         ptable.add_row(p["name"], p["unit"], f"{p['nominal']:.6g}", f"{p['error']:+.5f}",
                        f"{p['std']:.5f}")  # fmt: skip
     out.print(ptable)
+    _print_flags(result)
+    out.print(f"  wrote {', '.join(str(p) for p in files.values())}")
+
+
+def _print_flags(result: CalibrationResult) -> None:
+    """Correlated pairs, suspect rows (kept or left out) and warnings, one line each."""
     for a, b, rho in result.correlations:
         out.print(f"  [yellow]correlated:[/yellow] {a} and {b} (rho = {rho:+.3f})")
     for s in result.outliers + result.tcp_flags:
@@ -590,7 +514,6 @@ def calibrate(
         out.print(f"  [yellow]suspect row {s.row}[/yellow] ({kept}): {s.reason}")
     for w in result.warnings:
         out.print(f"  [yellow]warning:[/yellow] {w}")
-    out.print(f"  wrote {', '.join(str(p) for p in files.values())}")
 
 
 @app.command()
@@ -601,7 +524,8 @@ def simulate(
     poses: Annotated[int, typer.Option(help="Number of poses.")] = 100,
     stations: Annotated[int, typer.Option(help="Number of draw-wire stations.")] = 1,
     errors: Annotated[
-        str, typer.Option(help="'seed' (Table 2, er20_c10 only) or 'random'.")
+        str,
+        typer.Option(help="'paper' or 'seed' (the paper's Table 2, er20_c10 only) or 'random'."),
     ] = "random",
     noise: Annotated[float, typer.Option(help="Uniform noise half-width (mm).")] = 0.02,
     offset: Annotated[float, typer.Option(help="Sensor zero offset of every station (mm).")] = 0.0,
@@ -612,8 +536,7 @@ def simulate(
     seed: Annotated[int, typer.Option(help="Seed of the generator.")] = 0,
 ) -> None:
     """Write a synthetic measurement file with the true robot beside it, to test any data path."""
-    from robcal.io.dataset import write_dataset
-    from robcal.io.robot_file import robot_to_yaml
+    from robcal.report.simulation_files import write_simulation
     from robcal.simulation import SEED_ERRORS, NoiseModel, random_errors, simulate_stations
 
     try:
@@ -623,14 +546,14 @@ def simulate(
         if poses < 1 or stations < 1:
             raise InputError("--poses and --stations must be at least 1")
         rng = np.random.default_rng(seed)
-        if errors == "seed":
+        if errors in ERRORS_PAPER:
             if nominal.name != "er20_c10":
-                raise InputError("--errors seed applies to er20_c10 only; use --errors random")
+                raise InputError(f"--errors {errors} applies to er20_c10 only; use --errors random")
             errs = dict(SEED_ERRORS)
         elif errors == "random":
             errs = random_errors(nominal, rng)
         else:
-            raise InputError(f"--errors must be 'seed' or 'random', got {errors!r}")
+            raise InputError(f"--errors must be 'paper', 'seed' or 'random', got {errors!r}")
         sim = simulate_stations(
             nominal, errs, poses, rng, n_stations=stations,
             noise=NoiseModel("uniform", noise), offsets=(offset,) * stations,
@@ -639,29 +562,9 @@ def simulate(
     except (RobcalError, OSError) as exc:
         _fail(str(exc))
         return
-    data_path = write_dataset(
-        out_dir / f"data.{fmt}",
-        sim.q,
-        sim.measured,
-        [sim.labels[k] for k in sim.station] if stations > 1 else None,
-        extra={"true_distance": sim.true},
-    )
-    (out_dir / "true_robot.yaml").write_text(
-        robot_to_yaml(sim.true_robot, f"true robot of a robcal simulation (seed {seed})")
-    )
-    truth = {
-        "units": "mm, deg",
-        "errors": {k: float(np.degrees(v)) if is_angle(k) else v for k, v in errs.items()},
-        "stations": {
-            label: {"anchor": list(s.anchor), "offset": s.offset, "scale": s.scale}
-            for label, s in zip(sim.labels, sim.sensors, strict=True)
-        },
-        "noise": {"kind": "uniform", "half_width_mm": noise},
-    }
-    (out_dir / "truth.json").write_text(json.dumps(truth, indent=2))
+    data_path, robot_path, truth_path = write_simulation(sim, errs, out_dir, fmt, seed, noise)
     out.print(
-        f"wrote {data_path} ({poses} poses, {stations} station(s)), "
-        f"{out_dir / 'true_robot.yaml'} and {out_dir / 'truth.json'}"
+        f"wrote {data_path} ({poses} poses, {stations} station(s)), {robot_path} and {truth_path}"
     )
 
 
@@ -685,10 +588,9 @@ def compensate(
     match: Annotated[str, typer.Option(help="pose (default) or position.")] = "pose",
 ) -> None:
     """Corrected joint commands that make the calibrated robot reach the nominal targets."""
-    import pandas as pd
-
     from robcal.compensation import compensate_joints, compensate_positions
     from robcal.io.dataset import read_targets
+    from robcal.report.compensation_report import write_compensation_csv
 
     try:
         calibrated = load_robot(model)
@@ -710,13 +612,7 @@ def compensate(
     except RobcalError as exc:
         _fail(str(exc))
         return
-    frame = pd.DataFrame(
-        np.degrees(result.q), columns=[f"j{k + 1}" for k in range(result.q.shape[1])]
-    )
-    frame["predicted_error_mm"] = result.predicted_error
-    frame["ok"] = result.ok
-    frame["reason"] = list(result.reasons)
-    frame.to_csv(out_file, index=False, float_format="%.10g")
+    write_compensation_csv(result, out_file)
     n = result.q.shape[0]
     out.print(
         f"{n} {kind}: {n - result.n_refused} compensated (largest predicted residual "

@@ -66,6 +66,7 @@ from numpy.typing import ArrayLike, NDArray
 from robcal.errors import InputError
 from robcal.kinematics import forward, tool_point_jacobian
 from robcal.robot import Robot
+from robcal.rotations import rotation_log
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -193,20 +194,6 @@ def _flange_and_point(robot: Robot, q: FloatArray) -> tuple[FloatArray, FloatArr
     return np.ascontiguousarray(R), p
 
 
-def _rotation_vector(R: FloatArray) -> FloatArray:
-    """Rotation vectors (n, 3, rad) of rotation matrices ``R`` (n, 3, 3); valid below pi."""
-    v = 0.5 * np.stack(
-        [R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1
-    )
-    s = np.linalg.norm(v, axis=1)
-    c = 0.5 * (np.trace(R, axis1=1, axis2=2) - 1.0)
-    angle = np.arctan2(s, c)
-    # angle / sin(angle), with its series below 1e-8 rad where the ratio is 1 to round-off
-    small = s < 1e-8
-    k = np.where(small, 1.0, angle / np.where(small, 1.0, s))
-    return np.asarray(k[:, None] * v, dtype=np.float64)
-
-
 def _residuals(
     robot: Robot,
     q: FloatArray,
@@ -222,7 +209,7 @@ def _residuals(
     dp = p_target - p
     if R_target is None:
         return dp, np.zeros_like(dp)
-    return dp, _rotation_vector(R_target @ np.swapaxes(R, 1, 2))
+    return dp, rotation_log(R_target @ np.swapaxes(R, 1, 2))
 
 
 def _scaled(
@@ -561,6 +548,18 @@ def compensate_positions(
     """
     _check_pair(nominal, calibrated)
     _check_options("pose", tol_mm, max_iter, singular_threshold)
+    targets = _check_targets(targets_mm)
+    stage1 = _nominal_solutions(nominal, targets, q_start, tol_mm, max_iter)
+    return _correct_nominal_solutions(
+        nominal, calibrated, targets, stage1, tol_mm, tol_rad, max_iter, singular_threshold
+    )
+
+
+def _check_targets(targets_mm: ArrayLike) -> FloatArray:
+    """Desired tool points as an (n_targets, 3) array (mm; one point may be given as (3,)).
+
+    Raises :class:`InputError` on another shape or on a value that is not finite.
+    """
     targets = np.asarray(targets_mm, dtype=np.float64)
     if targets.ndim == 1:
         targets = targets[None, :]
@@ -569,53 +568,97 @@ def compensate_positions(
     if not np.all(np.isfinite(targets)):
         row = int(np.argwhere(~np.isfinite(targets))[0, 0])
         raise InputError(f"targets_mm row {row} holds a value that is not finite")
-    n = targets.shape[0]
+    return targets
+
+
+@dataclass(frozen=True)
+class _NominalSolution:
+    """Stage 1 of :func:`compensate_positions`: the nominal solution chosen for each target."""
+
+    q: FloatArray  # (n, n_joints) rad
+    reached: BoolArray  # (n,) the nominal model reaches the target there
+    position_error: FloatArray  # (n,) mm, the nominal model's remaining distance
+    iterations: IntArray  # (n,) over every start of the target
+
+
+def _start_configurations(
+    nominal: Robot, q_start: ArrayLike | None, n: int
+) -> tuple[FloatArray, int]:
+    """Stage 1's starts, shape (n * k, n_joints), and ``k``, the number of starts per target.
+
+    ``q_start`` itself (``k = 1``) when given, else the fixed :func:`_starts` for every target
+    (row ``i * k + j``: target ``i`` from start ``j``).
+    """
     if q_start is not None:
         starts = nominal.check_configurations(q_start, "q_start")
         if starts.shape[0] != n:
             raise InputError(f"q_start has {starts.shape[0]} rows for {n} targets")
-        k = 1
-    else:
-        s = _starts(nominal)
-        k = s.shape[0]
-        starts = np.tile(s, (n, 1))  # row i * k + j: target i from start j
+        return starts, 1
+    s = _starts(nominal)
+    return np.tile(s, (n, 1)), s.shape[0]
+
+
+def _nominal_solutions(
+    nominal: Robot, targets: FloatArray, q_start: ArrayLike | None, tol_mm: float, max_iter: int
+) -> _NominalSolution:
+    """Stage 1: the tool point on each target with the *nominal* model, within the limits.
+
+    Damped Gauss-Newton for the position only, iterates clipped to the joint limits, from every
+    start of :func:`_start_configurations`; per target the converged solution with the best
+    conditioned 6 x n_joints joint Jacobian (largest scale-free smallest singular value) is
+    kept, or the closest if no start converged.
+    """
+    n = targets.shape[0]
+    starts, k = _start_configurations(nominal, q_start, n)
     stacked = np.repeat(targets, k, axis=0)
     nom = _solve(nominal, starts, stacked, None, tol_mm, np.inf, max_iter, clip=True)
     sigma = _min_singular_value(nominal, nom.q, pose=True)
     score = np.where(nom.converged, sigma, -nom.position_error)
     best = np.argmax(score.reshape(n, k), axis=1) + k * np.arange(n)
-    q_nom = nom.q[best]
-    reached = nom.converged[best]
-    # stage 2 only where stage 1 found a nominal solution; the others keep the nominal model's
-    # closest configuration and are refused as out of reach
-    R_nom, _ = _flange_and_point(nominal, q_nom)
-    q = q_nom.copy()
-    iterations = nom.iterations.reshape(n, k).sum(axis=1)
-    sigma_cal = _min_singular_value(calibrated, q_nom, pose=True)
-    _, p_cal = _flange_and_point(calibrated, q_nom)
+    return _NominalSolution(
+        q=nom.q[best],
+        reached=nom.converged[best],
+        position_error=nom.position_error[best],
+        iterations=nom.iterations.reshape(n, k).sum(axis=1),
+    )
+
+
+def _correct_nominal_solutions(
+    nominal: Robot,
+    calibrated: Robot,
+    targets: FloatArray,
+    stage1: _NominalSolution,
+    tol_mm: float,
+    tol_rad: float | None,
+    max_iter: int,
+    threshold: float,
+) -> Compensation:
+    """Stage 2: on the *calibrated* model, the target point and the nominal solution's flange.
+
+    Only where stage 1 found a nominal solution; the other targets keep the nominal model's
+    closest configuration and are refused as out of reach.
+    """
+    n = targets.shape[0]
+    R_nom, _ = _flange_and_point(nominal, stage1.q)
+    q = stage1.q.copy()
+    iterations = stage1.iterations.copy()
+    sigma_cal = _min_singular_value(calibrated, stage1.q, pose=True)
+    _, p_cal = _flange_and_point(calibrated, stage1.q)
     error = np.linalg.norm(p_cal - targets, axis=1)
     rot = np.zeros(n)
     ok = np.zeros(n, dtype=bool)
     reasons = [
         f"target {i}: out of reach: no configuration within the joint limits brings the "
-        f"nominal model closer than {nom.position_error[best[i]]:.6g} mm to the target (the "
+        f"nominal model closer than {stage1.position_error[i]:.6g} mm to the target (the "
         f"calibrated model is {error[i]:.6g} mm from it at that configuration)."
         for i in range(n)
     ]
-    rows = np.flatnonzero(reached)
+    rows = np.flatnonzero(stage1.reached)
     if rows.size:
         comp = _correct(
-            calibrated,
-            q_nom[rows],
-            targets[rows],
-            R_nom[rows],
-            "pose",
-            tol_mm,
-            tol_rad,
-            max_iter,
-            singular_threshold,
-            labels=rows,
-        )
+            calibrated, stage1.q[rows], targets[rows], R_nom[rows], "pose",
+            tol_mm, tol_rad, max_iter, threshold, labels=rows,
+        )  # fmt: skip
         q[rows] = comp.q
         iterations[rows] += comp.iterations
         error[rows] = comp.predicted_error

@@ -98,11 +98,6 @@ def mdh_names(n_joints: int) -> list[str]:
     return [_geometry_name(f, j) for f in KINDS for j in range(n_joints)]
 
 
-def is_angle(name: str) -> bool:
-    """True if the geometric parameter called ``name`` is an angle (prefer a record's kind)."""
-    return name.startswith(("alpha[", "theta[", "beta[")) or name in BASE_NAMES[3:]
-
-
 @dataclass(frozen=True, eq=False)
 class Robot:
     """A serial chain of revolute joints in MDH form.

@@ -20,15 +20,7 @@ from robcal.calibration import CalibrationResult
 from robcal.io.robot_file import robot_to_yaml
 from robcal.io.urdf import write_urdf
 from robcal.report import plots
-from robcal.robot import is_angle
-
-
-def _display(name: str, value: float) -> float:
-    return float(np.degrees(value)) if is_angle(name) else float(value)
-
-
-def _unit(name: str, unit: str) -> str:
-    return "deg" if is_angle(name) else unit
+from robcal.units import display_unit, to_display
 
 
 def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
@@ -40,7 +32,8 @@ def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
         "robot": res.nominal.name,
         "method": res.options.method,
         "measurements": res.dataset.kind,
-        "units": "lengths mm, angles deg, rows as numbered in the data file (header = 1)",
+        "units": "each parameter in the unit its row states (lengths mm, angles deg, scales 1); "
+        "rows as numbered in the data file (header = 1)",
         "n_poses": res.dataset.n_poses,
         "stations": list(res.dataset.station_labels),
         "calibration_rows": [int(r) for r in res.calibration_rows],
@@ -69,10 +62,10 @@ def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
         "parameters": [
             {
                 "name": p.name,
-                "unit": _unit(p.name, p.unit),
-                "nominal": _display(p.name, p.nominal),
-                "error": _display(p.name, p.error),
-                "std": _display(p.name, p.std),
+                "unit": display_unit(p.unit),
+                "nominal": to_display(p.nominal, p.unit),
+                "error": to_display(p.error, p.unit),
+                "std": to_display(p.std, p.unit),
             }
             for p in res.parameters
         ],

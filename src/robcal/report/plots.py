@@ -12,19 +12,9 @@ from numpy.typing import NDArray
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from robcal.study import StudyRow
+from robcal.study import LABELS, StudyRow
 
 FloatArray = NDArray[np.float64]
-
-LABELS = {
-    "before": "before",
-    "ls": "LS (1 step)",
-    "lm": "LM",
-    "lm_robust": "robust LM",
-    "ekf": "EKF",
-    "rpf": "RPF",
-    "ekf+rpf": "EKF+RPF",
-}
 
 
 def study_boxplot(
@@ -56,7 +46,7 @@ def study_boxplot(
         ax.grid(True, which="both", axis="y", alpha=0.3)
     axes[0][0].set_ylabel("validation RMS vs true distances (mm)")
     n_seeds = len({r.seed for r in rows})
-    fig.suptitle(f"Seed scenario, {n_seeds} seeds per noise model")
+    fig.suptitle(f"The paper's scenario, {n_seeds} seeds per noise model")
     fig.tight_layout()
     out = Path(path)
     fig.savefig(out, dpi=110)
