@@ -98,9 +98,9 @@ def test_study_verdict_sentences() -> None:
 
 
 def test_one_list_of_method_labels() -> None:
-    from robcal.estimators import METHODS
+    from robcal.estimators import LABELS, METHODS
     from robcal.report import plots, study_report
-    from robcal.study import ALL_METHODS, LABELS
+    from robcal.study import ALL_METHODS
 
     assert set(LABELS) == {"before", *METHODS} == {"before", *ALL_METHODS}
     assert plots.LABELS is LABELS and study_report.LABELS is LABELS

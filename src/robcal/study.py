@@ -54,19 +54,6 @@ _BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS
 #: Every estimator, in the order the reports list them.
 ALL_METHODS: tuple[str, ...] = ("ls", "lm", "lm_robust", "ekf", "rpf", "ekf+rpf")
 
-#: What users read for each method: the one list of labels of the CLI, the plots and the
-#: reports, keyed by the names of :data:`robcal.estimators.METHODS` plus ``"before"`` (the
-#: nominal model), in the order the reports list them.
-LABELS: dict[str, str] = {
-    "before": "Before (nominal)",
-    "ls": "LS (one linear step)",
-    "lm": "LM (iterated)",
-    "lm_robust": "Robust LM (Cauchy)",
-    "ekf": "EKF",
-    "rpf": "RPF alone",
-    "ekf+rpf": "EKF+RPF (the paper's hybrid)",
-}
-
 
 @dataclass(frozen=True)
 class MethodResult:

@@ -18,6 +18,19 @@ from robcal.problems.protocols import CalibrationProblem
 
 Estimator = Callable[[CalibrationProblem, np.random.Generator], Estimate]
 
+#: What users read for each method: the one list of labels of the CLI, the plots and the
+#: reports, keyed by the names of :data:`METHODS` plus ``"before"`` (the nominal model), in the
+#: order the reports list them.
+LABELS: dict[str, str] = {
+    "before": "Before (nominal)",
+    "ls": "LS (one linear step)",
+    "lm": "LM (iterated)",
+    "lm_robust": "Robust LM (Cauchy)",
+    "ekf": "EKF",
+    "rpf": "RPF alone",
+    "ekf+rpf": "EKF+RPF (the paper's hybrid)",
+}
+
 METHODS: dict[str, Estimator] = {
     "ls": linearized_step,
     "lm": levenberg_marquardt,
@@ -28,6 +41,7 @@ METHODS: dict[str, Estimator] = {
 }
 
 __all__ = [
+    "LABELS",
     "METHODS",
     "Estimate",
     "Estimator",

@@ -12,7 +12,8 @@ from numpy.typing import NDArray
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from robcal.study import LABELS, StudyRow
+from robcal.estimators import LABELS
+from robcal.study import StudyRow
 
 FloatArray = NDArray[np.float64]
 

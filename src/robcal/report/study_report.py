@@ -12,8 +12,8 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
+from robcal.estimators import LABELS
 from robcal.study import (
-    LABELS,
     SEED_TABLE3,
     StudyResult,
     StudyRow,
@@ -29,7 +29,7 @@ OUTLIER_TARGET = 1.5
 
 
 def label(method: str) -> str:
-    """What users read for ``method`` (:data:`robcal.study.LABELS`, else the name itself)."""
+    """What users read for ``method`` (:data:`robcal.estimators.LABELS`, else the name)."""
     return LABELS.get(method, method)
 
 
