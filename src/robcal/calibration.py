@@ -38,6 +38,7 @@ from robcal.measurements.point_distance import (
 from robcal.measurements.position import Position, fit_instrument
 from robcal.metrics import ErrorStats, error_stats
 from robcal.problems import Problem
+from robcal.problems.chain import JOINT_BLOCKS, JointBlock, joint_block
 from robcal.robot import Robot, mdh_names, parallel_betas
 from robcal.simulation import sample_configurations
 
@@ -51,18 +52,32 @@ EXTRAS = ("tool", "offset", "scale", "beta")
 CORRELATION_LIMIT = 0.95
 
 
+def known_extras() -> tuple[str, ...]:
+    """:data:`EXTRAS` and every registered joint block (:mod:`robcal.problems.chain`)."""
+    return EXTRAS + tuple(n for n in JOINT_BLOCKS if n not in EXTRAS)
+
+
+def _joint_blocks(robot: Robot, extras: Sequence[str]) -> tuple[JointBlock, ...]:
+    return tuple(joint_block(e, robot) for e in extras if e in JOINT_BLOCKS)
+
+
+def _block_names(robot: Robot, blocks: Sequence[JointBlock]) -> list[str]:
+    return [r.name for b in blocks for r in b.parameters(robot)]
+
+
 def parse_extras(text: str) -> tuple[str, ...]:
     """The extra candidates named in ``text`` (comma-separated), each once, in the order given.
 
     Raises
     ------
     InputError
-        Naming the first unknown value and listing :data:`EXTRAS`.
+        Naming the first unknown value and listing :func:`known_extras`.
     """
     names = tuple(dict.fromkeys(t.strip() for t in text.split(",") if t.strip()))
+    known = known_extras()
     for name in names:
-        if name not in EXTRAS:
-            raise InputError(f"--extras: unknown {name!r}; expected {', '.join(EXTRAS)}")
+        if name not in known:
+            raise InputError(f"--extras: unknown {name!r}; expected {', '.join(known)}")
     return names
 
 
@@ -81,8 +96,11 @@ def station_candidates(robot: Robot, extras: Sequence[str]) -> list[str]:
             names.append(f"sensor.{extra}")
         elif extra == "beta":
             names += parallel_betas(robot)
+        elif extra in JOINT_BLOCKS:
+            names += _block_names(robot, _joint_blocks(robot, [extra]))
         else:
-            raise InputError(f"unknown extra candidate {extra!r}; expected {', '.join(EXTRAS)}")
+            known = ", ".join(known_extras())
+            raise InputError(f"unknown extra candidate {extra!r}; expected {known}")
     return names
 
 
@@ -104,7 +122,9 @@ def station_problem(
     q = sample_configurations(rng, np.stack([robot.q_min, robot.q_max], axis=1), n_poses)
     sensor = PointDistance(anchor)
     names = station_candidates(robot, extras)
-    return Problem(robot, sensor, q, sensor.predict(tool_points(robot, q)), tuple(names))
+    blocks = _joint_blocks(robot, extras)
+    return Problem(robot, sensor, q, sensor.predict(tool_points(robot, q)), tuple(names),
+                   blocks=blocks)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -148,9 +168,11 @@ class CalibrationOptions:
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise InputError(f"unknown method {self.method!r}; known: {', '.join(METHODS)}")
-        bad = [e for e in self.extras if e not in EXTRAS]
+        bad = [e for e in self.extras if e not in known_extras()]
         if bad:
-            raise InputError(f"unknown extra candidate(s) {bad}; expected {', '.join(EXTRAS)}")
+            raise InputError(
+                f"unknown extra candidate(s) {bad}; expected {', '.join(known_extras())}"
+            )
         if self.kfold <= 1 and not 0.0 < self.holdout < 1.0:
             raise InputError(f"the hold-out fraction must lie in (0, 1), got {self.holdout}")
 
@@ -265,8 +287,9 @@ def candidates(robot: Robot, model: Model | Position, extras: Sequence[str]) -> 
 def _problem(robot: Robot, data: Dataset, options: CalibrationOptions) -> Problem:
     model = start_model(robot, data, "offset" in options.extras)
     readings = data.distance if data.positions is None else data.positions.reshape(-1)
-    return Problem(robot, model, data.q, readings,
-                   tuple(candidates(robot, model, options.extras)), data.station)  # fmt: skip
+    blocks = _joint_blocks(robot, options.extras)
+    free = (*candidates(robot, model, options.extras), *_block_names(robot, blocks))
+    return Problem(robot, model, data.q, readings, free, data.station, blocks=blocks)
 
 
 def structural_rank(problem: Problem, seed: int = 0) -> int:
@@ -282,7 +305,8 @@ def structural_rank(problem: Problem, seed: int = 0) -> int:
     n_st = len(problem.model.labels) if isinstance(problem.model, DistanceStations) else 1
     station = np.arange(n) % n_st
     readings = np.zeros(n * problem.model.n_outputs)
-    synthetic = Problem(problem.robot, problem.model, q, readings, problem.free, station)
+    synthetic = Problem(problem.robot, problem.model, q, readings, problem.free, station,
+                        blocks=problem.chain.blocks)  # fmt: skip
     return analyze(synthetic).rank
 
 

@@ -23,9 +23,9 @@ from rich.progress import (
 from rich.table import Table
 
 from robcal.calibration import (
-    EXTRAS,
     CalibrationOptions,
     CalibrationResult,
+    known_extras,
     parse_extras,
     station_problem,
 )
@@ -256,7 +256,8 @@ def identifiability(
     seed: Annotated[int, typer.Option(help="Seed of the pose generator.")] = 0,
     anchor: Annotated[str | None, typer.Option(help="Anchor x,y,z in mm.")] = None,
     extras: Annotated[
-        str, typer.Option(help="Extra candidates, comma-separated: " + ", ".join(EXTRAS) + ".")
+        str,
+        typer.Option(help="Extra candidates, comma-separated: " + ", ".join(known_extras()) + "."),
     ] = "",
     subset: Annotated[
         str | None,
@@ -404,7 +405,7 @@ def calibrate(
     holdout: Annotated[float, typer.Option(help="Fraction of poses kept for validation.")] = 0.2,
     kfold: Annotated[int, typer.Option(help="k-fold cross-validation instead (k > 1).")] = 0,
     extras: Annotated[
-        str, typer.Option(help="Also identify, comma-separated: " + ", ".join(EXTRAS) + ".")
+        str, typer.Option(help="Also identify, comma-separated: " + ", ".join(known_extras()) + ".")
     ] = "",
     subset: Annotated[str | None, typer.Option(help="Identify exactly these names.")] = None,
     drop_outliers: Annotated[
