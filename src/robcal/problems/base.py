@@ -128,6 +128,28 @@ class ProblemBase(SpaceView):
         return new
 
 
+class MeasuredProblem(ProblemBase):
+    """A problem whose readings are predicted values compared with ``measured`` ones (mm):
+    subclasses provide ``measured``, ``predict(full)`` and ``predict_with_jacobian(full)``."""
+
+    measured: FloatArray
+
+    def predict(self, full: ArrayLike) -> FloatArray:
+        """Predicted readings (mm) for a full parameter vector."""
+        raise NotImplementedError
+
+    def predict_with_jacobian(self, full: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Predicted readings and their Jacobian for every parameter."""
+        raise NotImplementedError
+
+    def raw_residuals(self, full: FloatArray, jac: bool) -> tuple[FloatArray, FloatArray | None]:
+        """``predicted - measured`` (mm) and, with ``jac``, its Jacobian for every parameter."""
+        if not jac:
+            return self.predict(full) - self.measured, None
+        pred, J = self.predict_with_jacobian(full)
+        return pred - self.measured, J
+
+
 def check_rows(rows: ArrayLike | None, n: int) -> NDArray[np.intp]:
     """Rows as an index array (all ``n`` when None)."""
     return np.arange(n) if rows is None else np.atleast_1d(np.asarray(rows, dtype=np.intp))

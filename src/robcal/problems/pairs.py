@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from robcal.errors import InputError
 from robcal.measurements.pair_distance import PairDistance
 from robcal.parameters import ParameterSpace
-from robcal.problems.base import ProblemBase, check_rows
+from robcal.problems.base import MeasuredProblem, check_rows
 from robcal.problems.chain import Chain, JointBlock, PoseData
 from robcal.problems.protocols import ResidualsOfRows
 from robcal.robot import Robot
@@ -35,7 +35,7 @@ def _checked_pairs(pairs: ArrayLike, n_poses: int, n_readings: int) -> NDArray[n
     return ij
 
 
-class PairProblem(ProblemBase):
+class PairProblem(MeasuredProblem):
     """Distances between the tool points of pairs of configurations.
 
     Parameters
@@ -110,13 +110,6 @@ class PairProblem(ProblemBase):
         x = np.asarray(full, dtype=np.float64)
         k = self.chain.n_parameters
         return self.model.with_vector(x[k:]).predict(self.chain.points(x[:k], self.q), self.pairs)
-
-    def raw_residuals(self, full: FloatArray, jac: bool) -> tuple[FloatArray, FloatArray | None]:
-        """``predicted - measured`` (mm) and, with ``jac``, its Jacobian for every parameter."""
-        if not jac:
-            return self.predict(full) - self.measured, None
-        pred, J = self.predict_with_jacobian(full)
-        return pred - self.measured, J
 
     def raw_residuals_many(self, full: FloatArray) -> ResidualsOfRows:
         """Residuals of many full vectors (n_sets, n_total) as a function of rows."""

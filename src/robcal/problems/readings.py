@@ -17,7 +17,7 @@ from robcal.errors import InputError
 from robcal.measurements.point_distance import DistanceStations, PointDistance
 from robcal.measurements.position import Position
 from robcal.parameters import ParameterSpace
-from robcal.problems.base import ProblemBase, check_rows
+from robcal.problems.base import MeasuredProblem, check_rows
 from robcal.problems.chain import Chain, JointBlock, PoseData
 from robcal.problems.protocols import ResidualsOfRows
 from robcal.robot import Robot
@@ -40,7 +40,7 @@ def _stations(station: ArrayLike | None, n_poses: int, model: Model) -> NDArray[
     return out
 
 
-class Problem(ProblemBase):
+class Problem(MeasuredProblem):
     """Readings of one instrument at a set of configurations.
 
     Parameters
@@ -179,13 +179,6 @@ class Problem(ProblemBase):
             dp = dp[self.pose_of_row]
         J = np.concatenate([np.einsum("nk,nkp->np", d_point, dp), d_own], axis=1)
         return readings, J
-
-    def raw_residuals(self, full: FloatArray, jac: bool) -> tuple[FloatArray, FloatArray | None]:
-        """``predicted - measured`` (mm) and, with ``jac``, its Jacobian for every parameter."""
-        if not jac:
-            return self.predict(full) - self.measured, None
-        pred, J = self.predict_with_jacobian(full)
-        return pred - self.measured, J
 
     def raw_residuals_many(self, full: FloatArray) -> ResidualsOfRows:
         """Residuals of many full vectors (n_sets, n_total) as a function of rows."""
