@@ -98,8 +98,8 @@ def robust_lm(problem: CalibrationProblem, rng: np.random.Generator | None = Non
     Gaussian noise), ``s`` is re-estimated from that fit and the fit redone once more. The Cauchy
     loss is redescending: a reading far off the model ends up with almost no weight, where a
     Huber loss would still let it pull linearly (on the seed scenario with 5% outliers of +-0.5 mm
-    Huber left about 3x the outlier-free error, Cauchy about 1x). The covariance is
-    ``s^2 (J^T W J)^-1`` with the final weights ``W = 1 / (1 + (r / c)^2)``. ``rng`` is unused.
+    Huber left about 3x the outlier-free error, Cauchy about 1x). The covariance is the
+    M-estimator's sandwich (:func:`cauchy_covariance`). ``rng`` is unused.
     """
     start = time.perf_counter()
     fit = levenberg_marquardt(problem)
@@ -112,15 +112,47 @@ def robust_lm(problem: CalibrationProblem, rng: np.random.Generator | None = Non
     c = CAUCHY_C * scale
     r, J = problem.residuals_and_jacobian(fit.delta)
     weights = 1.0 / (1.0 + (r / c) ** 2)
-    _, sv, Vt = np.linalg.svd(J * np.sqrt(weights)[:, None], full_matrices=False)
-    W = Vt.T / sv
     n_down = int(np.sum(weights < 0.1))
     message = f"Cauchy scale {c:.4g} mm; {n_down} reading(s) weighted below 0.1; {fit.message}"
     wall = time.perf_counter() - start
     return make_estimate(
         problem, "lm_robust", fit.delta, iterations, wall, fit.converged, message,
-        covariance=np.asarray(scale**2 * (W @ W.T)),
+        covariance=cauchy_covariance(r, J, c),
     )  # fmt: skip
+
+
+def cauchy_covariance(r: np.ndarray, J: np.ndarray, c: float) -> np.ndarray:
+    """Covariance of a Cauchy-loss fit: the M-estimator's sandwich ``A^-1 B A^-1 m / (m - n)``.
+
+    With ``psi(r) = r / (1 + (r / c)^2)`` (the loss's influence, mm) and ``psi'`` its slope,
+    ``A = J^T diag(psi') J`` and ``B = J^T diag(psi^2) J`` (Huber 1981, ch. 7). A reading far off
+    the model has ``psi`` near 0 and adds nothing, so the outliers that the fit ignored do not
+    shrink the covariance. ``m / (m - n)`` is the usual small-sample correction. On clean
+    Gaussian data its standard deviations match the scatter of the estimates as plain LM's do
+    (``s^2 (J^T W J)^-1`` with the final weights, used before, understated it 1.6x). If ``A`` is
+    not positive definite (many readings beyond ``c``, where ``psi' < 0``), Huber's scalar form
+    ``[sum psi^2 / (m - n)] / [mean psi']^2 (J^T J)^-1`` is used instead.
+    """
+    m, n = J.shape
+    if m <= n:
+        return np.full((n, n), np.inf)
+    u2 = (r / c) ** 2
+    psi = r / (1.0 + u2)
+    slope = (1.0 - u2) / (1.0 + u2) ** 2
+    A = J.T @ (slope[:, None] * J)
+    B = J.T @ ((psi**2)[:, None] * J)
+    try:
+        L = np.linalg.cholesky(A)
+    except np.linalg.LinAlgError:
+        _, sv, Vt = np.linalg.svd(J, full_matrices=False)
+        W = Vt.T / sv
+        factor = float(psi @ psi) / (m - n) / max(float(np.mean(slope)), 1e-12) ** 2
+        return np.asarray(factor * (W @ W.T))
+    from scipy.linalg import cho_solve
+
+    Ainv_B = cho_solve((L, True), B)
+    cov = cho_solve((L, True), Ainv_B.T).T * (m / (m - n))
+    return np.asarray(0.5 * (cov + cov.T))
 
 
 def linearized_step(
