@@ -394,9 +394,13 @@ def read_targets(
     if len(table) == 0:
         raise DataError(f"{where}: the table has no rows")
     has_xyz = all(c in names for c in ("x", "y", "z"))
+    lower = {c.strip().lower() for c in names}
+    some_joints = any(pattern.format(1) in lower for pattern in JOINT_PATTERNS)
     try:
         joints = _find_joints(names, n_joints, where)
     except DataError:
+        if some_joints:  # joint columns, but not the robot's number of them: never drop them
+            raise
         if not has_xyz:
             raise DataError(
                 f"{where}: expected tool positions in columns x, y, z ({length_unit}) "
