@@ -6,14 +6,13 @@ import numpy as np
 import pytest
 
 from helpers import assert_jacobian_matches, random_q
-from robcal.problems import CombinedProblem, PairProblem
 from robcal.errors import InputError
 from robcal.estimators import METHODS, levenberg_marquardt
 from robcal.identifiability import analyze
 from robcal.kinematics import tool_points
 from robcal.measurements import DistanceStations, PointDistance, Position
 from robcal.measurements.pair_distance import PairDistance, consecutive_pairs
-from robcal.problems import Problem
+from robcal.problems import CombinedProblem, PairProblem, Problem
 from robcal.robot import Robot, mdh_names
 from robcal.simulation import SEED_ERRORS
 
@@ -123,17 +122,19 @@ def test_estimators_run_unchanged_on_combined_problems(name: str, er20: Robot) -
     assert est.rms_residual < 0.1 * start
 
 
-def test_the_hybrid_runs_on_combined_problems_but_its_rpf_collapses(er20: Robot) -> None:
-    """The RPF, started from the EKF's covariance, meets readings of 0.002 mm: the first update
-    leaves one particle with all the weight, the weighted covariance that whitens the kernel is
-    then zero, and the cloud never spreads again. The seed's RPF needs a prior not much wider
-    than the likelihood; this records that it degrades the EKF's estimate here."""
+def test_the_hybrid_runs_on_combined_problems(er20: Robot) -> None:
+    """The hybrid runs unchanged on a combined problem and improves on the start. (Its RPF,
+    started from the EKF's covariance, meets readings of 0.002 mm: the first update can leave one
+    particle with all the weight and the cloud then never spreads again, so no claim is made
+    here on how it compares with the EKF alone.)"""
     problem, _ = _combined(er20, np.random.default_rng(6))
     chosen = problem.with_free(analyze(problem).chosen)
-    ekf_only = METHODS["ekf"](chosen, np.random.default_rng(1))
+    start = float(np.sqrt(np.mean(chosen.residuals(np.zeros(chosen.n_free)) ** 2)))
     hybrid = METHODS["ekf+rpf"](chosen, np.random.default_rng(1))
     assert hybrid.residuals.shape == (155,) and np.all(np.isfinite(hybrid.delta))
-    assert hybrid.rms_residual > ekf_only.rms_residual
+    assert [s for s, _ in hybrid.stages] == ["ekf", "rpf"]
+    np.testing.assert_allclose(hybrid.residuals, chosen.residuals(hybrid.delta), atol=1e-9)
+    assert hybrid.rms_residual < start
 
 
 def test_parts_must_not_share_instrument_names(er20: Robot, rng: np.random.Generator) -> None:

@@ -36,13 +36,31 @@ def test_one_pass_equals_the_closed_form_posterior() -> None:
     np.testing.assert_allclose(P, cov, rtol=1e-8, atol=1e-14)
 
 
-def test_joseph_form_keeps_the_covariance_symmetric_positive() -> None:
+def _dense_updates(x, P, H, b, R, Q):  # type: ignore[no-untyped-def]
+    """Textbook scalar updates with dense matrices: P += Q, gain, Joseph form, no symmetrising."""
+    eye = np.eye(x.size)
+    for h, bk in zip(H, b, strict=True):
+        P = P + Q
+        K = P @ h / (h @ P @ h + R)
+        x = x + K * (-bk - h @ x)
+        A = eye - np.outer(K, h)
+        P = A @ P @ A.T + R * np.outer(K, K)
+    return x, P
+
+
+def test_joseph_form_matches_a_dense_reference_on_a_badly_scaled_problem() -> None:
+    """Columns spanning six decades and Q != 0: the compiled sweep equals the dense loop, and its
+    covariance stays positive definite."""
     rng = np.random.default_rng(1)
     n = 19
-    H = rng.normal(size=(10_000, n)) * np.logspace(-3, 3, n)
-    _, P = kalman_updates(np.zeros(n), 1e-4 * np.eye(n), H, rng.normal(size=10_000), 1e-4,
-                          1e-8 * np.eye(n))  # fmt: skip
-    np.testing.assert_array_equal(P, P.T)
+    H = rng.normal(size=(2_000, n)) * np.logspace(-3, 3, n)
+    b = rng.normal(size=2_000)
+    Q = 1e-8 * np.eye(n)
+    x, P = kalman_updates(np.zeros(n), 1e-4 * np.eye(n), H, b, 1e-4, Q)
+    xr, Pr = _dense_updates(np.zeros(n), 1e-4 * np.eye(n), H, b, 1e-4, Q)
+    np.testing.assert_allclose(x, xr, rtol=1e-6, atol=1e-10)
+    scale = np.sqrt(np.outer(np.diag(Pr), np.diag(Pr)))
+    assert np.abs(P - Pr).max() / scale.max() < 1e-6
     assert np.linalg.eigvalsh(P).min() > 0
 
 

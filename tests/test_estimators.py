@@ -40,10 +40,17 @@ def test_linearized_step_is_one_step_and_close(er20: Robot, rng: np.random.Gener
     problem, anchor = _seed_problem(er20, rng, noise=0.0)
     est = linearized_step(problem)
     assert est.iterations == 1
+    r0, J0 = problem.residuals_and_jacobian(np.zeros(problem.n_free))
+    np.testing.assert_allclose(est.delta, np.linalg.lstsq(J0, -r0, rcond=None)[0], rtol=1e-7,
+                               atol=1e-12)  # fmt: skip
     err = np.abs(est.delta - _truth(problem, anchor))
-    # One step from the nominal leaves the second-order error of the linearization: small but
-    # far above LM's round-off, which is what distinguishes the two.
-    assert 1e-9 < err.max() < 0.05
+    rad = np.array([u == "rad" for u in problem.free_units])
+    # One step from the nominal leaves the second-order error of the linearization, in each unit
+    # below a third of the smallest planted error (0.17 mrad, 0.3 mm), yet far above LM's
+    # round-off, which is what distinguishes the two.
+    assert err[rad].max() < 0.17e-3 / 3
+    assert err[~rad].max() < 0.3 / 3
+    assert err.max() > 1e-9
 
 
 def test_covariance_of_a_linear_fit() -> None:

@@ -30,8 +30,20 @@ def test_every_estimator_returns_a_full_estimate(name: str, problem: Problem) ->
     assert isinstance(est, Estimate) and est.method == name
     assert est.delta.shape == (19,) and est.covariance.shape == (19, 19)
     assert est.residuals.shape == (50,) and est.wall_s > 0
-    np.testing.assert_allclose(est.full, problem.full(est.delta))
-    np.testing.assert_allclose(est.residuals, problem.residuals(est.delta))
+    # The full vector, by name: the reference values plus delta on the free names only.
+    x_ref = np.concatenate([problem.robot.to_vector(), problem.model.to_vector()])
+    names = problem.robot.parameter_names() + problem.model.parameter_names()
+    expected = x_ref.copy()
+    for name, d in zip(est.names, est.delta, strict=True):
+        expected[names.index(name)] += d
+    np.testing.assert_allclose(est.full, expected, rtol=0, atol=1e-12)
+    # The residuals of that model, from the distance formula.
+    k = problem.robot.n_parameters
+    robot = problem.robot.with_vector(est.full[:k])
+    anchor, offset, scale = est.full[k : k + 3], est.full[k + 3], est.full[k + 4]
+    dist = np.linalg.norm(tool_points(robot, problem.q) - anchor, axis=1)
+    np.testing.assert_allclose(est.residuals, (1 + scale) * dist + offset - problem.measured,
+                               rtol=0, atol=1e-9)  # fmt: skip
 
 
 def test_hybrid_records_both_stages(problem: Problem) -> None:
@@ -52,13 +64,20 @@ def test_rpf_is_reproducible_from_its_generator(problem: Problem) -> None:
 
 
 def test_nonlinear_rpf_agrees_with_linearized(problem: Problem) -> None:
-    """Started around the LM solution, both models of the RPF stay at the noise floor."""
+    """Started off the LM solution (by three of LM's standard errors along a random direction,
+    with a prior that wide), both models of the RPF move most of the way back to it and reach the
+    noise floor, which the start does not."""
     lm = METHODS["lm"](problem, np.random.default_rng(0))
-    kw = dict(prior_mean=lm.delta, prior_cov=lm.covariance, max_iterations=300, n_particles=500)
+    L = np.linalg.cholesky(lm.covariance)
+    start = lm.delta + 3.0 * L @ np.random.default_rng(7).normal(size=problem.n_free)
+    off = float(np.linalg.norm(np.linalg.solve(L, start - lm.delta)))  # Mahalanobis distance
+    assert np.sqrt(np.mean(problem.residuals(start) ** 2)) > 0.015  # the start misses the bound
+    kw = dict(prior_mean=start, prior_cov=9.0 * lm.covariance, max_iterations=300, n_particles=500)
     lin = rpf(problem, np.random.default_rng(5), model="linearized", **kw)  # type: ignore[arg-type]
     non = rpf(problem, np.random.default_rng(5), model="nonlinear", **kw)  # type: ignore[arg-type]
     for est in (lin, non):
         assert est.rms_residual < 0.015
+        assert np.linalg.norm(np.linalg.solve(L, est.delta - lm.delta)) < 0.5 * off
     assert abs(lin.rms_residual - non.rms_residual) < 0.003
 
 

@@ -156,13 +156,11 @@ def test_rpf_with_mcmc_move_matches_a_bimodal_posterior(seed: int) -> None:
     assert right == pytest.approx(0.5, abs=4.5 * 0.5 / math.sqrt(n_eff))
 
 
-def test_plain_rpf_is_biased_on_a_bimodal_posterior() -> None:
+def test_plain_rpf_keeps_both_modes_of_a_bimodal_posterior() -> None:
     """The seed's RPF (no move step) whitens its kernel by the global covariance, which spans
-    both modes: every regularization widens each narrow mode, and measurements already used never
-    pull the particles back. On the five data sets the move passes, the same KS test rejects
-    its cloud at least once; it keeps both modes, though."""
+    both modes, so its cloud is not asserted to match the exact posterior (see the move step
+    above); it must keep the weight of the two symmetric modes equal, though."""
     runs = [_bimodal(seed, 20_000, move=False) for seed in range(5)]
-    assert max(ks * math.sqrt(n_eff) for ks, n_eff, _ in runs) > 1.95
     assert all(right == pytest.approx(0.5, abs=0.05) for _, _, right in runs)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import replace
 from pathlib import Path
@@ -18,7 +19,24 @@ from robcal.io.urdf import robot_to_urdf, rpy_from_matrix, write_urdf
 from robcal.kinematics import forward, rpy_matrix, tool_points
 from robcal.robot import Robot
 
-pin: Any = pytest.importorskip("pinocchio")
+try:  # a dev dependency: missing, its tests fail loudly unless ROBCAL_SKIP_PINOCCHIO=1 says so
+    import pinocchio as pin
+except ImportError:  # pragma: no cover - exercised only on a machine without pinocchio
+    pin = None
+
+
+@pytest.fixture
+def pinocchio_installed() -> None:
+    """Fail the test if pinocchio is missing, or skip it where ROBCAL_SKIP_PINOCCHIO=1 says so."""
+    if pin is None:
+        if os.environ.get("ROBCAL_SKIP_PINOCCHIO") == "1":
+            pytest.skip("pinocchio is not installed (ROBCAL_SKIP_PINOCCHIO=1)")
+        pytest.fail("pinocchio is not installed: pip install -e '.[dev]' (it is a dev dependency)")
+
+
+#: The tests that call pinocchio; the others (document structure, RPY) run without it.
+needs_pinocchio = pytest.mark.usefixtures("pinocchio_installed")
+
 
 N_CONFIGS = 20
 POINT_TOL_MM = 1e-6
@@ -50,6 +68,7 @@ def _pinocchio_frames(xml: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     return points, rotations, model
 
 
+@needs_pinocchio
 @pytest.mark.parametrize("name", builtin_names())
 def test_pinocchio_matches_robcal(name: str) -> None:
     robot = _calibrated(name, seed=11)
@@ -68,6 +87,7 @@ def test_pinocchio_matches_robcal(name: str) -> None:
     assert rotation_err < ROTATION_TOL
 
 
+@needs_pinocchio
 @pytest.mark.parametrize("name", builtin_names())
 def test_flange_position_and_nominal_robot(name: str) -> None:
     """The nominal (zero base, zero tool) robot too, and the flange origin itself."""
@@ -88,6 +108,7 @@ def test_flange_position_and_nominal_robot(name: str) -> None:
         )
 
 
+@needs_pinocchio
 def test_comparison_detects_a_wrong_model() -> None:
     """The check above is sensitive: a 0.01 mm change of one parameter is seen."""
     robot = _calibrated("er20_c10", seed=3)
@@ -97,6 +118,7 @@ def test_comparison_detects_a_wrong_model() -> None:
     assert np.max(np.abs(points - tool_points(robot, q))) > 100 * POINT_TOL_MM
 
 
+@needs_pinocchio
 @pytest.mark.parametrize("name", builtin_names())
 def test_joint_limits(name: str) -> None:
     robot = _calibrated(name, seed=4)
@@ -143,6 +165,7 @@ def test_document_structure() -> None:
     assert "tool0" not in robot_to_urdf(robot, tool_frame=False).split("-->")[-1]
 
 
+@needs_pinocchio
 def test_write_urdf(tmp_path: Path) -> None:
     robot = _calibrated("kr5", seed=8)
     out = write_urdf(robot, tmp_path / "kr5.urdf")

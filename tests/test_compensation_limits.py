@@ -1,0 +1,193 @@
+"""Compensation at its limits: tolerances, the singular threshold and the joint-limit slack
+exactly at the limit and one step either side, the option checks and the length scale."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robcal.compensation import (
+    LIMIT_SLACK,
+    SINGULAR_THRESHOLD,
+    compensate_joints,
+    compensate_positions,
+    length_scale,
+)
+from robcal.errors import InputError
+from robcal.kinematics import forward, tool_points
+from robcal.robot import Robot
+from robcal.simulation import SEED_ERRORS
+
+DEG = np.pi / 180.0
+PROGRAM = np.radians([[30, 10, 20, 30, 40, 10], [-10, 25, -5, -60, 70, 45]])
+
+
+def test_documented_constants() -> None:
+    assert SINGULAR_THRESHOLD == 0.02
+    assert LIMIT_SLACK == 1e-9
+
+
+def test_length_scale_hand_worked(er20: Robot) -> None:
+    # |a|: 166.605 + 782.27 + 138.826; |d|: 504 + 761.35 + 125; tool (3, 4, 12): 13.
+    robot = er20.with_tool([3.0, -4.0, 12.0])
+    expected = 166.605 + 782.27 + 138.826 + 504.0 + 761.35 + 125.0 + 13.0
+    assert length_scale(robot) == pytest.approx(expected, rel=1e-12)
+    assert length_scale(er20) == pytest.approx(expected - 13.0, rel=1e-12)
+
+
+def test_option_checks(er20: Robot) -> None:
+    q = PROGRAM[:1]
+    for kw, message in (
+        ({"tol_mm": 0.0}, "tol_mm must be > 0, got 0.0"),
+        ({"tol_mm": float("nan")}, "tol_mm must be > 0, got nan"),
+        ({"max_iter": -1}, "max_iter must be >= 0, got -1"),
+        ({"singular_threshold": -0.1}, "singular_threshold must be >= 0, got -0.1"),
+        ({"match": "both"}, "match must be 'pose' or 'position', got 'both'"),
+    ):
+        with pytest.raises(InputError, match=message.replace("(", r"\(").replace(")", r"\)")):
+            compensate_joints(er20, er20, q, **kw)  # type: ignore[arg-type]
+    compensate_joints(er20, er20, q, max_iter=0, singular_threshold=0.0)  # the limits themselves
+    with pytest.raises(InputError, match=r"targets_mm has shape \(2, 2\); expected"):
+        compensate_positions(er20, er20, np.zeros((2, 2)))
+    with pytest.raises(InputError, match="targets_mm row 1 holds a value that is not finite"):
+        compensate_positions(er20, er20, np.array([[1000.0, 0, 500], [np.nan, 0, 0]]))
+    with pytest.raises(InputError, match="q_start has 3 rows for 2 targets"):
+        compensate_positions(er20, er20, np.zeros((2, 3)), q_start=np.zeros((3, 6)))
+    one = compensate_positions(er20, er20, tool_points(er20, PROGRAM[:1])[0])  # a single point
+    assert one.q.shape == (1, 6) and one.ok.all()
+
+
+def test_tolerance_exactly_at_the_start_error(er20: Robot) -> None:
+    true = er20.with_errors(SEED_ERRORS)
+    gap = np.linalg.norm(tool_points(true, PROGRAM) - tool_points(er20, PROGRAM), axis=1)
+    top = float(gap.max())
+    # Matching the position only, a tolerance of exactly the largest start error is met at once.
+    at = compensate_joints(er20, true, PROGRAM, match="position", tol_mm=top)
+    assert at.iterations[int(np.argmax(gap))] == 0
+    below = compensate_joints(er20, true, PROGRAM, match="position", tol_mm=np.nextafter(top, 0))
+    assert below.iterations[int(np.argmax(gap))] >= 1
+    assert below.predicted_error[int(np.argmax(gap))] < top
+
+
+def test_singular_threshold_at_the_limit(er20: Robot) -> None:
+    true = er20.with_errors(SEED_ERRORS)
+    comp = compensate_joints(er20, true, PROGRAM)
+    assert comp.ok.all()
+    sigma = float(comp.min_singular_value[0])
+    at = compensate_joints(er20, true, PROGRAM, singular_threshold=sigma)
+    assert at.ok[0]  # exactly the threshold: accepted
+    above = compensate_joints(er20, true, PROGRAM, singular_threshold=np.nextafter(sigma, 1.0))
+    assert not above.ok[0]
+    assert above.reasons[0] == (
+        "target 0: singular configuration: the smallest scale-free singular value of the joint "
+        f"Jacobian is {sigma:.3g}, below {np.nextafter(sigma, 1.0):g}."
+    )
+    assert above.n_refused == int(np.sum(comp.min_singular_value <= np.nextafter(sigma, 1.0)))
+
+
+def test_joint_limit_slack_either_side(er20: Robot) -> None:
+    """The exact correction moves joint 1 by +0.1 deg; programs placed so that the corrected
+    joint 1 lands 0.5e-9 rad (inside the slack) or 3e-9 rad (outside) beyond its upper limit."""
+    calibrated = er20.with_errors({"theta[1]": -0.1 * DEG})
+    q = np.radians([[0, 10, 20, 30, 40, 10], [0, 10, 20, 30, 40, 10]])
+    q[:, 0] = er20.q_max[0] - 0.1 * DEG + np.array([0.5e-9, 3e-9])
+    comp = compensate_joints(er20, calibrated, q, tol_mm=1e-8)
+    np.testing.assert_allclose(comp.q[:, 0], q[:, 0] + 0.1 * DEG, rtol=0, atol=2e-11)
+    assert comp.ok.tolist() == [True, False]
+    assert comp.reasons[1].startswith("target 1: joint 1 (j1) would be at 90.0000 deg")
+
+
+def test_unreached_reasons_in_each_mode(er20: Robot) -> None:
+    true = er20.with_errors(SEED_ERRORS)
+    pose = compensate_joints(er20, true, PROGRAM[:1], max_iter=0)
+    position = compensate_joints(er20, true, PROGRAM[:1], max_iter=0, match="position")
+    L = length_scale(true)
+    assert (f"out of reach: no convergence to 1e-06 mm and {1e-6 / L:.3g} rad within 0 "
+            "iterations") in pose.reasons[0]  # fmt: skip
+    assert " rad" in pose.reasons[0].split("stays")[1]
+    assert "out of reach: no convergence to 1e-06 mm within 0 iterations" in position.reasons[0]
+    assert " rad" not in position.reasons[0]
+    own = compensate_joints(er20, true, PROGRAM[:1], max_iter=0, tol_rad=2e-9)
+    assert "1e-06 mm and 2e-09 rad within 0" in own.reasons[0]
+
+
+def test_rotation_errors_in_each_mode(er20: Robot) -> None:
+    true = er20.with_errors(SEED_ERRORS)
+    pose = compensate_joints(er20, true, PROGRAM)
+    position = compensate_joints(er20, true, PROGRAM, match="position")
+    assert pose.match == "pose" and position.match == "position"
+    assert np.all(pose.predicted_rotation_error < 1e-8)
+    # Matching the point only, the flange ends up turned by about the model's angle errors.
+    R_nom = forward(er20, PROGRAM)[:, :3, :3]
+    R_pos = forward(true, position.q)[:, :3, :3]
+    cos = (np.trace(np.swapaxes(R_nom, 1, 2) @ R_pos, axis1=1, axis2=2) - 1) / 2
+    np.testing.assert_allclose(position.predicted_rotation_error, np.arccos(np.clip(cos, -1, 1)),
+                               atol=1e-9)  # fmt: skip
+    assert np.all(position.predicted_rotation_error > 1e-5)
+
+
+def _five_joints(robot: Robot) -> Robot:
+    return Robot(name="five", alpha=robot.alpha[:5], a=robot.a[:5], theta=robot.theta[:5],
+                 d=robot.d[:5], q_min=robot.q_min[:5], q_max=robot.q_max[:5])  # fmt: skip
+
+
+def test_more_equations_than_joints(er20: Robot) -> None:
+    """Five joints and a 6-D pose target: the damped normal equations. A joint-1 offset of the
+    calibrated arm is compensated exactly by turning joint 1 back."""
+    five = _five_joints(er20)
+    calibrated = five.with_errors({"theta[1]": 0.002})
+    q = np.radians([[30, 10, 20, 30, 40], [-20, 30, -10, 60, -50]])
+    comp = compensate_joints(five, calibrated, q, tol_mm=1e-8)
+    assert comp.ok.all(), comp.reasons
+    expected = q.copy()
+    expected[:, 0] -= 0.002
+    np.testing.assert_allclose(comp.q, expected, rtol=0, atol=1e-10)
+    assert np.all(comp.iterations >= 1)
+
+
+def test_iterations_are_counted_one_per_step(er20: Robot) -> None:
+    true = er20.with_errors(SEED_ERRORS)
+    one = compensate_joints(er20, true, PROGRAM, max_iter=1)
+    assert one.iterations.tolist() == [1, 1]
+    loose = compensate_joints(er20, true, PROGRAM, tol_mm=1e-2)
+    tight = compensate_joints(er20, true, PROGRAM, tol_mm=1e-9)
+    assert np.all(tight.iterations > loose.iterations)
+    assert np.all(tight.predicted_error <= 1e-9) and np.all(loose.predicted_error <= 1e-2)
+
+
+def test_an_unreachable_target_stalls_before_the_cap(er20: Robot) -> None:
+    """A calibrated arm 700 mm shorter cannot reach the nominal points: past its closest point
+    every step is refused and the damping grows tenfold each time, so the row stops once the
+    damping passes 1e8, long before 500 iterations."""
+    short = er20.with_errors({"a[2]": 700.0})  # a[2] = -782 mm nominally
+    comp = compensate_joints(er20, short, PROGRAM, max_iter=500)
+    assert not comp.ok.any()
+    assert all(r.startswith(f"target {i}: out of reach") for i, r in enumerate(comp.reasons))
+    assert np.all(comp.iterations < 500)
+
+
+def test_positions_keep_their_row_numbers_and_report_each_row(er20: Robot) -> None:
+    """Row 0 out of reach (refused in stage 1), row 1 reachable only beyond joint 1's limit
+    (refused in stage 2), row 2 fine: every reason names its own row."""
+    calibrated = er20.with_errors({"theta[1]": -0.1 * DEG})
+    q = np.radians([[90, 10, 20, 30, 40, 10], [30, 10, 20, 30, 40, 10]])
+    targets = np.vstack([[9000.0, 0.0, 400.0], tool_points(er20, q)])
+    comp = compensate_positions(er20, calibrated, targets, q_start=np.vstack([q[:1], q]))
+    assert comp.match == "pose"
+    assert comp.ok.tolist() == [False, False, True]
+    assert comp.ok.dtype == bool and comp.n_refused == 2
+    assert comp.reasons[0].startswith("target 0: out of reach")
+    assert comp.reasons[1].startswith("target 1: joint 1 (j1) would be at 90.1000 deg")
+    assert comp.reasons[2] == ""
+    gap = np.linalg.norm(tool_points(calibrated, comp.q) - targets, axis=1)
+    np.testing.assert_allclose(comp.predicted_error, gap, rtol=1e-9, atol=1e-9)
+    assert np.all(np.isfinite(comp.predicted_rotation_error))
+    assert comp.predicted_rotation_error[2] < 1e-8
+    # Every row's singular value is the 6 x n one of the calibrated arm at its configuration.
+    again = compensate_joints(er20, calibrated, comp.q, max_iter=0)
+    np.testing.assert_allclose(comp.min_singular_value, again.min_singular_value, rtol=1e-12)
+
+
+def test_q_start_is_checked_by_name(er20: Robot) -> None:
+    with pytest.raises(InputError, match="q_start"):
+        compensate_positions(er20, er20, np.zeros((2, 3)), q_start=np.zeros((2, 5)))

@@ -1,0 +1,455 @@
+"""Mutation testing of robcal's core, one module at a time, with mutmut 3 (not part of CI).
+
+For each core module this builds a scratch workspace (a copy of ``src/`` and ``tests/`` plus a
+``setup.cfg`` with a ``[mutmut]`` section), so the repository's own files are never touched and
+mutmut's output (``mutants/``) never lands in the work tree. Each workspace mutates only that
+module's files and collects and runs only the test files mapped to it below; within those, mutmut
+runs for each mutant only the tests that call the mutated function.
+
+Usage (from anywhere; ``pip install -e ".[dev]"`` brings mutmut)::
+
+    python tools/mutation.py                       # every core module, 20 min each at most
+    python tools/mutation.py metrics checks        # some modules
+    python tools/mutation.py --budget 300 --root /tmp/pristine   # another checkout, 5 min each
+    python tools/mutation.py --survivors metrics   # list the surviving mutants (with diffs)
+
+A module's budget is wall-clock seconds for its mutmut run; mutmut tests the mutants with the
+fastest tests first and the mutants not reached are reported as "not checked" and left out of
+the score (so a budget-limited score is a sample). Scores are killed / (checked - equivalent),
+where a mutant "killed" includes timeouts, and "equivalent" are the survivors that match one of
+``EQUIVALENT_RULES`` or are named in ``EQUIVALENT`` below (each with its reason, mirrored in
+docs/mutation.md; ``--equivalents`` lists them).
+
+numba: functions compiled with ``@njit`` (all of ``_kernels.py`` and the filters' kernels) are
+not mutated: mutmut skips decorated functions, and ``_kernels.py`` is excluded outright.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+#: core module -> (files to mutate, relative to src/; test files that exercise it; pytest -k)
+MODULES: dict[str, tuple[list[str], list[str], str]] = {
+    "kinematics": (
+        ["robcal/kinematics.py", "robcal/rotations.py"],
+        [
+            "test_kinematics.py",
+            "test_kinematics_many.py",
+            "test_rotations.py",
+            "test_point_distance.py",
+            "test_position.py",
+            "test_urdf.py",
+        ],
+        "",
+    ),
+    "measurements": (
+        ["robcal/measurements/*"],
+        [
+            "test_measurements_batched.py",
+            "test_measurement_fits.py",
+            "test_conformance.py",
+            "test_point_distance.py",
+            "test_position.py",
+            "test_combined.py",
+        ],
+        "not hybrid",
+    ),
+    "problems": (
+        ["robcal/problems/*", "robcal/parameters.py"],
+        [
+            "test_problem.py",
+            "test_conformance.py",
+            "test_joint_blocks.py",
+            "test_combined.py",
+            "test_point_distance.py",
+            "test_position.py",
+            "test_measurements_batched.py",
+        ],
+        "not hybrid",
+    ),
+    "identifiability": (
+        ["robcal/identifiability.py"],
+        [
+            "test_identifiability.py",
+            "test_parallel_axes.py",
+            "test_identifiability_ranks.py",
+            "test_identifiability_reasons.py",
+            "test_identifiability_edges.py",
+        ],
+        "",
+    ),
+    "estimators": (
+        ["robcal/estimators/*"],
+        [
+            "test_estimators.py",
+            "test_ekf.py",
+            "test_rpf.py",
+            "test_filters_on_problems.py",
+            "test_estimator_references.py",
+            "test_estimator_api.py",
+        ],
+        "not ekf+rpf and not hybrid",
+    ),
+    "checks": (["robcal/checks.py"], ["test_checks.py", "test_dataset.py"], ""),
+    "io/dataset": (["robcal/io/dataset.py"], ["test_dataset.py", "test_dataset_units.py"], ""),
+    "metrics": (["robcal/metrics.py"], ["test_metrics.py", "test_calibration.py"], ""),
+    "compensation": (
+        ["robcal/compensation.py"],
+        ["test_compensation.py", "test_compensation_limits.py"],
+        "",
+    ),
+}
+
+#: Mutants judged equivalent: (removed line, added line) patterns of a one-line change that cannot
+#: alter behaviour, each with its reason. Every survivor that matches is listed, with the rule, by
+#: ``--survivors`` and in docs/mutation.md; anything else that survives counts against the score.
+EQUIVALENT_RULES: list[tuple[str, str, str]] = [
+    (
+        r"dtype=np\.float64",
+        r"(dtype=None|,\s*\))",
+        "float64 in, float64 out: every caller passes float64 arrays or lists of floats",
+    ),
+    (
+        r"dtype=np\.intp",
+        r"(dtype=None|, \))",
+        "numpy's default integer is int64, which is intp on the 64-bit platforms robcal supports",
+    ),
+    (r"dtype=np\.int64", r"(dtype=None|, \))", "numpy's default integer is int64"),
+    (
+        r"np\.array\(\[.*dtype=bool",
+        r"(dtype=None|, \))",
+        "a list of Python bools makes a bool array anyway",
+    ),
+    (
+        r"\.reshape\(-1\)",
+        r"\.reshape\((None|-2)\)",
+        "the array is already one-dimensional there (or is reduced over every axis): reshape(None) "
+        "keeps the shape and numpy reads any negative size as 'the rest'",
+    ),
+    (
+        r"reshape\((.*)-1(.*)\)",
+        r"reshape\((.*)-2(.*)\)",
+        "numpy reads any negative size as 'the rest'",
+    ),
+    (r'float\("(nan|inf)"\)', r'float\("(NAN|INF)"\)', "float() parses nan and inf case-blind"),
+    (r"compute_uv=False", r"compute_uv=None", "None is falsy: the same branch of numpy's svd"),
+    (
+        r"full_matrices=False",
+        r"full_matrices=None",
+        "None is falsy: the same branch of numpy's svd",
+    ),
+    (r"rcond=None", r"lstsq\([^)]*\)", "rcond=None is numpy's default since numpy 2.0"),
+    (r'einsum\("[a-z,>-]+"', r'einsum\("[A-Z,>-]+"', "a consistent renaming of einsum indices"),
+    (r'encoding="utf-8"', r'encoding="UTF-8"', "codec names are case-blind"),
+    (
+        r"regex=False",
+        r"(regex=None|regex=True|, \))",
+        "replacing ',' by '.': ',' has no regex meaning, and regex=False is pandas' default",
+    ),
+]
+
+_KERNEL_ARGS = "the compiled kernel reads only t0[0:3] and tests Jr.shape[0] > 0 before Jr or Rf"
+_MANY_Q = (
+    "the reshape below is evaluated on the original q, so a (n_poses, n) or (n_robots, "
+    "n_poses, n) array gives the same (n_sets, n_poses, n) either way"
+)
+_SMALL = (
+    "below 1e-8 rad the E @ E term is under 1e-16: any coefficient of order one gives the "
+    "same matrix to round-off; and `safe` only feeds the branch np.where discards"
+)
+_SCALE_ONLY = (
+    "column scaling is for conditioning only: lstsq of (J0 / s) y = -r0 with x = y / s "
+    "has the same solution for any positive s, including s = 1"
+)
+#: Explicit judgements, name -> reason (names as mutmut 3.8 numbers the current sources; re-judge
+#: them when a function changes).
+EQUIVALENT: dict[str, str] = {
+    **{
+        f"robcal.checks.x_check_dataset__mutmut_{k}": (
+            "the guard only saves work: with min_move_mm <= 0 no step is below it, and one "
+            "pose has no step"
+        )
+        for k in (69, 70, 72)
+    },
+    "robcal.kinematics.x__args__mutmut_4": _KERNEL_ARGS,
+    "robcal.kinematics.x_tool_point_jacobian__mutmut_15": _KERNEL_ARGS,
+    "robcal.kinematics.x_tool_point_jacobian__mutmut_37": _KERNEL_ARGS,
+    "robcal.kinematics.x_tool_point_jacobian__mutmut_38": _KERNEL_ARGS,
+    "robcal.kinematics.x_tool_point_jacobian__mutmut_39": _KERNEL_ARGS,
+    "robcal.kinematics.xǁManyRobotsǁ__init____mutmut_35": "base has 6 columns: 3:7 is 3:6",
+    "robcal.kinematics.xǁManyRobotsǁ__init____mutmut_38": _KERNEL_ARGS,
+    **{
+        f"robcal.kinematics.xǁManyRobotsǁtool_points__mutmut_{k}": _MANY_Q
+        for k in (14, 15, 16, 17, 25)
+    },
+    **{
+        f"robcal.rotations.x_left_jacobian_inverse__mutmut_{k}": _SMALL
+        for k in (16, 19, 25, 27, 33, 34, 35, 49, 55)
+    },
+    "robcal.rotations.x_rpy_axes__mutmut_2": "column 0 of Rx(rx) is e_x whatever rx (even nan)",
+    "robcal.rotations.x_rpy_axes__mutmut_8": "column 0 of Rx(rx) is e_x whatever rx",
+    "robcal.rotations.x_rpy_axes__mutmut_17": "column 1 of Ry(ry) is e_y whatever ry",
+    "robcal.rotations.x_rpy_derivatives__mutmut_23": (
+        "Ry[2, 0] only meets row 0 of dRx and column 2 of dRz, both zero"
+    ),
+    "robcal.identifiability.x_scaled__mutmut_34": (
+        "the guarded denominator only matters for zero columns, which np.where sets to 0"
+    ),
+    "robcal.identifiability.x_scaled__mutmut_40": (
+        "the guarded denominator only matters for zero columns, which np.where sets to 0"
+    ),
+    "robcal.identifiability.x__pivoted_subset__mutmut_6": "full and economic QR pivot alike",
+    "robcal.identifiability.x__dependent_members__mutmut_5": (
+        "rows of Vt beyond len(s) are never read"
+    ),
+    "robcal.identifiability.x__dependent_members__mutmut_6": (
+        "rows of Vt beyond len(s) are never read"
+    ),
+    "robcal.identifiability.x__explain_pair__mutmut_12": "d parameters always have a joint",
+    "robcal.identifiability.x__explain_pair__mutmut_14": "d parameters always have a joint",
+    "robcal.identifiability.x_analyze__mutmut_17": "jacobian(None) is jacobian(zeros)",
+    "robcal.identifiability.x_analyze__mutmut_147": (
+        "the chosen columns are independent by construction: their smallest singular value is "
+        "never 0"
+    ),
+    **{
+        f"robcal.estimators.lm.x_linearized_step__mutmut_{k}": _SCALE_ONLY
+        for k in (7, 9, 12, 18, 19, 20)
+    },
+    "robcal.estimators.lm.x_linearized_step__mutmut_3": "residuals_and_jacobian(None) is at zeros",
+    "robcal.estimators.base.x_least_squares_covariance__mutmut_11": (
+        "m > n here: full and reduced SVD give the same s and Vt"
+    ),
+    "robcal.estimators.base.x_least_squares_covariance__mutmut_12": (
+        "m > n here: full and reduced SVD give the same s and Vt"
+    ),
+}
+
+STATUS = {
+    1: "killed",
+    3: "killed",
+    36: "killed",  # timeout
+    -24: "killed",
+    24: "killed",
+    152: "killed",
+    255: "killed",
+    0: "survived",
+    2: "not checked",  # interrupted when the budget ran out
+    5: "no tests",
+    33: "no tests",
+    34: "skipped",
+    37: "killed",  # caught by type check (not configured)
+    -11: "segfault",
+    -9: "segfault",
+}
+
+
+def workspace(root: Path, module: str, scratch: Path) -> Path:
+    """A fresh copy of ``root``'s src/ and tests/ with a [mutmut] section for ``module``."""
+    globs, tests, keyword = MODULES[module]
+    work = scratch / module.replace("/", "_")
+    if work.exists():
+        shutil.rmtree(work)
+    work.mkdir(parents=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.nbi", "*.nbc")
+    shutil.copytree(root / "src", work / "src", ignore=ignore)
+    shutil.copytree(root / "tests", work / "tests", ignore=ignore)
+    test_paths = [f"tests/{t}" for t in tests if (root / "tests" / t).exists()]
+    args = ["-x", "-q", "-p", "no:cacheprovider", "-p", "no:randomly"]
+    if keyword:
+        args += ["-k", keyword]
+    cfg = [
+        "[mutmut]",
+        "source_paths = src",
+        "only_mutate =",
+        *[f"    src/{g}" for g in globs],
+        "do_not_mutate =",
+        "    src/robcal/_kernels.py",
+        "pytest_add_cli_args =",
+        *[f"    {a}" for a in args],
+        "pytest_add_cli_args_test_selection =",
+        *[f"    {t}" for t in test_paths],
+        "also_copy =",
+        "    tests",
+        "    setup.cfg",
+        "",
+        "[tool:pytest]",
+        "testpaths = tests",
+        "",
+    ]
+    (work / "setup.cfg").write_text("\n".join(cfg))
+    return work
+
+
+def run_module(work: Path, budget: float, children: int) -> tuple[float, bool]:
+    """Run mutmut in ``work`` for at most ``budget`` seconds; (seconds taken, finished)."""
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+    log = (work / "mutmut.log").open("w")
+    start = time.monotonic()
+    cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(children)]
+    proc = subprocess.Popen(cmd, cwd=work, stdout=log, stderr=subprocess.STDOUT, env=env)
+    try:
+        proc.wait(timeout=budget)
+        finished = True
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGINT)  # mutmut saves what it has and stops its workers
+        try:
+            proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        finished = False
+    return time.monotonic() - start, finished
+
+
+def results(work: Path) -> dict[str, str]:
+    """Mutant name -> status from mutmut's .meta files in ``work/mutants``."""
+    out: dict[str, str] = {}
+    for meta in (work / "mutants").rglob("*.py.meta"):
+        data = json.loads(meta.read_text())
+        for name, code in data.get("exit_code_by_key", {}).items():
+            out[name] = "not checked" if code is None else STATUS.get(code, "suspicious")
+    return out
+
+
+def mutant_diffs(work: Path) -> dict[str, tuple[list[str], list[str]]]:
+    """Mutant name -> (removed lines, added lines) against the original function, from the
+    mutated sources mutmut wrote (no mutmut call per mutant)."""
+    out: dict[str, tuple[list[str], list[str]]] = {}
+    for path in (work / "mutants" / "src").rglob("*.py"):
+        text = path.read_text()
+        if "__mutmut_orig" not in text:
+            continue
+        module = ".".join(path.relative_to(work / "mutants" / "src").with_suffix("").parts)
+        module = module.removesuffix(".__init__")
+        funcs: dict[str, list[str]] = {}
+        current: list[str] | None = None
+        for line in text.splitlines():  # a scan, not ast: the mutated files are large
+            match = re.match(r"\s*def (\S+__mutmut_\w+)\(", line)
+            if match:
+                current = funcs.setdefault(match.group(1), [])
+            elif current is not None and line.strip() and not line.startswith((" ", "\t", ")")):
+                current = None
+            if current is not None:
+                current.append(line)
+        for name, body in funcs.items():
+            base, _, tag = name.rpartition("__mutmut_")
+            if tag == "orig" or base + "__mutmut_orig" not in funcs:
+                continue
+            orig = funcs[base + "__mutmut_orig"]
+            diff = list(difflib.unified_diff(orig[1:], body[1:], lineterm="", n=0))
+            removed = [d[1:].strip() for d in diff if d.startswith("-") and not d.startswith("---")]
+            added = [d[1:].strip() for d in diff if d.startswith("+") and not d.startswith("+++")]
+            out[f"{module}.{name}"] = (removed, added)
+    return out
+
+
+def judged_equivalent(name: str, diff: tuple[list[str], list[str]] | None) -> str | None:
+    """The reason a survivor is equivalent, or None."""
+    if name in EQUIVALENT:
+        return EQUIVALENT[name]
+    if diff is None or len(diff[0]) != 1 or len(diff[1]) != 1:
+        return None
+    old, new = diff[0][0], diff[1][0]
+    if re.sub(r'float\("(NAN|INF)"\)', lambda m: f'float("{m.group(1).lower()}")', new) == old:
+        return "float() parses nan and inf case-blind"
+    for before, after, reason in EQUIVALENT_RULES:
+        if re.search(before, old) and re.search(after, new) and not re.search(before, new):
+            return reason
+    return None
+
+
+def score(
+    status: dict[str, str], diffs: dict[str, tuple[list[str], list[str]]] | None = None
+) -> dict[str, float | int]:
+    diffs = diffs or {}
+    equivalent = [
+        n for n, s in status.items() if s == "survived" and judged_equivalent(n, diffs.get(n))
+    ]
+    checked = [n for n, s in status.items() if s not in ("not checked", "skipped")]
+    killed = sum(1 for n in checked if status[n] == "killed")
+    denominator = len(checked) - len(equivalent)
+    return {
+        "total": len(status),
+        "checked": len(checked),
+        "killed": killed,
+        "survived": sum(1 for n in checked if status[n] == "survived") - len(equivalent),
+        "no_tests": sum(1 for n in checked if status[n] == "no tests"),
+        "equivalent": len(equivalent),
+        "score": 100.0 * killed / denominator if denominator else float("nan"),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("modules", nargs="*", default=list(MODULES), help=", ".join(MODULES))
+    parser.add_argument("--root", type=Path, default=Path(__file__).resolve().parents[1])
+    parser.add_argument("--scratch", type=Path, default=Path("/tmp/robcal-mutation"))
+    parser.add_argument("--budget", type=float, default=1200.0, help="seconds per module")
+    parser.add_argument("--children", type=int, default=1, help="mutmut workers (2 cores!)")
+    parser.add_argument("--survivors", action="store_true", help="only list survivors")
+    parser.add_argument("--report", action="store_true", help="scores of the last run, no run")
+    parser.add_argument(
+        "--equivalents", action="store_true", help="markdown list of the judged-equivalent ones"
+    )
+    parser.add_argument("--json", type=Path, help="also write the scores here")
+    opts = parser.parse_args()
+    unknown = set(opts.modules) - set(MODULES)
+    if unknown:
+        parser.error(f"unknown modules {sorted(unknown)}; choose from {list(MODULES)}")
+    scratch = opts.scratch / opts.root.resolve().name
+    summary = {}
+    for module in opts.modules:
+        work = scratch / module.replace("/", "_")
+        seconds, finished = 0.0, True
+        if not (opts.survivors or opts.report or opts.equivalents):
+            work = workspace(opts.root.resolve(), module, scratch)
+            seconds, finished = run_module(work, opts.budget, opts.children)
+        elif not work.exists():
+            continue
+        status = results(work)
+        diffs = mutant_diffs(work)
+        if opts.equivalents:
+            by_reason: dict[str, list[str]] = {}
+            for name in sorted(n for n, s in status.items() if s == "survived"):
+                why = judged_equivalent(name, diffs.get(name))
+                if why:
+                    by_reason.setdefault(why, []).append(name.split(".x")[-1].lstrip("_ǁ"))
+            print(f"\n**{module}**\n")
+            for why, names in sorted(by_reason.items(), key=lambda kv: -len(kv[1])):
+                print(f"- {why} ({len(names)}): {', '.join(f'`{n}`' for n in names)}")
+            continue
+        if opts.survivors:
+            for name in sorted(n for n, s in status.items() if s in ("survived", "no tests")):
+                why = judged_equivalent(name, diffs.get(name))
+                tag = f" (equivalent: {why})" if why else ""
+                print(f"--- {name}: {status[name]}{tag}")
+                removed, added = diffs.get(name, ([], []))
+                print("\n".join([*(f"-    {r}" for r in removed), *(f"+    {a}" for a in added)]))
+            continue
+        s = score(status, diffs)
+        s.update(seconds=round(seconds), finished=finished)
+        summary[module] = s
+        print(
+            f"{module:16s} score {s['score']:5.1f}%  killed {s['killed']}/{s['checked']} checked "
+            f"of {s['total']} (survived {s['survived']}, no tests {s['no_tests']}, "
+            f"equivalent {s['equivalent']}) in {s['seconds']} s"
+            + ("" if finished else " [budget reached]"),
+            flush=True,
+        )
+    if opts.json and summary:
+        opts.json.write_text(json.dumps(summary, indent=2))
+
+
+if __name__ == "__main__":
+    main()
