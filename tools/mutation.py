@@ -70,6 +70,7 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
             "test_problem.py",
             "test_conformance.py",
             "test_joint_blocks.py",
+            "test_parameters.py",
             "test_combined.py",
             "test_point_distance.py",
             "test_position.py",

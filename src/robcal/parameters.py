@@ -14,13 +14,13 @@ scaling (:meth:`ParameterSpace.angle_mask`) and display units (:mod:`robcal.unit
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
-from robcal.units import display_unit, to_display
+from robcal.units import display_unit
 
 FloatArray = NDArray[np.float64]
 
@@ -101,18 +101,6 @@ class Parameter:
         """Rank of the block when a subset is chosen (see :data:`PREFERENCE`)."""
         return PREFERENCE.get(self.block, len(PREFERENCE))
 
-    def display(self, value: float) -> float:
-        """``value`` (internal unit) in :attr:`display_unit`."""
-        return to_display(value, self.unit)
-
-
-def records_with_values(records: Sequence[Parameter], values: ArrayLike) -> list[Parameter]:
-    """The same records with ``values`` as their nominal values."""
-    v = np.asarray(values, dtype=np.float64).reshape(-1)
-    if v.size != len(records):
-        raise InputError(f"{v.size} values for {len(records)} parameters")
-    return [replace(r, nominal=float(x)) for r, x in zip(records, v, strict=True)]
-
 
 class ParameterSpace:
     """An ordered set of parameter records and which of them are free.
@@ -184,10 +172,6 @@ class ParameterSpace:
     def with_free(self, free: Sequence[str]) -> ParameterSpace:
         """The same records with another free set."""
         return ParameterSpace(self.records, free)
-
-    def with_reference(self, x_ref: ArrayLike) -> ParameterSpace:
-        """The same records and free set with new reference values."""
-        return ParameterSpace(records_with_values(self.records, x_ref), self.free)
 
     # --- vectors ------------------------------------------------------------------------------
     def full(self, delta: ArrayLike | None = None) -> FloatArray:

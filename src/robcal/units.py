@@ -9,9 +9,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
-
 #: Factor from a file's angle unit to rad.
 ANGLE_UNITS = {"deg": math.pi / 180.0, "rad": 1.0}
 #: Factor from a file's length unit to mm.
@@ -39,9 +36,3 @@ def display_factor(unit: str) -> float:
 def to_display(value: float, unit: str) -> float:
     """``value`` (internal unit ``unit``) in its display unit, e.g. rad -> deg."""
     return float(value) * display_factor(unit)
-
-
-def to_display_array(values: ArrayLike, units: list[str] | tuple[str, ...]) -> NDArray[np.float64]:
-    """Each of ``values`` in the display unit of its own entry of ``units``."""
-    factors = np.array([display_factor(u) for u in units], dtype=np.float64)
-    return np.asarray(values, dtype=np.float64) * factors
