@@ -15,7 +15,11 @@ from robcal.robot import Robot
 
 
 class JointScale:
-    """Relative transmission error of each joint (dimensionless)."""
+    """Relative transmission error of each joint (dimensionless).
+
+    With a per-pose ``"gain"`` in the pose data (n_poses,), the error is scaled by it: a stand-in
+    for blocks whose effect depends on per-pose inputs, such as compliance on the payload.
+    """
 
     name = "joint-scale"
 
@@ -40,14 +44,19 @@ class JointScale:
         self, robot: Robot, q: NDArray[np.float64], pose_data: Any
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         n, J = q.shape
+        qg = q * _gain(pose_data, n)[:, None]
         d = np.zeros((n, J, J))
-        d[:, np.arange(J), np.arange(J)] = q
-        return self.values * q, d
+        d[:, np.arange(J), np.arange(J)] = qg
+        return self.values * qg, d
 
     def deflection_many(
         self, robot: Robot, q: NDArray[np.float64], values: NDArray[np.float64], pose_data: Any
     ) -> NDArray[np.float64]:
-        return values[:, None, :] * q[None]
+        return values[:, None, :] * (q * _gain(pose_data, q.shape[0])[:, None])[None]
+
+
+def _gain(pose_data: Any, n: int) -> NDArray[np.float64]:
+    return np.asarray(pose_data.get("gain", np.ones(n)), dtype=np.float64)
 
 
 register_joint_block(JointScale.name, JointScale.zero)

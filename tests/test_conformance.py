@@ -19,6 +19,7 @@ import pytest
 
 from helpers import perturbed, random_q
 from joint_scale_block import JointScale
+from robcal.errors import InputError
 from robcal.io import load_robot
 from robcal.kinematics import forward, tool_points
 from robcal.measurements import DistanceStations, PointDistance, Position
@@ -165,6 +166,23 @@ def _with_joint_block() -> Problem:
     return _readings_problem(*_point(), blocks=(JointScale(np.linspace(-2e-3, 3e-3, 6)),))
 
 
+def _loaded_joint_block() -> Problem:
+    """A joint block whose effect depends on per-pose data (a gain per pose)."""
+    robot, q = _robot(), _q()
+    model, _ = _point()
+    gain = np.linspace(0.5, 2.0, N_POSES)
+    measured = model.predict(tool_points(robot, q)) + 0.3
+    block = (JointScale(np.linspace(-2e-3, 3e-3, 6)),)
+    return Problem(robot, model, q, measured, (), blocks=block, pose_data={"gain": gain})
+
+
+def _poses_with_joint_block() -> PoseProblem:
+    p = _pose_problem()
+    block = (JointScale(np.linspace(1e-3, -2e-3, 6)),)
+    return PoseProblem(p.robot, p.inst, p.q, p.positions, p.rotations, 0.01, 1e-4, (),
+                       blocks=block)  # fmt: skip
+
+
 def _pairs_with_joint_block() -> CombinedProblem:
     """A joint block shared by two instruments."""
     block = (JointScale(np.linspace(1e-3, -1e-3, 6)),)
@@ -211,6 +229,8 @@ PROBLEMS: dict[str, Callable[[], Any]] = {
     "combined": _combined,
     "joint block": _with_joint_block,
     "joint block, two instruments": _pairs_with_joint_block,
+    "joint block with pose data": _loaded_joint_block,
+    "joint block, 6D poses": _poses_with_joint_block,
 }
 
 
@@ -289,6 +309,28 @@ def test_split_round_trip(problem: Any) -> None:
     _, blocks = problem.chain.split(full[: problem.chain.n_parameters])
     values = [v for b in blocks for v in b.to_vector()]
     np.testing.assert_array_equal(values, full[k : problem.chain.n_parameters])
+
+
+def test_subset_keeps_stations_blocks_and_pose_data_aligned() -> None:
+    model, station = _stations()
+    robot, q = _robot(), _q()
+    measured = model.predict(tool_points(robot, q), station) + 0.3
+    gain = np.linspace(0.5, 2.0, N_POSES)
+    block = (JointScale(np.linspace(-2e-3, 3e-3, 6)),)
+    full = Problem(robot, model, q, measured, ("anchor[A].x", "qscale[2]"), station,
+                   blocks=block, pose_data={"gain": gain})  # fmt: skip
+    rows = np.array([7, 2, 9, 4])
+    sub = full.subset(rows)
+    delta = np.array([0.4, 1e-3])
+    np.testing.assert_allclose(sub.residuals(delta), full.residuals(delta)[rows], atol=1e-12)
+    np.testing.assert_array_equal(sub.station, station[rows])
+    np.testing.assert_array_equal(sub.chain.pose_data["gain"], gain[rows])
+    assert sub.free == full.free and sub.chain.blocks == full.chain.blocks
+    # pose data that does not match the configurations is refused once a block needs it
+    with pytest.raises(InputError, match=r"pose data \['gain'\] do not have one row"):
+        full.predict(full.full(), q[:3], station[:3], {"gain": gain})
+    elsewhere = full.predict(full.full(), q[rows], station[rows], {"gain": gain[rows]})
+    np.testing.assert_allclose(elsewhere, full.predict(full.full())[rows], atol=1e-12)
 
 
 def test_a_registered_joint_block_is_found_by_name() -> None:
