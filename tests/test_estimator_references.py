@@ -283,3 +283,36 @@ def test_epanechnikov_regularization_moments(shrink: bool) -> None:
     assert np.all(np.abs(mean1 - mean0) < 4.5 * se)
     expected = cov0 if shrink else (1 + h * h / (dim + 4)) * cov0
     np.testing.assert_allclose(np.diag(cov1), np.diag(expected), rtol=4.5 * np.sqrt(4 / N))
+
+
+def test_cauchy_covariance_written_out() -> None:
+    """The sandwich on a small random problem, its fallback when the slope matrix is not
+    positive definite (most readings beyond c), and the refusal when there is no redundancy."""
+    from robcal.estimators.lm import cauchy_covariance
+
+    rng = np.random.default_rng(3)
+    m, n, c = 12, 3, 0.5
+    J = rng.normal(size=(m, n))
+    r = rng.normal(0.0, 0.2, m)
+    u2 = (r / c) ** 2
+    psi, slope = r / (1 + u2), (1 - u2) / (1 + u2) ** 2
+    A = J.T @ (slope[:, None] * J)
+    B = J.T @ (psi[:, None] ** 2 * J)
+    sandwich = m / (m - n) * np.linalg.solve(A, np.linalg.solve(A, B).T).T
+    np.testing.assert_allclose(cauchy_covariance(r, J, c), sandwich, rtol=1e-10)
+    # Most readings far beyond c: A is not positive definite, Huber's scalar form is used.
+    r_far = np.concatenate([rng.choice([-1.0, 1.0], 9) * rng.uniform(2.0, 4.0, 9), r[:3]])
+    u2 = (r_far / c) ** 2
+    psi, slope = r_far / (1 + u2), (1 - u2) / (1 + u2) ** 2
+    assert np.linalg.eigvalsh(J.T @ (slope[:, None] * J)).min() < 0
+    huber = (psi @ psi) / (m - n) / max(np.mean(slope), 1e-12) ** 2 * np.linalg.inv(J.T @ J)
+    np.testing.assert_allclose(cauchy_covariance(r_far, J, c), huber, rtol=1e-8)
+    # All readings beyond c: the mean slope is negative and the floor 1e-12 applies.
+    r_all = np.full(m, 3.0)
+    u2 = (r_all / c) ** 2
+    psi = r_all / (1 + u2)
+    floor = (psi @ psi) / (m - n) / 1e-24 * np.linalg.inv(J.T @ J)
+    np.testing.assert_allclose(cauchy_covariance(r_all, J, c), floor, rtol=1e-8)
+    for rows in (n, n - 1):  # no redundancy: no covariance
+        cov = cauchy_covariance(r[:rows], J[:rows], c)
+        assert cov.shape == (n, n) and np.all(np.isinf(cov))
