@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robcal.parameters import SpaceView
-from robcal.problems.chain import Chain
+from robcal.parameters import ParameterSpace, SpaceView
+from robcal.problems.chain import Chain, JointBlock, PoseData
 from robcal.problems.protocols import ResidualsOfRows
 from robcal.robot import Robot
 
@@ -129,10 +129,47 @@ class ProblemBase(SpaceView):
 
 
 class MeasuredProblem(ProblemBase):
-    """A problem whose readings are predicted values compared with ``measured`` ones (mm):
-    subclasses provide ``measured``, ``predict(full)`` and ``predict_with_jacobian(full)``."""
+    """A problem whose readings are one instrument's predicted values compared with ``measured``
+    ones (mm): subclasses call :meth:`_bind` and provide ``predict(full)`` and
+    ``predict_with_jacobian(full)``."""
 
     measured: FloatArray
+    model: Any
+
+    def _bind(
+        self,
+        robot: Robot,
+        model: Any,
+        free: Sequence[str],
+        blocks: Sequence[JointBlock],
+        pose_data: PoseData | None,
+    ) -> None:
+        """Set the robot, the model, the instrument's words, the chain and the space."""
+        self.robot = robot
+        self.model = model
+        self.instrument = model.instrument
+        self.frame_note = model.frame_note
+        self.chain = Chain(robot, blocks, pose_data)
+        self.space = ParameterSpace(self.chain.parameters() + model.parameters(), tuple(free))
+
+    @property
+    def n_measurements(self) -> int:
+        """Number of scalar readings."""
+        return int(self.measured.size)
+
+    @property
+    def reading_sigma(self) -> FloatArray:
+        """The model's stated sigma for every reading (mm)."""
+        return np.full(self.n_measurements, float(self.model.sigma))
+
+    @property
+    def characteristic_length(self) -> float:
+        """A typical distance of the problem (mm): the RMS measured value, at least 1 mm.
+
+        It turns angle columns (mm per rad) into lengths when deciding whether an effect is
+        negligible.
+        """
+        return float(max(1.0, np.sqrt(np.mean(self.measured**2))))
 
     def predict(self, full: ArrayLike) -> FloatArray:
         """Predicted readings (mm) for a full parameter vector."""

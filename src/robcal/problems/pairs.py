@@ -14,9 +14,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
 from robcal.measurements.pair_distance import PairDistance
-from robcal.parameters import ParameterSpace
 from robcal.problems.base import MeasuredProblem, check_rows
-from robcal.problems.chain import Chain, JointBlock, PoseData
+from robcal.problems.chain import JointBlock, PoseData
 from robcal.problems.protocols import ResidualsOfRows
 from robcal.robot import Robot
 
@@ -51,6 +50,8 @@ class PairProblem(MeasuredProblem):
         Joint blocks and their per-pose data, as in :class:`~robcal.problems.Problem`.
     """
 
+    model: PairDistance
+
     def __init__(
         self,
         robot: Robot,
@@ -63,30 +64,10 @@ class PairProblem(MeasuredProblem):
         blocks: Sequence[JointBlock] = (),
         pose_data: PoseData | None = None,
     ) -> None:
-        self.robot = robot
-        self.model = model
         self.q = robot.check_configurations(q)
         self.measured = np.asarray(measured, dtype=np.float64).reshape(-1)
         self.pairs = _checked_pairs(pairs, self.q.shape[0], self.measured.size)
-        self.instrument = model.instrument
-        self.frame_note = model.frame_note
-        self.chain = Chain(robot, blocks, pose_data)
-        self.space = ParameterSpace(self.chain.parameters() + model.parameters(), tuple(free))
-
-    @property
-    def n_measurements(self) -> int:
-        """Number of pair distances."""
-        return int(self.measured.size)
-
-    @property
-    def reading_sigma(self) -> FloatArray:
-        """The model's stated sigma for every reading (mm)."""
-        return np.full(self.n_measurements, float(self.model.sigma))
-
-    @property
-    def characteristic_length(self) -> float:
-        """The RMS measured distance (mm), at least 1 mm."""
-        return float(max(1.0, np.sqrt(np.mean(self.measured**2))))
+        self._bind(robot, model, free, blocks, pose_data)
 
     def split(self, full: ArrayLike) -> tuple[Robot, PairDistance]:
         """The robot and the pair model of a full parameter vector."""

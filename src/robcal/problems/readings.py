@@ -16,9 +16,8 @@ from numpy.typing import ArrayLike, NDArray
 from robcal.errors import InputError
 from robcal.measurements.point_distance import DistanceStations, PointDistance
 from robcal.measurements.position import Position
-from robcal.parameters import ParameterSpace
 from robcal.problems.base import MeasuredProblem, check_rows
-from robcal.problems.chain import Chain, JointBlock, PoseData
+from robcal.problems.chain import JointBlock, PoseData
 from robcal.problems.protocols import ResidualsOfRows
 from robcal.robot import Robot
 
@@ -64,6 +63,8 @@ class Problem(MeasuredProblem):
         Per-pose quantities those blocks need (one row per configuration).
     """
 
+    model: Model
+
     def __init__(
         self,
         robot: Robot,
@@ -84,22 +85,12 @@ class Problem(MeasuredProblem):
                 f"{qa.shape[0]} configurations but {readings.shape[0]} readings "
                 f"(expected {k} per configuration)"
             )
-        self.robot = robot
-        self.model = model
         self.q = qa
         self.measured = readings
         self.station = _stations(station, qa.shape[0], model)
-        self.instrument = model.instrument
-        self.frame_note = model.frame_note
-        self.chain = Chain(robot, blocks, pose_data)
-        self.space = ParameterSpace(self.chain.parameters() + model.parameters(), tuple(free))
+        self._bind(robot, model, free, blocks, pose_data)
 
     # --- sizes --------------------------------------------------------------------------------
-    @property
-    def n_measurements(self) -> int:
-        """Number of scalar measurements."""
-        return int(self.measured.size)
-
     @property
     def n_poses(self) -> int:
         """Number of configurations."""
@@ -109,20 +100,6 @@ class Problem(MeasuredProblem):
     def pose_of_row(self) -> NDArray[np.intp]:
         """The configuration each scalar reading belongs to, shape (n_measurements,)."""
         return np.repeat(np.arange(self.n_poses), self.model.n_outputs)
-
-    @property
-    def reading_sigma(self) -> FloatArray:
-        """The model's stated sigma for every reading (mm)."""
-        return np.full(self.n_measurements, float(self.model.sigma))
-
-    @property
-    def characteristic_length(self) -> float:
-        """A typical distance of the problem (mm): the RMS measured value, at least 1 mm.
-
-        It turns angle columns (mm per rad) into lengths when deciding whether an effect is
-        negligible.
-        """
-        return float(max(1.0, np.sqrt(np.mean(self.measured**2))))
 
     def subset(self, poses: ArrayLike) -> Problem:
         """The same problem restricted to the configurations ``poses`` (and all their readings)."""
