@@ -12,8 +12,10 @@ from numpy.typing import NDArray
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
+from robcal.adequacy import Structure
 from robcal.estimators import LABELS
 from robcal.study import StudyRow
+from robcal.units import display_factor, display_unit
 
 FloatArray = NDArray[np.float64]
 
@@ -117,6 +119,85 @@ def singular_values(values: FloatArray, rank: int, rtol: float, path: str | Path
     ax.set_title(f"identifiability: rank {rank} of {rel.size}")
     ax.legend()
     ax.grid(True, which="both", axis="y", alpha=0.3)
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def residual_structure(
+    structures: Sequence[Structure], path: str | Path, reading_label: str = "reading"
+) -> Path:
+    """Residuals against each variable, with their smoothed trend: one small panel per variable.
+
+    Parameters
+    ----------
+    structures : sequence of Structure
+        From :func:`robcal.adequacy.residual_structure`; values are shown in display units
+        (angles in deg).
+    path : path of the PNG to write.
+    reading_label : str
+        What the residual is of, for the vertical axis (e.g. ``"distance"``).
+    """
+    n = max(1, len(structures))
+    cols = min(3, n)
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols, 3.2 * rows), squeeze=False)
+    for ax in axes.flat[len(structures) :]:
+        ax.set_axis_off()
+    if not structures:
+        axes[0][0].text(0.5, 0.5, "no variables", ha="center", va="center")
+    for ax, s in zip(axes.flat, structures, strict=False):
+        factor = display_factor(s.unit)
+        ax.plot(s.x * factor, s.r, "o", ms=2.5, color="tab:blue", alpha=0.3, mec="none")
+        ax.plot(s.grid * factor, s.trend, "-", lw=1.6, color="tab:red", label="trend")
+        unit = display_unit(s.unit)
+        ax.set_xlabel(f"{s.name} ({unit})" if unit else s.name)
+        ax.set_ylabel(f"{reading_label} residual (mm)")
+        ax.set_title(f"{s.name}: r = {s.correlation:+.2f}, trend {s.trend_share:.0%}",
+                     fontsize=10)  # fmt: skip
+        ax.grid(True, alpha=0.3)
+    fig.suptitle("residual structure: correlation r and the share of variance the trend explains")
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def predicted_error(
+    inside_per_pose: FloatArray, limits_per_pose: FloatArray, path: str | Path
+) -> Path:
+    """Histograms of the predicted 1-sigma position error (mm) of sampled configurations inside
+    the campaign's joint ranges and over the full joint limits (log-x when their ranges differ
+    by more than ten times), with each RMS in the legend."""
+    sets = [
+        (np.asarray(inside_per_pose, dtype=np.float64), "inside the campaign's joint ranges",
+         "tab:green"),
+        (np.asarray(limits_per_pose, dtype=np.float64), "over the full joint limits", "tab:red"),
+    ]  # fmt: skip
+    finite = [v[np.isfinite(v)] for v, _, _ in sets]
+    values = np.concatenate(finite)
+    tops = [float(v.max()) if v.size else 0.0 for v in finite]
+    log = bool(values.size and values.min() > 0 and max(tops) > 10.0 * min(tops))
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    if values.size:
+        lo, hi = float(values.min()), float(values.max())
+        if log:
+            edges = np.geomspace(lo, hi, 41).tolist()
+            ax.set_xscale("log")
+        else:
+            edges = np.linspace(lo, hi if hi > lo else lo + 1e-9, 41).tolist()
+        for (v, label, color), f in zip(sets, finite, strict=True):
+            rms = float(np.sqrt(np.mean(v**2))) if v.size else float("nan")
+            ax.hist(f, bins=edges, color=color, alpha=0.5, label=f"{label}: RMS {rms:.3g} mm")
+        ax.legend()
+    else:
+        ax.text(0.5, 0.5, "no finite prediction", ha="center", va="center", transform=ax.transAxes)
+    ax.set_xlabel("predicted 1-sigma position error of the tool point (mm)")
+    ax.set_ylabel("configurations")
+    ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
     out = Path(path)
     fig.savefig(out, dpi=110)

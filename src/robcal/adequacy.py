@@ -1,0 +1,411 @@
+"""Model adequacy and accuracy outside the data: what a calibration's residuals and covariance say.
+
+Two questions a fitted model must answer before it is trusted:
+
+- **Does the model explain the data?** The residual RMS against the instrument's stated sigma
+  (:func:`adequacy`), and whether what is left still follows a variable, a joint angle, the
+  reading itself, the order the rows were taken in (:func:`residual_structure`,
+  :func:`dominant`). A residual that follows joint 5 points to an error the model lacks; one that
+  follows the row order points to drift.
+- **How well is the tool point known where there are no data?** The covariance of the free
+  parameters propagated to the tool point (:func:`predicted_position_std`), inside the campaign's
+  joint ranges and over the full joint limits (:func:`outside_accuracy`).
+
+Lengths are mm, angles rad; nothing here prints.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robcal.errors import InputError
+from robcal.problems.base import ProblemBase
+from robcal.problems.chain import Chain
+
+__all__ = [
+    "Adequacy",
+    "OutsideAccuracy",
+    "Structure",
+    "adequacy",
+    "campaign_box",
+    "dominant",
+    "outside_accuracy",
+    "predicted_position_std",
+    "residual_structure",
+    "sample_box",
+    "smoothed_trend",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+# --- residual structure ----------------------------------------------------------------------
+def _vector(values: ArrayLike, what: str) -> FloatArray:
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    if not np.all(np.isfinite(v)):
+        raise InputError(f"{what} entry {int(np.flatnonzero(~np.isfinite(v))[0])} is not finite")
+    return v
+
+
+def _pair(x: ArrayLike, r: ArrayLike, what: str = "x") -> tuple[FloatArray, FloatArray]:
+    xa, ra = _vector(x, what), _vector(r, "residuals")
+    if xa.size != ra.size:
+        raise InputError(f"{what} has {xa.size} values but there are {ra.size} residuals")
+    return xa, ra
+
+
+def _local_linear(x: FloatArray, r: FloatArray, at: FloatArray, k: int) -> FloatArray:
+    """Tricube-weighted linear fit of ``r`` on ``x`` over the ``k`` samples nearest each point of
+    ``at`` (and every sample tied with the ``k``-th), evaluated there; the weighted mean where
+    those samples share one ``x``."""
+    dist = np.abs(at[:, None] - x[None, :])  # (n_at, n)
+    h = np.partition(dist, k - 1, axis=1)[:, k - 1 : k]  # distance of the k-th nearest
+    # The k-th nearest gets a small weight rather than none; at h = 0, the tied samples alone.
+    u = np.divide(dist, h * (1.0 + 1e-3), out=np.zeros_like(dist), where=h > 0)
+    w = np.where(h > 0, np.where(u < 1.0, (1.0 - u**3) ** 3, 0.0), dist == 0.0)
+    w /= w.sum(axis=1, keepdims=True)
+    xm = w @ x
+    rm = w @ r
+    dx = x[None, :] - xm[:, None]
+    sxx = np.sum(w * dx**2, axis=1)
+    sxr = np.sum(w * dx * r[None, :], axis=1)
+    flat = sxx <= (1e-12 * np.ptp(x)) ** 2
+    slope = np.divide(sxr, sxx, out=np.zeros_like(sxr), where=~flat)
+    out: FloatArray = rm + slope * (at - xm)
+    return out
+
+
+def smoothed_trend(x: ArrayLike, r: ArrayLike, n_points: int = 50) -> tuple[FloatArray, FloatArray]:
+    """A smoothed trend of residuals ``r`` against a variable ``x`` (LOWESS-like, one pass).
+
+    At each point of the grid, a tricube-weighted straight line is fitted to the
+    ``max(5, n / 10)`` samples nearest in ``x`` and evaluated there; ties in ``x`` are fine (a
+    neighbourhood of one ``x`` value gives its weighted mean).
+
+    Parameters
+    ----------
+    x : array of shape (n,)
+        The variable (any unit).
+    r : array of shape (n,)
+        The residuals (mm).
+    n_points : int
+        Largest number of grid points.
+
+    Returns
+    -------
+    grid : array of shape (m,)
+        Up to ``n_points`` distinct, increasing, evenly spaced quantiles of ``x``: one point when
+        ``x`` is constant, none when there are no samples.
+    trend : array of shape (m,)
+        The trend at ``grid`` (mm); with fewer than 5 samples, a line fitted to all of them.
+    """
+    if n_points < 1:
+        raise InputError(f"n_points must be at least 1, got {n_points}")
+    xa, ra = _pair(x, r)
+    n = xa.size
+    if n == 0:
+        return np.empty(0), np.empty(0)
+    if np.ptp(xa) == 0.0:
+        return xa[:1].copy(), np.array([ra.mean()])
+    grid = np.unique(np.quantile(xa, np.linspace(0.0, 1.0, min(n_points, n))))
+    if n < 5:  # too few for a local fit: the least-squares line through all of them
+        slope, intercept = np.polyfit(xa, ra, 1)
+        line: FloatArray = intercept + slope * grid
+        return grid, line
+    return grid, _local_linear(xa, ra, grid, max(5, round(n / 10)))
+
+
+def _pearson(x: FloatArray, r: FloatArray) -> float:
+    dx, dr = x - x.mean(), r - r.mean()
+    sxx, srr = float(dx @ dx), float(dr @ dr)
+    if x.size < 2 or np.ptp(x) == 0.0 or np.ptp(r) == 0.0 or sxx <= 0.0 or srr <= 0.0:
+        return 0.0
+    return float(np.clip((dx @ dr) / np.sqrt(sxx * srr), -1.0, 1.0))
+
+
+def _trend_share(x: FloatArray, r: FloatArray, grid: FloatArray, trend: FloatArray) -> float:
+    var = float(np.var(r))
+    if r.size == 0 or np.ptp(r) == 0.0 or var <= 0.0:
+        return 0.0
+    left = r - np.interp(x, grid, trend)
+    return float(np.clip(1.0 - float(np.var(left)) / var, 0.0, 1.0))
+
+
+@dataclass(frozen=True, eq=False)
+class Structure:
+    """How the residuals follow one variable.
+
+    Attributes
+    ----------
+    name : str
+        The variable, e.g. ``"joint 3"``, ``"reading"``, ``"row order"``.
+    unit : str
+        Its internal unit (``"rad"``, ``"mm"``, ``""`` for an index).
+    correlation : float
+        Pearson correlation of the residual with the variable (0.0 when either is constant).
+    trend_share : float
+        Fraction of the residual's variance the smoothed trend explains,
+        ``1 - var(r - trend(x)) / var(r)`` clipped to [0, 1], the trend interpolated at every
+        sample.
+    x, r : arrays of shape (n,)
+        The variable and the residuals (mm), kept for plotting.
+    grid, trend : arrays of shape (m,)
+        The smoothed trend (:func:`smoothed_trend`).
+    """
+
+    name: str
+    unit: str
+    correlation: float
+    trend_share: float
+    x: FloatArray = field(repr=False)
+    r: FloatArray = field(repr=False)
+    grid: FloatArray = field(repr=False)
+    trend: FloatArray = field(repr=False)
+
+
+def residual_structure(
+    residuals: ArrayLike, variables: Mapping[str, tuple[ArrayLike, str]]
+) -> list[Structure]:
+    """The residuals' correlation with, and smoothed trend against, each variable.
+
+    Parameters
+    ----------
+    residuals : array of shape (n_poses,)
+        One residual per pose (mm).
+    variables : mapping of str to (array of shape (n_poses,), str)
+        Each variable's name to its values and internal unit, e.g.
+        ``{"joint 1": (q[:, 0], "rad"), "reading": (measured, "mm"), "row order": (rows, "")}``.
+
+    Returns
+    -------
+    list of Structure
+        One per variable, in the mapping's order.
+    """
+    out = []
+    for name, (values, unit) in variables.items():
+        x, r = _pair(values, residuals, f"variable {name!r}")
+        grid, trend = smoothed_trend(x, r)
+        out.append(Structure(name, unit, _pearson(x, r), _trend_share(x, r, grid, trend),
+                             x, r, grid, trend))  # fmt: skip
+    return out
+
+
+def dominant(structures: Sequence[Structure], share: float = 0.2) -> list[Structure]:
+    """The variables whose trend explains at least ``share`` of the residual variance, the
+    strongest first (what to name in "the residual follows joint 5 and the row order")."""
+    kept = [s for s in structures if s.trend_share >= share]
+    return sorted(kept, key=lambda s: s.trend_share, reverse=True)
+
+
+# --- adequacy ratio ----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Adequacy:
+    """The residual RMS against the instrument's stated accuracy.
+
+    Attributes
+    ----------
+    residual_rms : float
+        RMS of the residuals (mm).
+    sigma : float
+        Stated standard deviation of one reading (mm).
+    ratio : float
+        ``residual_rms / sigma``: about 1 when the model explains the data to the noise.
+    explained : bool
+        ``ratio <= limit``.
+    limit : float
+        The ratio above which the model is said not to explain the data.
+    """
+
+    residual_rms: float
+    sigma: float
+    ratio: float
+    explained: bool
+    limit: float
+
+
+def adequacy(residuals: ArrayLike, sigma: float, limit: float = 3.0) -> Adequacy:
+    """Whether the residuals are as small as the instrument's noise allows.
+
+    Parameters
+    ----------
+    residuals : array of shape (n,)
+        Residuals (mm).
+    sigma : float
+        Stated standard deviation of one reading (mm), positive and finite.
+    limit : float
+        Largest ``residual_rms / sigma`` said to be explained.
+
+    Raises
+    ------
+    ValueError
+        ``sigma`` is not positive and finite, or there are no residuals.
+    """
+    if not (np.isfinite(sigma) and sigma > 0):
+        raise ValueError(f"sigma must be positive and finite (mm), got {sigma}")
+    r = _vector(residuals, "residuals")
+    if r.size == 0:
+        raise ValueError("no residuals to judge the model by")
+    rms = float(np.sqrt(np.mean(r**2)))
+    ratio = rms / float(sigma)
+    return Adequacy(rms, float(sigma), ratio, bool(ratio <= limit), float(limit))
+
+
+# --- predicted position error ------------------------------------------------------------------
+def _own_configurations(problem: ProblemBase) -> FloatArray | None:
+    q = getattr(problem, "q", None)
+    if q is None:  # a combination evaluates its chain at its first part's configurations
+        parts = getattr(problem, "parts", ())
+        q = getattr(parts[0], "q", None) if parts else None
+    return None if q is None else np.asarray(q, dtype=np.float64)
+
+
+def _chain_at(problem: ProblemBase, q: FloatArray) -> Chain:
+    chain = problem.chain
+    if not chain.blocks:
+        return chain
+    own = _own_configurations(problem)
+    if own is not None and own.shape == q.shape and np.array_equal(own, q):
+        return chain
+    if not chain.pose_data:
+        return Chain(chain.robot, chain.blocks, pose_data={})
+    raise InputError(
+        f"the joint blocks {[b.name for b in chain.blocks]} need per-pose data "
+        f"{sorted(chain.pose_data)} that configurations other than the problem's own do not "
+        "come with; predict the position error at the problem's configurations only"
+    )
+
+
+def predicted_position_std(
+    problem: ProblemBase, delta: ArrayLike, covariance: ArrayLike, q: ArrayLike
+) -> FloatArray:
+    """The 1-sigma position error of the calibrated tool point at configurations ``q``.
+
+    The covariance of the free parameters is propagated through the tool point's Jacobian at
+    the identified parameters: ``sigma = sqrt(trace(J_p C J_p^T))``, the root of the summed
+    variances of x, y and z. Free parameters of the instrument (anchors, sensor offsets) do not
+    move the tool point.
+
+    Parameters
+    ----------
+    problem : ProblemBase
+        The calibration problem (any problem class).
+    delta : array of shape (n_free,)
+        Identified free-parameter errors (rad, mm).
+    covariance : array of shape (n_free, n_free)
+        Their covariance (rad and mm squared).
+    q : array of shape (n_poses, n_joints)
+        Configurations (rad). Other than the problem's own only if the chain's joint blocks
+        need no per-pose data.
+
+    Returns
+    -------
+    array of shape (n_poses,)
+        Standard deviation of the position (mm); all inf when the covariance is not finite.
+
+    Raises
+    ------
+    InputError
+        Wrong shapes, or configurations the chain's per-pose data do not cover.
+    """
+    qa = problem.robot.check_configurations(q)
+    n_free = problem.n_free
+    cov = np.asarray(covariance, dtype=np.float64)
+    if cov.shape != (n_free, n_free):
+        raise InputError(f"covariance has shape {cov.shape}; expected ({n_free}, {n_free})")
+    if not np.all(np.isfinite(cov)):
+        return np.full(qa.shape[0], np.inf)
+    k = problem.chain.n_parameters
+    free = np.asarray(problem.free_index, dtype=np.intp)
+    on_chain = free < k
+    chain = _chain_at(problem, qa)
+    _, J = chain.points_and_jacobian(problem.full(delta)[:k], qa)  # (n, 3, k)
+    Jf = np.zeros((qa.shape[0], 3, n_free))
+    Jf[:, :, on_chain] = J[:, :, free[on_chain]]
+    var = np.einsum("nci,ij,ncj->n", Jf, cov, Jf, optimize=True)
+    # A positive semi-definite covariance gives var >= 0 up to round-off.
+    out: FloatArray = np.sqrt(np.maximum(var, 0.0))
+    return out
+
+
+def sample_box(rng: np.random.Generator, low: ArrayLike, high: ArrayLike, n: int) -> FloatArray:
+    """``n`` configurations (n, n_joints), rad, uniform in the box ``low <= q <= high``."""
+    lo = np.asarray(low, dtype=np.float64).reshape(-1)
+    hi = np.asarray(high, dtype=np.float64).reshape(-1)
+    if lo.shape != hi.shape:
+        raise InputError(f"box bounds have {lo.size} and {hi.size} joints")
+    if n < 0 or not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise InputError("the box needs finite bounds and a non-negative number of samples")
+    bad = np.flatnonzero(lo > hi)
+    if bad.size:
+        raise InputError(f"box joint {int(bad[0]) + 1}: lower bound above upper bound")
+    out: FloatArray = rng.uniform(lo, hi, (n, lo.size))
+    return out
+
+
+def campaign_box(q: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Per-joint min and max (rad) of the campaign's configurations ``q`` (n_poses, n_joints)."""
+    qa = np.asarray(q, dtype=np.float64)
+    if qa.ndim != 2 or qa.shape[0] == 0:
+        raise InputError(f"campaign configurations have shape {qa.shape}; need (n_poses >= 1, "
+                         "n_joints)")  # fmt: skip
+    return qa.min(axis=0), qa.max(axis=0)
+
+
+@dataclass(frozen=True, eq=False)
+class OutsideAccuracy:
+    """Predicted 1-sigma position error inside the campaign's joint box and over the limits.
+
+    Attributes
+    ----------
+    inside : float
+        RMS over sampled configurations in the campaign's joint ranges (mm).
+    limits : float
+        RMS over sampled configurations within the full joint limits (mm).
+    inside_per_pose, limits_per_pose : arrays of shape (n,)
+        Each sampled configuration's error (mm).
+    """
+
+    inside: float
+    limits: float
+    inside_per_pose: FloatArray = field(repr=False)
+    limits_per_pose: FloatArray = field(repr=False)
+
+
+def _rms(values: FloatArray) -> float:
+    return float(np.sqrt(np.mean(values**2))) if values.size else float("nan")
+
+
+def outside_accuracy(
+    problem: ProblemBase,
+    delta: ArrayLike,
+    covariance: ArrayLike,
+    q_campaign: ArrayLike,
+    q_min: ArrayLike,
+    q_max: ArrayLike,
+    n: int = 2000,
+    seed: int | np.random.Generator = 0,
+) -> OutsideAccuracy:
+    """How well the calibrated tool point is known inside the data's joint ranges and beyond.
+
+    Parameters
+    ----------
+    problem, delta, covariance
+        As for :func:`predicted_position_std`.
+    q_campaign : array of shape (n_poses, n_joints)
+        The campaign's configurations (rad); their per-joint ranges make the inner box.
+    q_min, q_max : arrays of shape (n_joints,)
+        Joint limits (rad).
+    n : int
+        Configurations sampled in each box.
+    seed : int or numpy.random.Generator
+        The draws' seed, or the generator to draw from.
+    """
+    rng = np.random.default_rng(seed)
+    low, high = campaign_box(q_campaign)
+    inside = predicted_position_std(problem, delta, covariance, sample_box(rng, low, high, n))
+    limits = predicted_position_std(problem, delta, covariance, sample_box(rng, q_min, q_max, n))
+    return OutsideAccuracy(_rms(inside), _rms(limits), inside, limits)
