@@ -535,10 +535,30 @@ def simulate(
     ),
     fmt: Annotated[str, typer.Option("--format", help="csv, xlsx or parquet.")] = "csv",
     seed: Annotated[int, typer.Option(help="Seed of the generator.")] = 0,
+    path: Annotated[
+        str,
+        typer.Option(
+            help="'random' (poses uniform within the limits) or 'trajectory' (a continuous "
+            "path in a small region, one station: an ill-conditioned campaign)."
+        ),
+    ] = "random",
+    unmodelled: Annotated[
+        float | None,
+        typer.Option(
+            help="RMS (mm) of a smooth reading error that depends on the cable direction, "
+            "which the geometric model cannot represent (--path trajectory only; default 1.0)."
+        ),
+    ] = None,
 ) -> None:
     """Write a synthetic measurement file with the true robot beside it, to test any data path."""
     from robcal.report.simulation_files import write_simulation
-    from robcal.simulation import SEED_ERRORS, NoiseModel, random_errors, simulate_stations
+    from robcal.simulation import (
+        SEED_ERRORS,
+        NoiseModel,
+        random_errors,
+        simulate_stations,
+        trajectory_campaign,
+    )
 
     try:
         nominal = load_robot(robot)
@@ -546,6 +566,14 @@ def simulate(
             raise InputError(f"--format must be csv, xlsx or parquet, got {fmt!r}")
         if poses < 1 or stations < 1:
             raise InputError("--poses and --stations must be at least 1")
+        if path not in ("random", "trajectory"):
+            raise InputError(f"--path must be 'random' or 'trajectory', got {path!r}")
+        if path == "random" and unmodelled is not None:
+            raise InputError("--unmodelled applies to --path trajectory only")
+        if path == "trajectory" and stations != 1:
+            raise InputError(f"--path trajectory reads one station, got --stations {stations}")
+        if path == "trajectory" and offset != 0.0:
+            raise InputError("--offset applies to --path random only")
         rng = np.random.default_rng(seed)
         if errors in ERRORS_PAPER:
             if nominal.name != "er20_c10":
@@ -555,18 +583,25 @@ def simulate(
             errs = random_errors(nominal, rng)
         else:
             raise InputError(f"--errors must be 'paper', 'seed' or 'random', got {errors!r}")
-        sim = simulate_stations(
-            nominal, errs, poses, rng, n_stations=stations,
-            noise=NoiseModel("uniform", noise), offsets=(offset,) * stations,
-        )  # fmt: skip
+        if path == "trajectory":
+            rms = 1.0 if unmodelled is None else unmodelled
+            sim = trajectory_campaign(
+                nominal, errs, rng, poses, noise=NoiseModel("uniform", noise),
+                unmodelled_rms_mm=rms,
+            )  # fmt: skip
+            what = f"{poses} poses along a trajectory, 1 station, unmodelled error {rms:g} mm RMS"
+        else:
+            sim = simulate_stations(
+                nominal, errs, poses, rng, n_stations=stations,
+                noise=NoiseModel("uniform", noise), offsets=(offset,) * stations,
+            )  # fmt: skip
+            what = f"{poses} poses, {stations} station(s)"
         out_dir.mkdir(parents=True, exist_ok=True)
     except (RobcalError, OSError) as exc:
         _fail(str(exc))
         return
     data_path, robot_path, truth_path = write_simulation(sim, errs, out_dir, fmt, seed, noise)
-    out.print(
-        f"wrote {data_path} ({poses} poses, {stations} station(s)), {robot_path} and {truth_path}"
-    )
+    out.print(f"wrote {data_path} ({what}), {robot_path} and {truth_path}")
 
 
 @app.command()

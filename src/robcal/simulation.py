@@ -7,10 +7,12 @@ the last 50 validate; each distance carries bounded uniform noise of +-0.02 mm.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
 from robcal.kinematics import tool_points
@@ -262,6 +264,14 @@ class SyntheticStations:
     q : array (n_poses, n_joints), rad
     station : array (n_poses,) of station indices
     measured, true : arrays (n_poses,), mm
+        ``true`` is the true geometric distance; ``measured`` adds the noise and, if any, the
+        unmodelled reading error.
+    unmodelled : array (n_poses,) or None, mm
+        The smooth reading error the geometric model cannot represent (already in ``measured``),
+        or None if the campaign has none.
+    description : dict
+        What the campaign was, for the truth file: ``path`` and ``unmodelled`` entries, in mm and
+        deg (empty for :func:`simulate_stations`).
     """
 
     true_robot: Robot
@@ -271,6 +281,8 @@ class SyntheticStations:
     station: NDArray[np.intp]
     measured: FloatArray
     true: FloatArray
+    unmodelled: FloatArray | None = None
+    description: dict[str, Any] = field(default_factory=dict)
 
 
 def simulate_stations(
@@ -306,3 +318,285 @@ def simulate_stations(
         true[rows] = sensor.predict(points[rows])
     measured = true + (noise or NoiseModel("uniform", 0.02)).sample(rng, n_poses)
     return SyntheticStations(true_robot, tuple(sensors), labels, q, station, measured, true)
+
+
+# --- a trajectory campaign: a continuous path in a small region, with an unmodelled error -----
+
+#: Home pose of :func:`trajectory_campaign` on the ER20-C10 (deg): the arm leans forward and down
+#: (joint 2 -20, joint 3 -10), the wrist is bent (joint 5 50, well away from the straight wrist
+#: at 0), joint 1 points the arm along x. The tool point is then about (1280, 0, 1021) mm, 1.25 m
+#: from :data:`DEFAULT_ANCHOR`; home +-12 deg on joints 1-3 and +-4 deg on joints 4-5 stays well
+#: inside the limits.
+ER20_TRAJECTORY_HOME_DEG: tuple[float, ...] = (0.0, -20.0, -10.0, 0.0, 50.0, 0.0)
+
+#: Default half-spans of :func:`trajectory_campaign` (deg): joints 1-3 +-12, joints 4-5 +-4,
+#: joint 6 its whole range (None).
+TRAJECTORY_SPANS_DEG: tuple[float | None, ...] = (12.0, 12.0, 12.0, 4.0, 4.0, None)
+
+#: Period of the :func:`cable_direction_error` ripple in each exit angle (deg).
+CABLE_RIPPLE_PERIOD_DEG = 4.0
+
+#: Cycles per campaign of the sinusoids a :func:`smooth_path` sums, per joint (low, high).
+_PATH_CYCLES = (0.5, 4.0)
+
+
+def smooth_path(
+    rng: np.random.Generator,
+    n_poses: int,
+    lower: FloatArray,
+    upper: FloatArray,
+    n_terms: int = 3,
+) -> FloatArray:
+    """A smooth joint path sampled at a fixed rate, each joint sweeping exactly its range.
+
+    Per joint, the sum of ``n_terms`` sinusoids of random frequency (0.5 to 4 cycles over the
+    path), amplitude (0.5 to 1) and phase, mapped affinely onto ``[lower, upper]``: the path
+    reaches both ends of every range and never leaves it.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    n_poses : int
+        Samples along the path (at least 2).
+    lower, upper : arrays of shape (n_joints,)
+        The range of each joint (rad); ``lower == upper`` holds the joint still.
+    n_terms : int
+        Sinusoids per joint.
+
+    Returns
+    -------
+    array of shape (n_poses, n_joints)
+        Joint angles (rad), consecutive rows one sampling period apart.
+    """
+    if n_poses < 2:
+        raise InputError(f"a trajectory needs at least 2 poses, got {n_poses}")
+    lo = np.asarray(lower, dtype=np.float64)
+    hi = np.asarray(upper, dtype=np.float64)
+    t = np.linspace(0.0, 1.0, n_poses)
+    q = np.empty((n_poses, lo.shape[0]))
+    for j in range(lo.shape[0]):
+        cycles = rng.uniform(*_PATH_CYCLES, n_terms)
+        amplitude = rng.uniform(0.5, 1.0, n_terms)
+        phase = rng.uniform(0.0, 2.0 * np.pi, n_terms)
+        s = amplitude @ np.sin(2.0 * np.pi * cycles[:, None] * t + phase[:, None])
+        width = float(np.ptp(s))
+        unit = (s - s.min()) / width if width > 0.0 else np.full(n_poses, 0.5)
+        q[:, j] = lo[j] + (hi[j] - lo[j]) * unit
+    return q
+
+
+def mean_cable_direction(points: FloatArray, anchor: ArrayLike) -> FloatArray:
+    """The unit mean of the cable directions ``(p - anchor) / |p - anchor|``, shape (3,)."""
+    d = np.asarray(points, dtype=np.float64) - np.asarray(anchor, dtype=np.float64)
+    w = (d / np.linalg.norm(d, axis=1, keepdims=True)).mean(axis=0)
+    return np.asarray(w / np.linalg.norm(w))
+
+
+def cable_exit_angles(
+    points: FloatArray, anchor: ArrayLike, axis: ArrayLike
+) -> tuple[FloatArray, FloatArray]:
+    """The cable's exit angles at the sensor, relative to the sensor's ``axis``.
+
+    Parameters
+    ----------
+    points : array of shape (n_poses, 3)
+        Tool points (mm, base frame).
+    anchor : 3 floats
+        The cable's exit point (mm, base frame).
+    axis : 3 floats
+        The direction the sensor points in (any length, not vertical).
+
+    Returns
+    -------
+    sideways, upward : arrays of shape (n_poses,)
+        Angles of the cable direction from ``axis`` (rad): ``sideways`` about the vertical (in
+        the horizontal plane through ``axis``), ``upward`` in the vertical plane through it.
+    """
+    w = np.asarray(axis, dtype=np.float64)
+    w = w / np.linalg.norm(w)
+    side = np.cross([0.0, 0.0, 1.0], w)
+    if np.linalg.norm(side) < 1e-6:
+        raise InputError("the sensor's axis must not be vertical")
+    side /= np.linalg.norm(side)
+    up = np.cross(w, side)
+    d = np.asarray(points, dtype=np.float64) - np.asarray(anchor, dtype=np.float64)
+    along = d @ w
+    return np.arctan2(d @ side, along), np.arctan2(d @ up, along)
+
+
+def cable_direction_error(
+    points: FloatArray,
+    anchor: ArrayLike,
+    rms_mm: float,
+    *,
+    axis: ArrayLike | None = None,
+    period_deg: float = CABLE_RIPPLE_PERIOD_DEG,
+    phases: tuple[float, float] = (0.0, 0.0),
+) -> FloatArray:
+    """A smooth reading error that depends on the direction the cable leaves the sensor in.
+
+    Where the cable leaves a draw-wire sensor it runs through a guide (an eyelet or a small
+    pulley); how it bends, rubs and wraps there depends on the exit direction. This stands in for
+    such effects with a ripple over the two exit angles of :func:`cable_exit_angles`,
+    ``sin(2 pi a / P + phi_a) * sin(2 pi b / P + phi_b)``, scaled so that its RMS over ``points``
+    is ``rms_mm``. It is a test case, not a model of a particular sensor. With a period ``P`` of a
+    few degrees it has several bumps over the 10-20 degrees of directions a small campaign covers:
+    an error nonlinear in the cable direction ``u``, which neither an anchor shift (which changes
+    the reading linearly in ``u``) nor a change of link lengths can follow. It does not depend on
+    the distance along the cable.
+
+    Parameters
+    ----------
+    points : array of shape (n_poses, 3)
+        Tool points (mm, base frame).
+    anchor : 3 floats
+        The sensor's anchor (mm, base frame).
+    rms_mm : float
+        RMS of the error over ``points`` (mm, >= 0).
+    axis : 3 floats, optional
+        The direction the sensor points in; default the mean cable direction of ``points``
+        (:func:`mean_cable_direction`), a sensor aimed at the middle of the campaign.
+    period_deg : float
+        Period of the ripple in each exit angle (deg).
+    phases : (float, float)
+        Phases ``phi_a``, ``phi_b`` (rad).
+
+    Returns
+    -------
+    array of shape (n_poses,)
+        Error to add to each reading (mm).
+    """
+    if rms_mm < 0.0 or period_deg <= 0.0:
+        raise InputError(f"the unmodelled error needs rms >= 0 and period > 0, got {rms_mm}")
+    p = np.asarray(points, dtype=np.float64)
+    w = mean_cable_direction(p, anchor) if axis is None else axis
+    sideways, upward = cable_exit_angles(p, anchor, w)
+    k = 2.0 * np.pi / np.radians(period_deg)
+    ripple = np.sin(k * sideways + phases[0]) * np.sin(k * upward + phases[1])
+    rms = float(np.sqrt(np.mean(ripple**2)))
+    if rms_mm == 0.0:
+        return np.zeros(p.shape[0])
+    if rms == 0.0:
+        raise InputError("the cable-direction ripple vanishes at every point; change its phases")
+    return np.asarray(ripple * (rms_mm / rms))
+
+
+def trajectory_campaign(
+    nominal: Robot,
+    errors: dict[str, float],
+    rng: np.random.Generator,
+    n_poses: int = 1000,
+    *,
+    home_deg: Sequence[float] | None = None,
+    spans_deg: Sequence[float | None] = TRAJECTORY_SPANS_DEG,
+    noise: NoiseModel | None = None,
+    unmodelled_rms_mm: float = 1.0,
+    anchor: tuple[float, float, float] | None = None,
+) -> SyntheticStations:
+    """An ill-conditioned draw-wire campaign: one station reads a robot along a continuous path.
+
+    The kind of data a lab records when it moves the robot slowly around one pose and samples
+    the wire at a fixed rate: :func:`smooth_path` within ``home_deg +- spans_deg``, so
+    consecutive tool points lie a few mm apart and the joints sweep a small region. The
+    readings carry ``noise`` and a smooth error the geometric model cannot represent
+    (:func:`cable_direction_error`, sensor aimed at the campaign's mean cable direction, random
+    phases). Calibrating from such data is badly conditioned: a geometric fit explains part of
+    the unmodelled error with physically absurd parameter values.
+
+    Parameters
+    ----------
+    nominal : Robot
+    errors : dict of str to float
+        Parameter errors of the true robot (rad, mm), e.g. :data:`SEED_ERRORS`.
+    rng : numpy.random.Generator
+        Draws the path, the ripple's phases and the noise, in that order.
+    n_poses : int
+        Samples along the path (at least 2).
+    home_deg : sequence of float, optional
+        Centre of the path (deg); default :data:`ER20_TRAJECTORY_HOME_DEG` for the ER20-C10,
+        the middle of the joint limits for other robots.
+    spans_deg : sequence of float or None
+        Half-span of each joint about ``home_deg`` (deg); None sweeps the joint's whole range,
+        5% inside its limits (``home_deg`` is then ignored for that joint).
+    noise : NoiseModel, optional
+        Default uniform +-0.02 mm.
+    unmodelled_rms_mm : float
+        RMS of the unmodelled reading error over the campaign (mm); 0 for none.
+    anchor : 3 floats, optional
+        The station (mm, base frame); default :func:`default_anchor`.
+
+    Returns
+    -------
+    SyntheticStations
+        One station ``"A"``; ``true`` the geometric distances, ``unmodelled`` the smooth error,
+        ``measured`` their sum plus noise; ``description`` the path and the error.
+    """
+    n = nominal.n_joints
+    if home_deg is None:
+        home_deg = (
+            ER20_TRAJECTORY_HOME_DEG
+            if nominal.name == "er20_c10"
+            else tuple(np.degrees(0.5 * (nominal.q_min + nominal.q_max)))
+        )
+    if len(home_deg) != n or len(spans_deg) != n:
+        raise InputError(
+            f"{nominal.name} has {n} joints: home_deg and spans_deg need {n} values each, "
+            f"got {len(home_deg)} and {len(spans_deg)}"
+        )
+    if unmodelled_rms_mm < 0.0:
+        raise InputError(f"the unmodelled error's RMS must be >= 0 mm, got {unmodelled_rms_mm}")
+    width = nominal.q_max - nominal.q_min
+    lower = np.empty(n)
+    upper = np.empty(n)
+    for j, (h, s) in enumerate(zip(home_deg, spans_deg, strict=True)):
+        if s is None:
+            lower[j] = nominal.q_min[j] + 0.05 * width[j]
+            upper[j] = nominal.q_max[j] - 0.05 * width[j]
+            continue
+        if s < 0.0:
+            raise InputError(f"joint {j + 1}: span must be >= 0 deg, got {s}")
+        lower[j], upper[j] = np.radians(h - s), np.radians(h + s)
+        if lower[j] < nominal.q_min[j] or upper[j] > nominal.q_max[j]:
+            lo, hi = np.degrees(nominal.q_min[j]), np.degrees(nominal.q_max[j])
+            raise InputError(
+                f"joint {j + 1}: home {h:g} +- {s:g} deg leaves the limits [{lo:g}, {hi:g}] deg"
+            )
+    q = smooth_path(rng, n_poses, lower, upper)
+    true_robot = nominal.with_errors(errors)
+    sensor = PointDistance(anchor if anchor is not None else default_anchor(nominal))
+    points = tool_points(true_robot, q)
+    true = sensor.predict(points)
+    axis = mean_cable_direction(points, sensor.anchor)
+    phases = (float(rng.uniform(0.0, 2.0 * np.pi)), float(rng.uniform(0.0, 2.0 * np.pi)))
+    unmodelled = cable_direction_error(
+        points, sensor.anchor, unmodelled_rms_mm, axis=axis, phases=phases
+    )
+    noise = noise or NoiseModel("uniform", 0.02)
+    measured = true + unmodelled + noise.sample(rng, n_poses)
+    step = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    description: dict[str, Any] = {
+        "path": {
+            "kind": "trajectory",
+            "poses": n_poses,
+            "home_deg": [float(h) for h in home_deg],
+            "spans_deg": [None if s is None else float(s) for s in spans_deg],
+            "ranges_deg": np.degrees(np.stack([lower, upper], axis=1)).round(6).tolist(),
+            "median_step_mm": float(np.median(step)),
+            "shape": "per joint a sum of 3 sinusoids of 0.5 to 4 cycles over the path, random "
+            "phases, scaled to the joint's range",
+        },
+        "unmodelled": {
+            "kind": "cable_direction",
+            "rms_mm": float(unmodelled_rms_mm),
+            "period_deg": CABLE_RIPPLE_PERIOD_DEG,
+            "phases_deg": [float(np.degrees(v)) for v in phases],
+            "sensor_axis": [float(v) for v in axis],
+            "shape": "sin(2 pi a / period + phase_a) * sin(2 pi b / period + phase_b) over the "
+            "cable's exit angles a (sideways) and b (upward) from the sensor axis, scaled to "
+            "rms_mm over the campaign",
+        },
+    }
+    return SyntheticStations(
+        true_robot, (sensor,), ("A",), q, np.zeros(n_poses, dtype=np.intp), measured, true,
+        unmodelled, description,
+    )  # fmt: skip

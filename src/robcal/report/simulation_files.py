@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from robcal.io.dataset import write_dataset
 from robcal.io.robot_file import robot_to_yaml
@@ -25,7 +26,10 @@ def write_simulation(
     Parameters
     ----------
     sim : SyntheticStations
-        From :func:`robcal.simulation.simulate_stations`.
+        From :func:`robcal.simulation.simulate_stations` or
+        :func:`robcal.simulation.trajectory_campaign`. Its unmodelled reading error, if any,
+        becomes the data file's ``unmodelled_mm`` column (beside ``true_distance``, the true
+        geometric distance) and its description (path, unmodelled error) joins ``truth.json``.
     errors : mapping of str to float
         The parameter errors of the true robot (mm or rad); ``truth.json`` shows angles in deg.
     out_dir : path of an existing folder.
@@ -41,19 +45,22 @@ def write_simulation(
     """
     out = Path(out_dir)
     several = len(sim.labels) > 1
+    extra = {"true_distance": sim.true}
+    if sim.unmodelled is not None:
+        extra["unmodelled_mm"] = sim.unmodelled
     data_path = write_dataset(
         out / f"data.{fmt}",
         sim.q,
         sim.measured,
         [sim.labels[k] for k in sim.station] if several else None,
-        extra={"true_distance": sim.true},
+        extra=extra,
     )
     robot_path = out / "true_robot.yaml"
     robot_path.write_text(
         robot_to_yaml(sim.true_robot, f"true robot of a robcal simulation (seed {seed})")
     )
     units = {r.name: r.unit for r in sim.true_robot.parameters()}
-    truth = {
+    truth: dict[str, Any] = {
         "units": "mm, deg",
         "errors": {k: to_display(v, units[k]) for k, v in errors.items()},
         "stations": {
@@ -61,6 +68,7 @@ def write_simulation(
             for label, s in zip(sim.labels, sim.sensors, strict=True)
         },
         "noise": {"kind": "uniform", "half_width_mm": noise_mm},
+        **sim.description,
     }
     truth_path = out / "truth.json"
     truth_path.write_text(json.dumps(truth, indent=2))
