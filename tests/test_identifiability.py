@@ -88,13 +88,14 @@ def test_preference_order(er20: Robot) -> None:
     problem = Problem(er20, PointDistance((1.0, 2.0, 3.0)), np.zeros((1, 6)), [1.0], ())
     names = ["d[1]", "a[0]", "theta[1]", "alpha[0]", "anchor.x", "tool.z"]
     records = [problem.space.record(n) for n in names]
+    # The tool point before the links: it has no drawing to be held to.
     assert [names[i] for i in preference_order(records)] == [
         "anchor.x",
+        "tool.z",
         "alpha[0]",
         "theta[1]",
         "a[0]",
         "d[1]",
-        "tool.z",
     ]
 
 

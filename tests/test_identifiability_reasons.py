@@ -31,12 +31,13 @@ def _reasons(report) -> dict[str, str]:  # type: ignore[no-untyped-def]
 def test_tool_z_duplicates_the_last_d(er20: Robot) -> None:
     free = (*mdh_names(6), "tool.z", "anchor.x", "anchor.y", "anchor.z")
     report = analyze(_wire(er20, free))
-    assert "tool.z" not in report.chosen and "d[6]" in report.chosen  # d before tool
-    assert _reasons(report)["tool.z"] == (
-        "tool.z cannot be separated from d[6]: both move the tool point along axis 6"
+    # The tool before the links: it has no drawing, so it takes what the two share.
+    assert "d[6]" not in report.chosen and "tool.z" in report.chosen
+    assert _reasons(report)["d[6]"] == (
+        "d[6] cannot be separated from tool.z: both move the tool point along axis 6"
     )
-    tool_z = next(e for e in report.eliminated if e.name == "tool.z")
-    assert tool_z.partners[0][0] == "d[6]" and tool_z.partners[0][1] == pytest.approx(1.0)
+    d6 = next(e for e in report.eliminated if e.name == "d[6]")
+    assert d6.partners[0][0] == "tool.z" and d6.partners[0][1] == pytest.approx(1.0)
 
 
 def test_whole_robot_parameters_name_the_instrument(er20: Robot) -> None:

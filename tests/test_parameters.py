@@ -39,7 +39,7 @@ def test_an_unknown_kind_is_refused_by_name() -> None:
 
 
 def test_preference_follows_the_block_and_unknown_blocks_come_last() -> None:
-    order = ["anchor", "sensor", "instrument", "alpha", "beta", "theta", "a", "d", "base", "tool"]
+    order = ["anchor", "sensor", "instrument", "tool", "alpha", "beta", "theta", "a", "d", "base"]
     ranks = [Parameter("p", "length", b).preference for b in order]
     assert ranks == sorted(set(ranks))  # strictly increasing
     assert Parameter("p", "length", "pair").preference == PREFERENCE["pair"]

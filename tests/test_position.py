@@ -96,16 +96,16 @@ def test_ur5_position_rank() -> None:
     report = analyze(problem)
     # 24 MDH + 3 tool + 6 tracker = 33, less: joint 1's four (the tracker pose absorbs them),
     # d[3] and d[4] (parallel axes 2-3-4), a[5] and d[5] (the tool lies on axis 6), theta[6],
-    # and tool.z (the same as d[6]).
+    # and d[6] (the same as tool.z, which is kept: the tool has no drawing to be held to).
     assert report.rank == 23
     eliminated = {e.name: e.reason for e in report.eliminated}
     assert set(eliminated) == {"alpha[0]", "a[0]", "theta[1]", "d[1]", "d[3]", "d[4]", "a[5]",
-                               "d[5]", "theta[6]", "tool.z"}  # fmt: skip
+                               "d[5]", "theta[6]", "d[6]"}  # fmt: skip
     # The sentence names the instrument used, not the draw-wire's "distances".
     assert "whole robot relative to the laser tracker" in eliminated["theta[1]"]
     assert "own frame" in eliminated["theta[1]"] and "distances" not in eliminated["theta[1]"]
     assert "axes 2 and 4 are parallel" in eliminated["d[4]"]
-    assert "along axis 6" in eliminated["tool.z"]
+    assert "along axis 6" in eliminated["d[6]"]
 
 
 def _pose_problem(robot: Robot, rng: np.random.Generator, noise: bool = True):  # type: ignore[no-untyped-def]

@@ -14,7 +14,7 @@ scaling (:meth:`ParameterSpace.angle_mask`) and display units (:mod:`robcal.unit
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -29,24 +29,52 @@ KIND_UNITS = {"length": "mm", "angle": "rad", "scale": "1", "compliance": "rad/(
 
 #: Preference of each block when a subset is chosen (lower is kept first): instrument
 #: parameters first (an anchor or a tracker pose is always needed, and it absorbs whatever moves
-#: the whole robot), then rotations before lengths, then base and tool. A ballbar's own offset
-#: and scale and a 6D probe's mounting come last: the bar's certified length is what fixes the
-#: robot's scale, and a probe turned about the flange axis looks like ``theta[n]``, so when they
-#: cannot be told from the robot's own parameters the robot's are kept (they carry over to the
-#: next tool). Blocks not listed come last, in their order in the problem.
+#: the whole robot), then the tool point, then rotations before lengths, then the base. The tool
+#: point comes before the links because it has no drawing to be held to: when ``tool.z`` and
+#: ``d[n]`` cannot be told apart, a change of 16 mm is a mismeasured tool, not a flange 16 mm
+#: longer than built (and it keeps the robot's own parameters within their tolerances). A
+#: ballbar's own offset and scale and a 6D probe's mounting come last: the bar's certified
+#: length is what fixes the robot's scale, and a probe turned about the flange axis looks like
+#: ``theta[n]``, so when they cannot be told from the robot's own parameters the robot's are
+#: kept (they carry over to the next tool). Blocks not listed come last, in their order in the
+#: problem.
 PREFERENCE = {
     "anchor": 0,
     "sensor": 1,
     "instrument": 2,
-    "alpha": 3,
-    "beta": 4,
-    "theta": 5,
-    "a": 6,
-    "d": 7,
-    "base": 8,
-    "tool": 9,
+    "tool": 3,
+    "alpha": 4,
+    "beta": 5,
+    "theta": 6,
+    "a": 7,
+    "d": 8,
+    "base": 9,
     "probe": 10,
     "pair": 10,
+}
+
+_DEG = np.pi / 180.0
+
+#: How far a built robot can plausibly be from its drawing, per block and kind (internal
+#: units): link lengths and offsets a few mm, joint twists and angle offsets a few tenths of a
+#: degree. Blocks not listed (the base, the tool point, anchors, sensors, tracker poses,
+#: probes, ballbars, joint blocks) are free: no prior, unless a robot file or ``--tolerance``
+#: states one.
+DEFAULT_TOLERANCES: dict[tuple[str, str], float] = {
+    ("alpha", "angle"): 0.3 * _DEG,
+    ("beta", "angle"): 0.3 * _DEG,
+    ("theta", "angle"): 0.3 * _DEG,
+    ("a", "length"): 2.0,
+    ("d", "length"): 2.0,
+}
+
+#: The scale against which a parameter without a tolerance is judged determined or not
+#: (internal units): what a calibration would call a small change of that kind.
+REFERENCE_SCALES: dict[str, float] = {
+    "length": 2.0,
+    "angle": 0.3 * _DEG,
+    "scale": 1e-3,
+    "compliance": 1e-5,
 }
 
 
@@ -100,6 +128,11 @@ class Parameter:
     def preference(self) -> int:
         """Rank of the block when a subset is chosen (see :data:`PREFERENCE`)."""
         return PREFERENCE.get(self.block, len(PREFERENCE))
+
+    @property
+    def scale(self) -> float:
+        """The tolerance, or :data:`REFERENCE_SCALES` of the kind when none is stated."""
+        return self.tolerance if self.tolerance is not None else REFERENCE_SCALES[self.kind]
 
 
 class ParameterSpace:
@@ -164,6 +197,10 @@ class ParameterSpace:
     def free_units(self) -> tuple[str, ...]:
         """Internal unit of each free parameter."""
         return tuple(r.unit for r in self.free_records)
+
+    def tolerances(self) -> FloatArray:
+        """Tolerance of each free parameter (internal unit; ``inf`` when free), (n_free,)."""
+        return np.array([np.inf if r.tolerance is None else r.tolerance for r in self.free_records])
 
     def angle_mask(self) -> NDArray[np.bool_]:
         """True for each free parameter that is an angle (rad), shape (n_free,)."""
@@ -248,3 +285,92 @@ def block_records(
     """Records of one block whose entries belong to no joint (an anchor, a tracker pose)."""
     v = np.asarray(values, dtype=np.float64).reshape(-1)
     return [Parameter(n, k, block, None, float(x)) for n, k, x in zip(names, kinds, v, strict=True)]
+
+
+def default_tolerance(block: str, kind: str) -> float | None:
+    """:data:`DEFAULT_TOLERANCES` of a block and kind, or None (free)."""
+    return DEFAULT_TOLERANCES.get((block, kind))
+
+
+def with_tolerances(
+    records: Iterable[Parameter], stated: Sequence[tuple[str, float | None]]
+) -> list[Parameter]:
+    """Records with the tolerances ``stated`` applied, later entries winning.
+
+    Each entry is ``(key, value)`` in internal units (``None`` frees the parameter): the key is
+    a parameter name (``d[4]``), a block (``a``, ``tool``, ``anchor``) or a kind (``length``,
+    ``angle``). A parameter's own name beats its block, its block beats its kind, whatever the
+    order.
+    """
+    out = []
+    for r in records:
+        value: float | None = r.tolerance
+        for rank_key in (r.kind, r.block, r.name):
+            for key, v in stated:
+                if key == rank_key:
+                    value = v
+        out.append(replace(r, tolerance=value))
+    return out
+
+
+def parse_tolerances(text: str, known: Iterable[Parameter]) -> tuple[tuple[str, float | None], ...]:
+    """``--tolerance`` text (``"a=1,d[4]=0.5,alpha=0.1,tool=free"``) as internal-unit entries
+    for :func:`with_tolerances`.
+
+    Values are in the unit users read: mm for lengths, deg for angles, 1 for scales; a key
+    that is a block or kind of mixed units (``base=1``) means 1 mm and 1 deg. ``free`` (or
+    ``none``) removes the tolerance. Keys must name a parameter, block or kind of ``known``.
+
+    Raises
+    ------
+    InputError
+        Naming the first entry that is not ``key=value``, an unknown key or a value that is
+        not a positive number.
+    """
+    records = list(known)
+    keys = {r.name for r in records} | {r.block for r in records} | {r.kind for r in records}
+    out: list[tuple[str, float | None]] = []
+    for item in (t.strip() for t in text.split(",")):
+        if not item:
+            continue
+        key, sep, raw = (s.strip() for s in item.partition("="))
+        if not sep or not key or not raw:
+            raise InputError(f"--tolerance: {item!r} is not key=value (e.g. a=1,alpha=0.1)")
+        if key not in keys:
+            near = ", ".join(sorted({r.block for r in records} | {r.kind for r in records}))
+            raise InputError(f"--tolerance: unknown {key!r}; expected a parameter name or one "
+                             f"of {near}")  # fmt: skip
+        if raw.lower() in ("free", "none"):
+            out.append((key, None))
+            continue
+        try:
+            value = float(raw)
+        except ValueError:
+            raise InputError(f"--tolerance: {key}={raw!r} is not a number") from None
+        if not np.isfinite(value) or value <= 0:
+            raise InputError(f"--tolerance: {key}={raw} must be a positive number (or free)")
+        out.append((key, value))
+    return tolerances_in_display(out, records)
+
+
+def tolerances_in_display(
+    entries: Sequence[tuple[str, float | None]], records: Iterable[Parameter]
+) -> tuple[tuple[str, float | None], ...]:
+    """Entries given in display units (mm, deg) converted to each key's internal unit.
+
+    A key naming a kind or a block of one kind converts by that kind; a block of mixed kinds
+    is split into one entry per kind (``base=1`` -> base lengths 1 mm, base angles 1 deg).
+    """
+    from robcal.units import from_display
+
+    recs = list(records)
+    out: list[tuple[str, float | None]] = []
+    for key, value in entries:
+        kinds = sorted({r.kind for r in recs if key in (r.name, r.block, r.kind)})
+        for kind in kinds:
+            v = None if value is None else from_display(value, KIND_UNITS[kind])
+            if len(kinds) == 1:
+                out.append((key, v))
+            else:
+                out += [(r.name, v) for r in recs if r.block == key and r.kind == kind]
+    return tuple(out)

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
-from robcal.parameters import Parameter
+from robcal.parameters import Parameter, default_tolerance, with_tolerances
 
 FloatArray = NDArray[np.float64]
 
@@ -80,7 +80,8 @@ def _geometry_record(field_name: str, kind: str, j: int, value: float) -> Parame
         return Parameter(name, BASE_KINDS[j], "base", None, value)
     if field_name == "tool":
         return Parameter(name, kind, "tool", None, value)
-    return Parameter(name, kind, field_name, j + 1, value)
+    tol = default_tolerance(field_name, kind)
+    return Parameter(name, kind, field_name, j + 1, value, tol)
 
 
 def _frozen(values: ArrayLike, n: int, what: str) -> FloatArray:
@@ -120,6 +121,10 @@ class Robot:
         Where the nominal values come from.
     beta : array of shape (n_joints,), optional
         Hayati's rotation about y before joint ``j+1``'s ``theta`` (rad); default zeros.
+    tolerances : tuple of (str, float or None)
+        Tolerances stated for this robot (internal units), applied over
+        :data:`robcal.parameters.DEFAULT_TOLERANCES` by
+        :func:`robcal.parameters.with_tolerances`: keys are parameter names, blocks or kinds.
     """
 
     name: str
@@ -134,6 +139,7 @@ class Robot:
     joint_names: tuple[str, ...] = ()
     source: str = ""
     beta: FloatArray = field(default_factory=lambda: np.zeros(0))
+    tolerances: tuple[tuple[str, float | None], ...] = ()
 
     def __post_init__(self) -> None:
         n = np.asarray(self.alpha).size
@@ -169,11 +175,12 @@ class Robot:
     def parameters(self) -> list[Parameter]:
         """Every geometric parameter as a record (name, kind, block, joint, value), in the
         order of :meth:`to_vector`: MDH (``4 n``), base (6), tool (3), then ``beta`` (``n``)."""
-        return [
+        records = [
             _geometry_record(f, kind, j, float(v))
             for f, _, kind in GEOMETRY
             for j, v in enumerate(getattr(self, f))
         ]
+        return with_tolerances(records, self.tolerances)
 
     def parameter_names(self) -> list[str]:
         """Names of every geometric parameter, in the order of :meth:`to_vector`."""

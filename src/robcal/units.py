@@ -36,3 +36,8 @@ def display_factor(unit: str) -> float:
 def to_display(value: float, unit: str) -> float:
     """``value`` (internal unit ``unit``) in its display unit, e.g. rad -> deg."""
     return float(value) * display_factor(unit)
+
+
+def from_display(value: float, unit: str) -> float:
+    """``value`` given in the display unit of internal unit ``unit``, back in ``unit``."""
+    return float(value) / display_factor(unit)

@@ -19,6 +19,10 @@ Format (units are stated in the file; lengths ``mm`` or ``m``, angles ``deg`` or
       max: [90, 50, 90, 100, 90, 360]
     base: {x: 0, y: 0, z: 0, rx: 0, ry: 0, rz: 0}   # optional
     tool: {x: 0, y: 0, z: 0}                         # optional, flange frame
+    tolerance:             # optional: how far the built robot may be from these values,
+      a: 1.0               # in the file's units, by block (alpha, a, theta, d, beta, base,
+      d[4]: 0.5            # tool), by kind (length, angle) or by parameter name; 'free'
+      alpha: 0.1           # removes one. Defaults: robcal.parameters.DEFAULT_TOLERANCES
 
 Every error names the file and the field and says what was expected.
 """
@@ -144,6 +148,7 @@ def parse_robot(text: str, where: str) -> Robot:
     joint_names = doc.get("joints") or [f"j{j + 1}" for j in range(n)]
     if not isinstance(joint_names, list) or len(joint_names) != n:
         raise RobotFileError(f"{where}: field 'joints' must list {n} joint names")
+    tolerances = _tolerances(doc.get("tolerance"), mm, rad, where)
     return Robot(
         name=name,
         alpha=values["alpha"] * rad,
@@ -157,7 +162,43 @@ def parse_robot(text: str, where: str) -> Robot:
         joint_names=tuple(str(j) for j in joint_names),
         source=str(doc.get("source", "")),
         beta=beta * rad,
+        tolerances=tolerances,
     )
+
+
+def _tolerances(
+    doc: Any, mm: float, rad: float, where: str
+) -> tuple[tuple[str, float | None], ...]:
+    """The ``tolerance`` section in internal units; keys checked against the geometry's names.
+
+    A block or kind of mixed units (``base``) takes the value as a length and as an angle.
+    """
+    if doc is None:
+        return ()
+    if not isinstance(doc, dict):
+        raise RobotFileError(f"{where}: field 'tolerance' must map names to values")
+    kinds = {"length": {"length"}, "angle": {"angle"}, "alpha": {"angle"}, "theta": {"angle"},
+             "beta": {"angle"}, "a": {"length"}, "d": {"length"}, "tool": {"length"},
+             "base": {"length", "angle"}}  # fmt: skip
+    out: list[tuple[str, float | None]] = []
+    for key, raw in doc.items():
+        k = str(key)
+        block = k.split("[")[0].split(".")[0]
+        if k not in kinds and block not in kinds:
+            raise RobotFileError(f"{where}: field 'tolerance.{k}' names no parameter, block or "
+                                 "kind (e.g. a, alpha, d[4], tool, length)")  # fmt: skip
+        if isinstance(raw, str) and raw.strip().lower() in ("free", "none"):
+            out.append((k, None))
+            continue
+        value = _number(raw, where, f"tolerance.{k}")
+        if not value > 0:
+            raise RobotFileError(f"{where}: field 'tolerance.{k}' must be positive, got {raw}")
+        if k.startswith("base.r"):
+            out.append((k, value * rad))
+            continue
+        for kind in sorted(kinds.get(k, kinds[block])):
+            out.append((k, value * (mm if kind == "length" else rad)))
+    return tuple(out)
 
 
 def robot_to_yaml(robot: Robot, description: str = "") -> str:
@@ -191,4 +232,23 @@ def robot_to_yaml(robot: Robot, description: str = "") -> str:
         | dict(zip(("rx", "ry", "rz"), deg(robot.base[3:]), strict=True)),
         "tool": dict(zip(("x", "y", "z"), mm(robot.tool), strict=True)),
     }
+    if robot.tolerances:
+        doc["tolerance"] = _tolerances_doc(robot)
     return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+
+
+def _tolerances_doc(robot: Robot) -> dict[str, Any]:
+    """The robot's stated tolerances in mm and deg, as the ``tolerance`` section reads them."""
+    kind_of = {r.name: r.kind for r in robot.parameters()}
+    kind_of |= {r.block: r.kind for r in robot.parameters()} | {
+        "length": "length",
+        "angle": "angle",
+    }
+    out: dict[str, Any] = {}
+    for key, value in robot.tolerances:
+        if value is None:
+            out[key] = "free"
+        else:
+            angle = kind_of.get(key) == "angle"
+            out[key] = float(f"{(np.degrees(value) if angle else value):.12g}")
+    return out
