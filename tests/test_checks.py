@@ -11,7 +11,9 @@ from robcal.checks import (
     TCP_TOL_MM,
     check_dataset,
     check_pose_count,
+    close_poses,
     robust_outliers,
+    steps,
     tcp_contradictions,
 )
 from robcal.errors import DataError
@@ -90,17 +92,17 @@ def test_duplicates_name_both_rows(er20: Robot) -> None:
     q[4] = q[1]
     d = np.array([900.0, 950.0, 1000.0, 1050.0, 950.0])
     with pytest.raises(DataError) as err:
-        check_dataset(_dataset(q, d), er20, min_move_mm=0)
+        check_dataset(_dataset(q, d), er20)
     assert str(err.value) == (
         "poses.csv row 6: duplicates row 3 (same joints, station and reading, so a copied row, "
         "not a second reading); remove one"
     )
     # A second reading (other value) or another station at the same pose is no copy.
     d[4] = 950.001
-    check_dataset(_dataset(q, d), er20, min_move_mm=0)
+    check_dataset(_dataset(q, d), er20)
     d[4] = 950.0
     station = np.array([0, 0, 0, 0, 1], dtype=np.intp)
-    check_dataset(_dataset(q, d, station=station, labels=("A", "B")), er20, min_move_mm=0)
+    check_dataset(_dataset(q, d, station=station, labels=("A", "B")), er20)
 
 
 def _move(robot: Robot, q: np.ndarray) -> float:
@@ -108,55 +110,28 @@ def _move(robot: Robot, q: np.ndarray) -> float:
     return float(np.sqrt(np.sum((p[1] - p[0]) ** 2)))
 
 
-def test_min_move_at_the_limit(er20: Robot) -> None:
+def test_close_poses_at_the_limit(er20: Robot) -> None:
     q = _spread(er20, 2)
     q[1] = q[0]
     q[1, 0] += np.radians(0.3)  # joint 1 turns: the tool moves some mm
     step = _move(er20, q)
     assert 1.0 < step < 100.0
-    check_dataset(_dataset(q), er20, min_move_mm=step)  # exactly the limit: accepted
-    with pytest.raises(DataError) as err:
-        check_dataset(_dataset(q), er20, min_move_mm=np.nextafter(step, np.inf))
-    assert "poses.csv row 3, columns j1, j2, j3, j4, j5, j6" in str(err.value)
-    assert f"moves only {step:.2f} mm from row 2" in str(err.value)
-    check_dataset(_dataset(q), er20, min_move_mm=0.0)  # 0 disables the check
+    check_dataset(_dataset(q), er20)  # close poses are never an error
+    assert steps(_dataset(q), er20) == pytest.approx([step])
+    assert close_poses(_dataset(q), er20, step).size == 0  # exactly the limit: kept
+    assert list(close_poses(_dataset(q), er20, np.nextafter(step, np.inf))) == [1]
+    assert close_poses(_dataset(q), er20, 0.0).size == 0  # 0 keeps everything
 
 
-def test_default_min_move_is_ten_mm(er20: Robot) -> None:
-    q = _spread(er20, 2)
-    q[1] = q[0]
+def test_close_poses_measure_from_the_last_kept_pose(er20: Robot) -> None:
+    """A slow trajectory is thinned, not emptied: each pose is compared with the last kept."""
+    q = np.repeat(_spread(er20, 1), 7, axis=0)
     radius = np.linalg.norm(tool_points(er20, q[:1])[0, :2])
-    for target, ok in ((9.99, False), (10.01, True)):
-        q[1, 0] = q[0, 0] + 2.0 * np.arcsin(target / (2.0 * radius))  # chord of the circle
-        assert _move(er20, q) == pytest.approx(target, abs=1e-6)
-        if ok:
-            check_dataset(_dataset(q), er20)
-        else:
-            with pytest.raises(DataError, match="more than 10 mm"):
-                check_dataset(_dataset(q), er20)
-
-
-def test_min_move_looks_at_each_consecutive_pair(er20: Robot) -> None:
-    q = _spread(er20, 4)
-    q[3] = q[2]
-    q[3, 0] += np.radians(0.05)
-    p = tool_points(er20, q)
-    steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    assert steps[1] > 10.0 and steps[2] < 10.0  # the close pair is the last one
-    with pytest.raises(DataError, match=rf"row 5, .*moves only {steps[2]:.2f} mm from row 4"):
-        check_dataset(_dataset(q), er20)
-    one = _dataset(q[:1])
-    check_dataset(one, er20)  # a single pose has no step
-
-
-def test_min_move_below_one_mm(er20: Robot) -> None:
-    q = _spread(er20, 2)
-    q[1] = q[0]
-    q[1, 0] += np.radians(0.01)
-    step = _move(er20, q)
-    assert 0.1 < step < 0.5
-    with pytest.raises(DataError, match=r"more than 0\.5 mm"):
-        check_dataset(_dataset(q), er20, min_move_mm=0.5)
+    q[:, 0] += np.arange(7) * 2.0 * np.arcsin(4.0 / (2.0 * radius))  # 4 mm chords
+    assert steps(_dataset(q), er20) == pytest.approx(np.full(6, 4.0), abs=1e-6)
+    # kept: 0, 3 (12 mm from 0), 6 (12 mm from 3); the others are within 10 mm of a kept one
+    assert list(close_poses(_dataset(q), er20, 10.0)) == [1, 2, 4, 5]
+    assert close_poses(_dataset(q[:1]), er20, 10.0).size == 0  # a single pose has no step
 
 
 def test_position_file_skips_the_distance_check(er20: Robot) -> None:
@@ -167,7 +142,7 @@ def test_position_file_skips_the_distance_check(er20: Robot) -> None:
     q2 = q.copy()
     q2[3], pos2[3] = q[0], pos[0]
     with pytest.raises(DataError, match="row 5: duplicates row 2"):
-        check_dataset(_dataset(q2, np.zeros(0), positions=pos2), er20, min_move_mm=0)
+        check_dataset(_dataset(q2, np.zeros(0), positions=pos2), er20)
 
 
 def test_pose_count_at_the_limit() -> None:

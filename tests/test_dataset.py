@@ -128,10 +128,12 @@ def test_poses_too_close(tmp_path: Path, er20: Robot) -> None:
     cells[5] = f"{float(cells[5]) + 0.5:.10g}"  # a tiny wrist move of row 10 as a new row 11
     lines.insert(10, ",".join(cells))
     path.write_text("\n".join(lines) + "\n")
-    code, output = _cli(path)
-    assert code == 2 and "row 11" in output and "more than 10 mm" in output
-    code, _ = _cli(path, "--min-move", "0")  # the check can be switched off
-    assert code == 0
+    code, output = _cli(path)  # counted and kept by default
+    assert code == 0 and "1 pose(s) lie closer than 10 mm" in output, output
+    code, output = _cli(path, "--min-move", "10")  # an explicit limit leaves it out, by row
+    assert code == 0 and "left out (--min-move): rows 11" in output, output
+    code, output = _cli(path, "--min-move", "0")  # 0: no word
+    assert code == 0 and "closer than" not in output
 
 
 def test_unknown_format_and_missing_file(tmp_path: Path) -> None:

@@ -1,8 +1,10 @@
 """Checks of measurement data against a robot, before and after a first fit.
 
 Hard errors (:class:`~robcal.errors.DataError`, exit status 2 in the CLI) stop a calibration:
-joints outside the robot's limits, duplicate rows, distances that are not positive, poses too
-close to the one before, too few poses. Suspicions are returned, never acted on silently:
+joints outside the robot's limits, duplicate rows, distances that are not positive, too few
+poses. Poses close to the one before are counted (:func:`steps`) or thinned out
+(:func:`close_poses`), never refused: most real campaigns are trajectories. Suspicions are
+returned, never acted on silently:
 readings that a robust residual test marks as outliers after a first fit, and rows whose
 controller TCP columns contradict the nominal model.
 """
@@ -22,7 +24,8 @@ from robcal.robot import Robot
 
 FloatArray = NDArray[np.float64]
 
-#: The paper (§3.2): distances used in identification should differ by more than 10 mm.
+#: The paper (§3.2): distances used in identification should differ by more than 10 mm; robcal
+#: warns about closer consecutive poses and leaves them out on an explicit ``--min-move``.
 MIN_MOVE_MM = 10.0
 #: Robust z-score above which a residual is a suspected outlier.
 OUTLIER_Z = 3.5
@@ -30,17 +33,14 @@ OUTLIER_Z = 3.5
 TCP_TOL_MM = 1.0
 
 
-def check_dataset(dataset: Dataset, robot: Robot, min_move_mm: float = MIN_MOVE_MM) -> None:
+def check_dataset(dataset: Dataset, robot: Robot) -> None:
     """Raise :class:`DataError` for the first value that cannot be calibrated on.
 
     Parameters
     ----------
     dataset : Dataset
     robot : Robot
-        The nominal model (limits, and tool points for the move check).
-    min_move_mm : float
-        Each pose's nominal tool point must be at least this far (mm) from the previous pose's;
-        0 disables the check.
+        The nominal model (limits).
     """
     where = dataset.path
     cols = dataset.columns
@@ -75,17 +75,31 @@ def check_dataset(dataset: Dataset, robot: Robot, min_move_mm: float = MIN_MOVE_
             f"{where} row {dataset.rows[i]}: duplicates row {dataset.rows[first_of[i]]} (same "
             "joints, station and reading, so a copied row, not a second reading); remove one"
         )
-    if min_move_mm > 0 and dataset.n_poses > 1:
-        points = tool_points(robot, dataset.q)
-        step = np.linalg.norm(np.diff(points, axis=0), axis=1)
-        close = np.flatnonzero(step < min_move_mm)
-        if close.size:
-            i = int(close[0]) + 1
-            raise DataError(
-                f"{where} row {dataset.rows[i]}, columns {', '.join(joints)}: the tool moves only "
-                f"{step[i - 1]:.2f} mm from row {dataset.rows[i - 1]}; the paper asks for more "
-                f"than {min_move_mm:g} mm between calibration poses (change with --min-move)"
-            )
+
+
+def steps(dataset: Dataset, robot: Robot) -> FloatArray:
+    """How far (mm) the nominal tool point moves from each pose to the next, (n_poses - 1,)."""
+    points = tool_points(robot, dataset.q)
+    return np.asarray(np.linalg.norm(np.diff(points, axis=0), axis=1), dtype=np.float64)
+
+
+def close_poses(dataset: Dataset, robot: Robot, min_move_mm: float) -> NDArray[np.intp]:
+    """Poses (indices) whose nominal tool point is within ``min_move_mm`` of the last pose kept.
+
+    Walks the file in row order: the first pose is kept, and each later one is kept when it
+    is at least ``min_move_mm`` from the last kept pose. Leaving the returned poses out thins a
+    trajectory to poses that far apart, rather than removing all of it.
+    """
+    if min_move_mm <= 0 or dataset.n_poses < 2:
+        return np.zeros(0, dtype=np.intp)
+    points = tool_points(robot, dataset.q)
+    close, last = [], points[0]
+    for i in range(1, dataset.n_poses):
+        if np.linalg.norm(points[i] - last) < min_move_mm:
+            close.append(i)
+        else:
+            last = points[i]
+    return np.array(close, dtype=np.intp)
 
 
 def check_pose_count(n_measurements: int, n_free: int, where: str) -> None:

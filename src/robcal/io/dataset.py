@@ -56,6 +56,9 @@ class ColumnMap:
     joint_unit : {"deg", "rad"}
     length_unit : {"mm", "m"}
         Unit of the distance and TCP columns.
+    sigma : float, optional
+        Stated accuracy of one reading (mm, 1 sigma); default: the instrument's
+        (:data:`robcal.calibration.INSTRUMENT_SIGMA`).
     """
 
     joints: tuple[str, ...] | None = None
@@ -66,8 +69,11 @@ class ColumnMap:
     length_unit: str = "mm"
     position: tuple[str, str, str] | None = None
     decimal: str = "."
+    sigma: float | None = None
 
     def __post_init__(self) -> None:
+        if self.sigma is not None and not (np.isfinite(self.sigma) and self.sigma > 0):
+            raise DataError(f"the reading sigma must be a positive number of mm, got {self.sigma}")
         if self.joint_unit not in ANGLE_UNITS:
             raise DataError(f"joint unit {self.joint_unit!r} is unknown; expected deg or rad")
         if self.length_unit not in LENGTH_UNITS:
@@ -85,6 +91,7 @@ def load_column_map(path: str | Path) -> ColumnMap:
       station: station        # optional
       tcp: [X, Y, Z]          # optional
     units: {joints: deg, length: mm}
+    sigma: 0.02               # optional: accuracy of one reading, mm (1 sigma)
     """
     where = str(path)
     try:
@@ -113,7 +120,17 @@ def load_column_map(path: str | Path) -> ColumnMap:
         length_unit=str(units.get("length", "mm")),
         position=(str(position[0]), str(position[1]), str(position[2])) if position else None,
         decimal=str(doc.get("decimal", ".")),
+        sigma=_sigma(doc.get("sigma"), where),
     )
+
+
+def _sigma(value: Any, where: str) -> float | None:
+    if value is None:
+        return None
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise DataError(f"{where}: field 'sigma' must be a number of mm, got {value!r}") from None
 
 
 @dataclass(frozen=True)
@@ -140,6 +157,8 @@ class Dataset:
         Columns present in the file but not used.
     positions : array of shape (n_poses, 3), optional
         Measured tool positions in the instrument frame (mm), for a position file.
+    others : dict of str to array of str
+        The ignored columns' cells as text, for splits by column (``--split column:NAME``).
     """
 
     path: str
@@ -152,6 +171,7 @@ class Dataset:
     tcp: FloatArray | None = None
     ignored: tuple[str, ...] = field(default=())
     positions: FloatArray | None = None
+    others: dict[str, NDArray[np.str_]] = field(default_factory=dict)
 
     @property
     def n_poses(self) -> int:
@@ -176,7 +196,27 @@ class Dataset:
             None if self.tcp is None else self.tcp[keep],
             self.ignored,
             None if self.positions is None else self.positions[keep],
+            {k: v[keep] for k, v in self.others.items()},
         )
+
+    def groups(self, column: str) -> NDArray[np.intp]:
+        """One group index per pose from the values of ``column`` (the station column or an
+        ignored one).
+
+        Raises
+        ------
+        DataError
+            When the file has no such column, listing the ones it has.
+        """
+        if column == self.columns.station:
+            return self.station
+        if column not in self.others:
+            have = [self.columns.station] if self.columns.station else []
+            can = ", ".join(have + list(self.others)) or "none"
+            raise DataError(f"{self.path}: --split column:{column}: no such column; columns "
+                            f"that can split: {can}")  # fmt: skip
+        _, inverse = np.unique(self.others[column], return_inverse=True)
+        return np.asarray(inverse.reshape(-1), dtype=np.intp)
 
 
 def _read_table(path: Path) -> Any:
@@ -307,7 +347,8 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
         station = np.zeros(len(table), dtype=np.intp)
     used = {*wanted, *([station_col] if station_col else [])}
     resolved = ColumnMap(tuple(joints), cmap.distance, station_col, cmap.tcp, cmap.joint_unit,
-                         cmap.length_unit, cmap.position, cmap.decimal)  # fmt: skip
+                         cmap.length_unit, cmap.position, cmap.decimal, cmap.sigma)  # fmt: skip
+    ignored = tuple(c for c in names if c not in used)
     return Dataset(
         path=where,
         q=q,
@@ -317,8 +358,9 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
         rows=np.arange(2, len(table) + 2, dtype=np.intp),
         columns=resolved,
         tcp=tcp,
-        ignored=tuple(c for c in names if c not in used),
+        ignored=ignored,
         positions=positions,
+        others={c: np.array([str(v).strip() for v in table[c]]) for c in ignored},
     )
 
 

@@ -1,0 +1,170 @@
+"""What a fit can be trusted for: which parameters the data determine, which changes no built
+robot would show, and which joints the campaign barely moved.
+
+Pure functions of parameter records, identified errors and their posterior standard
+deviations; they print nothing. A parameter is *determined* when its posterior standard
+deviation is well below its tolerance (or, without a tolerance, below the reference scale of
+its kind, :data:`robcal.parameters.REFERENCE_SCALES`), *weak* when it is a fair part of it, and
+*not determined* otherwise: then the prior (or nothing at all) set its value. An identified
+error beyond :data:`IMPLAUSIBLE_FACTOR` times its tolerance is *implausible*.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robcal.parameters import Parameter
+from robcal.robot import Robot
+from robcal.units import display_unit, to_display
+
+FloatArray = NDArray[np.float64]
+
+#: Posterior std below this fraction of the tolerance: determined.
+DETERMINED_RATIO = 0.3
+#: Below this fraction: weak; above it the data add little to the prior.
+WEAK_RATIO = 0.7
+#: An identified error beyond this many tolerances is implausible.
+IMPLAUSIBLE_FACTOR = 3.0
+#: A joint whose campaign span is below this (deg) barely moved.
+BARELY_MOVED_DEG = 10.0
+
+
+@dataclass(frozen=True)
+class Determination:
+    """How well one parameter is determined: ``status`` is ``determined``, ``weak`` or
+    ``not_determined``; ``scale`` the tolerance (or reference scale) it is judged against."""
+
+    name: str
+    unit: str
+    scale: float
+    std: float
+    ratio: float
+    status: str
+
+
+def determination(records: Sequence[Parameter], std: FloatArray) -> list[Determination]:
+    """Classify each free parameter by its posterior standard deviation ``std``."""
+    out = []
+    for r, s in zip(records, std, strict=True):
+        ratio = float(s / r.scale) if np.isfinite(s) else float("inf")
+        status = (
+            "determined"
+            if ratio < DETERMINED_RATIO
+            else "weak"
+            if ratio < WEAK_RATIO
+            else "not_determined"
+        )
+        out.append(Determination(r.name, r.unit, r.scale, float(s), ratio, status))
+    return out
+
+
+@dataclass(frozen=True)
+class Implausible:
+    """An identified error beyond :data:`IMPLAUSIBLE_FACTOR` tolerances, and what it means."""
+
+    name: str
+    error: float
+    tolerance: float
+    factor: float
+    sentence: str
+
+
+def implausible(
+    records: Sequence[Parameter], errors: FloatArray, std: FloatArray
+) -> list[Implausible]:
+    """The free parameters whose identified error is beyond 3 tolerances, worst first."""
+    out = []
+    for r, e, s in zip(records, errors, std, strict=True):
+        if r.tolerance is None or abs(e) <= IMPLAUSIBLE_FACTOR * r.tolerance:
+            continue
+        unit = display_unit(r.unit)
+        factor = abs(e) / r.tolerance
+        why = (
+            f"the data cannot determine it (std {to_display(s, r.unit):.3g} {unit})"
+            if np.isfinite(s) and s > r.tolerance
+            else "the data ask for it, so the model probably misses an error source (or the "
+            "tolerance is too tight)"
+        )
+        out.append(
+            Implausible(
+                r.name, float(e), float(r.tolerance), float(factor),
+                f"{r.name} changed by {to_display(e, r.unit):+.4g} {unit}, {factor:.0f}x its "
+                f"tolerance of {to_display(r.tolerance, r.unit):.3g} {unit}: no built robot is "
+                f"that far from its drawing; {why}. Do not export or compensate with this model "
+                "before checking it.",
+            )
+        )  # fmt: skip
+    return sorted(out, key=lambda x: -x.factor)
+
+
+@dataclass(frozen=True)
+class JointUse:
+    """The range (rad) one joint covered in the campaign, against its limits."""
+
+    joint: int
+    low: float
+    high: float
+    q_min: float
+    q_max: float
+
+    @property
+    def span(self) -> float:
+        """Covered range (rad)."""
+        return self.high - self.low
+
+    @property
+    def fraction(self) -> float:
+        """Covered share of the joint's limits."""
+        full = self.q_max - self.q_min
+        return self.span / full if full > 0 else 1.0
+
+
+def joint_usage(q: FloatArray, robot: Robot) -> list[JointUse]:
+    """Per joint: the campaign's minimum and maximum against the joint limits."""
+    return [
+        JointUse(j + 1, float(q[:, j].min()), float(q[:, j].max()),
+                 float(robot.q_min[j]), float(robot.q_max[j]))
+        for j in range(q.shape[1])
+    ]  # fmt: skip
+
+
+def _join(items: Sequence[str]) -> str:
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def summary_sentence(
+    usage: Sequence[JointUse], found: Sequence[Determination], prior: bool = True
+) -> str | None:
+    """One sentence a user understands about what the campaign cannot tell, or None.
+
+    E.g. "joints 4 and 5 moved less than 8 deg: this campaign cannot tell alpha[4], theta[5]
+    and d[6] apart; the prior (their tolerances) set them".
+    """
+    lost = [d.name for d in found if d.status == "not_determined"]
+    still = [u for u in usage if np.degrees(u.span) < BARELY_MOVED_DEG]
+    if not lost and not still:
+        return None
+    head = ""
+    if still:
+        joints = _join([str(u.joint) for u in still])
+        most = max(np.degrees(u.span) for u in still)
+        noun = "joint" if len(still) == 1 else "joints"
+        verb = "moved" if len(still) == 1 else "each moved"
+        head = f"{noun} {joints} {verb} less than {np.ceil(most):.0f} deg"
+    if not lost:
+        return f"{head}: the parameters of those joints rest on few independent poses"
+    what = (
+        f"this campaign cannot tell {_join(lost)} apart"
+        if len(lost) > 1
+        else f"this campaign cannot determine {lost[0]}"
+    )
+    tail = (
+        "; their tolerances (the prior) set them, not the data"
+        if prior
+        else "; without a prior their values are arbitrary"
+    )
+    return f"{head}: {what}{tail}" if head else f"{what[0].upper()}{what[1:]}{tail}"
