@@ -98,15 +98,19 @@ def test_cli_writes_every_output(tmp_path: Path, er20: Robot) -> None:
     res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--data", str(path),
                               "--out", str(out)])  # fmt: skip
     assert res.exit_code == 0, res.output
-    assert "RMS reduced by" in res.stdout
+    assert "against" in res.stdout and "for the nominal robot with the tool point" in res.stdout
     calibrated = load_robot(out / "calibrated_robot.yaml")
     assert calibrated.name == "er20_c10_calibrated" and calibrated.n_joints == 6
     doc = json.loads((out / "result.json").read_text())
     assert doc["identifiability"]["rank"] == 19
     assert doc["validation"]["after"]["rms"] < doc["validation"]["before"]["rms"]
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 3 and "RMS" in html
+    assert html.count("data:image/png;base64,") == 5 and "RMS" in html
+    for key in ("tolerances", "prior", "determined", "implausible", "baselines", "split",
+                "adequacy", "predicted_std_mm"):  # fmt: skip
+        assert key in doc, key
     for name in ("validation_histograms.png", "error_per_pose.png", "singular_values.png",
+                 "residual_structure.png", "predicted_error.png",
                  "calibrated_robot.urdf"):  # fmt: skip
         assert (out / name).stat().st_size > 1000
 
@@ -141,11 +145,17 @@ def test_too_small_a_move_cites_the_paper(tmp_path: Path, er20: Robot) -> None:
     q = sim.q.copy()
     q[5] = q[4]  # the same pose twice: the tool does not move
     path = write_dataset(tmp_path / "still.csv", q, sim.measured + np.arange(60) * 1e-3)
-    res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--data", str(path),
-                              "--out", str(tmp_path / "out")])  # fmt: skip
-    assert res.exit_code == 2
-    assert "row 7" in res.output and "the paper asks for more than 10 mm" in res.output
-    assert "seed" not in res.output
+    args = ["calibrate", "--robot", "er20_c10", "--data", str(path), "--out"]
+    res = runner.invoke(app, [*args, str(tmp_path / "out")])
+    assert res.exit_code == 0, res.output  # a warning with the count, not a refusal
+    text = " ".join(res.output.split())
+    assert "1 pose(s) lie closer than 10 mm" in text
+    assert "the paper asks for more than 10 mm" in text and "seed" not in text
+    res = runner.invoke(app, [*args, str(tmp_path / "out2"), "--min-move", "10"])
+    assert res.exit_code == 0, res.output
+    assert "left out (--min-move): rows 7" in " ".join(res.output.split())
+    doc = json.loads((tmp_path / "out2" / "result.json").read_text())
+    assert doc["dropped_rows"] == [7] and doc["n_poses"] == 60
 
 
 def test_parse_extras() -> None:

@@ -141,7 +141,16 @@ def test_cli_calibrates_from_a_tracker_file_with_decimal_commas(tmp_path: Path) 
 
     doc = json.loads((tmp_path / "result.json").read_text())
     assert doc["measurements"] == "position"
-    assert doc["validation"]["rms_reduction"] >= 0.85
+    # Against the nominal robot with only the tracker fitted 5.5 -> 0.47 mm; most of that is
+    # the tool length (about 93 mm along the flange, not 109): against the nominal robot with
+    # the tool point fitted too (1.0 mm) calibration removes about half.
+    v = doc["validation"]
+    assert v["rms_reduction_nominal"] >= 0.85
+    assert v["rms_reduction_against"] == "nominal_tool"
+    assert v["before_tool"]["rms"] < 0.25 * v["before"]["rms"]
+    assert 0.40 <= v["rms_reduction"] < v["rms_reduction_nominal"]
+    assert doc["baselines"]["nominal_tool"] == v["before_tool"]
+    assert doc["implausible"] == [], doc["implausible_details"]
     assert "inst.rz" in doc["identifiability"]["chosen"]
     assert "Validation position error" in res.stdout
     # Every row in the unit it states: the tracker's angles in deg like the robot's.

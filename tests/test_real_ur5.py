@@ -50,7 +50,11 @@ def test_ur5_distance_only_calibration(
     # The controller's nominal TCP agrees with robcal's UR5 model plus the 31 mm tool.
     assert res.tcp_flags == []
     before, after = res.validation.stats_before.rms, res.validation.stats_after.rms
-    assert res.validation.reduction >= 0.80, (label, before, after)
+    tool = res.validation.stats_tool.rms
+    # Against the nominal robot with only the anchor fitted (robcal's figure before the
+    # tool-fitted baseline existed) and against the nominal robot with the tool point fitted too.
+    assert res.validation.reduction_nominal >= 0.80, (label, before, after)
+    assert res.validation.reduction >= 0.70, (label, tool, after)
     # The 20 random poses, never seen: the same reduction.
     rnd = read_dataset(random_file, 6, cmap)
     pred_after = res.model.predict(tool_points(res.calibrated, rnd.q))
@@ -63,6 +67,6 @@ def test_ur5_distance_only_calibration(
 
     r_before, r_after = rms(pred_before - rnd.distance), rms(pred_after - rnd.distance)
     assert 1 - r_after / r_before >= 0.80, (label, r_before, r_after)
-    print(f"{label}: held-out grid {before:.4f} -> {after:.4f} mm RMS "
+    print(f"{label}: held-out grid {before:.4f} (tool fitted {tool:.4f}) -> {after:.4f} mm RMS "
           f"({100 * res.validation.reduction:.1f}%), random {r_before:.4f} -> {r_after:.4f} mm "
           f"({100 * (1 - r_after / r_before):.1f}%)")  # fmt: skip

@@ -4,28 +4,50 @@
 :class:`~robcal.io.dataset.Dataset` of draw-wire readings (one or several stations) and returns a
 :class:`CalibrationResult`. It prints nothing; the CLI and ``report/`` present the result.
 
-Validation is on poses the fit never saw: a random hold-out fraction (default 20%) or k-fold
-cross-validation. "Before" is the nominal robot with the anchors (and offsets) that best fit the
-calibration poses, i.e. what a user has without calibrating the robot itself.
+Validation is on poses the fit never saw: a hold-out fraction (default 20%) or k-fold
+cross-validation, split at random, in contiguous blocks of the row order, or by a column
+(:mod:`robcal.splits`). Two baselines: the nominal robot with the anchors (or tracker pose) that
+best fit the calibration poses, and the nominal robot with the instruments *and the tool point*
+fitted, which is what a TCP calibration alone gives; the headline reduction is against the
+second. By default the fit is a maximum a posteriori one with each parameter's tolerance as its
+prior (:mod:`robcal.estimators.map`); the result says which parameters the data determine,
+which changes are implausible, whether the model explains the data to the instrument's stated
+accuracy, and how accurate the model is predicted to be outside the campaign
+(:mod:`robcal.assessment`, :mod:`robcal.adequacy`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
+from robcal import adequacy as adq
+from robcal.assessment import (
+    Determination,
+    Implausible,
+    JointUse,
+    determination,
+    implausible,
+    joint_usage,
+    summary_sentence,
+)
 from robcal.checks import (
+    MIN_MOVE_MM,
     Suspect,
     check_dataset,
     check_pose_count,
+    close_poses,
     robust_outliers,
+    steps,
     tcp_contradictions,
 )
 from robcal.errors import DataError, InputError
 from robcal.estimators import METHODS, Estimate, robust_lm
+from robcal.estimators.lm import levenberg_marquardt
+from robcal.estimators.map import maximum_a_posteriori
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.io.dataset import Dataset
 from robcal.kinematics import tool_points
@@ -37,10 +59,12 @@ from robcal.measurements.point_distance import (
 )
 from robcal.measurements.position import Position, fit_instrument
 from robcal.metrics import ErrorStats, error_stats
+from robcal.parameters import ParameterSpace, parse_tolerances, with_tolerances
 from robcal.problems import Problem
 from robcal.problems.chain import JOINT_BLOCKS, JointBlock, joint_block
 from robcal.robot import Robot, mdh_names, parallel_betas
 from robcal.simulation import sample_configurations
+from robcal.splits import SplitSpec, blocked_folds, describe, parse_split, split
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -50,6 +74,21 @@ Model = PointDistance | DistanceStations
 #: (Hayati's tilt of every joint nominally parallel to the one before).
 EXTRAS = ("tool", "offset", "scale", "beta")
 CORRELATION_LIMIT = 0.95
+#: Stated accuracy of one reading (mm, 1 sigma) when neither ``--sigma`` nor the column map gives
+#: one: a draw-wire sensor as in the paper (R = 1e-4 mm^2), a laser tracker's point at a few
+#: metres (about +-(15 um + 6 um/m) maximum permissible error).
+INSTRUMENT_SIGMA = {"distance": 0.01, "position": 0.02}
+#: ``--prior`` values.
+PRIORS = ("tolerance", "none")
+#: Tolerance scalings of the prior-strength curve (then no prior), and its blocked folds.
+CURVE_FACTORS = (0.5, 1.0, 2.0, 4.0)
+CURVE_FOLDS = 5
+#: The unconstrained fit "much better" than the default: below this share of its RMS.
+CURVE_MUCH_BETTER = 0.8
+#: The residual RMS above this many stated sigmas: the model does not explain the data.
+ADEQUACY_LIMIT = 3.0
+#: Configurations sampled for the predicted accuracy inside the campaign and over the limits.
+OUTSIDE_SAMPLES = 2000
 
 
 def known_extras() -> tuple[str, ...]:
@@ -149,10 +188,23 @@ class CalibrationOptions:
         Leave out suspected outliers and TCP contradictions (listed either way).
     seed : int
         Seed of the hold-out split and of any estimator that draws.
-    min_move_mm : float
-        Minimum tool movement between consecutive poses (mm); 0 disables the check.
+    min_move_mm : float, optional
+        ``None`` (default): consecutive poses closer than :data:`robcal.checks.MIN_MOVE_MM`
+        are counted in a warning and kept. A number: poses closer than that to the last kept
+        one are left out and listed; 0 keeps all without a word.
     tcp_tol_mm : float
         Tolerance of the controller-TCP consistency check (mm).
+    prior : {"tolerance", "none"}
+        A maximum a posteriori fit with the tolerances as prior, or the unregularized fit.
+    tolerance : str
+        ``--tolerance`` text overriding the robot's tolerances (``"a=1,alpha=0.1"``, mm and deg).
+    split : str
+        ``random``, ``blocked`` or ``column:NAME`` (:func:`robcal.splits.parse_split`).
+    sigma : float, optional
+        Stated accuracy of one reading (mm); default the column map's, else
+        :data:`INSTRUMENT_SIGMA`.
+    curve : bool
+        Compute the prior-strength curve (blocked 5-fold validation at several tolerances).
     """
 
     method: str = "lm"
@@ -162,10 +214,22 @@ class CalibrationOptions:
     subset: tuple[str, ...] | None = None
     drop_outliers: bool = False
     seed: int = 0
-    min_move_mm: float = 10.0
+    min_move_mm: float | None = None
     tcp_tol_mm: float = 1.0
+    prior: str = "tolerance"
+    tolerance: str = ""
+    split: str = "random"
+    sigma: float | None = None
+    curve: bool = True
 
     def __post_init__(self) -> None:
+        if self.prior not in PRIORS:
+            raise InputError(f"--prior: unknown {self.prior!r}; expected {' or '.join(PRIORS)}")
+        parse_split(self.split)
+        if self.sigma is not None and not (np.isfinite(self.sigma) and self.sigma > 0):
+            raise InputError(f"--sigma must be a positive number of mm, got {self.sigma}")
+        if self.min_move_mm is not None and not self.min_move_mm >= 0:
+            raise InputError(f"--min-move must be 0 or more mm, got {self.min_move_mm}")
         if self.method not in METHODS:
             raise InputError(f"unknown method {self.method!r}; known: {', '.join(METHODS)}")
         bad = [e for e in self.extras if e not in known_extras()]
@@ -179,28 +243,42 @@ class CalibrationOptions:
 
 @dataclass(frozen=True)
 class ParameterRow:
-    """One identified parameter: nominal value, identified error and its standard deviation."""
+    """One identified parameter: nominal value, identified error, its standard deviation, its
+    tolerance (None when free) and how well the data determine it."""
 
     name: str
     unit: str
     nominal: float
     error: float
     std: float
+    tolerance: float | None = None
+    status: str = ""
 
 
 @dataclass(frozen=True)
 class Validation:
-    """Distance errors (predicted - measured, mm) on poses the fit did not use."""
+    """Errors (predicted - measured, mm; a position's length) on poses the fit did not use.
+
+    ``before``: the nominal robot with the instruments fitted; ``tool``: the nominal robot with
+    the instruments and the tool point fitted (what a TCP calibration alone gives); ``after``:
+    the calibrated model.
+    """
 
     kind: str
     rows: NDArray[np.intp]
     before: FloatArray
     after: FloatArray
+    tool: FloatArray
 
     @property
     def stats_before(self) -> ErrorStats:
         """Max, mean, RMS of the nominal model's errors."""
         return error_stats(self.before)
+
+    @property
+    def stats_tool(self) -> ErrorStats:
+        """Max, mean, RMS of the nominal model's errors with the tool point fitted."""
+        return error_stats(self.tool)
 
     @property
     def stats_after(self) -> ErrorStats:
@@ -209,9 +287,42 @@ class Validation:
 
     @property
     def reduction(self) -> float:
-        """Relative reduction of the RMS error (0.8 = 80% less)."""
+        """Relative reduction of the RMS error against the tool-fitted baseline (the headline;
+        0.8 = 80% less, negative when calibration made it worse)."""
+        b = self.stats_tool.rms
+        return 1.0 - self.stats_after.rms / b if b > 0 else float("nan")
+
+    @property
+    def reduction_nominal(self) -> float:
+        """Relative reduction against the nominal robot with only the instruments fitted."""
         b = self.stats_before.rms
         return 1.0 - self.stats_after.rms / b if b > 0 else float("nan")
+
+
+@dataclass(frozen=True)
+class PriorSummary:
+    """The prior used and the prior-strength curve.
+
+    ``curve``: (tolerance factor or None for no prior, blocked-validation RMS in mm) with LM
+    fits; ``noise``: the noise level (mm) the readings were whitened by (None without prior).
+    """
+
+    kind: str
+    noise: float | None
+    curve: tuple[tuple[float | None, float], ...]
+
+
+@dataclass(frozen=True)
+class Trust:
+    """What the result can be trusted for (see :mod:`robcal.assessment`)."""
+
+    determination: list[Determination]
+    implausible: list[Implausible]
+    joints: list[JointUse]
+    sentence: str | None
+    adequacy: adq.Adequacy
+    structure: list[adq.Structure]
+    outside: adq.OutsideAccuracy
 
 
 @dataclass(frozen=True)
@@ -234,18 +345,35 @@ class CalibrationResult:
     validation: Validation
     dataset: Dataset
     options: CalibrationOptions
+    prior: PriorSummary
+    trust: Trust
+    split: str
     warnings: list[str] = field(default_factory=list)
 
 
-def start_model(robot: Robot, data: Dataset, with_offset: bool) -> Model | Position:
+def reading_sigma(data: Dataset, options: CalibrationOptions) -> float:
+    """The stated accuracy of one reading (mm): ``--sigma``, the column map's, or the
+    instrument's default (:data:`INSTRUMENT_SIGMA`)."""
+    if options.sigma is not None:
+        return options.sigma
+    if data.columns.sigma is not None:
+        return data.columns.sigma
+    return INSTRUMENT_SIGMA[data.kind]
+
+
+def start_model(
+    robot: Robot, data: Dataset, with_offset: bool, sigma: float | None = None
+) -> Model | Position:
     """Anchors (and offsets) that best fit the readings with the nominal robot, per station; for
-    a position file, the tracker pose that best maps the nominal tool points onto the readings."""
+    a position file, the tracker pose that best maps the nominal tool points onto the readings.
+    Each model states ``sigma`` (default :data:`INSTRUMENT_SIGMA`)."""
+    sig = INSTRUMENT_SIGMA[data.kind] if sigma is None else sigma
     points = tool_points(robot, data.q)
     if data.positions is not None:
         if len(data.station_labels) > 1:
             raise DataError(f"{data.path}: positions from several instruments in one file are not "
                             "supported; calibrate from one tracker set-up at a time")  # fmt: skip
-        return fit_instrument(points, data.positions)
+        return replace(fit_instrument(points, data.positions), sigma=sig)
     sensors = []
     for k, label in enumerate(data.station_labels):
         rows = data.station == k
@@ -258,7 +386,7 @@ def start_model(robot: Robot, data: Dataset, with_offset: bool) -> Model | Posit
             anchor, offset = fit_anchor_and_offset(points[rows], data.distance[rows])
         else:
             anchor, offset = fit_anchor(points[rows], data.distance[rows]), 0.0
-        sensors.append(PointDistance((anchor[0], anchor[1], anchor[2]), offset=offset))
+        sensors.append(PointDistance((anchor[0], anchor[1], anchor[2]), offset=offset, sigma=sig))
     if len(sensors) == 1 and data.station_labels == ("",):
         return sensors[0]
     return DistanceStations(tuple(sensors), data.station_labels)
@@ -285,11 +413,16 @@ def candidates(robot: Robot, model: Model | Position, extras: Sequence[str]) -> 
 
 
 def _problem(robot: Robot, data: Dataset, options: CalibrationOptions) -> Problem:
-    model = start_model(robot, data, "offset" in options.extras)
+    model = start_model(robot, data, "offset" in options.extras, reading_sigma(data, options))
     readings = data.distance if data.positions is None else data.positions.reshape(-1)
     blocks = _joint_blocks(robot, options.extras)
     free = (*candidates(robot, model, options.extras), *_block_names(robot, blocks))
-    return Problem(robot, model, data.q, readings, free, data.station, blocks=blocks)
+    problem = Problem(robot, model, data.q, readings, free, data.station, blocks=blocks)
+    if options.tolerance:
+        records = problem.space.records
+        stated = parse_tolerances(options.tolerance, records)
+        problem.space = ParameterSpace(with_tolerances(records, stated), problem.free)
+    return problem
 
 
 def structural_rank(problem: Problem, seed: int = 0) -> int:
@@ -310,17 +443,42 @@ def structural_rank(problem: Problem, seed: int = 0) -> int:
     return analyze(synthetic).rank
 
 
+@dataclass(frozen=True)
+class _Fit:
+    problem: Problem  # the free set chosen, no prior: predictions and residuals in mm
+    report: IdentifiabilityReport
+    estimate: Estimate
+    noise: float | None  # the prior's whitening level (mm), None without prior
+
+
 def _fit(
-    robot: Robot, data: Dataset, options: CalibrationOptions
-) -> tuple[Problem, IdentifiabilityReport, Estimate]:
+    robot: Robot, data: Dataset, options: CalibrationOptions, factor: float | None = 1.0
+) -> _Fit:
+    """Identify on ``data``: with the tolerance prior scaled by ``factor`` when the options
+    ask for a prior and ``factor`` is not None, else unregularized."""
     problem = _problem(robot, data, options)
     needed = len(options.subset) if options.subset else structural_rank(problem, options.seed)
     check_pose_count(problem.n_measurements, needed, data.path)
     report = analyze(problem, subset=options.subset)
     check_pose_count(problem.n_measurements, len(report.chosen), data.path)
     free = problem.with_free(report.chosen)
-    estimate = METHODS[options.method](free, np.random.default_rng(options.seed))
-    return free, report, estimate
+    rng = np.random.default_rng(options.seed)
+    if options.prior == "none" or factor is None:
+        return _Fit(free, report, METHODS[options.method](free, rng), None)
+    method = None if options.method == "lm" else METHODS[options.method]
+    estimate, noise = maximum_a_posteriori(free, method, rng, factor)
+    return _Fit(free, report, estimate, noise)
+
+
+def _tool_baseline(problem: Problem) -> Estimate:
+    """The nominal robot with the instruments and the tool point fitted (LM, no prior): the
+    instrument parameters of ``problem``'s free set plus ``tool.x/y/z``, less whatever the data
+    cannot identify."""
+    k = problem.chain.n_parameters
+    instrument = [n for n, i in zip(problem.free, problem.free_index, strict=True) if i >= k]
+    tool = [r.name for r in problem.space.records if r.block == "tool"]
+    candidate = problem.with_free(instrument + tool)
+    return levenberg_marquardt(candidate.with_free(analyze(candidate).chosen))
 
 
 def per_pose(problem: Problem, residuals: FloatArray) -> FloatArray:
@@ -355,7 +513,8 @@ def calibrate(
     options: CalibrationOptions | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> CalibrationResult:
-    """Check the data, identify the robot on part of it and validate on the rest.
+    """Check the data, identify the robot on part of it, validate on the rest, say what the
+    result can be trusted for.
 
     Parameters
     ----------
@@ -374,39 +533,47 @@ def calibrate(
     opts = options or CalibrationOptions()
     say = progress or (lambda stage: None)
     say("checking the data")
-    check_dataset(dataset, robot, opts.min_move_mm)
-    tcp_flags = tcp_contradictions(dataset, robot, opts.tcp_tol_mm)
-    dropped: list[int] = []
-    data = dataset
+    check_dataset(dataset, robot)
+    notes: list[str] = []
+    data, dropped = _thin(dataset, robot, opts, notes)
+    tcp_flags = tcp_contradictions(data, robot, opts.tcp_tol_mm)
     if tcp_flags and opts.drop_outliers:
         flagged = {s.row for s in tcp_flags}
         dropped += sorted(flagged)
         data = data.select(~np.isin(data.rows, list(flagged)))
-    folds, fit_rows = _split(data, opts)
+    spec = parse_split(opts.split)
+    folds, fit_rows = _split(data, opts, spec)
 
     say("identifying")
-    problem, report, estimate = _fit(robot, data.select(fit_rows), opts)
-    suspects = _suspects(problem, estimate, opts.method, data.rows[fit_rows])
+    fit = _fit(robot, data.select(fit_rows), opts)
+    suspects = _suspects(fit.problem, fit.estimate, opts.method, data.rows[fit_rows])
     if suspects and opts.drop_outliers:
         bad = {s.row for s in suspects}
         dropped += sorted(bad)
         data, fit_rows, folds = _without_rows(data, bad, fit_rows, folds)
         say("identifying without the outliers")
-        problem, report, estimate = _fit(robot, data.select(fit_rows), opts)
+        fit = _fit(robot, data.select(fit_rows), opts)
+    problem, report, estimate = fit.problem, fit.report, fit.estimate
 
-    say("validating")
-    validation = _validate(robot, data, folds, fit_rows, (problem, estimate), opts, say)
+    validation = _validate(robot, data, folds, fit, opts, spec, say)
+    curve = _prior_curve(robot, data, opts, say) if opts.curve else ()
+    say("assessing the result")
+    trust = _trust(problem, estimate, data.select(fit_rows), opts)
 
     calibrated_robot, fitted_model = problem.split(estimate.full)
     calibrated_robot = _renamed(calibrated_robot, robot, dataset.path, opts.method)
+    status = {d.name: d.status for d in trust.determination}
     parameters = [
-        ParameterRow(n, problem.units[i], float(problem.x_ref[i]), float(d), float(s))
-        for n, i, d, s in zip(
-            problem.free, problem.free_index, estimate.delta, estimate.std, strict=True
+        ParameterRow(r.name, r.unit, float(x0), float(d), float(sd), r.tolerance, status[r.name])
+        for r, x0, d, sd in zip(
+            problem.space.free_records, problem.x_ref[problem.free_index], estimate.delta,
+            estimate.std, strict=True,
         )
-    ]
+    ]  # fmt: skip
     correlations = _correlations(estimate)
-    warnings = _warnings(dataset, correlations, report, suspects, opts)
+    prior = PriorSummary(opts.prior, fit.noise, curve)
+    warnings = notes + _warnings(dataset, correlations, report, suspects, opts)
+    warnings += _trust_warnings(trust, prior, validation, data, robot, spec)
     return CalibrationResult(
         nominal=robot,
         calibrated=calibrated_robot,
@@ -424,27 +591,53 @@ def calibrate(
         validation=validation,
         dataset=dataset,
         options=opts,
+        prior=prior,
+        trust=trust,
+        split=validation.kind,
         warnings=warnings,
     )
 
 
-def _split(data: Dataset, options: CalibrationOptions) -> tuple[list[IntArray], IntArray]:
-    """Validation folds and the poses the fit uses (indices into ``data``).
+def _thin(
+    dataset: Dataset, robot: Robot, options: CalibrationOptions, notes: list[str]
+) -> tuple[Dataset, list[int]]:
+    """Close consecutive poses: counted in a note by default, left out on an explicit
+    ``min_move_mm`` (their rows listed in the note and returned)."""
+    if dataset.n_poses < 2:
+        return dataset, []
+    if options.min_move_mm is None:
+        step = steps(dataset, robot)
+        n_close = int(np.sum(step < MIN_MOVE_MM))
+        if n_close:
+            notes.append(
+                f"{n_close} pose(s) lie closer than {MIN_MOVE_MM:g} mm to the pose before (median "
+                f"step {np.median(step):.2f} mm); the paper asks for more than {MIN_MOVE_MM:g} mm "
+                "between calibration poses. They are kept: --min-move MM leaves them out, "
+                "--min-move 0 silences this"
+            )  # fmt: skip
+        return dataset, []
+    close = close_poses(dataset, robot, options.min_move_mm)
+    if close.size == 0:
+        return dataset, []
+    rows = [int(r) for r in dataset.rows[close]]
+    keep = np.setdiff1d(np.arange(dataset.n_poses), close)
+    if keep.size < 2:
+        raise DataError(f"{dataset.path}: --min-move {options.min_move_mm:g} leaves "
+                        f"{keep.size} pose(s); lower it or use --min-move 0")  # fmt: skip
+    shown = ", ".join(str(r) for r in rows[:30]) + (", ..." if len(rows) > 30 else "")
+    notes.append(f"{len(rows)} pose(s) closer than {options.min_move_mm:g} mm to the last kept "
+                 f"pose left out (--min-move): rows {shown}")  # fmt: skip
+    return dataset.select(keep), rows
 
-    One random permutation from ``options.seed``: k folds that together cover every pose (the
-    fit then uses them all), or one hold-out fold of ``options.holdout`` of the poses and the
-    rest, sorted, to fit.
-    """
-    rng = np.random.default_rng(options.seed)
-    order = rng.permutation(data.n_poses)
-    if options.kfold > 1:
-        if data.n_poses < 2 * options.kfold:
-            raise DataError(
-                f"{data.path}: {data.n_poses} poses are too few for {options.kfold} folds"
-            )
-        return np.array_split(order, options.kfold), np.arange(data.n_poses)
-    n_val = max(1, round(options.holdout * data.n_poses))
-    return [order[:n_val]], np.sort(order[n_val:])
+
+def _split(
+    data: Dataset, options: CalibrationOptions, spec: SplitSpec
+) -> tuple[list[IntArray], IntArray]:
+    """Validation folds and the poses the fit uses (indices into ``data``; see
+    :func:`robcal.splits.split`)."""
+    groups = data.groups(spec.column) if spec.kind == "column" and spec.column else None
+    return split(data.n_poses, spec, options.holdout, options.kfold, options.seed, groups,
+                 data.path)  # fmt: skip
 
 
 def _suspects(
@@ -452,8 +645,9 @@ def _suspects(
 ) -> list[Suspect]:
     """Readings a robust fit puts far off, by file row (``rows``: those of the fit's poses).
 
-    Outliers are judged on a robust fit's residuals (the estimate itself for ``lm_robust``): a
-    plain fit spreads a gross error over its neighbours and would flag good readings with it.
+    Outliers are judged on a robust fit's residuals (the estimate itself for ``lm_robust``
+    without a prior): a plain fit spreads a gross error over its neighbours and would flag good
+    readings with it.
     """
     screening = estimate if method == "lm_robust" else robust_lm(problem)
     return robust_outliers(per_pose(problem, screening.residuals), rows)
@@ -475,36 +669,90 @@ def _validate(
     robot: Robot,
     data: Dataset,
     folds: list[IntArray],
-    fit_rows: IntArray,
-    fitted: tuple[Problem, Estimate],
+    fitted: _Fit,
     options: CalibrationOptions,
+    spec: SplitSpec,
     say: Callable[[str], None],
 ) -> Validation:
-    """Errors before and after calibration on poses the fit did not use.
+    """Errors of the two baselines and of the calibrated model on poses the fit did not use.
 
     Hold-out: the ``fitted`` problem and estimate on the one fold. k-fold: each fold predicted
-    by a fit on the other folds.
+    by a fit on the other folds. The tool-fitted baseline is fitted on the same poses.
     """
     kfold = options.kfold > 1
-    before_parts, after_parts, val_rows = [], [], []
+    before, tool, after, val_rows = [], [], [], []
     for k, fold in enumerate(folds):
         if kfold:
             say(f"validating fold {k + 1} of {len(folds)}")
             train = np.setdiff1d(np.arange(data.n_poses), fold)
-            fold_problem, _, fold_est = _fit(robot, data.select(train), options)
+            fit = _fit(robot, data.select(train), options)
         else:
-            fold_problem, fold_est = fitted
+            say("validating")
+            fit = fitted
         held = data.select(np.sort(fold))
-        before_parts.append(_predict_other(fold_problem, fold_problem.full(), held))
-        after_parts.append(_predict_other(fold_problem, fold_est.full, held))
+        baseline = _tool_baseline(fit.problem)
+        before.append(_predict_other(fit.problem, fit.problem.full(), held))
+        tool.append(_predict_other(fit.problem, baseline.full, held))
+        after.append(_predict_other(fit.problem, fit.estimate.full, held))
         val_rows.append(held.rows)
     return Validation(
-        f"{options.kfold}-fold cross-validation" if kfold else
-        f"hold-out of {len(folds[0])} poses, {options.holdout:.0%}",
+        describe(spec, options.holdout, options.kfold, folds),
         np.concatenate(val_rows),
-        np.concatenate(before_parts),
-        np.concatenate(after_parts),
+        np.concatenate(before),
+        np.concatenate(after),
+        np.concatenate(tool),
+    )
+
+
+def _prior_curve(
+    robot: Robot, data: Dataset, options: CalibrationOptions, say: Callable[[str], None]
+) -> tuple[tuple[float | None, float], ...]:
+    """Blocked 5-fold validation RMS (mm) of LM fits with the tolerances scaled by
+    :data:`CURVE_FACTORS`, then without a prior."""
+    lm = replace(options, method="lm", prior="tolerance")
+    folds = blocked_folds(data.n_poses, CURVE_FOLDS)
+    out: list[tuple[float | None, float]] = []
+    for factor in (*CURVE_FACTORS, None):
+        say(f"prior-strength curve: tolerances x{factor}" if factor else
+            "prior-strength curve: no prior")  # fmt: skip
+        errors = []
+        for fold in folds:
+            train = np.setdiff1d(np.arange(data.n_poses), fold)
+            fit = _fit(robot, data.select(train), lm, factor)
+            errors.append(_predict_other(fit.problem, fit.estimate.full, data.select(fold)))
+        out.append((factor, float(np.sqrt(np.mean(np.concatenate(errors) ** 2)))))
+    return tuple(out)
+
+
+def _trust(
+    problem: Problem, estimate: Estimate, data: Dataset, options: CalibrationOptions
+) -> Trust:
+    """Determination, plausibility, joint usage, adequacy, residual structure and predicted
+    accuracy of the main fit (``data``: the poses it used)."""
+    records = problem.space.free_records
+    found = determination(records, estimate.std)
+    usage = joint_usage(data.q, problem.robot)
+    sentence = summary_sentence(usage, found, prior=options.prior != "none")
+    residuals = per_pose(problem, estimate.residuals)
+    reading = data.distance if data.positions is None else np.linalg.norm(data.positions, axis=1)
+    variables = {
+        f"joint {j + 1}": (np.degrees(data.q[:, j]), "deg") for j in range(data.q.shape[1])
+    }
+    variables["reading"] = (reading, "mm")
+    variables["row order"] = (data.rows.astype(np.float64), "row")
+    outside = adq.outside_accuracy(
+        problem, estimate.delta, estimate.covariance, data.q, problem.robot.q_min,
+        problem.robot.q_max, n=OUTSIDE_SAMPLES, seed=options.seed,
     )  # fmt: skip
+    return Trust(
+        determination=found,
+        implausible=implausible(records, estimate.delta, estimate.std),
+        joints=usage,
+        sentence=sentence,
+        adequacy=adq.adequacy(estimate.residuals, float(problem.model.sigma), ADEQUACY_LIMIT),
+        structure=adq.residual_structure(residuals, variables),
+        outside=outside,
+    )
 
 
 def _warnings(
@@ -534,9 +782,64 @@ def _warnings(
     return warnings
 
 
-def _renamed(calibrated: Robot, nominal: Robot, path: str, method: str) -> Robot:
-    from dataclasses import replace
+def _trust_warnings(
+    trust: Trust,
+    prior: PriorSummary,
+    validation: Validation,
+    data: Dataset,
+    robot: Robot,
+    spec: SplitSpec,
+) -> list[str]:
+    """Sentences on what the result cannot be trusted for: implausible changes, what the
+    campaign cannot determine, a model that does not explain the data, a fit worse than the
+    tool-fitted baseline, a split that lets neighbours validate each other, a prior the data
+    fight."""
+    out = [f"implausible: {x.sentence}" for x in trust.implausible]
+    if trust.sentence:
+        out.append(trust.sentence)
+    a = trust.adequacy
+    if not a.explained:
+        follows = adq.dominant(trust.structure)
+        where = (
+            "; the residual follows "
+            + ", ".join(f"{s.name} ({100 * s.trend_share:.0f}% of its variance)" for s in follows)
+            if follows
+            else "; the residual shows no trend with the joints, the reading or the row order"
+        )
+        out.append(
+            f"the geometric model does not explain these data: the residual RMS "
+            f"{a.residual_rms:.4g} mm is {a.ratio:.0f}x the stated accuracy of one reading "
+            f"({a.sigma:g} mm; --sigma){where}. Something the model lacks dominates (sensor "
+            "nonlinearity, cable sag, compliance, temperature drift, backlash): see the "
+            "residual-structure plots"
+        )  # fmt: skip
+    if validation.stats_after.rms >= validation.stats_tool.rms:
+        out.append(
+            f"calibration did not beat fitting the tool point alone on the validation poses "
+            f"({validation.stats_after.rms:.4g} mm against {validation.stats_tool.rms:.4g} mm)"
+        )
+    if spec.kind == "random" and data.n_poses > 2:
+        step = float(np.median(steps(data, robot)))
+        if step < MIN_MOVE_MM:
+            out.append(
+                f"consecutive poses are close (median step {step:.2f} mm): a random split "
+                "validates each pose against its neighbours on the same path; use --split "
+                "blocked (or column:NAME) for a validation that means something"
+            )
+    curve = dict(prior.curve)
+    if prior.kind == "tolerance" and None in curve and 1.0 in curve:
+        free_rms, default_rms = curve[None], curve[1.0]
+        if free_rms < CURVE_MUCH_BETTER * default_rms:
+            out.append(
+                f"without the prior the blocked validation RMS is {free_rms:.4g} mm, against "
+                f"{default_rms:.4g} mm with it: the data want changes beyond any built robot's "
+                "tolerance, so either the model misses an error source or the tolerances are "
+                "too tight (--tolerance)"
+            )
+    return out
 
+
+def _renamed(calibrated: Robot, nominal: Robot, path: str, method: str) -> Robot:
     return replace(
         calibrated,
         name=f"{nominal.name}_calibrated",

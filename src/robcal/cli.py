@@ -34,7 +34,12 @@ from robcal.errors import InputError, RobcalError
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.io import builtin_names, load_robot
 from robcal.io.dataset import ColumnMap, load_column_map, read_dataset
-from robcal.report.calibration_report import result_to_dict, write_outputs
+from robcal.report.calibration_report import (
+    BASELINE_ROWS,
+    headline,
+    result_to_dict,
+    write_outputs,
+)
 from robcal.report.identifiability_report import identifiability_json
 from robcal.report.plots import study_boxplot
 from robcal.report.study_report import (
@@ -412,9 +417,37 @@ def calibrate(
         bool, typer.Option("--drop-outliers", help="Leave out suspected outliers (listed).")
     ] = False,
     min_move: Annotated[
-        float, typer.Option(help="Minimum tool move between consecutive poses (mm); 0: off.")
-    ] = 10.0,
+        float | None,
+        typer.Option(
+            help="Leave out poses closer than MM to the last kept one (listed); "
+            "default: count poses closer than 10 mm in a warning; 0: silent."
+        ),
+    ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the hold-out split.")] = 0,
+    prior: Annotated[
+        str, typer.Option(help="tolerance: fit with the tolerances as prior (MAP); none: without.")
+    ] = "tolerance",
+    tolerance: Annotated[
+        str | None,
+        typer.Option(
+            help="Tolerances overriding the robot's, e.g. a=1,alpha=0.1,d[4]=0.5,tool=2 "
+            "(mm, deg; by name, block or kind; 'free' removes one)."
+        ),
+    ] = None,
+    split: Annotated[
+        str,
+        typer.Option(help="Validation split: random, blocked (contiguous rows) or column:NAME."),
+    ] = "random",
+    sigma: Annotated[
+        float | None,
+        typer.Option(help="Accuracy of one reading, mm (default: draw-wire 0.01, tracker 0.02)."),
+    ] = None,
+    strict: Annotated[
+        bool, typer.Option("--strict", help="Exit 1 when an identified change is implausible.")
+    ] = False,
+    curve: Annotated[
+        bool, typer.Option(help="Compute the prior-strength curve (5 blocked folds x 5 fits).")
+    ] = True,
     tool: Annotated[
         str | None,
         typer.Option(help="Tool point x,y,z in the flange frame (mm), if not the file's."),
@@ -433,7 +466,8 @@ def calibrate(
         options = CalibrationOptions(
             method=method, holdout=holdout, kfold=kfold, extras=parse_extras(extras),
             subset=_names(subset) if subset else None, drop_outliers=drop_outliers,
-            seed=seed, min_move_mm=min_move,
+            seed=seed, min_move_mm=min_move, prior=prior, tolerance=tolerance or "",
+            split=split, sigma=sigma, curve=curve,
         )  # fmt: skip
         dataset = read_dataset(data, model.n_joints, cmap)
         with Console(stderr=True).status("calibrating") as status:
@@ -446,6 +480,10 @@ def calibrate(
         _fail(str(exc))
         return
     _print_calibration(result, files)
+    if strict and result.trust.implausible:
+        out.print(f"[red]--strict: {len(result.trust.implausible)} implausible change(s); "
+                  "exit status 1[/red]")  # fmt: skip
+        raise typer.Exit(1)
 
 
 def _column_map(
@@ -479,31 +517,67 @@ def _column_map(
 
 
 def _print_calibration(result: CalibrationResult, files: dict[str, Path]) -> None:
-    """What ``robcal calibrate`` prints: data, identifiability, validation, parameters, flags."""
+    """What ``robcal calibrate`` prints: data, identifiability, validation against both
+    baselines, the prior curve, adequacy, parameters with tolerances and what the data
+    determine, joint usage, predicted accuracy, flags."""
     d = result_to_dict(result)
     v = d["validation"]
     out.print(
         f"[bold]{result.nominal.name}[/bold] from {result.dataset.path}: "
         f"{result.dataset.n_poses} poses ({len(result.calibration_rows)} to identify), "
-        f"method {result.options.method}"
+        f"method {result.options.method}, prior {result.prior.kind}"
     )
     _print_identifiability(result.report, "Identifiability")
     table = Table(title=f"Validation {d['measurements']} error (mm), {v['kind']}")
     for col in ("", "Max", "Mean", "RMS"):
         table.add_column(col, justify="left" if not col else "right")
-    for row_label, key in (("before (nominal)", "before"), ("after (calibrated)", "after")):
+    for row_label, key in BASELINE_ROWS:
         table.add_row(row_label, *(f"{v[key][k]:.4f}" for k in ("max", "mean", "rms")))
     out.print(table)
-    out.print(f"  RMS reduced by {100 * v['rms_reduction']:.1f}%")
+    out.print(f"  {headline(d)}")
+    _print_trust(d)
     ptable = Table(title="Identified parameter errors")
-    for col in ("Parameter", "Unit", "Nominal", "Error", "Std"):
-        ptable.add_column(col, justify="left" if col == "Parameter" else "right")
+    for col in ("Parameter", "Unit", "Nominal", "Error", "Std", "Tolerance", "Data"):
+        ptable.add_column(col, justify="left" if col in ("Parameter", "Data") else "right")
     for p in d["parameters"]:
+        tol = "free" if p["tolerance"] is None else f"{p['tolerance']:.3g}"
         ptable.add_row(p["name"], p["unit"], f"{p['nominal']:.6g}", f"{p['error']:+.5f}",
-                       f"{p['std']:.5f}")  # fmt: skip
+                       f"{p['std']:.5f}", tol, p["determined"].replace("_", " "))  # fmt: skip
     out.print(ptable)
+    jtable = Table(title="Joint ranges the campaign used (deg)")
+    for col in ("Joint", "Min", "Max", "Span", "Limits", "Share"):
+        jtable.add_column(col, justify="right")
+    for u in d["joint_usage"]:
+        jtable.add_row(str(u["joint"]), f"{u['min_deg']:.1f}", f"{u['max_deg']:.1f}",
+                       f"{u['span_deg']:.1f}",
+                       f"{u['limit_min_deg']:.0f} .. {u['limit_max_deg']:.0f}",
+                       f"{100 * u['share_of_limits']:.0f}%")  # fmt: skip
+    out.print(jtable)
+    ps = d["predicted_std_mm"]
+    out.print(
+        f"  predicted 1-sigma position error of the calibrated model: {ps['inside']:.4g} "
+        f"mm inside the campaign's joint ranges, {ps['limits']:.4g} mm over the limits"
+    )
     _print_flags(result)
     out.print(f"  wrote {', '.join(str(p) for p in files.values())}")
+
+
+def _print_trust(d: dict[str, Any]) -> None:
+    """The prior curve and the adequacy line."""
+    curve = d["prior"]["curve"]
+    if curve:
+        cells = ", ".join(
+            ("none" if c["tolerance_factor"] is None else f"x{c['tolerance_factor']:g}")
+            + f" {c['blocked_validation_rms']:.4f}"
+            for c in curve
+        )
+        out.print(f"  blocked 5-fold validation RMS (mm, LM) with the tolerances scaled: {cells}")
+    a = d["adequacy"]
+    word = "explains" if a["explained"] else "[red]does not explain[/red]"
+    out.print(
+        f"  residual RMS {a['residual_rms']:.4g} mm = {a['ratio']:.1f}x the stated "
+        f"accuracy of one reading ({a['sigma']:g} mm): the geometric model {word} the data"
+    )
 
 
 def _print_flags(result: CalibrationResult) -> None:
@@ -514,7 +588,8 @@ def _print_flags(result: CalibrationResult) -> None:
         kept = "left out" if s.row in result.dropped_rows else "kept"
         out.print(f"  [yellow]suspect row {s.row}[/yellow] ({kept}): {s.reason}")
     for w in result.warnings:
-        out.print(f"  [yellow]warning:[/yellow] {w}")
+        colour = "red" if w.startswith("implausible") else "yellow"
+        out.print(f"  [{colour}]warning:[/{colour}] {w}")
 
 
 @app.command()

@@ -56,9 +56,14 @@ def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
             "kind": v.kind,
             "n": int(v.rows.size),
             "before": v.stats_before.as_dict(),
+            "before_tool": v.stats_tool.as_dict(),
             "after": v.stats_after.as_dict(),
             "rms_reduction": v.reduction,
+            "rms_reduction_against": "nominal_tool",
+            "rms_reduction_nominal": v.reduction_nominal,
         },
+        "split": res.split,
+        "baselines": {"nominal": v.stats_before.as_dict(), "nominal_tool": v.stats_tool.as_dict()},
         "parameters": [
             {
                 "name": p.name,
@@ -66,15 +71,101 @@ def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
                 "nominal": to_display(p.nominal, p.unit),
                 "error": to_display(p.error, p.unit),
                 "std": to_display(p.std, p.unit),
+                "tolerance": None if p.tolerance is None else to_display(p.tolerance, p.unit),
+                "determined": p.status,
             }
             for p in res.parameters
         ],
+        **_trust_dict(res),
         "correlations": [{"a": a, "b": b, "rho": r} for a, b, r in res.correlations],
         "suspected_outliers": [{"row": s.row, "reason": s.reason} for s in res.outliers],
         "tcp_contradictions": [{"row": s.row, "reason": s.reason} for s in res.tcp_flags],
         "dropped_rows": res.dropped_rows,
         "warnings": res.warnings,
     }
+
+
+def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
+    """The keys of what the result can be trusted for (issue-named, stable)."""
+    t = res.trust
+    a = t.adequacy
+    return {
+        "tolerances": {
+            p.name: None if p.tolerance is None else to_display(p.tolerance, p.unit)
+            for p in res.parameters
+        },
+        "prior": {
+            "kind": res.prior.kind,
+            "noise_mm": res.prior.noise,
+            "curve": [
+                {"tolerance_factor": f, "blocked_validation_rms": rms} for f, rms in res.prior.curve
+            ],
+            "curve_note": "blocked 5-fold validation RMS (mm) of LM fits with the tolerances "
+            "scaled by tolerance_factor; null: no prior",
+        },
+        "determined": {d.name: d.status for d in t.determination},
+        "determination_sentence": t.sentence,
+        "implausible": [x.name for x in t.implausible],
+        "implausible_details": [
+            {"name": x.name, "factor": x.factor, "sentence": x.sentence} for x in t.implausible
+        ],
+        "joint_usage": [
+            {
+                "joint": u.joint,
+                "min_deg": float(np.degrees(u.low)),
+                "max_deg": float(np.degrees(u.high)),
+                "span_deg": float(np.degrees(u.span)),
+                "limit_min_deg": float(np.degrees(u.q_min)),
+                "limit_max_deg": float(np.degrees(u.q_max)),
+                "share_of_limits": u.fraction,
+            }
+            for u in t.joints
+        ],
+        "adequacy": {
+            "residual_rms": a.residual_rms,
+            "sigma": a.sigma,
+            "ratio": a.ratio,
+            "explained": a.explained,
+            "limit": a.limit,
+        },
+        "residual_structure": [
+            {
+                "variable": s.name,
+                "unit": s.unit,
+                "correlation": s.correlation,
+                "trend_share": s.trend_share,
+            }
+            for s in t.structure
+        ],
+        "predicted_std_mm": {"inside": t.outside.inside, "limits": t.outside.limits},
+    }
+
+
+#: The validation table's rows: label and key of ``result_to_dict(...)["validation"]``.
+BASELINE_ROWS = (
+    ("nominal, instruments fitted", "before"),
+    ("nominal, instruments and tool point fitted", "before_tool"),
+    ("calibrated", "after"),
+)
+
+
+def headline(d: dict[str, Any]) -> str:
+    """The one-sentence verdict, against the tool-fitted baseline, with its caveats."""
+    v = d["validation"]
+    change = 100 * v["rms_reduction"]
+    what = f"{change:.0f}% less" if change >= 0 else f"{-change:.0f}% MORE"
+    text = (
+        f"On {v['n']} poses the fit did not use ({v['kind']}), the calibrated model's "
+        f"{d['measurements']} error is {v['after']['rms']:.4f} mm RMS against "
+        f"{v['before_tool']['rms']:.4f} mm for the nominal robot with the tool point and "
+        f"instruments fitted ({what}; {v['before']['rms']:.4f} mm with only the instruments "
+        "fitted)."
+    )
+    if d["implausible"]:
+        text += f" {len(d['implausible'])} identified change(s) are physically implausible."
+    if not d["adequacy"]["explained"]:
+        text += " The geometric model does not explain the data to the instrument's accuracy."
+    return text
 
 
 def _img(path: Path, alt: str) -> str:
@@ -96,22 +187,49 @@ def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
     v = d["validation"]
     e = html.escape
     when = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    verdict = (
-        f"The calibrated model cuts the validation {d['measurements']} error from "
-        f"{v['before']['rms']:.4f} "
-        f"to {v['after']['rms']:.4f} mm RMS ({100 * v['rms_reduction']:.0f}% less), on "
-        f"{v['n']} poses the fit did not use ({e(v['kind'])})."
-    )
+    verdict = headline(d)
     stats = _table(
         ["", "Max (mm)", "Mean (mm)", "RMS (mm)"],
         [[label] + [f"{v[key][k]:.4f}" for k in ("max", "mean", "rms")]
-         for label, key in (("before (nominal)", "before"), ("after (calibrated)", "after"))],
+         for label, key in BASELINE_ROWS],
     )  # fmt: skip
     params = _table(
-        ["Parameter", "Unit", "Nominal or start", "Identified error", "Std"],
-        [[p["name"], p["unit"], f"{p['nominal']:.6g}", f"{p['error']:+.5f}", f"{p['std']:.5f}"]
+        ["Parameter", "Unit", "Nominal or start", "Identified error", "Std", "Tolerance", "Data"],
+        [[p["name"], p["unit"], f"{p['nominal']:.6g}", f"{p['error']:+.5f}", f"{p['std']:.5f}",
+          "free" if p["tolerance"] is None else f"{p['tolerance']:.3g}",
+          p["determined"].replace("_", " ")]
          for p in d["parameters"]],
     )  # fmt: skip
+    joints = _table(
+        ["Joint", "Campaign min (deg)", "max (deg)", "Span (deg)", "Limits (deg)", "Share"],
+        [[str(u["joint"]), f"{u['min_deg']:.1f}", f"{u['max_deg']:.1f}", f"{u['span_deg']:.1f}",
+          f"{u['limit_min_deg']:.0f} .. {u['limit_max_deg']:.0f}",
+          f"{100 * u['share_of_limits']:.0f}%"] for u in d["joint_usage"]],
+    )  # fmt: skip
+    curve = _table(
+        ["Tolerances", "Blocked validation RMS (mm)"],
+        [["none" if c["tolerance_factor"] is None else f"x{c['tolerance_factor']:g}",
+          f"{c['blocked_validation_rms']:.4f}"] for c in d["prior"]["curve"]],
+    )  # fmt: skip
+    a = d["adequacy"]
+    adequacy = (
+        f"Residual RMS {a['residual_rms']:.4g} mm, {a['ratio']:.1f}x the stated accuracy of one "
+        f"reading ({a['sigma']:g} mm): "
+        + ("the geometric model explains the data." if a["explained"] else
+           "the geometric model does NOT explain the data; see the residual-structure plots.")
+    )  # fmt: skip
+    structure = _table(
+        ["Residual against", "Correlation", "Share explained by the trend"],
+        [[s["variable"], f"{s['correlation']:+.2f}", f"{100 * s['trend_share']:.0f}%"]
+         for s in d["residual_structure"]],
+    )  # fmt: skip
+    ps = d["predicted_std_mm"]
+    predicted = (
+        f"Predicted 1-sigma position error of the calibrated model (from the posterior "
+        f"covariance): {ps['inside']:.4g} mm inside the campaign's joint ranges, "
+        f"{ps['limits']:.4g} mm over the full joint limits."
+    )
+    implausible = "".join(f"<li>{e(x['sentence'])}</li>" for x in d["implausible_details"])
     eliminated = "".join(f"<li>{e(x['reason'])}</li>" for x in d["identifiability"]["eliminated"])
     suspects = (
         "".join(
@@ -136,13 +254,22 @@ th, td {{ border: 1px solid #ccc; padding: 3px 8px; text-align: right; }}
 th:first-child, td:first-child {{ text-align: left; }}
 img {{ max-width: 100%; }} figure {{ margin: 1em 0; }}
 .verdict {{ font-size: 1.15em; background: #eef6ee; padding: 0.6em 1em; }}
+.bad {{ color: #a00; }}
 </style></head><body>
 <h1>Calibration of {e(d["robot"])}</h1>
 <p>Data <code>{e(d["data"])}</code>: {d["n_poses"]} poses, stations
 {e(", ".join(s or "(one)" for s in d["stations"]))}. Method <b>{e(d["method"])}</b>.
 robcal {e(d["robcal_version"])}, {when}. Lengths in mm, angles in degrees.</p>
 <p class="verdict">{e(verdict)}</p>
-<h2>Validation</h2>{stats}
+{f'<h2 class="bad">Implausible changes</h2><ul>{implausible}</ul>' if implausible else ""}
+<h2>Validation</h2><p>{e(d["split"])}.</p>{stats}
+<h2>Model adequacy</h2><p>{e(adequacy)}</p>{structure}
+<h2>Prior</h2><p>Prior: {e(d["prior"]["kind"])}. Validation of LM fits on 5 contiguous blocks of
+the row order, with the tolerances scaled:</p>{curve}
+<h2>What the data determine</h2>
+<p>{e(d["determination_sentence"] or "Every identified parameter is determined by the data.")}</p>
+{joints}
+<h2>Accuracy outside the data</h2><p>{e(predicted)}</p>
 <h2>Identifiability</h2>
 <p>Rank {d["identifiability"]["rank"]} of {len(d["identifiability"]["candidates"])} candidate
 parameters; condition number of the identified subset
@@ -178,6 +305,11 @@ def write_outputs(res: CalibrationResult, out_dir: str | Path) -> dict[str, Path
             res.report.singular_values, res.report.rank, res.report.rtol,
             out / "singular_values.png",
         ),
+        "Residual structure: fit residual against each joint, the reading and the row order":
+            plots.residual_structure(res.trust.structure, out / "residual_structure.png", kind),
+        "Predicted 1-sigma position error inside the campaign and over the joint limits":
+            plots.predicted_error(res.trust.outside.inside_per_pose,
+                                  res.trust.outside.limits_per_pose, out / "predicted_error.png"),
     }  # fmt: skip
     files.update({f"figure{i}": p for i, p in enumerate(figures.values())})
     result_path = out / "result.json"
