@@ -62,7 +62,13 @@ def _fd_position_std(problem: Problem, delta: np.ndarray, cov: np.ndarray, q: np
 
 
 def _robot_points(problem: Problem):  # type: ignore[no-untyped-def]
-    return lambda full, q: tool_points(problem.split(full)[0], q)
+    """The tool point as the draw-wire station sees it: relative to its anchor."""
+
+    def points(full, q):  # type: ignore[no-untyped-def]
+        robot, sensor = problem.split(full)
+        return tool_points(robot, q) - np.asarray(sensor.anchor)
+
+    return points
 
 
 # --- residual structure ------------------------------------------------------------------------
@@ -190,24 +196,32 @@ def test_propagation_matches_finite_differences_and_monte_carlo(campaign: Proble
     np.testing.assert_allclose(std, fd, rtol=1e-6)
     # Monte Carlo: the spread of tool points of parameter draws from the covariance.
     draws = rng.multivariate_normal(delta, cov, size=20000)
-    robots = [campaign.split(campaign.full(d))[0] for d in draws[:4000]]
-    pts = np.stack([tool_points(r, q) for r in robots])  # (n_draws, n_poses, 3)
+    relative = _robot_points(campaign)
+    pts = np.stack([relative(campaign.full(d), q) for d in draws[:4000]])  # (draws, poses, 3)
     mc = np.sqrt(pts.var(axis=0).sum(axis=1))
     np.testing.assert_allclose(std, mc, rtol=0.06)
 
 
-def test_instrument_parameters_do_not_move_the_tool_point(campaign: Problem) -> None:
+def test_the_point_is_relative_to_the_anchor_and_the_sensor_offset_moves_nothing(
+    campaign: Problem,
+) -> None:
     names = campaign.free
-    own = [i for i, n in enumerate(names) if n.startswith(("anchor.", "sensor."))]
-    assert len(own) == 4
+    anchor = [names.index(f"anchor.{c}") for c in "xyz"]
+    offset = names.index("sensor.offset")
     cov = np.zeros((campaign.n_free, campaign.n_free))
-    cov[np.ix_(own, own)] = np.diag([4.0, 1.0, 9.0, 0.25]) + 0.5
+    cov[offset, offset] = 0.25
     q = random_q(campaign.robot, np.random.default_rng(7), 30)
-    std = predicted_position_std(campaign, np.zeros(campaign.n_free), cov, q)
-    np.testing.assert_array_equal(std, np.zeros(30))
-    # ... while one geometric variance among them does.
-    cov[0, 0] = 1e-8
-    assert np.all(predicted_position_std(campaign, np.zeros(campaign.n_free), cov, q) > 0)
+    zero = np.zeros(campaign.n_free)
+    np.testing.assert_array_equal(predicted_position_std(campaign, zero, cov, q), np.zeros(30))
+    # The anchor's uncertainty is the relative point's, whatever the pose: sqrt(4 + 1 + 9) mm.
+    cov[np.ix_(anchor, anchor)] = np.diag([4.0, 1.0, 9.0])
+    std = predicted_position_std(campaign, zero, cov, q)
+    np.testing.assert_allclose(std, np.full(30, np.sqrt(14.0)), rtol=1e-12)
+    # A shift of the robot that the anchor follows exactly is invisible: a[0] (x0 of the base)
+    # and anchor.x moving together, fully correlated.
+    robot_x = campaign.with_free(("a[0]", "anchor.x"))
+    both = np.array([[1.0, 1.0], [1.0, 1.0]])
+    np.testing.assert_allclose(predicted_position_std(robot_x, np.zeros(2), both, q), 0, atol=1e-9)
 
 
 def test_non_finite_covariance_gives_infinite_error(campaign: Problem) -> None:
@@ -279,9 +293,12 @@ def test_joint_blocks_without_pose_data_propagate_at_any_configuration(er20: Rob
     cov[:, 2:4] *= 10
     q_new = random_q(robot, rng, 15)
     std = predicted_position_std(problem, np.zeros(5), cov, q_new)
-    fd = _fd_position_std(problem, np.zeros(5), cov, q_new,
-                          lambda full, qq: problem.chain.points(full[: problem.chain.n_parameters],
-                                                                qq))  # fmt: skip
+    k = problem.chain.n_parameters
+
+    def relative(full, qq):  # type: ignore[no-untyped-def]
+        return problem.chain.points(full[:k], qq) - full[k : k + 3]
+
+    fd = _fd_position_std(problem, np.zeros(5), cov, q_new, relative)
     np.testing.assert_allclose(std, fd, rtol=1e-6)
 
 
@@ -326,3 +343,26 @@ def test_plots_write_pngs(tmp_path: Path, er20: Robot) -> None:
     assert _is_png(plots.predicted_error(zeros, zeros, tmp_path / "zeros.png"))
     infinite = np.full(10, np.inf)
     assert _is_png(plots.predicted_error(infinite, infinite, tmp_path / "inf.png"))
+
+
+def test_tracker_points_are_predicted_in_the_trackers_frame(er20: Robot) -> None:
+    """For a laser tracker the point is the tracker's reading: its pose's uncertainty counts,
+    and a shift of the robot that the tracker pose follows is invisible."""
+    from robcal.measurements.position import Position
+
+    robot = er20.with_tool(TOOL)
+    rng = np.random.default_rng(13)
+    q = random_q(robot, rng, 40)
+    model = Position((100.0, -50.0, 20.0, 0.01, -0.02, 0.03))
+    free = ("a[2]", "theta[3]", "d[4]", "inst.x", "inst.rz")
+    problem = Problem(robot, model, q, model.predict(tool_points(robot, q)), free)
+    cov = _scaled_covariance(problem, rng, 0.05)
+    q_new = random_q(robot, rng, 12)
+
+    def reading(full, qq):  # type: ignore[no-untyped-def]
+        r, m = problem.split(full)
+        return m.predict(tool_points(r, qq)).reshape(-1, 3)
+
+    std = predicted_position_std(problem, np.zeros(5), cov, q_new)
+    fd = _fd_position_std(problem, np.zeros(5), cov, q_new, reading)
+    np.testing.assert_allclose(std, fd, rtol=1e-6)

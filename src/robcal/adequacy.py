@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
+from robcal.measurements.position import Position
 from robcal.problems.base import ProblemBase
 from robcal.problems.chain import Chain
 
@@ -279,15 +280,47 @@ def _chain_at(problem: ProblemBase, q: FloatArray) -> Chain:
     )
 
 
+def _in_instrument_frame(
+    problem: ProblemBase, Jf: FloatArray, full: FloatArray, points: FloatArray, k: int
+) -> FloatArray:
+    """``Jf`` (n, 3, n_free) of the tool point in the robot's frame, turned into the Jacobian
+    of the point in the instrument's frame (see :func:`predicted_position_std`)."""
+    model = getattr(problem, "model", None)
+    free = np.asarray(problem.free_index, dtype=np.intp)
+    own = {int(i) - k: col for col, i in enumerate(free) if i >= k}
+    if model is None:
+        return Jf
+    if isinstance(model, Position):
+        tracker = Position(tuple(float(v) for v in full[k : k + 6]))  # type: ignore[arg-type]
+        _, d_point, d_own = tracker.jacobians(points)
+        n = points.shape[0]
+        out: FloatArray = np.einsum("ab,nbi->nai", d_point[:3], Jf)
+        d_own3 = d_own.reshape(n, 3, 6)
+        for i, col in own.items():
+            out[:, :, col] += d_own3[:, :, i]
+        return out
+    records = problem.space.records[k:]
+    anchors = [i for i, r in enumerate(records) if r.block == "anchor"][:3]
+    out = np.array(Jf)
+    for c, i in enumerate(anchors):
+        if i in own:
+            out[:, c, own[i]] -= 1.0
+    return out
+
+
 def predicted_position_std(
     problem: ProblemBase, delta: ArrayLike, covariance: ArrayLike, q: ArrayLike
 ) -> FloatArray:
-    """The 1-sigma position error of the calibrated tool point at configurations ``q``.
+    """The 1-sigma position error of the calibrated tool point at configurations ``q``, as the
+    instrument sees it.
 
-    The covariance of the free parameters is propagated through the tool point's Jacobian at
-    the identified parameters: ``sigma = sqrt(trace(J_p C J_p^T))``, the root of the summed
-    variances of x, y and z. Free parameters of the instrument (anchors, sensor offsets) do not
-    move the tool point.
+    The covariance of the free parameters is propagated through the Jacobian of the tool point
+    at the identified parameters: ``sigma = sqrt(trace(J C J^T))``, the root of the summed
+    variances of x, y and z. The point is taken in the instrument's frame, because that is all
+    the data can fix: for a laser tracker the point in the tracker's frame (the tracker pose's
+    columns included), for draw-wire stations the point relative to the first anchor (a shift
+    of the whole robot that the anchors follow changes no reading, and no prediction either).
+    A sensor's offset or scale does not move the point.
 
     Parameters
     ----------
@@ -322,9 +355,10 @@ def predicted_position_std(
     free = np.asarray(problem.free_index, dtype=np.intp)
     on_chain = free < k
     chain = _chain_at(problem, qa)
-    _, J = chain.points_and_jacobian(problem.full(delta)[:k], qa)  # (n, 3, k)
+    points, J = chain.points_and_jacobian(problem.full(delta)[:k], qa)  # (n, 3, k)
     Jf = np.zeros((qa.shape[0], 3, n_free))
     Jf[:, :, on_chain] = J[:, :, free[on_chain]]
+    Jf = _in_instrument_frame(problem, Jf, problem.full(delta), points, k)
     var = np.einsum("nci,ij,ncj->n", Jf, cov, Jf, optimize=True)
     # A positive semi-definite covariance gives var >= 0 up to round-off.
     out: FloatArray = np.sqrt(np.maximum(var, 0.0))
