@@ -304,12 +304,15 @@ class PriorSummary:
     """The prior used and the prior-strength curve.
 
     ``curve``: (tolerance factor or None for no prior, blocked-validation RMS in mm) with LM
-    fits; ``noise``: the noise level (mm) the readings were whitened by (None without prior).
+    fits; ``baseline``: the tool-fitted baseline's RMS on the same blocked folds (nan without
+    a curve); ``noise``: the noise level (mm) the readings were whitened by (None without
+    prior).
     """
 
     kind: str
     noise: float | None
     curve: tuple[tuple[float | None, float], ...]
+    baseline: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -556,7 +559,7 @@ def calibrate(
     problem, report, estimate = fit.problem, fit.report, fit.estimate
 
     validation = _validate(robot, data, folds, fit, opts, spec, say)
-    curve = _prior_curve(robot, data, opts, say) if opts.curve else ()
+    curve, curve_baseline = _prior_curve(robot, data, opts, say) if opts.curve else ((), np.nan)
     say("assessing the result")
     trust = _trust(problem, estimate, data.select(fit_rows), opts)
 
@@ -571,7 +574,7 @@ def calibrate(
         )
     ]  # fmt: skip
     correlations = _correlations(estimate)
-    prior = PriorSummary(opts.prior, fit.noise, curve)
+    prior = PriorSummary(opts.prior, fit.noise, curve, float(curve_baseline))
     warnings = notes + _warnings(dataset, correlations, report, suspects, opts)
     warnings += _trust_warnings(trust, prior, validation, data, robot, spec)
     return CalibrationResult(
@@ -704,14 +707,20 @@ def _validate(
     )
 
 
+def _rms(errors: list[FloatArray]) -> float:
+    return float(np.sqrt(np.mean(np.concatenate(errors) ** 2)))
+
+
 def _prior_curve(
     robot: Robot, data: Dataset, options: CalibrationOptions, say: Callable[[str], None]
-) -> tuple[tuple[float | None, float], ...]:
+) -> tuple[tuple[tuple[float | None, float], ...], float]:
     """Blocked 5-fold validation RMS (mm) of LM fits with the tolerances scaled by
-    :data:`CURVE_FACTORS`, then without a prior."""
+    :data:`CURVE_FACTORS`, then without a prior; and the tool-fitted baseline's on the same
+    folds."""
     lm = replace(options, method="lm", prior="tolerance")
     folds = blocked_folds(data.n_poses, CURVE_FOLDS)
     out: list[tuple[float | None, float]] = []
+    baseline: list[FloatArray] = []
     for factor in (*CURVE_FACTORS, None):
         say(f"prior-strength curve: tolerances x{factor}" if factor else
             "prior-strength curve: no prior")  # fmt: skip
@@ -720,8 +729,11 @@ def _prior_curve(
             train = np.setdiff1d(np.arange(data.n_poses), fold)
             fit = _fit(robot, data.select(train), lm, factor)
             errors.append(_predict_other(fit.problem, fit.estimate.full, data.select(fold)))
-        out.append((factor, float(np.sqrt(np.mean(np.concatenate(errors) ** 2)))))
-    return tuple(out)
+            if factor is None:
+                tool = _tool_baseline(fit.problem)
+                baseline.append(_predict_other(fit.problem, tool.full, data.select(fold)))
+        out.append((factor, _rms(errors)))
+    return tuple(out), _rms(baseline)
 
 
 def _trust(

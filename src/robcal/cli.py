@@ -508,6 +508,7 @@ def _column_map(
         length_unit=length_unit or cmap.length_unit,
         position=tuple(_names(position)) if position else cmap.position,  # type: ignore[arg-type]
         decimal=decimal or cmap.decimal,
+        sigma=cmap.sigma,
     )
     if cmap.tcp is not None and len(cmap.tcp) != 3:
         raise InputError("--tcp needs three column names x,y,z")
@@ -571,7 +572,9 @@ def _print_trust(d: dict[str, Any]) -> None:
             + f" {c['blocked_validation_rms']:.4f}"
             for c in curve
         )
-        out.print(f"  blocked 5-fold validation RMS (mm, LM) with the tolerances scaled: {cells}")
+        base = d["prior"]["curve_baseline_rms"]
+        out.print(f"  blocked 5-fold validation RMS (mm, LM) with the tolerances scaled: {cells}; "
+                  f"nominal with tool point fitted {base:.4f}")  # fmt: skip
     a = d["adequacy"]
     word = "explains" if a["explained"] else "[red]does not explain[/red]"
     out.print(

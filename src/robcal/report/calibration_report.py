@@ -100,8 +100,10 @@ def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
             "curve": [
                 {"tolerance_factor": f, "blocked_validation_rms": rms} for f, rms in res.prior.curve
             ],
+            "curve_baseline_rms": res.prior.baseline if np.isfinite(res.prior.baseline) else None,
             "curve_note": "blocked 5-fold validation RMS (mm) of LM fits with the tolerances "
-            "scaled by tolerance_factor; null: no prior",
+            "scaled by tolerance_factor; null: no prior; curve_baseline_rms: the nominal robot "
+            "with instruments and tool point fitted, on the same folds",
         },
         "determined": {d.name: d.status for d in t.determination},
         "determination_sentence": t.sentence,
@@ -206,11 +208,13 @@ def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
           f"{u['limit_min_deg']:.0f} .. {u['limit_max_deg']:.0f}",
           f"{100 * u['share_of_limits']:.0f}%"] for u in d["joint_usage"]],
     )  # fmt: skip
-    curve = _table(
-        ["Tolerances", "Blocked validation RMS (mm)"],
-        [["none" if c["tolerance_factor"] is None else f"x{c['tolerance_factor']:g}",
-          f"{c['blocked_validation_rms']:.4f}"] for c in d["prior"]["curve"]],
-    )  # fmt: skip
+    curve_rows = [["none" if c["tolerance_factor"] is None else f"x{c['tolerance_factor']:g}",
+                   f"{c['blocked_validation_rms']:.4f}"] for c in d["prior"]["curve"]]  # fmt: skip
+    if d["prior"]["curve_baseline_rms"] is not None:
+        curve_rows.append(
+            ["(nominal, tool point fitted)", f"{d['prior']['curve_baseline_rms']:.4f}"]
+        )
+    curve = _table(["Tolerances", "Blocked validation RMS (mm)"], curve_rows)
     a = d["adequacy"]
     adequacy = (
         f"Residual RMS {a['residual_rms']:.4g} mm, {a['ratio']:.1f}x the stated accuracy of one "

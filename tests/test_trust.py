@@ -1,0 +1,253 @@
+"""What a calibration can be trusted for, on a simulated campaign shaped like a real one that
+robcal once answered with a robot that does not exist: a 1000-pose trajectory in a small joint
+region (joints 1-3 within +-12 deg, joints 4-5 within +-4 deg), the paper's Table 2 errors,
++-0.02 mm noise and a smooth 1 mm RMS reading error the geometric model cannot represent.
+
+With the default settings (a tolerance prior) no identified error is implausible and the
+adequacy warning fires; without the prior the implausibility warning fires and ``--strict``
+exits 1; the blocked prior-strength curve shows both fits side by side; the predicted error over
+the full joint limits is larger than inside the campaign. Then every new option and warning on
+well-conditioned data.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from robcal.cli import app
+from robcal.io import load_robot
+from robcal.robot import Robot
+
+runner = CliRunner()
+
+
+def _text(output: str) -> str:
+    """The CLI's output with rich's line wrapping undone."""
+    return " ".join(output.split())
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("trajectory")
+    res = runner.invoke(app, ["simulate", "--path", "trajectory", "--poses", "1000", "--errors",
+                              "paper", "--out", str(folder)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    return folder
+
+
+def _calibrate(campaign: Path, name: str, *extra: str) -> tuple[int, str, dict]:  # type: ignore[type-arg]
+    out = campaign / name
+    res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--data",
+                              str(campaign / "data.csv"), "--out", str(out), *extra])  # fmt: skip
+    doc = json.loads((out / "result.json").read_text()) if (out / "result.json").exists() else {}
+    return res.exit_code, _text(res.output), doc
+
+
+@pytest.fixture(scope="module")
+def default_run(campaign: Path) -> tuple[int, str, dict]:  # type: ignore[type-arg]
+    return _calibrate(campaign, "default")
+
+
+@pytest.fixture(scope="module")
+def unconstrained_run(campaign: Path) -> tuple[int, str, dict]:  # type: ignore[type-arg]
+    return _calibrate(campaign, "none", "--prior", "none", "--no-curve", "--strict")
+
+
+def _distance_from_truth(robot: Robot, truth: Robot) -> float:
+    """RMS over the toleranced MDH parameters of (model - truth) / tolerance."""
+    nominal = {p.name: p for p in load_robot("er20_c10").parameters()}
+    mine = {p.name: p.nominal for p in robot.parameters()}
+    true = {p.name: p.nominal for p in truth.parameters()}
+    keys = [k for k, p in nominal.items() if p.tolerance is not None and p.block != "beta"]
+    gaps = [(mine[k] - true[k]) / nominal[k].tolerance for k in keys]  # type: ignore[operator]
+    return float(np.sqrt(np.mean(np.square(gaps))))
+
+
+def test_the_default_fit_stays_within_the_tolerances_and_says_the_model_misses_something(
+    default_run: tuple[int, str, dict],  # type: ignore[type-arg]
+) -> None:
+    code, text, doc = default_run
+    assert code == 0, text
+    assert doc["prior"]["kind"] == "tolerance"
+    assert doc["implausible"] == [] and "implausible" not in text
+    for p in doc["parameters"]:
+        if p["tolerance"] is not None:
+            assert abs(p["error"]) <= 3 * p["tolerance"], p
+    a = doc["adequacy"]
+    assert not a["explained"] and a["ratio"] > 30 and a["sigma"] == 0.01
+    assert "the geometric model does not explain these data" in text
+    # The campaign's narrow wrist is named, with what it cannot tell apart.
+    assert "joints 4 and 5 moved only 8.0 and 8.0 deg" in text
+    assert doc["determined"]["alpha[4]"] == "not_determined"
+    # A trajectory: close poses counted (not refused), and a random split called out.
+    assert "999 pose(s) lie closer than 10 mm" in text
+    assert "a random split validates each pose against its neighbours" in text
+    # The residual's structure is in result.json, one entry per variable.
+    names = [s["variable"] for s in doc["residual_structure"]]
+    assert names == [*(f"joint {j}" for j in range(1, 7)), "reading", "row order"]
+
+
+def test_without_the_prior_the_changes_are_implausible_and_strict_exits_1(
+    unconstrained_run: tuple[int, str, dict],  # type: ignore[type-arg]
+) -> None:
+    code, text, doc = unconstrained_run
+    assert code == 1, text
+    assert len(doc["implausible"]) >= 5, doc["implausible"]
+    worst = doc["implausible_details"][0]
+    assert worst["factor"] > 50
+    assert f"warning: implausible: {worst['name']} changed by" in text
+    assert "no built robot is that far from its drawing" in text
+    assert "--strict:" in text and "exit status 1" in text
+
+
+def test_the_prior_brings_the_model_far_closer_to_the_true_robot(
+    campaign: Path,
+    default_run: tuple[int, str, dict],  # type: ignore[type-arg]
+    unconstrained_run: tuple[int, str, dict],  # type: ignore[type-arg]
+) -> None:
+    """A lower residual is not a better robot: measured against the truth."""
+    truth = load_robot(campaign / "true_robot.yaml")
+    with_prior = _distance_from_truth(load_robot(campaign / "default/calibrated_robot.yaml"), truth)
+    without = _distance_from_truth(load_robot(campaign / "none/calibrated_robot.yaml"), truth)
+    assert with_prior < 1.5 and without > 20 * with_prior, (with_prior, without)
+
+
+def test_both_blocked_figures_side_by_side(
+    default_run: tuple[int, str, dict],  # type: ignore[type-arg]
+) -> None:
+    _, text, doc = default_run
+    curve = {c["tolerance_factor"]: c["blocked_validation_rms"] for c in doc["prior"]["curve"]}
+    assert list(curve) == [0.5, 1.0, 2.0, 4.0, None]
+    # The unconstrained fit extrapolates badly to the held-out runs of the path.
+    assert curve[None] > 5 * curve[1.0]
+    assert doc["prior"]["curve_baseline_rms"] > 0
+    assert f"x1 {curve[1.0]:.4f}" in text and f"none {curve[None]:.4f}" in text
+
+
+def test_the_predicted_error_is_larger_outside_the_campaign(
+    default_run: tuple[int, str, dict],  # type: ignore[type-arg]
+) -> None:
+    _, text, doc = default_run
+    p = doc["predicted_std_mm"]
+    assert p["limits"] > 1.5 * p["inside"] > 0, p
+    assert f"{p['inside']:.4g} mm inside the campaign's joint ranges" in text
+
+
+def test_the_report_shows_the_warnings_and_the_new_figures(campaign: Path) -> None:
+    html = (campaign / "none" / "report.html").read_text()
+    assert "Implausible changes" in html and "no built robot is that far" in html
+    assert "Model adequacy" in html and "does NOT explain" in html
+    for name in ("residual_structure.png", "predicted_error.png"):
+        assert (campaign / "none" / name).stat().st_size > 1000
+
+
+# --- well-conditioned data: the options and warnings one by one --------------------------------
+@pytest.fixture(scope="module")
+def random_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("random")
+    res = runner.invoke(app, ["simulate", "--poses", "150", "--errors", "paper", "--out",
+                              str(folder)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    return folder / "data.csv"
+
+
+def _run(data: Path, out: Path, *extra: str) -> tuple[int, str, dict]:  # type: ignore[type-arg]
+    res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--data", str(data), "--out",
+                              str(out), "--no-curve", *extra])  # fmt: skip
+    doc = json.loads((out / "result.json").read_text()) if (out / "result.json").exists() else {}
+    return res.exit_code, _text(res.output), doc
+
+
+def test_well_conditioned_data_are_determined_explained_and_plausible(
+    random_file: Path, tmp_path: Path
+) -> None:
+    code, text, doc = _run(random_file, tmp_path / "a")
+    assert code == 0, text
+    assert doc["implausible"] == [] and doc["adequacy"]["explained"]
+    robot = [p for p in doc["parameters"] if p["tolerance"] is not None]
+    assert robot and all(p["determined"] == "determined" for p in robot)
+    assert doc["validation"]["rms_reduction_against"] == "nominal_tool"
+    assert "does not explain" not in text and "random split validates" not in text
+    # With and without the prior the same figures (well-conditioned: the data decide).
+    code, _, free = _run(random_file, tmp_path / "b", "--prior", "none")
+    assert code == 0
+    assert free["validation"]["after"]["rms"] == pytest.approx(
+        doc["validation"]["after"]["rms"], rel=0.02
+    )
+
+
+def test_tolerance_option_sets_the_rows_and_rejects_typos(
+    random_file: Path, tmp_path: Path
+) -> None:
+    code, _, doc = _run(random_file, tmp_path / "a", "--tolerance", "a=0.5,alpha=0.1,anchor=5")
+    assert code == 0
+    tol = doc["tolerances"]
+    assert tol["a[2]"] == pytest.approx(0.5) and tol["alpha[3]"] == pytest.approx(0.1)
+    assert tol["d[4]"] == pytest.approx(2.0) and tol["anchor.x"] == pytest.approx(5.0)
+    bad_values = (("b=1", "unknown 'b'"), ("a=x", "is not a number"),
+                  ("a=-1", "must be a positive number"), ("a", "is not key=value"))  # fmt: skip
+    for bad, words in bad_values:
+        code, text, _ = _run(random_file, tmp_path / "bad", "--tolerance", bad)
+        assert code == 2 and words in text and "Traceback" not in text, (bad, text)
+
+
+def test_prior_split_and_sigma_options_are_checked(random_file: Path, tmp_path: Path) -> None:
+    for args, words in ((["--prior", "map"], "--prior: unknown 'map'"),
+                        (["--split", "blocks"], "--split: unknown 'blocks'"),
+                        (["--split", "column:run"], "no such column"),
+                        (["--sigma", "-1"], "--sigma must be a positive number")):  # fmt: skip
+        code, text, _ = _run(random_file, tmp_path / "x", *args)
+        assert code == 2 and words in text, (args, text)
+
+
+def test_sigma_sets_the_adequacy_judgement(random_file: Path, tmp_path: Path) -> None:
+    """The same residual (about 0.011 mm) is explained at 0.01 mm and not at 0.002 mm."""
+    code, text, doc = _run(random_file, tmp_path / "a", "--sigma", "0.002")
+    assert code == 0 and doc["adequacy"]["sigma"] == 0.002 and not doc["adequacy"]["explained"]
+    assert "the geometric model does not explain these data" in text
+    cmap = tmp_path / "map.yaml"
+    cmap.write_text("columns: {distance: distance}\nsigma: 0.05\n")
+    code, _, doc = _run(random_file, tmp_path / "b", "--config", str(cmap))
+    assert code == 0 and doc["adequacy"]["sigma"] == 0.05 and doc["adequacy"]["explained"]
+
+
+def test_blocked_and_column_splits_hold_out_whole_runs(random_file: Path, tmp_path: Path) -> None:
+    code, _, doc = _run(random_file, tmp_path / "a", "--split", "blocked")
+    assert code == 0 and doc["split"].startswith("hold-out of 30 poses, 20%, blocked")
+    held = sorted(set(range(2, 152)) - set(doc["calibration_rows"]))
+    runs = np.split(held, np.flatnonzero(np.diff(held) != 1) + 1)
+    # 2 of 10 contiguous blocks of 15 rows (adjacent blocks make one run of 30)
+    assert len(held) == 30 and all(len(r) % 15 == 0 and (r[0] - 2) % 15 == 0 for r in runs)
+    # A split by a column: each run of 30 rows held out or kept whole.
+    lines = random_file.read_text().splitlines()
+    lines = [lines[0] + ",run"] + [f"{ln},r{(i // 30) + 1}" for i, ln in enumerate(lines[1:])]
+    with_runs = tmp_path / "runs.csv"
+    with_runs.write_text("\n".join(lines) + "\n")
+    code, text, doc = _run(with_runs, tmp_path / "b", "--split", "column:run", "--kfold", "5")
+    assert code == 0, text
+    assert doc["split"] == "5-fold cross-validation, by run"
+
+
+def test_a_fit_the_tolerances_hold_back_is_named(random_file: Path, tmp_path: Path) -> None:
+    """Tolerances far tighter than the robot's true errors (the paper's Table 2, up to 1 mm and
+    0.06 deg): the prior holds the fit back, the curve shows the unconstrained fit far better,
+    and the sentence says what that means."""
+    tight = "a=0.002,d=0.002,alpha=0.0002,theta=0.0002"
+    args = ["calibrate", "--robot", "er20_c10", "--data", str(random_file), "--out"]
+    res = runner.invoke(app, [*args, str(tmp_path / "out"), "--tolerance", tight])
+    text = _text(res.output)
+    doc = json.loads((tmp_path / "out" / "result.json").read_text())
+    curve = {c["tolerance_factor"]: c["blocked_validation_rms"] for c in doc["prior"]["curve"]}
+    assert curve[None] < 0.8 * curve[1.0], curve
+    assert "the data want changes beyond any built robot's tolerance" in text
+    assert res.exit_code == 0
+    a1 = next(p for p in doc["parameters"] if p["name"] == "a[1]")
+    assert abs(a1["error"]) < 0.1  # held near nominal, far from the true +1 mm
+    # With the tolerances as they are, none of this.
+    code, text, doc = _run(random_file, tmp_path / "ok")
+    assert code == 0 and doc["implausible"] == [] and "beyond any built robot" not in text
