@@ -45,6 +45,17 @@ def _calibrate(robot: Robot, q: np.ndarray, measured: np.ndarray) -> tuple[Robot
     return robot_fit, model
 
 
+def _tool_only(robot: Robot, q: np.ndarray, measured: np.ndarray) -> tuple[Robot, Position]:
+    """The baseline a practitioner accepts: the nominal robot with the tracker pose and the tool
+    point fitted (a TCP calibration), no link parameter changed."""
+    start = fit_instrument(tool_points(robot, q), measured)
+    free = ("tool.x", "tool.y", "tool.z", *Position.parameter_names())
+    problem = Problem(robot, start, q, measured, free)
+    robot_fit, model = problem.split(levenberg_marquardt(problem).full)
+    assert isinstance(model, Position)
+    return robot_fit, model
+
+
 def _errors(robot: Robot, model: Position, q: np.ndarray, measured: np.ndarray) -> np.ndarray:
     return np.asarray(
         np.linalg.norm(model.predict(tool_points(robot, q)).reshape(-1, 3) - measured, axis=1)
@@ -72,13 +83,17 @@ def test_ur5_position_calibration(which: str) -> None:
     robot = load_robot("ur5").with_tool([0.0, 0.0, 31.0])
     fitted, model = _calibrate(robot, q[cal], m[cal])
     before = _errors(robot, Position(), qr, mr).mean()
+    tcp_robot, tcp_model = _tool_only(robot, q[cal], m[cal])
+    tool = _errors(tcp_robot, tcp_model, qr, mr).mean()
     after = _errors(fitted, model, qr, mr).mean()
     held_after = _errors(fitted, model, q[held], m[held]).mean()
     print(
-        f"UR5 {which}: random poses mean {before:.3f} -> {after:.4f} mm; held-out grid "
+        f"UR5 {which}: random poses mean {before:.3f} (tool point and tracker fitted {tool:.3f})"
+        f" -> {after:.4f} mm; held-out grid "
         f"{_errors(robot, Position(), q[held], m[held]).mean():.3f} -> {held_after:.4f} mm"
     )
     assert before > 2.0 and after <= 0.12, (which, before, after)
+    assert after < 0.25 * tool, (which, tool, after)  # measured 0.21 (subset and full)
     assert held_after <= 0.15
     assert max(abs(v) for v in fitted.to_vector() - robot.to_vector()) < 50.0  # no blow-up
 
@@ -108,17 +123,21 @@ def test_ur10_series_c_and_d(which: str) -> None:
     fitted, model = _calibrate(robot, q[cal], m[cal])
     rms = lambda e: float(np.sqrt(np.mean(e**2)))  # noqa: E731
     before = rms(_errors(robot, rigid, q[held], m[held]))
+    tool = rms(_errors(*_tool_only(robot, q[cal], m[cal]), q[held], m[held]))
     after = rms(_errors(fitted, model, q[held], m[held]))
     assert 4.0 < before < 7.0  # the data set's README: about 5.7 mm after a rigid fit
     assert 1 - after / before >= 0.85, (which, before, after)
+    # Most of that is the tool length: against the tool-fitted baseline about half.
+    assert tool < 0.25 * before and 0.40 <= 1 - after / tool, (which, tool, after)
     # Series D was recorded in another tracker set-up: re-register both models by a rigid fit
     # (which also soaks up part of any model error, so it flatters "before" as well).
     qd, md = _ur10(d_path)
     d_before = rms(_errors(robot, fit_instrument(tool_points(robot, qd), md), qd, md))
     d_after = rms(_errors(fitted, fit_instrument(tool_points(fitted, qd), md), qd, md))
     print(
-        f"UR10 {which}: series C held-out RMS {before:.3f} -> {after:.3f} mm "
-        f"({100 * (1 - after / before):.1f}%); series D, each model rigidly re-registered, "
+        f"UR10 {which}: series C held-out RMS {before:.3f} (tool point fitted {tool:.3f}) -> "
+        f"{after:.3f} mm ({100 * (1 - after / tool):.1f}% less than the tool-fitted); "
+        "series D, each model rigidly re-registered, "
         f"{d_before:.3f} -> {d_after:.3f} mm"
     )
     assert d_after < d_before, (d_before, d_after)
