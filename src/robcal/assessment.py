@@ -84,10 +84,12 @@ def implausible(
         unit = display_unit(r.unit)
         factor = abs(e) / r.tolerance
         why = (
-            f"the data cannot determine it (std {to_display(s, r.unit):.3g} {unit})"
-            if np.isfinite(s) and s > r.tolerance
-            else "the data ask for it, so the model probably misses an error source (or the "
+            "the data ask for it, so the model probably misses an error source (or the "
             "tolerance is too tight)"
+            if s <= r.tolerance
+            else f"the data cannot determine it (std {to_display(s, r.unit):.3g} {unit})"
+            if np.isfinite(s)
+            else "the data cannot determine it"
         )
         out.append(
             Implausible(
@@ -152,19 +154,25 @@ def summary_sentence(
     if still:
         joints = _join([str(u.joint) for u in still])
         most = max(np.degrees(u.span) for u in still)
-        noun = "joint" if len(still) == 1 else "joints"
-        verb = "moved" if len(still) == 1 else "each moved"
-        head = f"{noun} {joints} {verb} less than {np.ceil(most):.0f} deg"
+        one = len(still) == 1
+        noun = "joint" if one else "joints"
+        verb = "moved" if one else "each moved"
+        bound = np.floor(round(most, 9)) + 1  # strictly above the span, whatever its round-off
+        head = f"{noun} {joints} {verb} less than {bound:.0f} deg"
     if not lost:
-        return f"{head}: the parameters of those joints rest on few independent poses"
+        those = "that joint" if len(still) == 1 else "those joints"
+        return f"{head}: the parameters of {those} rest on few independent poses"
+    many = len(lost) > 1
     what = (
         f"this campaign cannot tell {_join(lost)} apart"
-        if len(lost) > 1
+        if many
         else f"this campaign cannot determine {lost[0]}"
     )
     tail = (
-        "; their tolerances (the prior) set them, not the data"
+        ("; their tolerances (the prior) set them, not the data" if many
+         else "; its tolerance (the prior) sets it, not the data")
         if prior
-        else "; without a prior their values are arbitrary"
-    )
+        else ("; without a prior their values are arbitrary" if many
+              else "; without a prior its value is arbitrary")
+    )  # fmt: skip
     return f"{head}: {what}{tail}" if head else f"{what[0].upper()}{what[1:]}{tail}"

@@ -359,11 +359,14 @@ def tolerances_in_display(
     """Entries given in display units (mm, deg) converted to each key's internal unit.
 
     A key naming a kind or a block of one kind converts by that kind; a block of mixed kinds
-    is split into one entry per kind (``base=1`` -> base lengths 1 mm, base angles 1 deg).
+    is split into one entry per kind (``base=1`` -> base lengths 1 mm, base angles 1 deg) by
+    parameter name, leaving out the names stated in entries of their own (so that a name still
+    beats its block, whatever the order).
     """
     from robcal.units import from_display
 
     recs = list(records)
+    named = {key for key, _ in entries}
     out: list[tuple[str, float | None]] = []
     for key, value in entries:
         kinds = sorted({r.kind for r in recs if key in (r.name, r.block, r.kind)})
@@ -372,5 +375,6 @@ def tolerances_in_display(
             if len(kinds) == 1:
                 out.append((key, v))
             else:
-                out += [(r.name, v) for r in recs if r.block == key and r.kind == kind]
+                own = (r for r in recs if r.block == key and r.kind == kind)
+                out += [(r.name, v) for r in own if r.name not in named]
     return tuple(out)

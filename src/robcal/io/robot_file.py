@@ -29,6 +29,7 @@ Every error names the file and the field and says what was expected.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,7 @@ import numpy as np
 import yaml
 
 from robcal.errors import RobotFileError
+from robcal.parameters import Parameter
 from robcal.robot import Robot
 
 LENGTH_UNITS = {"mm": 1.0, "m": 1000.0}
@@ -148,8 +150,7 @@ def parse_robot(text: str, where: str) -> Robot:
     joint_names = doc.get("joints") or [f"j{j + 1}" for j in range(n)]
     if not isinstance(joint_names, list) or len(joint_names) != n:
         raise RobotFileError(f"{where}: field 'joints' must list {n} joint names")
-    tolerances = _tolerances(doc.get("tolerance"), mm, rad, where)
-    return Robot(
+    robot = Robot(
         name=name,
         alpha=values["alpha"] * rad,
         a=values["a"] * mm,
@@ -162,42 +163,46 @@ def parse_robot(text: str, where: str) -> Robot:
         joint_names=tuple(str(j) for j in joint_names),
         source=str(doc.get("source", "")),
         beta=beta * rad,
-        tolerances=tolerances,
     )
+    tolerances = _tolerances(doc.get("tolerance"), mm, rad, robot.parameters(), where)
+    return replace(robot, tolerances=tolerances) if tolerances else robot
 
 
 def _tolerances(
-    doc: Any, mm: float, rad: float, where: str
+    doc: Any, mm: float, rad: float, records: list[Parameter], where: str
 ) -> tuple[tuple[str, float | None], ...]:
-    """The ``tolerance`` section in internal units; keys checked against the geometry's names.
+    """The ``tolerance`` section in internal units; keys checked against the names, blocks and
+    kinds of the robot's ``records``.
 
-    A block or kind of mixed units (``base``) takes the value as a length and as an angle.
+    A block of mixed units (``base``) takes the value as a length for its lengths and as an
+    angle for its angles, one entry per parameter name (leaving out names stated on their own,
+    so that a name beats its block whatever the order).
     """
     if doc is None:
         return ()
     if not isinstance(doc, dict):
         raise RobotFileError(f"{where}: field 'tolerance' must map names to values")
-    kinds = {"length": {"length"}, "angle": {"angle"}, "alpha": {"angle"}, "theta": {"angle"},
-             "beta": {"angle"}, "a": {"length"}, "d": {"length"}, "tool": {"length"},
-             "base": {"length", "angle"}}  # fmt: skip
+    keys = {r.name for r in records} | {r.block for r in records} | {r.kind for r in records}
+    named = {str(k) for k in doc}
     out: list[tuple[str, float | None]] = []
     for key, raw in doc.items():
         k = str(key)
-        block = k.split("[")[0].split(".")[0]
-        if k not in kinds and block not in kinds:
+        if k not in keys:
             raise RobotFileError(f"{where}: field 'tolerance.{k}' names no parameter, block or "
                                  "kind (e.g. a, alpha, d[4], tool, length)")  # fmt: skip
-        if isinstance(raw, str) and raw.strip().lower() in ("free", "none"):
-            out.append((k, None))
-            continue
-        value = _number(raw, where, f"tolerance.{k}")
-        if not value > 0:
-            raise RobotFileError(f"{where}: field 'tolerance.{k}' must be positive, got {raw}")
-        if k.startswith("base.r"):
-            out.append((k, value * rad))
-            continue
-        for kind in sorted(kinds.get(k, kinds[block])):
-            out.append((k, value * (mm if kind == "length" else rad)))
+        value: float | None = None
+        if not (isinstance(raw, str) and raw.strip().lower() in ("free", "none")):
+            value = _number(raw, where, f"tolerance.{k}")
+            if not value > 0:
+                raise RobotFileError(f"{where}: field 'tolerance.{k}' must be positive, got {raw}")
+        kinds = sorted({r.kind for r in records if k in (r.name, r.block, r.kind)})
+        for kind in kinds:
+            v = None if value is None else value * (mm if kind == "length" else rad)
+            if len(kinds) == 1:
+                out.append((k, v))
+            else:
+                own = (r for r in records if r.block == k and r.kind == kind)
+                out += [(r.name, v) for r in own if r.name not in named]
     return tuple(out)
 
 

@@ -104,39 +104,54 @@ class PriorProblem(SpaceView):
         """Jacobian of :meth:`residuals`."""
         return self.residuals_and_jacobian(delta)[1]
 
-    def residuals_many(self, deltas: ArrayLike) -> ResidualsOfRows:
-        """Residuals of many free-parameter errors (n_sets, n_free), by rows of this problem."""
-        D = np.atleast_2d(np.asarray(deltas, dtype=np.float64))
-        readings = self.inner.residuals_many(D)
-        prior = D[:, self.prior_rows] * self._w
+    def _stacked(
+        self, readings: ResidualsOfRows, weights: FloatArray | None, prior: FloatArray
+    ) -> ResidualsOfRows:
+        """Rows of this problem from the inner problem's rows (times ``weights``, when given,
+        and over ``noise``) and the prior rows ``prior`` (n_sets, n_prior)."""
 
         def rows_of(rows: ArrayLike | None = None) -> FloatArray:
             idx = np.arange(self.n_measurements) if rows is None else np.atleast_1d(rows)
-            out = np.empty((D.shape[0], idx.size))
+            out = np.empty((prior.shape[0], idx.size))
             is_reading = idx < self._m
             if np.any(is_reading):
-                out[:, is_reading] = readings(idx[is_reading]) / self.noise
+                at = idx[is_reading]
+                r = readings(at) if weights is None else readings(at) * weights[at]
+                out[:, is_reading] = r / self.noise
             if not np.all(is_reading):
                 out[:, ~is_reading] = prior[:, idx[~is_reading] - self._m]
             return out
 
         return rows_of
 
+    def _raw_weights(self) -> FloatArray | None:
+        """What turns the inner problem's raw rows into its residuals (1 / sigma when it is
+        weighted), or None."""
+        return 1.0 / self.inner.reading_sigma if getattr(self.inner, "weighted", False) else None
+
+    def residuals_many(self, deltas: ArrayLike) -> ResidualsOfRows:
+        """Residuals of many free-parameter errors (n_sets, n_free), by rows of this problem."""
+        D = np.atleast_2d(np.asarray(deltas, dtype=np.float64))
+        return self._stacked(self.inner.residuals_many(D), None, D[:, self.prior_rows] * self._w)
+
     def raw_residuals(self, full: FloatArray, jac: bool) -> tuple[FloatArray, FloatArray | None]:
         """The stacked rows of a full vector (whitened; the prior by the free parameters)."""
         r, J = self.inner.raw_residuals(full, jac)
+        w = self._raw_weights()
+        scale = 1.0 / self.noise if w is None else w / self.noise
         delta = (np.asarray(full) - self.x_ref)[self.free_index]
-        rows = np.concatenate([r / self.noise, self._prior(delta)])
+        rows = np.concatenate([r * scale, self._prior(delta)])
         if J is None:
             return rows, None
         P = np.zeros((self.prior_rows.size, full.size))
         P[np.arange(self.prior_rows.size), self.free_index[self.prior_rows]] = self._w
-        return rows, np.vstack([J / self.noise, P])
+        return rows, np.vstack([J * np.reshape(scale, (-1, 1)), P])
 
     def raw_residuals_many(self, full: FloatArray) -> ResidualsOfRows:
         """Stacked rows of many full vectors (n_sets, n_total)."""
-        X = np.atleast_2d(full)
-        return self.residuals_many((X - self.x_ref)[:, self.free_index])
+        X = np.atleast_2d(np.asarray(full, dtype=np.float64))
+        prior = (X - self.x_ref)[:, self.free_index][:, self.prior_rows] * self._w
+        return self._stacked(self.inner.raw_residuals_many(X), self._raw_weights(), prior)
 
     # --- the rest of the protocol -------------------------------------------------------------
     def with_free(self, free: Sequence[str]) -> PriorProblem:
