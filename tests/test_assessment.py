@@ -202,29 +202,29 @@ def test_nothing_to_say_when_everything_is_determined_and_every_joint_moved() ->
 
 
 def test_one_barely_moving_joint_in_the_singular() -> None:
-    """One joint and nothing lost: "joint 4 moved less than 6 deg: ... of that joint ..."."""
+    """One joint and nothing lost: "joint 4 moved only 5.2 deg: ... of that joint ..."."""
     usage = [_use(1, 90.0), _use(4, 5.2), _use(5, 40.0)]
     text = summary_sentence(usage, _found())
     assert text == (
-        "joint 4 moved less than 6 deg: the parameters of that joint rest on few independent poses"
+        "joint 4 moved only 5.2 deg: the parameters of that joint rest on few independent poses"
     )
 
 
 def test_several_barely_moving_joints_in_the_plural() -> None:
-    """Joints listed with "and", each moved less than the ceiling of the widest span."""
+    """Joints listed with "and", each with its span."""
     usage = [_use(2, 3.0), _use(4, 7.4), _use(5, 1.0), _use(6, 60.0)]
     text = summary_sentence(usage, _found())
     assert text is not None
-    assert text.startswith("joints 2, 4 and 5 each moved less than 8 deg: ")
+    assert text.startswith("joints 2, 4 and 5 moved only 3.0, 7.4 and 1.0 deg: ")
     assert "of those joints" in text
 
 
-def test_an_integer_span_is_not_said_to_be_less_than_itself() -> None:
-    """5 deg (or its round-off either side) moved less than 6 deg, not "less than 5"."""
+def test_a_span_reads_the_same_whatever_its_round_off() -> None:
+    """5 deg (or its round-off either side) reads "5.0 deg"."""
     five = 5.0 * DEG
     for high in (five, np.nextafter(five, 0.0), np.nextafter(five, 1.0)):
         text = summary_sentence([JointUse(5, 0.0, high, -np.pi, np.pi)], _found())
-        assert text is not None and text.startswith("joint 5 moved less than 6 deg:"), high
+        assert text is not None and text.startswith("joint 5 moved only 5.0 deg:"), high
 
 
 def test_joints_and_lost_parameters_together() -> None:
@@ -232,7 +232,7 @@ def test_joints_and_lost_parameters_together() -> None:
     usage = [_use(4, 6.5), _use(5, 7.9), _use(1, 120.0)]
     text = summary_sentence(usage, _found("alpha[4]", "theta[5]", "d[6]"))
     assert text == (
-        "joints 4 and 5 each moved less than 8 deg: this campaign cannot tell "
+        "joints 4 and 5 moved only 6.5 and 7.9 deg: this campaign cannot tell "
         "alpha[4], theta[5] and d[6] apart; their tolerances (the prior) set them, "
         "not the data"
     )
@@ -265,7 +265,7 @@ def test_without_a_prior_the_values_are_arbitrary() -> None:
     many = summary_sentence([_use(3, 2.0)], _found("a[2]", "d[6]"), prior=False)
     assert one == "This campaign cannot determine d[6]; without a prior its value is arbitrary"
     assert many == (
-        "joint 3 moved less than 3 deg: this campaign cannot tell a[2] and d[6] "
+        "joint 3 moved only 2.0 deg: this campaign cannot tell a[2] and d[6] "
         "apart; without a prior their values are arbitrary"
     )
     assert one is not None and many is not None

@@ -143,8 +143,9 @@ def summary_sentence(
 ) -> str | None:
     """One sentence a user understands about what the campaign cannot tell, or None.
 
-    E.g. "joints 4 and 5 moved less than 8 deg: this campaign cannot tell alpha[4], theta[5]
-    and d[6] apart; the prior (their tolerances) set them".
+    E.g. "joints 4 and 5 moved only 8.0 and 7.9 deg: this campaign cannot tell alpha[4],
+    theta[5] and d[6] apart; their tolerances (the prior) set them, not the data". The spans
+    are each joint's range over the campaign, to 0.1 deg.
     """
     lost = [d.name for d in found if d.status == "not_determined"]
     still = [u for u in usage if np.degrees(u.span) < BARELY_MOVED_DEG]
@@ -153,12 +154,9 @@ def summary_sentence(
     head = ""
     if still:
         joints = _join([str(u.joint) for u in still])
-        most = max(np.degrees(u.span) for u in still)
-        one = len(still) == 1
-        noun = "joint" if one else "joints"
-        verb = "moved" if one else "each moved"
-        bound = np.floor(round(most, 9)) + 1  # strictly above the span, whatever its round-off
-        head = f"{noun} {joints} {verb} less than {bound:.0f} deg"
+        spans = _join([f"{np.degrees(u.span):.1f}" for u in still])
+        noun = "joint" if len(still) == 1 else "joints"
+        head = f"{noun} {joints} moved only {spans} deg"
     if not lost:
         those = "that joint" if len(still) == 1 else "those joints"
         return f"{head}: the parameters of {those} rest on few independent poses"

@@ -47,7 +47,7 @@ from robcal.checks import (
 from robcal.errors import DataError, InputError
 from robcal.estimators import METHODS, Estimate, robust_lm
 from robcal.estimators.lm import levenberg_marquardt
-from robcal.estimators.map import maximum_a_posteriori
+from robcal.estimators.map import maximum_a_posteriori, residual_noise
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.io.dataset import Dataset
 from robcal.kinematics import tool_points
@@ -62,6 +62,7 @@ from robcal.metrics import ErrorStats, error_stats
 from robcal.parameters import ParameterSpace, parse_tolerances, with_tolerances
 from robcal.problems import Problem
 from robcal.problems.chain import JOINT_BLOCKS, JointBlock, joint_block
+from robcal.problems.prior import PriorProblem
 from robcal.robot import Robot, mdh_names, parallel_betas
 from robcal.simulation import sample_configurations
 from robcal.splits import SplitSpec, blocked_folds, describe, parse_split, split
@@ -559,7 +560,9 @@ def calibrate(
     problem, report, estimate = fit.problem, fit.report, fit.estimate
 
     validation = _validate(robot, data, folds, fit, opts, spec, say)
-    curve, curve_baseline = _prior_curve(robot, data, opts, say) if opts.curve else ((), np.nan)
+    curve, curve_baseline = (
+        _prior_curve(robot, data, opts, fit, say) if opts.curve else ((), np.nan)
+    )
     say("assessing the result")
     trust = _trust(problem, estimate, data.select(fit_rows), opts)
 
@@ -712,27 +715,41 @@ def _rms(errors: list[FloatArray]) -> float:
 
 
 def _prior_curve(
-    robot: Robot, data: Dataset, options: CalibrationOptions, say: Callable[[str], None]
+    robot: Robot,
+    data: Dataset,
+    options: CalibrationOptions,
+    fitted: _Fit,
+    say: Callable[[str], None],
 ) -> tuple[tuple[tuple[float | None, float], ...], float]:
     """Blocked 5-fold validation RMS (mm) of LM fits with the tolerances scaled by
     :data:`CURVE_FACTORS`, then without a prior; and the tool-fitted baseline's on the same
-    folds."""
-    lm = replace(options, method="lm", prior="tolerance")
+    folds.
+
+    Each fold fits the main fit's free set, and the readings are whitened by the main fit's
+    noise level (or, without a prior, the noise its residual shows): one LM fit per fold and
+    scaling, not a new identifiability analysis each time.
+    """
+    noise = fitted.noise
+    if noise is None:
+        stated = float(np.sqrt(fitted.problem.noise_variance))
+        noise = max(stated, residual_noise(fitted.problem, fitted.estimate.delta))
     folds = blocked_folds(data.n_poses, CURVE_FOLDS)
+    trains = [_problem(robot, data.select(np.setdiff1d(np.arange(data.n_poses), fold)), options)
+              .with_free(fitted.problem.free) for fold in folds]  # fmt: skip
     out: list[tuple[float | None, float]] = []
-    baseline: list[FloatArray] = []
+    starts = [np.zeros(fitted.problem.n_free) for _ in folds]  # each fold from its last fit
     for factor in (*CURVE_FACTORS, None):
         say(f"prior-strength curve: tolerances x{factor}" if factor else
             "prior-strength curve: no prior")  # fmt: skip
         errors = []
-        for fold in folds:
-            train = np.setdiff1d(np.arange(data.n_poses), fold)
-            fit = _fit(robot, data.select(train), lm, factor)
-            errors.append(_predict_other(fit.problem, fit.estimate.full, data.select(fold)))
-            if factor is None:
-                tool = _tool_baseline(fit.problem)
-                baseline.append(_predict_other(fit.problem, tool.full, data.select(fold)))
+        for k, (fold, train) in enumerate(zip(folds, trains, strict=True)):
+            goal = train if factor is None else PriorProblem(train, noise, factor)
+            fit = levenberg_marquardt(goal, x0=starts[k], with_covariance=False)
+            starts[k] = fit.delta
+            errors.append(_predict_other(train, fit.full, data.select(fold)))
         out.append((factor, _rms(errors)))
+    baseline = [_predict_other(train, _tool_baseline(train).full, data.select(fold))
+                for fold, train in zip(folds, trains, strict=True)]  # fmt: skip
     return tuple(out), _rms(baseline)
 
 

@@ -21,6 +21,7 @@ def levenberg_marquardt(
     loss: str = "linear",
     f_scale: float = 1.0,
     x0: np.ndarray | None = None,
+    with_covariance: bool = True,
 ) -> Estimate:
     """Nonlinear least squares over the free parameters, iterated to convergence.
 
@@ -42,6 +43,8 @@ def levenberg_marquardt(
         As in ``scipy.optimize.least_squares`` (``f_scale`` in mm).
     x0 : array of shape (n_free,), optional
         Starting error (default zeros: the reference model).
+    with_covariance : bool
+        False skips the covariance (NaN): for intermediate fits whose caller computes its own.
     """
     start = time.perf_counter()
     cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
@@ -78,7 +81,9 @@ def levenberg_marquardt(
     )
     wall = time.perf_counter() - start
     name = "lm" if loss == "linear" else "lm_robust"
-    return make_estimate(problem, name, res.x, n_jac, wall, bool(res.status > 0), str(res.message))
+    skipped = None if with_covariance else np.full((problem.n_free, problem.n_free), np.nan)
+    return make_estimate(problem, name, res.x, n_jac, wall, bool(res.status > 0), str(res.message),
+                         covariance=skipped)  # fmt: skip
 
 
 #: Cauchy scale for 95% efficiency at Gaussian noise, in units of the noise standard deviation.

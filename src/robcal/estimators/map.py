@@ -61,7 +61,8 @@ def maximum_a_posteriori(
     iterations = 0
     delta = np.zeros(problem.n_free)
     for _ in range(NOISE_PASSES):
-        fit = levenberg_marquardt(PriorProblem(problem, noise, factor), x0=delta)
+        fit = levenberg_marquardt(PriorProblem(problem, noise, factor), x0=delta,
+                                  with_covariance=False)  # fmt: skip
         iterations += fit.iterations
         delta = fit.delta
         new = max(stated, residual_noise(problem, delta))
