@@ -55,7 +55,8 @@ def default_run(campaign: Path) -> tuple[int, str, dict]:  # type: ignore[type-a
 
 @pytest.fixture(scope="module")
 def unconstrained_run(campaign: Path) -> tuple[int, str, dict]:  # type: ignore[type-arg]
-    return _calibrate(campaign, "none", "--prior", "none", "--no-curve", "--strict")
+    return _calibrate(campaign, "none", "--prior", "none", "--no-curve", "--strict", "--split",
+                      "blocked")  # fmt: skip
 
 
 def _distance_from_truth(robot: Robot, truth: Robot) -> float:
@@ -103,6 +104,25 @@ def test_without_the_prior_the_changes_are_implausible_and_strict_exits_1(
     assert f"warning: implausible: {worst['name']} changed by" in text
     assert "no built robot is that far from its drawing" in text
     assert "--strict:" in text and "exit status 1" in text
+
+
+def test_a_random_split_flatters_the_unconstrained_fit_and_a_blocked_one_does_not(
+    campaign: Path,
+    unconstrained_run: tuple[int, str, dict],  # type: ignore[type-arg]
+) -> None:
+    """Neighbours on the path validate each other: at random the absurd model looks better
+    than fitting the tool point alone; on held-out runs of the path it is worse, and robcal
+    says so."""
+    _, blocked_text, blocked = unconstrained_run
+    v = blocked["validation"]
+    assert "blocked" in blocked["split"]
+    assert v["after"]["rms"] > v["before_tool"]["rms"] and v["rms_reduction"] < 0
+    assert "calibration did not beat fitting the tool point alone" in blocked_text
+    assert "MORE" in blocked_text  # the headline says the error grew
+    _, text, doc = _calibrate(campaign, "none_random", "--prior", "none", "--no-curve")
+    r = doc["validation"]
+    assert r["after"]["rms"] < r["before_tool"]["rms"]
+    assert "a random split validates each pose against its neighbours" in text
 
 
 def test_the_prior_brings_the_model_far_closer_to_the_true_robot(
