@@ -366,3 +366,34 @@ def test_tracker_points_are_predicted_in_the_trackers_frame(er20: Robot) -> None
     std = predicted_position_std(problem, np.zeros(5), cov, q_new)
     fd = _fd_position_std(problem, np.zeros(5), cov, q_new, reading)
     np.testing.assert_allclose(std, fd, rtol=1e-6)
+
+
+def test_serial_correlation_tells_a_smooth_error_from_noise() -> None:
+    """A ripple along the row order has lag-1 correlation near 1, noise near 0, a sign flip
+    every row -1; too few values or a constant give 0."""
+    from robcal.adequacy import serial_correlation
+
+    rng = np.random.default_rng(21)
+    rows = np.arange(1000)
+    assert serial_correlation(np.sin(2 * np.pi * rows / 30)) > 0.97
+    assert abs(serial_correlation(rng.normal(size=1000))) < 0.1
+    assert serial_correlation((-1.0) ** rows) == pytest.approx(-1.0)
+    assert serial_correlation([1.0, 2.0]) == 0.0 and serial_correlation(np.ones(10)) == 0.0
+
+
+def test_noise_alone_is_not_called_a_trend_on_few_poses() -> None:
+    """At 120 poses a smoother explains about 1/6 of pure noise: not "the residual follows"."""
+    from robcal.adequacy import noise_share
+
+    rng = np.random.default_rng(22)
+    shares = []
+    for _ in range(20):
+        r = rng.normal(size=120)
+        found = residual_structure(r, {f"v{k}": (rng.normal(size=120), "") for k in range(8)})
+        shares += [s.trend_share for s in found]
+        assert dominant(found) == []
+    assert np.mean(shares) == pytest.approx(noise_share(120), rel=0.4)
+    # A real trend of the same size as the noise is still found.
+    x = rng.uniform(-1, 1, 120)
+    found = residual_structure(np.sin(3 * x) + 0.3 * rng.normal(size=120), {"x": (x, "")})
+    assert [s.name for s in dominant(found)] == ["x"]

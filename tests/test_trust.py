@@ -82,6 +82,8 @@ def test_the_default_fit_stays_within_the_tolerances_and_says_the_model_misses_s
     a = doc["adequacy"]
     assert not a["explained"] and a["ratio"] > 30 and a["sigma"] == 0.01
     assert "the geometric model does not explain these data" in text
+    assert a["serial_correlation"] > 0.9 and "varies smoothly from row to row" in text
+    assert "Something the model lacks dominates" in text
     # The campaign's narrow wrist is named, with what it cannot tell apart.
     assert "joints 4 and 5 moved only 8.0 and 8.0 deg" in text
     assert doc["determined"]["alpha[4]"] == "not_determined"
@@ -230,6 +232,9 @@ def test_sigma_sets_the_adequacy_judgement(random_file: Path, tmp_path: Path) ->
     code, text, doc = _run(random_file, tmp_path / "a", "--sigma", "0.002")
     assert code == 0 and doc["adequacy"]["sigma"] == 0.002 and not doc["adequacy"]["explained"]
     assert "the geometric model does not explain these data" in text
+    # Noise alone: no trend, no row-to-row correlation, so the stated accuracy is suspect.
+    assert abs(doc["adequacy"]["serial_correlation"]) < 0.3
+    assert "less accurate than stated" in text and "Something the model lacks" not in text
     cmap = tmp_path / "map.yaml"
     cmap.write_text("columns: {distance: distance}\nsigma: 0.05\n")
     code, _, doc = _run(random_file, tmp_path / "b", "--config", str(cmap))

@@ -195,11 +195,41 @@ def residual_structure(
     return out
 
 
+def noise_share(n: int) -> float:
+    """The trend share that noise alone gives, on average, with ``n`` samples.
+
+    A local straight line over ``k = max(5, n / 10)`` neighbours has about ``2 n / k`` degrees
+    of freedom, so it explains about ``2 / k`` of pure noise's variance (0.17 at 120 poses,
+    0.02 at 1000).
+    """
+    return 2.0 / max(5, round(n / 10)) if n >= 5 else 1.0
+
+
 def dominant(structures: Sequence[Structure], share: float = 0.2) -> list[Structure]:
-    """The variables whose trend explains at least ``share`` of the residual variance, the
-    strongest first (what to name in "the residual follows joint 5 and the row order")."""
-    kept = [s for s in structures if s.trend_share >= share]
+    """The variables whose trend explains at least ``share`` of the residual variance, and at
+    least twice what noise alone would (:func:`noise_share`), the strongest first (what to name
+    in "the residual follows joint 5 and the row order")."""
+    kept = [s for s in structures if s.trend_share >= max(share, 2.0 * noise_share(s.r.size))]
     return sorted(kept, key=lambda s: s.trend_share, reverse=True)
+
+
+def serial_correlation(residuals: ArrayLike) -> float:
+    """Lag-1 correlation of residuals in row order: about 0 for noise, near 1 for an error that
+    varies smoothly along a recorded path (0.0 with fewer than 3 values or a constant residual).
+
+    A smoothed trend against the row order misses a ripple faster than its window; this does
+    not.
+    """
+    r = _vector(residuals, "residuals")
+    if r.size < 3:
+        return 0.0
+    a, b = r[:-1] - r.mean(), r[1:] - r.mean()
+    denom = float(np.sqrt(np.sum(a**2) * np.sum(b**2)))
+    return float(np.sum(a * b) / denom) if denom > 0 else 0.0
+
+
+#: Lag-1 correlation above which the residual is called smooth along the row order.
+SERIAL_LIMIT = 0.5
 
 
 # --- adequacy ratio ----------------------------------------------------------------------------

@@ -327,6 +327,7 @@ class Trust:
     adequacy: adq.Adequacy
     structure: list[adq.Structure]
     outside: adq.OutsideAccuracy
+    serial: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -781,6 +782,7 @@ def _trust(
         adequacy=adq.adequacy(estimate.residuals, float(problem.model.sigma), ADEQUACY_LIMIT),
         structure=adq.residual_structure(residuals, variables),
         outside=outside,
+        serial=adq.serial_correlation(residuals[np.argsort(data.rows, kind="stable")]),
     )
 
 
@@ -835,13 +837,25 @@ def _trust_warnings(
             if follows
             else "; the residual shows no trend with the joints, the reading or the row order"
         )
+        if trust.serial > adq.SERIAL_LIMIT:
+            where += (
+                f"; it varies smoothly from row to row (lag-1 correlation {trust.serial:.2f}): "
+                "a systematic error, not noise"
+            )
+        structured = bool(follows) or trust.serial > adq.SERIAL_LIMIT
+        cause = (
+            "Something the model lacks dominates (sensor nonlinearity, cable sag, compliance, "
+            "temperature drift, backlash): see the residual-structure plots"
+            if structured
+            else "It looks like noise, so either the instrument is less accurate than stated "
+            "or an error source varies from pose to pose without order: see the "
+            "residual-structure plots"
+        )
         out.append(
             f"the geometric model does not explain these data: the residual RMS "
             f"{a.residual_rms:.4g} mm is {a.ratio:.0f}x the stated accuracy of one reading "
-            f"({a.sigma:g} mm; --sigma){where}. Something the model lacks dominates (sensor "
-            "nonlinearity, cable sag, compliance, temperature drift, backlash): see the "
-            "residual-structure plots"
-        )  # fmt: skip
+            f"({a.sigma:g} mm; --sigma){where}. {cause}"
+        )
     if validation.stats_after.rms >= validation.stats_tool.rms:
         out.append(
             f"calibration did not beat fitting the tool point alone on the validation poses "

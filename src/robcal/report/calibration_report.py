@@ -129,6 +129,7 @@ def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
             "ratio": a.ratio,
             "explained": a.explained,
             "limit": a.limit,
+            "serial_correlation": t.serial,
         },
         "residual_structure": [
             {
