@@ -6,6 +6,7 @@ import json
 import os
 import sys
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -448,6 +449,14 @@ def calibrate(
     curve: Annotated[
         bool, typer.Option(help="Compute the prior-strength curve (5 blocked folds x 5 fits).")
     ] = True,
+    sheet: Annotated[str | None, typer.Option(help="Sheet of an .xlsx file to read.")] = None,
+    force: Annotated[
+        bool,
+        typer.Option(
+            "--force",
+            help="Write the model even if the fit did not help; replace earlier results in --out.",
+        ),
+    ] = False,
     tool: Annotated[
         str | None,
         typer.Option(help="Tool point x,y,z in the flange frame (mm), if not the file's."),
@@ -463,6 +472,7 @@ def calibrate(
         cmap = _column_map(
             config, joints, distance, station, tcp, joint_unit, length_unit, position, decimal
         )
+        cmap = replace(cmap, sheet=sheet or cmap.sheet)
         options = CalibrationOptions(
             method=method, holdout=holdout, kfold=kfold, extras=parse_extras(extras),
             subset=_names(subset) if subset else None, drop_outliers=drop_outliers,

@@ -59,6 +59,8 @@ class ColumnMap:
     sigma : float, optional
         Stated accuracy of one reading (mm, 1 sigma); default: the instrument's
         (:data:`robcal.calibration.INSTRUMENT_SIGMA`).
+    sheet : str, optional
+        The sheet of a spreadsheet (.xlsx) to read.
     """
 
     joints: tuple[str, ...] | None = None
@@ -70,6 +72,7 @@ class ColumnMap:
     position: tuple[str, str, str] | None = None
     decimal: str = "."
     sigma: float | None = None
+    sheet: str | None = None
 
     def __post_init__(self) -> None:
         if self.sigma is not None and not (np.isfinite(self.sigma) and self.sigma > 0):
@@ -347,7 +350,8 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
         station = np.zeros(len(table), dtype=np.intp)
     used = {*wanted, *([station_col] if station_col else [])}
     resolved = ColumnMap(tuple(joints), cmap.distance, station_col, cmap.tcp, cmap.joint_unit,
-                         cmap.length_unit, cmap.position, cmap.decimal, cmap.sigma)  # fmt: skip
+                         cmap.length_unit, cmap.position, cmap.decimal, cmap.sigma,
+                         cmap.sheet)  # fmt: skip
     ignored = tuple(c for c in names if c not in used)
     return Dataset(
         path=where,
