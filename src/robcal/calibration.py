@@ -64,6 +64,7 @@ from robcal.problems import Problem
 from robcal.problems.chain import JOINT_BLOCKS, JointBlock, joint_block
 from robcal.problems.prior import PriorProblem
 from robcal.robot import Robot, mdh_names, parallel_betas
+from robcal.sanity import check_joint_units, check_reading_scale, impossible_readings
 from robcal.simulation import sample_configurations
 from robcal.splits import SplitSpec, blocked_folds, describe, parse_split, split
 
@@ -300,6 +301,48 @@ class Validation:
         return 1.0 - self.stats_after.rms / b if b > 0 else float("nan")
 
 
+#: The calibrated model must beat the best baseline by this many standard errors of the paired
+#: difference of squared validation errors.
+HELPS_Z = 2.0
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Whether the calibration helped: ``helps`` False with ``reason`` when the validation error
+    is not below the better baseline by more than the noise (``z`` standard errors of the paired
+    difference), or when the estimator did not converge."""
+
+    helps: bool
+    reason: str | None
+    z: float
+
+
+def verdict(validation: Validation, estimate: Estimate) -> Verdict:
+    """Judge a calibration against the better of the two baselines, pose by pose."""
+    base_label, base = min(
+        (("the nominal robot with the instruments fitted", validation.before),
+         ("the nominal robot with the instruments and tool point fitted", validation.tool)),
+        key=lambda item: float(np.mean(item[1] ** 2)),
+    )  # fmt: skip
+    gain = base**2 - validation.after**2
+    spread = float(np.std(gain, ddof=1)) if gain.size > 1 else 0.0
+    mean = float(np.mean(gain))
+    z = mean / (spread / np.sqrt(gain.size)) if spread > 0 else (np.inf if mean > 0 else 0.0)
+    if not estimate.converged:
+        return Verdict(False, f"the estimator did not converge ({estimate.message})", z)
+    if z <= HELPS_Z:
+        after = float(np.sqrt(np.mean(validation.after**2)))
+        rms = float(np.sqrt(np.mean(base**2)))
+        worse = "above" if after >= rms else "not clearly below"
+        return Verdict(
+            False,
+            f"the calibrated model's validation error ({after:.4g} mm RMS) is {worse} that of "
+            f"{base_label} ({rms:.4g} mm; paired z = {z:.2g})",
+            z,
+        )
+    return Verdict(True, None, z)
+
+
 @dataclass(frozen=True)
 class PriorSummary:
     """The prior used and the prior-strength curve.
@@ -353,6 +396,7 @@ class CalibrationResult:
     prior: PriorSummary
     trust: Trust
     split: str
+    verdict: Verdict
     warnings: list[str] = field(default_factory=list)
 
 
@@ -538,9 +582,12 @@ def calibrate(
     opts = options or CalibrationOptions()
     say = progress or (lambda stage: None)
     say("checking the data")
+    check_joint_units(dataset, robot)
     check_dataset(dataset, robot)
     notes: list[str] = []
-    data, dropped = _thin(dataset, robot, opts, notes)
+    data, dropped = _impossible(dataset, robot, opts, notes)
+    data, thinned = _thin(data, robot, opts, notes)
+    dropped += thinned
     tcp_flags = tcp_contradictions(data, robot, opts.tcp_tol_mm)
     if tcp_flags and opts.drop_outliers:
         flagged = {s.row for s in tcp_flags}
@@ -601,8 +648,36 @@ def calibrate(
         prior=prior,
         trust=trust,
         split=validation.kind,
+        verdict=verdict(validation, estimate),
         warnings=warnings,
     )
+
+
+def _impossible(
+    dataset: Dataset, robot: Robot, options: CalibrationOptions, notes: list[str]
+) -> tuple[Dataset, list[int]]:
+    """Check the readings' scale (:mod:`robcal.sanity`); readings no robot near the nominal can
+    produce stop the run, or are left out and listed with ``drop_outliers``."""
+    bad = impossible_readings(dataset, robot)
+    check_reading_scale(dataset, robot, bad if bad.size <= dataset.n_poses // 2 else bad[:0])
+    if bad.size == 0:
+        return dataset, []
+    rows = [int(r) for r in dataset.rows[bad]]
+    shown = ", ".join(str(r) for r in rows[:10]) + (", ..." if len(rows) > 10 else "")
+    what = "reading" if dataset.positions is None else "position"
+    if not options.drop_outliers:
+        first = int(bad[0])
+        if dataset.positions is None:
+            value = f"{dataset.distance[first]:.6g} mm"
+        else:
+            value = "(" + ", ".join(f"{v:.6g}" for v in dataset.positions[first]) + ") mm"
+        raise DataError(
+            f"{dataset.path} row {rows[0]}: {what} {value} is farther from the others than the "
+            f"tool can move, so no robot near {robot.name} produces it ({len(rows)} such row(s): "
+            f"{shown}); correct them, or --drop-outliers leaves them out"
+        )
+    notes.append(f"{len(rows)} impossible {what}(s) left out (--drop-outliers): rows {shown}")
+    return dataset.select(np.setdiff1d(np.arange(dataset.n_poses), bad)), rows
 
 
 def _thin(

@@ -361,11 +361,50 @@ def _refusals(
 # --- public entry points ------------------------------------------------------------------------
 
 
+#: A calibrated model differs from its nominal robot by a calibration's worth at most: beyond
+#: these (mm, rad) on any link parameter it was calibrated from another robot.
+SAME_ROBOT_MM = 50.0
+SAME_ROBOT_RAD = np.radians(5.0)
+
+
 def _check_pair(nominal: Robot, calibrated: Robot) -> None:
     if nominal.n_joints != calibrated.n_joints:
         raise InputError(
             f"nominal robot {nominal.name!r} has {nominal.n_joints} joints, calibrated "
             f"{calibrated.name!r} has {calibrated.n_joints}"
+        )
+
+
+def check_same_robot(nominal: Robot, calibrated: Robot) -> None:
+    """Refuse a calibrated model that was not calibrated from ``nominal``: another joint count,
+    other joint limits, or a link parameter far beyond what a calibration changes
+    (:data:`SAME_ROBOT_MM`, :data:`SAME_ROBOT_RAD`; the base and the tool point are not
+    compared: a calibration fits them). What ``robcal compensate`` checks first."""
+    _check_pair(nominal, calibrated)
+    for j in range(nominal.n_joints):
+        for side, a, b in (("min", nominal.q_min, calibrated.q_min),
+                           ("max", nominal.q_max, calibrated.q_max)):  # fmt: skip
+            if abs(a[j] - b[j]) > 1e-6:
+                raise InputError(
+                    f"calibrated {calibrated.name!r} has joint {j + 1} limit {side} "
+                    f"{np.degrees(b[j]):.6g} deg, nominal {nominal.name!r} {np.degrees(a[j]):.6g}"
+                    " deg: the model was not calibrated from this robot (--nominal)"
+                )
+    worst: tuple[float, str, float, float, str] | None = None
+    for p_nom, p_cal in zip(nominal.parameters(), calibrated.parameters(), strict=True):
+        if p_nom.block not in ("alpha", "a", "theta", "d", "beta"):
+            continue
+        limit = SAME_ROBOT_RAD if p_nom.kind == "angle" else SAME_ROBOT_MM
+        excess = abs(p_cal.nominal - p_nom.nominal) / limit
+        if excess > 1.0 and (worst is None or excess > worst[0]):
+            worst = (excess, p_nom.name, p_cal.nominal, p_nom.nominal, p_nom.kind)
+    if worst is not None:
+        _, name, mine, theirs, kind = worst
+        unit, f = ("deg", np.degrees(1.0)) if kind == "angle" else ("mm", 1.0)
+        raise InputError(
+            f"calibrated {calibrated.name!r} has {name} = {mine * f:.6g} {unit} but nominal "
+            f"{nominal.name!r} has {theirs * f:.6g} {unit}, more than any calibration changes: "
+            "the model was not calibrated from this robot (name the right one with --nominal)"
         )
 
 

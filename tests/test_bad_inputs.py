@@ -1,0 +1,160 @@
+"""A new user's ordinary mistakes end in a clear refusal, not a confident, wrong model.
+
+Each test is a row of the issue's table: metres read as mm (and the reverse), joints in the
+other angle unit, one absurd reading or position, a model compensated against the wrong robot.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from robcal.cli import app
+from robcal.io import load_robot, read_dataset
+from robcal.sanity import SLACK_MM, impossible_readings
+
+runner = CliRunner()
+HERE = Path(__file__).parent
+UR10_JOINTS = ("shoulder_pan_joint,shoulder_lift_joint,elbow_joint,wrist_1_joint,wrist_2_joint,"
+               "wrist_3_joint")  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def table(tmp_path_factory: pytest.TempPathFactory) -> pd.DataFrame:
+    folder = tmp_path_factory.mktemp("sim")
+    res = runner.invoke(app, ["simulate", "--poses", "120", "--errors", "paper", "--out",
+                              str(folder)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    return pd.read_csv(folder / "data.csv")
+
+
+def _calibrate(path: Path, out: Path, *extra: str) -> tuple[int, str]:
+    res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--data", str(path), "--out",
+                              str(out), "--no-curve", *extra])  # fmt: skip
+    return res.exit_code, res.output
+
+
+def _one_line_error(code: int, output: str) -> str:
+    assert code == 2, output
+    lines = [ln for ln in output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("robcal: error: "), output
+    assert "Traceback" not in output
+    return lines[0]
+
+
+def _write(table: pd.DataFrame, path: Path) -> Path:
+    table.to_csv(path, index=False)
+    return path
+
+
+def test_metres_read_as_mm(table: pd.DataFrame, tmp_path: Path) -> None:
+    t = table.copy()
+    t["distance"] /= 1000.0
+    code, out = _calibrate(_write(t, tmp_path / "m.csv"), tmp_path / "out")
+    line = _one_line_error(code, out)
+    assert "length unit looks wrong" in line and "--length-unit m" in line
+    assert not (tmp_path / "out").exists()
+    # Declared, the same file calibrates.
+    code, out = _calibrate(tmp_path / "m.csv", tmp_path / "ok", "--length-unit", "m")
+    assert code == 0, out
+
+
+def test_mm_read_as_metres(table: pd.DataFrame, tmp_path: Path) -> None:
+    code, out = _calibrate(_write(table, tmp_path / "mm.csv"), tmp_path / "out", "--length-unit",
+                           "m")  # fmt: skip
+    line = _one_line_error(code, out)
+    assert "cannot vary more than the point moves" in line and "--length-unit mm" in line
+
+
+def test_radians_read_as_degrees_and_the_reverse(table: pd.DataFrame, tmp_path: Path) -> None:
+    t = table.copy()
+    joints = [f"j{k}" for k in range(1, 7)]
+    t[joints] = np.radians(t[joints])
+    code, out = _calibrate(_write(t, tmp_path / "rad.csv"), tmp_path / "out")
+    line = _one_line_error(code, out)
+    assert "they look like radians" in line and "--joint-unit rad" in line
+    code, out = _calibrate(tmp_path / "rad.csv", tmp_path / "ok", "--joint-unit", "rad")
+    assert code == 0, out
+    code, out = _calibrate(_write(table, tmp_path / "deg.csv"), tmp_path / "out", "--joint-unit",
+                           "rad")  # fmt: skip
+    line = _one_line_error(code, out)
+    assert "more than a full turn" in line and "--joint-unit deg" in line
+
+
+def test_one_absurd_reading_is_named_before_any_fit(table: pd.DataFrame, tmp_path: Path) -> None:
+    t = table.copy()
+    t.loc[7, "distance"] = 1e12  # file row 9
+    path = _write(t, tmp_path / "wild.csv")
+    line = _one_line_error(*_calibrate(path, tmp_path / "out"))
+    assert "row 9" in line and "1e+12 mm" in line and "--drop-outliers" in line
+    code, out = _calibrate(path, tmp_path / "kept", "--drop-outliers")
+    assert code == 0, out
+    doc = json.loads((tmp_path / "kept" / "result.json").read_text())
+    assert 9 in doc["dropped_rows"]
+    assert doc["validation"]["after"]["rms"] < 0.03  # the start was not thrown off
+    assert "1 impossible reading(s) left out" in " ".join(out.split())
+
+
+def test_the_bound_holds_for_a_true_campaign_with_an_offset(
+    table: pd.DataFrame, tmp_path: Path
+) -> None:
+    """The bound is a physical one: a genuine file with a large sensor offset has no
+    impossible reading, and a reading just beyond the tool cloud's diameter is one."""
+    robot = load_robot("er20_c10")
+    t = table.copy()
+    t["distance"] += 700.0
+    path = tmp_path / "offset.csv"
+    data = read_dataset(_write(t, path), 6)
+    assert impossible_readings(data, robot).size == 0
+    from robcal.kinematics import tool_points
+
+    points = tool_points(robot, data.q)
+    radius = float(np.max(np.linalg.norm(points - points.mean(axis=0), axis=1)))
+    # (100 mm more than the bound: moving one reading shifts the median by up to a gap)
+    t.loc[3, "distance"] = float(np.median(t["distance"])) + 2 * radius + SLACK_MM + 100.0
+    data = read_dataset(_write(t, path), 6)
+    assert list(impossible_readings(data, robot)) == [3]
+
+
+def test_tracker_positions_in_metres(tmp_path: Path) -> None:
+    args = ["calibrate", "--robot", "ur10", "--tool", "0,0,109", "--data",
+            str(HERE / "data/ur10/series_c_subset.csv"), "--joints", UR10_JOINTS,
+            "--joint-unit", "rad", "--position", "measurement_x,measurement_y,measurement_z",
+            "--decimal", ",", "--out", str(tmp_path / "o"), "--no-curve",
+            "--length-unit", "m"]  # fmt: skip
+    res = runner.invoke(app, args)
+    line = _one_line_error(res.exit_code, res.output)
+    assert "a tracker's frame is rigid" in line and "--length-unit mm" in line
+
+
+def test_compensate_refuses_a_model_of_another_robot(tmp_path: Path) -> None:
+    from robcal.io.robot_file import robot_to_yaml
+
+    model = tmp_path / "ur5_calibrated.yaml"
+    ur5 = load_robot("ur5")
+    model.write_text(robot_to_yaml(ur5))
+    targets = tmp_path / "t.csv"
+    targets.write_text("j1,j2,j3,j4,j5,j6\n0,-60,40,10,30,0\n")
+    args = ["compensate", "--model", str(model), "--targets", str(targets), "--out",
+            str(tmp_path / "c.csv")]  # fmt: skip
+    res = runner.invoke(app, [*args, "--nominal", "kr5"])
+    line = _one_line_error(res.exit_code, res.output)
+    assert "was not calibrated from this robot" in line and "kr5" in line
+    assert not (tmp_path / "c.csv").exists()
+    # Same limits, another geometry: a link 300 mm off is named.
+    from dataclasses import replace
+
+    other = replace(ur5, d=ur5.d + np.array([0.0, 0.0, 0.0, 300.0, 0.0, 0.0]))
+    model.write_text(robot_to_yaml(other))
+    res = runner.invoke(app, [*args, "--nominal", "ur5"])
+    line = _one_line_error(res.exit_code, res.output)
+    assert "d[4] = 409.15 mm" in line and "109.15 mm" in line
+    # The model itself, or one within a calibration's change, is accepted.
+    model.write_text(robot_to_yaml(replace(ur5, d=ur5.d + 0.8)))
+    res = runner.invoke(app, [*args, "--nominal", "ur5"])
+    assert res.exit_code == 0, res.output
