@@ -519,6 +519,8 @@ def _column_map(
         position=tuple(_names(position)) if position else cmap.position,  # type: ignore[arg-type]
         decimal=decimal or cmap.decimal,
         sigma=cmap.sigma,
+        sheet=cmap.sheet,
+        station_named=bool(station) or cmap.station_named,
     )
     if cmap.tcp is not None and len(cmap.tcp) != 3:
         raise InputError("--tcp needs three column names x,y,z")

@@ -9,13 +9,22 @@ ignored.
 
 Rows are reported as a spreadsheet shows them: the header is row 1, the first pose row 2.
 Every problem raises :class:`~robcal.errors.DataError` naming the file, the row and the column.
+
+Every column that is named (an option, a column map) must be in the file; a name that differs
+only in case or spacing is suggested. A header naming one column twice, or two joint naming
+conventions at once (``j1..j6`` and ``q1..q6``), is an error. A CSV file may start with a UTF-8
+byte order mark (Excel's "CSV UTF-8"). A workbook (.xlsx) with more than one non-empty sheet must
+be told which sheet to read (``--sheet NAME``).
 """
 
 from __future__ import annotations
 
+import csv
+import difflib
+import io
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -45,7 +54,7 @@ class ColumnMap:
         The distance reading.
     station : str, optional
         Station label of each reading; ``None`` for one station. The default ``"station"`` is
-        used only if the file has such a column.
+        used only if the file has such a column; any other name must be in the file.
     tcp : tuple of 3 str, optional
         The controller's nominal TCP position (x, y, z), for a consistency check.
     position : tuple of 3 str, optional
@@ -60,7 +69,10 @@ class ColumnMap:
         Stated accuracy of one reading (mm, 1 sigma); default: the instrument's
         (:data:`robcal.calibration.INSTRUMENT_SIGMA`).
     sheet : str, optional
-        The sheet of a spreadsheet (.xlsx) to read.
+        The sheet of a spreadsheet (.xlsx) to read; needed when more than one sheet holds data.
+    station_named : bool
+        The station column was named (an option or a column map), so it must be in the file even
+        when it is called ``"station"``.
     """
 
     joints: tuple[str, ...] | None = None
@@ -73,6 +85,7 @@ class ColumnMap:
     decimal: str = "."
     sigma: float | None = None
     sheet: str | None = None
+    station_named: bool = False
 
     def __post_init__(self) -> None:
         if self.sigma is not None and not (np.isfinite(self.sigma) and self.sigma > 0):
@@ -83,6 +96,12 @@ class ColumnMap:
             raise DataError(f"length unit {self.length_unit!r} is unknown; expected mm or m")
         if self.decimal not in (".", ","):
             raise DataError(f"decimal mark {self.decimal!r} is unknown; expected . or ,")
+
+    @property
+    def station_required(self) -> bool:
+        """Whether the station column must be in the file (it was named, or is not the
+        default)."""
+        return self.station is not None and (self.station_named or self.station != "station")
 
 
 def load_column_map(path: str | Path) -> ColumnMap:
@@ -95,6 +114,10 @@ def load_column_map(path: str | Path) -> ColumnMap:
       tcp: [X, Y, Z]          # optional
     units: {joints: deg, length: mm}
     sigma: 0.02               # optional: accuracy of one reading, mm (1 sigma)
+    sheet: Campaign 1         # optional: the sheet of an .xlsx file
+
+    A key robcal does not know (a typo such as ``unit:`` or ``joint:``) is an error, so that no
+    setting is silently left at its default.
     """
     where = str(path)
     try:
@@ -103,8 +126,14 @@ def load_column_map(path: str | Path) -> ColumnMap:
         raise DataError(f"{where}: cannot read the column map ({exc})".replace("\n", " ")) from None
     if not isinstance(doc, dict):
         raise DataError(f"{where}: expected a mapping with 'columns' and 'units'")
+    _known_keys(doc, MAP_KEYS, where, "")
     cols = doc.get("columns", {}) or {}
     units = doc.get("units", {}) or {}
+    for name, section, known in (("columns", cols, COLUMN_KEYS), ("units", units, UNIT_KEYS)):
+        if not isinstance(section, dict):
+            raise DataError(f"{where}: field '{name}' must be a mapping of "
+                            f"{', '.join(known)}")  # fmt: skip
+        _known_keys(section, known, where, f"{name}.")
     joints = cols.get("joints")
     tcp = cols.get("tcp")
     if tcp is not None and (not isinstance(tcp, list) or len(tcp) != 3):
@@ -124,7 +153,23 @@ def load_column_map(path: str | Path) -> ColumnMap:
         position=(str(position[0]), str(position[1]), str(position[2])) if position else None,
         decimal=str(doc.get("decimal", ".")),
         sigma=_sigma(doc.get("sigma"), where),
+        sheet=None if doc.get("sheet") is None else str(doc["sheet"]),
+        station_named=bool(cols.get("station")),
     )
+
+
+MAP_KEYS = ("columns", "units", "decimal", "sigma", "sheet")
+COLUMN_KEYS = ("joints", "distance", "station", "tcp", "position")
+UNIT_KEYS = ("joints", "length")
+
+
+def _known_keys(doc: dict[Any, Any], known: Sequence[str], where: str, prefix: str) -> None:
+    for key in doc:
+        if str(key) not in known:
+            hint = _suggest(str(key), known)
+            raise DataError(f"{where}: field '{prefix}{key}' is unknown"
+                            + (f"; did you mean '{prefix}{hint}'?" if hint else "")
+                            + f" (known: {', '.join(known)})")  # fmt: skip
 
 
 def _sigma(value: Any, where: str) -> float | None:
@@ -222,7 +267,15 @@ class Dataset:
         return np.asarray(inverse.reshape(-1), dtype=np.intp)
 
 
-def _read_table(path: Path) -> Any:
+def _read_table(path: Path, sheet: str | None = None) -> Any:
+    """The table of ``path`` as text cells (CSV) or objects (XLSX), its header checked.
+
+    Raises
+    ------
+    DataError
+        For an unknown suffix, a missing or empty file, a file that is not UTF-8, an unknown
+        sheet, several sheets holding data and no ``sheet``, or a header naming a column twice.
+    """
     import pandas as pd
 
     kind = FORMATS.get(path.suffix.lower())
@@ -232,37 +285,157 @@ def _read_table(path: Path) -> Any:
         )
     if not path.is_file():
         raise DataError(f"{path}: no such file")
+    if sheet is not None and kind != "xlsx":
+        raise DataError(f"{path}: sheet {sheet!r} named, but a {kind} file has no sheets; "
+                        "--sheet is for .xlsx files")  # fmt: skip
+    if path.stat().st_size == 0:
+        raise DataError(f"{path}: the file is empty")
     try:
         if kind == "csv":
-            # sep=None: pandas sniffs ',' or ';' (files with decimal commas use ';').
-            return pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True,
-                               sep=None, engine="python")  # fmt: skip
+            return _read_csv(path)
         if kind == "xlsx":
-            return pd.read_excel(path, dtype=object)
-        return pd.read_parquet(path)
+            return _read_xlsx(path, sheet)
+        table = pd.read_parquet(path)
+    except DataError:
+        raise
     except Exception as exc:  # the reader's own message, on one line
         raise DataError(f"{path}: cannot read the table ({exc})".replace("\n", " ")) from None
+    _check_header([str(c) for c in table.columns], str(path))
+    return table
+
+
+def _read_csv(path: Path) -> Any:
+    import pandas as pd
+
+    data = path.read_bytes()
+    try:  # utf-8-sig: a byte order mark (Excel's "CSV UTF-8") is not part of the first name
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        row = data[: exc.start].count(b"\n") + 1
+        raise DataError(f"{path} row {row}: not UTF-8 text; save the file as "
+                        "\"CSV UTF-8\"") from None  # fmt: skip
+    if not text.strip():
+        raise DataError(f"{path}: the file is empty")
+
+    def read(**kw: Any) -> Any:
+        # sep=None: pandas sniffs ',' or ';' (files with decimal commas use ';') from line 1.
+        options = {"dtype": str, "keep_default_na": False, "skipinitialspace": True} | kw
+        try:
+            return pd.read_csv(io.StringIO(text), sep=None, engine="python", **options)
+        except csv.Error:  # one column: nothing to sniff
+            return pd.read_csv(io.StringIO(text), sep=",", **options)
+
+    header = read(header=None, nrows=1)  # the names as written (pandas renames repeats)
+    _check_header([str(c) for c in header.iloc[0]] if len(header) else [], str(path))
+    return read()
+
+
+def _read_xlsx(path: Path, sheet: str | None) -> Any:
+    import pandas as pd
+
+    with pd.ExcelFile(path) as book:
+        sheets = [str(s) for s in book.sheet_names]
+        if sheet is not None and sheet not in sheets:
+            hint = _suggest(sheet, sheets)
+            raise DataError(f"{path}: no sheet {sheet!r}; the workbook has sheets "
+                            + ", ".join(repr(s) for s in sheets)
+                            + (f"; did you mean {hint!r}?" if hint else ""))  # fmt: skip
+        raw = {
+            name: pd.read_excel(book, sheet_name=name, header=None, dtype=object)
+            for name in ([sheet] if sheet is not None else sheets)
+        }
+        full = [name for name, frame in raw.items() if frame.notna().to_numpy().any()]
+        if sheet is None and len(full) > 1:
+            raise DataError(f"{path}: {len(full)} sheets hold data ("
+                            + ", ".join(repr(s) for s in full)
+                            + "); name the one to read with --sheet NAME (or 'sheet:' in a "
+                            "column map)")  # fmt: skip
+        chosen = sheet if sheet is not None else (full[0] if full else sheets[0])
+        if not raw[chosen].notna().to_numpy().any():
+            raise DataError(f"{path}: sheet {chosen!r} is empty")
+        first = raw[chosen].iloc[0]
+        _check_header(["" if pd.isna(v) else str(v) for v in first], f"{path} sheet {chosen!r}")
+        return pd.read_excel(book, sheet_name=chosen, dtype=object)
+
+
+def _column_letter(index: int) -> str:
+    """The spreadsheet letter of column ``index`` (0 -> A, 26 -> AA)."""
+    letters = ""
+    index += 1
+    while index:
+        index, rest = divmod(index - 1, 26)
+        letters = chr(ord("A") + rest) + letters
+    return letters
+
+
+def _check_header(header: Sequence[str], where: str) -> None:
+    """Refuse a header (row 1) that names a column twice."""
+    seen: dict[str, list[int]] = {}
+    for i, name in enumerate(header):
+        if name.strip():
+            seen.setdefault(name.strip(), []).append(i)
+    for name, places in seen.items():
+        if len(places) > 1:
+            at = ", ".join(_column_letter(i) for i in places)
+            raise DataError(f"{where}: column '{name}' appears {len(places)} times in the header "
+                            f"(row 1, columns {at}); rename or remove the extra one")  # fmt: skip
+
+
+def _suggest(name: str, candidates: Sequence[str]) -> str | None:
+    """The candidate ``name`` was probably meant as: the same but for case and spacing, else a
+    close spelling."""
+    key = name.strip().lower()
+    same = [c for c in candidates if c.strip().lower() == key and c != name]
+    if same:
+        return same[0]
+    close = difflib.get_close_matches(key, [c.lower() for c in candidates], n=1, cutoff=0.8)
+    return next((c for c in candidates if close and c.lower() == close[0]), None)
+
+
+def _joint_columns(columns: Sequence[str]) -> dict[str, dict[int, list[str]]]:
+    """For each naming convention with a column in ``columns``: joint number -> columns."""
+    out: dict[str, dict[int, list[str]]] = {}
+    for pattern in JOINT_PATTERNS:
+        regex = re.compile(pattern.format(r"([1-9][0-9]*)"))
+        for c in columns:
+            match = regex.fullmatch(c.strip().lower())
+            if match:
+                out.setdefault(pattern, {}).setdefault(int(match.group(1)), []).append(c)
+    return out
 
 
 def _find_joints(columns: Sequence[str], n_joints: int, where: str) -> tuple[str, ...]:
-    lower = {c.strip().lower(): c for c in columns}
-    for pattern in JOINT_PATTERNS:
-        found = []
-        k = 1
-        while pattern.format(k) in lower:
-            found.append(lower[pattern.format(k)])
-            k += 1
-        if found:
-            if len(found) != n_joints:
-                raise DataError(
-                    f"{where}: found {len(found)} joint columns ({', '.join(found)}) but the robot "
-                    f"has {n_joints} joints; name the joint columns with --joints or a column map"
-                )
-            return tuple(found)
-    raise DataError(
-        f"{where}: no joint columns found; expected columns j1..j{n_joints} (or q1.., joint_1..), "
-        "or name them with --joints or a column map"
-    )
+    conventions = _joint_columns(columns)
+    fix = "name the joint columns with --joints or a column map"
+    if not conventions:
+        raise DataError(
+            f"{where}: no joint columns found; expected columns j1..j{n_joints} (or q1.., "
+            f"joint_1..), or {fix}"
+        )
+    if len(conventions) > 1:
+        sets = [", ".join(c for k in sorted(v) for c in v[k]) for v in conventions.values()]
+        raise DataError(f"{where}: joint columns of two naming conventions: "
+                        + " and ".join(f"({s})" for s in sets)
+                        + f"; {fix}")  # fmt: skip
+    found = next(iter(conventions.values()))
+    for k, names in sorted(found.items()):
+        if len(names) > 1:
+            raise DataError(f"{where}: columns {' and '.join(repr(c) for c in names)} both name "
+                            f"joint {k}; {fix}")  # fmt: skip
+    listed = ", ".join(found[k][0] for k in sorted(found))
+    missing = [k for k in range(1, n_joints + 1) if k not in found]
+    if missing and max(found) > missing[0]:  # a gap: a joint in the middle has no column
+        looked = ", ".join(p.format(missing[0]) for p in JOINT_PATTERNS)
+        more = f" (and joint {', '.join(str(k) for k in missing[1:])})" if missing[1:] else ""
+        raise DataError(f"{where}: no column for joint {missing[0]} (looked for {looked}, in any "
+                        f"case){more}; found {listed}")  # fmt: skip
+    if len(found) != n_joints:
+        absent = f"; no column for joint {missing[0]}" if len(missing) == 1 else ""
+        raise DataError(
+            f"{where}: found {len(found)} joint columns ({listed}) but the robot "
+            f"has {n_joints} joints{absent}; {fix}"
+        )
+    return tuple(found[k][0] for k in range(1, n_joints + 1))
 
 
 def _numbers(table: Any, column: str, where: str, unit: str, decimal: str = ".") -> FloatArray:
@@ -305,21 +478,33 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
     cmap = columns or ColumnMap()
     p = Path(path)
     where = str(p)
-    table = _read_table(p)
+    table = _read_table(p, cmap.sheet)
     names = [str(c) for c in table.columns]
     table.columns = names
     if len(table) == 0:
-        raise DataError(f"{where}: the table has no rows")
+        raise DataError(f"{where}: the table has no rows: a header (row 1) and no data rows below "
+                        "it")  # fmt: skip
     joints = cmap.joints or _find_joints(names, n_joints, where)
     if len(joints) != n_joints:
         raise DataError(f"{where}: {len(joints)} joint columns named ({', '.join(joints)}) but "
                         f"the robot has {n_joints} joints")  # fmt: skip
     readings = list(cmap.position) if cmap.position else [cmap.distance]
+    named_station = [cmap.station] if cmap.station is not None and cmap.station_required else []
     wanted = [*joints, *readings, *(cmap.tcp or ())]
-    missing = [c for c in wanted if c not in names]
+    missing = [c for c in dict.fromkeys([*wanted, *named_station]) if c not in names]
     if missing:
+        hints = [(c, _suggest(c, names)) for c in missing]
+        meant = ", ".join(f"{h!r}" + (f" for {c!r}" if len(missing) > 1 else "")
+                          for c, h in hints if h)  # fmt: skip
         raise DataError(f"{where}: missing column(s) {', '.join(missing)}; "
-                        f"the file has {', '.join(names)}")  # fmt: skip
+                        f"the file has {', '.join(names)}"
+                        + (f"; did you mean {meant}?" if meant else ""))  # fmt: skip
+    if cmap.station == "station" and not cmap.station_required and "station" not in names:
+        like = _suggest("station", names)
+        if like is not None and like.strip().lower() == "station":
+            raise DataError(f"{where}: no column 'station', but {like!r} looks like one; name it "
+                            f"with --station {like.strip()!r} (or 'columns: {{station: ...}}' "
+                            "in a column map)")  # fmt: skip
     angle = ANGLE_UNITS[cmap.joint_unit]
     length = LENGTH_UNITS[cmap.length_unit]
 
@@ -349,9 +534,7 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
         labels = ("",)
         station = np.zeros(len(table), dtype=np.intp)
     used = {*wanted, *([station_col] if station_col else [])}
-    resolved = ColumnMap(tuple(joints), cmap.distance, station_col, cmap.tcp, cmap.joint_unit,
-                         cmap.length_unit, cmap.position, cmap.decimal, cmap.sigma,
-                         cmap.sheet)  # fmt: skip
+    resolved = replace(cmap, joints=tuple(joints), station=station_col)
     ignored = tuple(c for c in names if c not in used)
     return Dataset(
         path=where,
@@ -428,20 +611,24 @@ class Targets:
 
 
 def read_targets(
-    path: str | Path, n_joints: int, joint_unit: str = "deg", length_unit: str = "mm"
+    path: str | Path,
+    n_joints: int,
+    joint_unit: str = "deg",
+    length_unit: str = "mm",
+    sheet: str | None = None,
 ) -> Targets:
-    """Read a targets file: columns ``x, y, z`` (positions) and/or joint columns ``j1..jN``."""
+    """Read a targets file: columns ``x, y, z`` (positions) and/or joint columns ``j1..jN``
+    (``sheet``: the sheet of an .xlsx file, needed when more than one holds data)."""
     p = Path(path)
     where = str(p)
     cmap = ColumnMap(joint_unit=joint_unit, length_unit=length_unit)
-    table = _read_table(p)
+    table = _read_table(p, sheet)
     names = [str(c) for c in table.columns]
     table.columns = names
     if len(table) == 0:
         raise DataError(f"{where}: the table has no rows")
     has_xyz = all(c in names for c in ("x", "y", "z"))
-    lower = {c.strip().lower() for c in names}
-    some_joints = any(pattern.format(1) in lower for pattern in JOINT_PATTERNS)
+    some_joints = bool(_joint_columns(names))
     try:
         joints = _find_joints(names, n_joints, where)
     except DataError:

@@ -24,7 +24,12 @@ Format (units are stated in the file; lengths ``mm`` or ``m``, angles ``deg`` or
       d[4]: 0.5            # tool), by kind (length, angle) or by parameter name; 'free'
       alpha: 0.1           # removes one. Defaults: robcal.parameters.DEFAULT_TOLERANCES
 
-Every error names the file and the field and says what was expected.
+Every error names the file and the field and says what was expected. Numbers may be written in
+any form Python's ``float`` reads (``1e9``, ``1.0e+9``, ``-.5``; YAML 1.1 reads ``1e9`` as text).
+Values outside a plausible physical range are refused, naming the field: a length beyond
+:data:`MAX_LENGTH_MM`, an MDH angle beyond 2 pi, a joint limit beyond 4 pi (in a file that says
+``angle: rad``, such values look like degrees), and a reach (the sum of ``|a|``, ``|d|`` and
+``|tool|``) outside :data:`REACH_MM`.
 """
 
 from __future__ import annotations
@@ -44,6 +49,13 @@ from robcal.robot import Robot
 LENGTH_UNITS = {"mm": 1.0, "m": 1000.0}
 ANGLE_UNITS = {"deg": np.pi / 180.0, "rad": 1.0}
 MDH_FIELDS = ("alpha", "a", "theta", "d")
+#: The largest plausible length of one robot parameter (a, d, base and tool offsets), mm.
+MAX_LENGTH_MM = 20_000.0
+#: The largest plausible MDH angle (alpha, theta, beta, base rotations) and joint limit, rad.
+MAX_ANGLE_RAD = 2.0 * np.pi
+MAX_LIMIT_RAD = 4.0 * np.pi
+#: The plausible range of a robot's reach (sum of |a|, |d| and |tool|), mm.
+REACH_MM = (20.0, 50_000.0)
 
 
 def builtin_names() -> list[str]:
@@ -79,6 +91,14 @@ def _need(mapping: dict[str, Any], key: str, where: str, field: str) -> Any:
 
 
 def _number(value: Any, where: str, field: str) -> float:
+    """``value`` as a finite float: a YAML number, or text that Python's ``float`` reads (YAML
+    1.1 reads ``1e9`` as text)."""
+    if isinstance(value, str):
+        try:
+            value = float(value.strip())
+        except ValueError:
+            message = f"{where}: field '{field}' must be a number, got {value!r}"
+            raise RobotFileError(message) from None
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise RobotFileError(f"{where}: field '{field}' must be a number, got {value!r}")
     if not np.isfinite(value):
@@ -107,6 +127,29 @@ def _unit(units: dict[str, Any], key: str, table: dict[str, float], where: str) 
     return table[name]
 
 
+def _check_length(value: float, factor: float, unit: str, where: str, field: str) -> None:
+    """Refuse a length beyond :data:`MAX_LENGTH_MM` (``value`` in the file's ``unit``)."""
+    if abs(value * factor) > MAX_LENGTH_MM:
+        shown = f"{value:g} {unit}" + ("" if unit == "mm" else f" ({value * factor:g} mm)")
+        raise RobotFileError(
+            f"{where}: field '{field}' is {shown}, beyond {MAX_LENGTH_MM / 1000:g} m: "
+            f"implausible for a robot; check units.length (the file says {unit})"
+        )
+
+
+def _check_angle(
+    value: float, factor: float, unit: str, where: str, field: str, limit: float
+) -> None:
+    """Refuse an angle beyond ``limit`` rad (``value`` in the file's ``unit``)."""
+    if abs(value * factor) > limit:
+        bound = f"{limit / np.pi:g} pi rad" if unit == "rad" else f"{np.degrees(limit):g} deg"
+        hint = "it looks like degrees; the file says units.angle: rad"
+        raise RobotFileError(
+            f"{where}: field '{field}' is {value:g} {unit}, beyond {bound}: "
+            + (hint if unit == "rad" else "implausible for a robot")
+        )
+
+
 def parse_robot(text: str, where: str) -> Robot:
     """Parse and validate a robot description (the YAML text of a file called ``where``)."""
     try:
@@ -122,6 +165,7 @@ def parse_robot(text: str, where: str) -> Robot:
     units = _need(doc, "units", where, "units")
     mm = _unit(units, "length", LENGTH_UNITS, where)
     rad = _unit(units, "angle", ANGLE_UNITS, where)
+    length_unit, angle_unit = str(units["length"]), str(units["angle"])
     mdh = _need(doc, "mdh", where, "mdh")
     alpha = _array(_need(mdh, "alpha", where, "mdh.alpha"), None, where, "mdh.alpha")
     n = alpha.size
@@ -131,9 +175,22 @@ def parse_robot(text: str, where: str) -> Robot:
     for key in MDH_FIELDS[1:]:
         values[key] = _array(_need(mdh, key, where, f"mdh.{key}"), n, where, f"mdh.{key}")
     beta = _array(mdh["beta"], n, where, "mdh.beta") if "beta" in mdh else np.zeros(n)
+    values["beta"] = beta
+    for key in ("alpha", "a", "theta", "d", "beta"):
+        for i, v in enumerate(values[key]):
+            if key in ("a", "d"):
+                _check_length(v, mm, length_unit, where, f"mdh.{key}[{i}]")
+            else:
+                _check_angle(v, rad, angle_unit, where, f"mdh.{key}[{i}]", MAX_ANGLE_RAD)
     limits = _need(doc, "limits", where, "limits")
-    q_min = _array(_need(limits, "min", where, "limits.min"), n, where, "limits.min") * rad
-    q_max = _array(_need(limits, "max", where, "limits.max"), n, where, "limits.max") * rad
+    raw_limits = {
+        key: _array(_need(limits, key, where, f"limits.{key}"), n, where, f"limits.{key}")
+        for key in ("min", "max")
+    }
+    for key, raw in raw_limits.items():
+        for i, v in enumerate(raw):
+            _check_angle(v, rad, angle_unit, where, f"limits.{key}[{i}]", MAX_LIMIT_RAD)
+    q_min, q_max = raw_limits["min"] * rad, raw_limits["max"] * rad
     for j in range(n):
         if q_min[j] > q_max[j]:
             raise RobotFileError(
@@ -141,12 +198,29 @@ def parse_robot(text: str, where: str) -> Robot:
                 f"limits.max {q_max[j] / rad:g}"
             )
     base_doc = doc.get("base", {}) or {}
-    base = np.array(
-        [_number(base_doc.get(k, 0.0), where, f"base.{k}") * mm for k in ("x", "y", "z")]
-        + [_number(base_doc.get(k, 0.0), where, f"base.{k}") * rad for k in ("rx", "ry", "rz")]
-    )
     tool_doc = doc.get("tool", {}) or {}
-    tool = np.array([_number(tool_doc.get(k, 0.0), where, f"tool.{k}") * mm for k in "xyz"])
+    frames = {"base": (base_doc, ("x", "y", "z", "rx", "ry", "rz")), "tool": (tool_doc, "xyz")}
+    offsets: dict[str, list[float]] = {"base": [], "tool": []}
+    for frame, (frame_doc, keys) in frames.items():
+        if not isinstance(frame_doc, dict):
+            raise RobotFileError(f"{where}: field '{frame}' must map {', '.join(keys)} to numbers")
+        for k in keys:
+            v = _number(frame_doc.get(k, 0.0), where, f"{frame}.{k}")
+            if k.startswith("r"):
+                _check_angle(v, rad, angle_unit, where, f"{frame}.{k}", MAX_ANGLE_RAD)
+                offsets[frame].append(v * rad)
+            else:
+                _check_length(v, mm, length_unit, where, f"{frame}.{k}")
+                offsets[frame].append(v * mm)
+    base, tool = np.array(offsets["base"]), np.array(offsets["tool"])
+    reach = float(np.sum(np.abs(values["a"])) + np.sum(np.abs(values["d"]))) * mm
+    reach += float(np.linalg.norm(tool))
+    if not REACH_MM[0] <= reach <= REACH_MM[1]:
+        raise RobotFileError(
+            f"{where}: reach {reach:.4g} mm is implausible for a robot; check units.length "
+            f"(the file says {length_unit}; a robot reaches {REACH_MM[0]:g} mm to "
+            f"{REACH_MM[1] / 1000:g} m)"
+        )
     joint_names = doc.get("joints") or [f"j{j + 1}" for j in range(n)]
     if not isinstance(joint_names, list) or len(joint_names) != n:
         raise RobotFileError(f"{where}: field 'joints' must list {n} joint names")
