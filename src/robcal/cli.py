@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from types import FrameType
+from typing import Annotated, Any, Literal, NoReturn
 
 import numpy as np
 import typer
@@ -35,6 +37,7 @@ from robcal.errors import InputError, RobcalError
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.io import builtin_names, load_robot
 from robcal.io.dataset import ColumnMap, load_column_map, read_dataset
+from robcal.outputs import check_output_dir
 from robcal.report.calibration_report import (
     BASELINE_ROWS,
     headline,
@@ -42,14 +45,15 @@ from robcal.report.calibration_report import (
     write_outputs,
 )
 from robcal.report.identifiability_report import identifiability_json
-from robcal.report.plots import study_boxplot
+from robcal.report.simulation_files import SIMULATION_FILES
 from robcal.report.study_report import (
     PAPER_ROW_LABELS,
+    STUDY_FILES,
     label,
     study_json,
     study_verdict,
     verdict,
-    write_study_csv,
+    write_study,
 )
 from robcal.robot import Robot
 from robcal.simulation import NOISE_KINDS, default_anchor
@@ -79,7 +83,9 @@ ERRORS_PAPER = ("paper", "seed")
 
 
 def _fail(message: str) -> None:
-    Console(stderr=True, highlight=False).print(f"robcal: error: {message}", soft_wrap=True)
+    """Print ``robcal: error: message`` as one line on stderr (no markup) and exit 2."""
+    line = " ".join(part.strip() for part in f"robcal: error: {message}".splitlines())
+    Console(stderr=True, highlight=False).print(line, soft_wrap=True, markup=False)
     raise typer.Exit(2)
 
 
@@ -307,6 +313,9 @@ def study(
         Path, typer.Option("--out", help="Folder for study.csv and study.png.")
     ] = Path("robcal-study"),
     workers: Annotated[int, typer.Option(help="Worker processes (default: all cores).")] = 0,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace earlier study results in --out.")
+    ] = False,
 ) -> None:
     """Every method on many simulated data sets of the paper's scenario, under four noise models."""
     try:
@@ -315,14 +324,17 @@ def study(
         names = _choices(methods, ALL_METHODS, "--methods")
         if seeds < 1 or poses < 1:
             raise InputError("--seeds and --poses must be at least 1")
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except (RobcalError, OSError) as exc:
+        check_output_dir(out_dir, force, STUDY_FILES)
+    except RobcalError as exc:
         _fail(str(exc))
         return
     n_workers = workers if workers > 0 else (os.cpu_count() or 1)
     rows = _noise_study_with_progress(robot, seeds, kinds, names, poses, n_workers)
-    csv_path = write_study_csv(rows, out_dir / "study.csv")
-    png = study_boxplot(rows, out_dir / "study.png", noise_floor=None)
+    try:
+        csv_path, png = write_study(rows, out_dir, force=force)
+    except RobcalError as exc:
+        _fail(str(exc))
+        return
     summary = summarize(rows)
     out.print(_summary_table(summary, seeds, poses))
     for sentence in study_verdict(summary, rows):
@@ -639,6 +651,9 @@ def simulate(
             "which the geometric model cannot represent (--path trajectory only; default 1.0)."
         ),
     ] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace earlier simulation files in --out.")
+    ] = False,
 ) -> None:
     """Write a synthetic measurement file with the true robot beside it, to test any data path."""
     from robcal.report.simulation_files import write_simulation
@@ -651,6 +666,7 @@ def simulate(
     )
 
     try:
+        check_output_dir(out_dir, force, SIMULATION_FILES)
         nominal = load_robot(robot)
         if fmt not in ("csv", "xlsx", "parquet"):
             raise InputError(f"--format must be csv, xlsx or parquet, got {fmt!r}")
@@ -686,11 +702,12 @@ def simulate(
                 noise=NoiseModel("uniform", noise), offsets=(offset,) * stations,
             )  # fmt: skip
             what = f"{poses} poses, {stations} station(s)"
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except (RobcalError, OSError) as exc:
+        data_path, robot_path, truth_path = write_simulation(
+            sim, errs, out_dir, fmt, seed, noise, force=force
+        )
+    except RobcalError as exc:
         _fail(str(exc))
         return
-    data_path, robot_path, truth_path = write_simulation(sim, errs, out_dir, fmt, seed, noise)
     out.print(f"wrote {data_path} ({what}), {robot_path} and {truth_path}")
 
 
@@ -765,9 +782,41 @@ def robots() -> None:
     out.print(table)
 
 
+#: Exit status of a run stopped by Ctrl-C (128 + SIGINT, as shells report it).
+EXIT_INTERRUPTED = 130
+
+
 def main() -> None:
-    """Entry point of the ``robcal`` console script."""
-    app()
+    """Entry point of the ``robcal`` console script.
+
+    Ctrl-C ends any command with exit status 130 and the one line ``robcal: interrupted`` on
+    stderr, no traceback; the commands' writers leave no partial output (:mod:`robcal.outputs`).
+    Typer turns ``KeyboardInterrupt`` into exit status 130 itself; one that escapes it (raised
+    while Typer sets up or winds down) is caught here. Further Ctrl-C while the first one stops
+    the command are ignored, so they cannot break the stopping (which is bounded: workers get a
+    second to end before they are killed).
+    """
+    signal.signal(signal.SIGINT, _on_sigint)
+    try:
+        app()
+    except SystemExit as exc:
+        if exc.code == EXIT_INTERRUPTED:
+            _interrupted()
+        raise
+    except KeyboardInterrupt:
+        _interrupted()
+
+
+def _on_sigint(signum: int, frame: FrameType | None) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    raise KeyboardInterrupt
+
+
+def _interrupted() -> NoReturn:
+    # On a terminal the line follows the echoed ^C; start it afresh.
+    sys.stderr.write(("\n" if sys.stderr.isatty() else "") + "robcal: interrupted\n")
+    sys.stderr.flush()
+    raise SystemExit(EXIT_INTERRUPTED)
 
 
 if __name__ == "__main__":

@@ -8,8 +8,12 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -280,13 +284,7 @@ def noise_study(
         saved = {k: os.environ.get(k) for k in _BLAS_THREAD_VARS}
         os.environ.update({k: "1" for k in _BLAS_THREAD_VARS})
         try:
-            context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-                futures = {pool.submit(_study_job, job): i for i, job in enumerate(jobs)}
-                for done, fut in enumerate(as_completed(futures), start=1):
-                    rows[futures[fut]] = fut.result()
-                    if progress:
-                        progress(done, len(jobs))
+            _run_in_pool(jobs, rows, workers, progress)
         finally:
             for k, v in saved.items():
                 if v is None:
@@ -294,6 +292,78 @@ def noise_study(
                 else:
                     os.environ[k] = v
     return [r for group in rows for r in group]
+
+
+def _run_in_pool(
+    jobs: list[tuple[Robot, str, int, int, tuple[str, ...]]],
+    rows: list[list[StudyRow]],
+    workers: int,
+    progress: Callable[[int, int], None] | None,
+) -> None:
+    """Run ``jobs`` in spawned worker processes, filling ``rows`` in job order.
+
+    Ctrl-C (``KeyboardInterrupt``) or any error in the parent stops the pool at once: jobs not
+    started are cancelled and the workers are terminated, not awaited (a seed study runs for
+    minutes). A terminal's Ctrl-C reaches the whole process group; the workers ignore it, from
+    birth, so that only the parent acts on it and a second Ctrl-C cannot interrupt the stopping.
+    """
+    context = multiprocessing.get_context("spawn")
+    # Spawned workers start with the parent's ignored SIGINT (an ignored signal survives exec
+    # and Python then installs no handler of its own), before the initializer even runs.
+    with _sigint_ignored():
+        pool = ProcessPoolExecutor(
+            max_workers=workers, mp_context=context, initializer=_ignore_sigint
+        )
+        try:
+            futures = {pool.submit(_study_job, job): i for i, job in enumerate(jobs)}
+        except BaseException:
+            _stop_pool(pool)
+            raise
+    try:
+        for done, fut in enumerate(as_completed(futures), start=1):
+            rows[futures[fut]] = fut.result()
+            if progress:
+                progress(done, len(jobs))
+    except BaseException:
+        with _sigint_ignored():
+            _stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _ignore_sigint() -> None:
+    """Initializer of every worker: Ctrl-C is the parent's to handle."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """Ignore Ctrl-C for the block (in the main thread; elsewhere signals never arrive)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
+
+
+def _stop_pool(pool: ProcessPoolExecutor, grace_s: float = 1.0) -> None:
+    """Cancel the jobs not started and end every worker now: terminate, then kill."""
+    # The executor forgets its processes on shutdown; take them first (a private attribute,
+    # present from Python 3.8 on; 3.14's ``terminate_workers`` does the same).
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        if p.is_alive():
+            p.terminate()
+    deadline = time.monotonic() + grace_s
+    for p in processes:
+        p.join(max(0.0, deadline - time.monotonic()))
+        if p.is_alive():
+            p.kill()
+            p.join(grace_s)
 
 
 @dataclass(frozen=True)

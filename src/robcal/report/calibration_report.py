@@ -19,6 +19,7 @@ from robcal import __version__
 from robcal.calibration import CalibrationResult
 from robcal.io.robot_file import robot_to_yaml
 from robcal.io.urdf import write_urdf
+from robcal.outputs import output_dir
 from robcal.report import plots
 from robcal.units import display_unit, to_display
 
@@ -288,39 +289,65 @@ parameters; condition number of the identified subset
 """
 
 
-def write_outputs(res: CalibrationResult, out_dir: str | Path) -> dict[str, Path]:
-    """Write every output into ``out_dir``; returns their paths by name."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+#: Every file :func:`write_outputs` writes: a folder holding any of them holds earlier results.
+CALIBRATION_FILES: tuple[str, ...] = (
+    "calibrated_robot.yaml",
+    "calibrated_robot.urdf",
+    "validation_histograms.png",
+    "error_per_pose.png",
+    "singular_values.png",
+    "residual_structure.png",
+    "predicted_error.png",
+    "result.json",
+    "report.html",
+)
+
+
+def write_outputs(
+    res: CalibrationResult, out_dir: str | Path, force: bool = False
+) -> dict[str, Path]:
+    """Write every output into ``out_dir``, all or nothing; returns their final paths by name.
+
+    The files are written into a temporary folder beside (or inside) ``out_dir`` and moved into
+    place when complete (:func:`robcal.outputs.output_dir`): a failure, a full disk or Ctrl-C
+    leaves ``out_dir`` as it was. Earlier results there (:data:`CALIBRATION_FILES`) are refused
+    with an :class:`~robcal.errors.InputError` unless ``force``, and then replaced.
+    """
+    final = Path(out_dir)
     v = res.validation
     kind = res.dataset.kind
     files: dict[str, Path] = {}
-    robot_path = out / "calibrated_robot.yaml"
-    robot_path.write_text(robot_to_yaml(res.calibrated, "calibrated by robcal"), encoding="utf-8")
-    files["robot"] = robot_path
-    files["urdf"] = write_urdf(res.calibrated, out / "calibrated_robot.urdf")
-    figures = {
-        f"Validation {kind} errors before and after": plots.validation_histograms(
-            v.before, v.after, out / "validation_histograms.png", kind
-        ),
-        "Validation error per pose": plots.error_per_pose(
-            v.rows, v.before, v.after, out / "error_per_pose.png", kind
-        ),
-        "Singular values of the scaled Jacobian": plots.singular_values(
-            res.report.singular_values, res.report.rank, res.report.rtol,
-            out / "singular_values.png",
-        ),
-        "Residual structure: fit residual against each joint, the reading and the row order":
-            plots.residual_structure(res.trust.structure, out / "residual_structure.png", kind),
-        "Predicted 1-sigma position error inside the campaign and over the joint limits":
-            plots.predicted_error(res.trust.outside.inside_per_pose,
-                                  res.trust.outside.limits_per_pose, out / "predicted_error.png"),
-    }  # fmt: skip
-    files.update({f"figure{i}": p for i, p in enumerate(figures.values())})
-    result_path = out / "result.json"
-    result_path.write_text(json.dumps(result_to_dict(res), indent=2), encoding="utf-8")
-    files["result"] = result_path
-    report_path = out / "report.html"
-    report_path.write_text(report_html(res, figures), encoding="utf-8")
-    files["report"] = report_path
-    return files
+    with output_dir(final, force, CALIBRATION_FILES) as out:
+        robot_path = out / "calibrated_robot.yaml"
+        robot_path.write_text(
+            robot_to_yaml(res.calibrated, "calibrated by robcal"), encoding="utf-8"
+        )
+        files["robot"] = robot_path
+        files["urdf"] = write_urdf(res.calibrated, out / "calibrated_robot.urdf")
+        figures = {
+            f"Validation {kind} errors before and after": plots.validation_histograms(
+                v.before, v.after, out / "validation_histograms.png", kind
+            ),
+            "Validation error per pose": plots.error_per_pose(
+                v.rows, v.before, v.after, out / "error_per_pose.png", kind
+            ),
+            "Singular values of the scaled Jacobian": plots.singular_values(
+                res.report.singular_values, res.report.rank, res.report.rtol,
+                out / "singular_values.png",
+            ),
+            "Residual structure: fit residual against each joint, the reading and the row order":
+                plots.residual_structure(res.trust.structure, out / "residual_structure.png",
+                                         kind),
+            "Predicted 1-sigma position error inside the campaign and over the joint limits":
+                plots.predicted_error(res.trust.outside.inside_per_pose,
+                                      res.trust.outside.limits_per_pose,
+                                      out / "predicted_error.png"),
+        }  # fmt: skip
+        files.update({f"figure{i}": p for i, p in enumerate(figures.values())})
+        result_path = out / "result.json"
+        result_path.write_text(json.dumps(result_to_dict(res), indent=2), encoding="utf-8")
+        files["result"] = result_path
+        report_path = out / "report.html"
+        report_path.write_text(report_html(res, figures), encoding="utf-8")
+        files["report"] = report_path
+    return {k: final / p.name for k, p in files.items()}

@@ -7,10 +7,16 @@ from pathlib import Path
 import numpy as np
 
 from robcal.compensation import Compensation
+from robcal.outputs import output_file
 
 
 def write_compensation_csv(result: Compensation, path: str | Path) -> Path:
-    """One row per target: ``j1..jN`` (deg), ``predicted_error_mm``, ``ok`` and ``reason``."""
+    """One row per target: ``j1..jN`` (deg), ``predicted_error_mm``, ``ok`` and ``reason``.
+
+    Written to a temporary file beside ``path`` and renamed over it when complete
+    (:func:`robcal.outputs.output_file`): a failure or a full disk leaves ``path`` as it was and
+    raises a one-line :class:`~robcal.errors.InputError`. Returns ``path``.
+    """
     import pandas as pd
 
     frame = pd.DataFrame(
@@ -19,6 +25,6 @@ def write_compensation_csv(result: Compensation, path: str | Path) -> Path:
     frame["predicted_error_mm"] = result.predicted_error
     frame["ok"] = result.ok
     frame["reason"] = list(result.reasons)
-    out = Path(path)
-    frame.to_csv(out, index=False, float_format="%.10g")
-    return out
+    with output_file(path) as tmp:
+        frame.to_csv(tmp, index=False, float_format="%.10g")
+    return Path(path)

@@ -9,8 +9,19 @@ from typing import Any
 
 from robcal.io.dataset import write_dataset
 from robcal.io.robot_file import robot_to_yaml
+from robcal.outputs import output_dir
 from robcal.simulation import SyntheticStations
 from robcal.units import to_display
+
+#: Every file :func:`write_simulation` writes, in any ``--format``: a folder holding any of them
+#: holds earlier results.
+SIMULATION_FILES: tuple[str, ...] = (
+    "data.csv",
+    "data.xlsx",
+    "data.parquet",
+    "true_robot.yaml",
+    "truth.json",
+)
 
 
 def write_simulation(
@@ -20,8 +31,9 @@ def write_simulation(
     fmt: str = "csv",
     seed: int = 0,
     noise_mm: float = 0.02,
+    force: bool = False,
 ) -> tuple[Path, Path, Path]:
-    """Write ``data.<fmt>``, ``true_robot.yaml`` and ``truth.json`` into ``out_dir``.
+    """Write ``data.<fmt>``, ``true_robot.yaml`` and ``truth.json`` into ``out_dir``, all or none.
 
     Parameters
     ----------
@@ -32,18 +44,41 @@ def write_simulation(
         geometric distance) and its description (path, unmodelled error) joins ``truth.json``.
     errors : mapping of str to float
         The parameter errors of the true robot (mm or rad); ``truth.json`` shows angles in deg.
-    out_dir : path of an existing folder.
+    out_dir : path of the folder; created if missing.
     fmt : {"csv", "xlsx", "parquet"}
     seed : int
         The generator's seed, named in the true robot's description.
     noise_mm : float
         Half-width of the uniform noise (mm).
+    force : bool
+        Replace earlier results (:data:`SIMULATION_FILES`) in ``out_dir``; without it they are
+        refused with an :class:`~robcal.errors.InputError`.
 
     Returns
     -------
-    The paths of the data file, the true robot and the truth, in that order.
+    The final paths of the data file, the true robot and the truth, in that order.
+
+    Notes
+    -----
+    The files are written through :func:`robcal.outputs.output_dir`: a failure, a full disk
+    or Ctrl-C leaves ``out_dir`` as it was.
     """
-    out = Path(out_dir)
+    final = Path(out_dir)
+    with output_dir(final, force, SIMULATION_FILES) as out:
+        names = _write(sim, errors, out, fmt, seed, noise_mm)
+    data_path, robot_path, truth_path = (final / n for n in names)
+    return data_path, robot_path, truth_path
+
+
+def _write(
+    sim: SyntheticStations,
+    errors: Mapping[str, float],
+    out: Path,
+    fmt: str,
+    seed: int,
+    noise_mm: float,
+) -> tuple[str, str, str]:
+    """Write the three files into ``out``; their names."""
     several = len(sim.labels) > 1
     extra = {"true_distance": sim.true}
     if sim.unmodelled is not None:
@@ -72,4 +107,4 @@ def write_simulation(
     }
     truth_path = out / "truth.json"
     truth_path.write_text(json.dumps(truth, indent=2))
-    return data_path, robot_path, truth_path
+    return data_path.name, robot_path.name, truth_path.name

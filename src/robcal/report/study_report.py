@@ -1,7 +1,7 @@
-"""What ``robcal demo`` and ``robcal study`` say: verdict sentences, the JSON object, the CSV.
+"""What ``robcal demo`` and ``robcal study`` say: verdict sentences, the JSON object, the files.
 
 The numbers come from :mod:`robcal.study`; this module turns them into plain sentences and
-JSON-ready dictionaries, and writes the study's CSV. It prints nothing; the CLI does.
+JSON-ready dictionaries, and writes the study's CSV and figure. It prints nothing; the CLI does.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from robcal.estimators import LABELS
+from robcal.outputs import output_dir
 from robcal.study import (
     SEED_TABLE3,
     StudyResult,
@@ -23,6 +24,9 @@ from robcal.study import (
 
 #: How the paper's Table 3 names its rows (keys of :data:`robcal.study.SEED_TABLE3`).
 PAPER_ROW_LABELS = {"before": "before", "ls": "LS", "ekf": "EKF", "ekf+rpf": "EKF+RPF"}
+
+#: Every file :func:`write_study` writes: a folder holding any of them holds earlier results.
+STUDY_FILES: tuple[str, ...] = ("study.csv", "study.png")
 
 #: Ratio of a method's median with outliers to its median without, that counts as robust.
 OUTLIER_TARGET = 1.5
@@ -172,3 +176,21 @@ def write_study_csv(rows: Sequence[StudyRow], path: str | Path) -> Path:
         for r in rows:
             writer.writerow([getattr(r, f.name) for f in fields(StudyRow)])
     return out
+
+
+def write_study(
+    rows: Sequence[StudyRow], out_dir: str | Path, force: bool = False
+) -> tuple[Path, Path]:
+    """Write ``study.csv`` and ``study.png`` into ``out_dir``, both or neither.
+
+    Through :func:`robcal.outputs.output_dir`: earlier results (:data:`STUDY_FILES`) are refused
+    with an :class:`~robcal.errors.InputError` unless ``force``; a failure, a full disk or
+    Ctrl-C leaves ``out_dir`` as it was. Returns the final paths of the CSV and the PNG.
+    """
+    from robcal.report.plots import study_boxplot
+
+    final = Path(out_dir)
+    with output_dir(final, force, STUDY_FILES) as out:
+        write_study_csv(rows, out / "study.csv")
+        study_boxplot(rows, out / "study.png", noise_floor=None)
+    return final / "study.csv", final / "study.png"
