@@ -158,3 +158,45 @@ def test_compensate_refuses_a_model_of_another_robot(tmp_path: Path) -> None:
     model.write_text(robot_to_yaml(replace(ur5, d=ur5.d + 0.8)))
     res = runner.invoke(app, [*args, "--nominal", "ur5"])
     assert res.exit_code == 0, res.output
+
+
+def test_a_fit_that_does_not_help_is_not_a_success(table: pd.DataFrame, tmp_path: Path) -> None:
+    """--method rpf alone on a normal file (the issue: 0.589 -> 0.815 mm, "-38% less", exit 0):
+    now the table and the summary say so, exit 1, and no model without --force."""
+    path = _write(table, tmp_path / "d.csv")
+    code, out = _calibrate(path, tmp_path / "rpf", "--method", "rpf")
+    text = " ".join(out.split())
+    assert code == 1, text
+    assert "the fit did not help" in text and "--force writes it" in text
+    assert "does not beat the better baseline" in text  # the table's caption
+    assert not (tmp_path / "rpf" / "calibrated_robot.yaml").exists()
+    doc = json.loads((tmp_path / "rpf" / "result.json").read_text())
+    assert doc["verdict"]["helps"] is False and doc["verdict"]["reason"]
+    code, out = _calibrate(path, tmp_path / "forced", "--method", "rpf", "--force")
+    assert code == 1 and (tmp_path / "forced" / "calibrated_robot.yaml").exists()
+    assert "written because of --force" in " ".join(out.split())
+    # LM on the same file helps, clearly.
+    code, out = _calibrate(path, tmp_path / "lm")
+    doc = json.loads((tmp_path / "lm" / "result.json").read_text())
+    assert code == 0 and doc["verdict"]["helps"] and doc["verdict"]["paired_z"] > 2
+
+
+def test_verdict_needs_more_than_noise() -> None:
+    """The paired test: a model better on average by less than its noise does not help; one
+    clearly better does; a non-converged estimate never does."""
+    from dataclasses import replace
+
+    from robcal.calibration import Validation, verdict
+    from robcal.estimators.base import Estimate
+
+    rng = np.random.default_rng(0)
+    base = rng.normal(0, 1.0, 200)
+    est = Estimate("lm", (), np.zeros(0), np.zeros(0), np.zeros((0, 0)), np.zeros(0), 1, 0.0,
+                   True, "ok")  # fmt: skip
+    rows = np.arange(200)
+    close = Validation("v", rows, base, base * 0.99 + rng.normal(0, 0.3, 200), base)
+    assert not verdict(close, est).helps
+    clear = Validation("v", rows, base, base * 0.3, base * 1.1)
+    assert verdict(clear, est).helps
+    lost = verdict(clear, replace(est, converged=False, message="cap"))
+    assert not lost.helps and lost.reason == "the estimator did not converge (cap)"

@@ -143,8 +143,10 @@ def test_beta_extra_adds_the_parallel_axes(tmp_path: Path, er20: Robot) -> None:
 def test_too_small_a_move_cites_the_paper(tmp_path: Path, er20: Robot) -> None:
     sim, _ = _files(tmp_path, er20, n=60)
     q = sim.q.copy()
-    q[5] = q[4]  # the same pose twice: the tool does not move
-    path = write_dataset(tmp_path / "still.csv", q, sim.measured + np.arange(60) * 1e-3)
+    q[5] = q[4]  # the same pose twice (a second reading of it): the tool does not move
+    measured = sim.measured + np.arange(60) * 1e-3
+    measured[5] = measured[4] + 0.002
+    path = write_dataset(tmp_path / "still.csv", q, measured)
     args = ["calibrate", "--robot", "er20_c10", "--data", str(path), "--out"]
     res = runner.invoke(app, [*args, str(tmp_path / "out")])
     assert res.exit_code == 0, res.output  # a warning with the count, not a refusal

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -64,9 +65,14 @@ def _edit(path: Path, row: int, col: int, value: str) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
+_RUNS = itertools.count()
+
+
 def _cli(path: Path, *extra: str) -> tuple[int, str]:
+    """``robcal calibrate`` on ``path``, each run into a fresh output folder."""
+    out = path.parent / f"out{next(_RUNS)}"
     res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--data", str(path),
-                              "--out", str(path.parent / "out"), *extra])  # fmt: skip
+                              "--out", str(out), *extra])  # fmt: skip
     return res.exit_code, res.output
 
 

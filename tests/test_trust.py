@@ -50,13 +50,15 @@ def _calibrate(campaign: Path, name: str, *extra: str) -> tuple[int, str, dict]:
 
 @pytest.fixture(scope="module")
 def default_run(campaign: Path) -> tuple[int, str, dict]:  # type: ignore[type-arg]
-    return _calibrate(campaign, "default")
+    # --force: the fit does not clearly beat the tool-fitted baseline (exit 1), and the tests
+    # below compare its model with the truth.
+    return _calibrate(campaign, "default", "--force")
 
 
 @pytest.fixture(scope="module")
 def unconstrained_run(campaign: Path) -> tuple[int, str, dict]:  # type: ignore[type-arg]
     return _calibrate(campaign, "none", "--prior", "none", "--no-curve", "--strict", "--split",
-                      "blocked")  # fmt: skip
+                      "blocked", "--force")  # fmt: skip
 
 
 def _distance_from_truth(robot: Robot, truth: Robot) -> float:
@@ -73,7 +75,9 @@ def test_the_default_fit_stays_within_the_tolerances_and_says_the_model_misses_s
     default_run: tuple[int, str, dict],  # type: ignore[type-arg]
 ) -> None:
     code, text, doc = default_run
-    assert code == 0, text
+    # Not a success: 2% below the tool-fitted baseline on 200 poses is within the noise.
+    assert code == 1 and not doc["verdict"]["helps"], text
+    assert "the fit did not help" in text and "written because of --force" in text
     assert doc["prior"]["kind"] == "tolerance"
     assert doc["implausible"] == [] and "implausible" not in text
     for p in doc["parameters"]:
@@ -270,7 +274,8 @@ def test_a_fit_the_tolerances_hold_back_is_named(random_file: Path, tmp_path: Pa
     curve = {c["tolerance_factor"]: c["blocked_validation_rms"] for c in doc["prior"]["curve"]}
     assert curve[None] < 0.8 * curve[1.0], curve
     assert "the data want changes beyond any built robot's tolerance" in text
-    assert res.exit_code == 0
+    # Held at nominal the robot is no better than the baselines: not a success either.
+    assert res.exit_code == 1 and not doc["verdict"]["helps"]
     a1 = next(p for p in doc["parameters"] if p["name"] == "a[1]")
     assert abs(a1["error"]) < 0.1  # held near nominal, far from the true +1 mm
     # With the tolerances as they are, none of this.

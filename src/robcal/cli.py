@@ -37,9 +37,10 @@ from robcal.errors import InputError, RobcalError
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.io import builtin_names, load_robot
 from robcal.io.dataset import ColumnMap, load_column_map, read_dataset
-from robcal.outputs import check_output_dir
+from robcal.outputs import check_output_dir, check_output_file
 from robcal.report.calibration_report import (
     BASELINE_ROWS,
+    CALIBRATION_FILES,
     headline,
     result_to_dict,
     write_outputs,
@@ -476,6 +477,7 @@ def calibrate(
 ) -> None:
     """Calibrate a robot from a measurement file and write model, report and plots."""
     try:
+        check_output_dir(out_dir, force, CALIBRATION_FILES)
         model = load_robot(robot)
         if tool is not None:
             xyz = _parse_xyz(tool, "--tool")
@@ -497,14 +499,24 @@ def calibrate(
                 model, dataset, options, progress=lambda stage: status.update(stage)
             )
             status.update("writing the report")
-            files = write_outputs(result, out_dir)
+            keep = result.verdict.helps or force
+            files = write_outputs(result, out_dir, force=force, model=keep)
     except RobcalError as exc:
         _fail(str(exc))
         return
     _print_calibration(result, files)
+    failed = False
+    if not result.verdict.helps:
+        written = ("written because of --force" if force else
+                   "not written (--force writes it)")  # fmt: skip
+        out.print(f"[red]the fit did not help: {result.verdict.reason}; the calibrated model was "
+                  f"{written}; exit status 1[/red]")  # fmt: skip
+        failed = True
     if strict and result.trust.implausible:
         out.print(f"[red]--strict: {len(result.trust.implausible)} implausible change(s); "
                   "exit status 1[/red]")  # fmt: skip
+        failed = True
+    if failed:
         raise typer.Exit(1)
 
 
@@ -554,6 +566,8 @@ def _print_calibration(result: CalibrationResult, files: dict[str, Path]) -> Non
     )
     _print_identifiability(result.report, "Identifiability")
     table = Table(title=f"Validation {d['measurements']} error (mm), {v['kind']}")
+    if not result.verdict.helps:
+        table.caption = "[red]the calibrated model does not beat the better baseline[/red]"
     for col in ("", "Max", "Mean", "RMS"):
         table.add_column(col, justify="left" if not col else "right")
     for row_label, key in BASELINE_ROWS:
@@ -729,21 +743,24 @@ def compensate(
         Path, typer.Option("--out", help="CSV of corrected joint commands.")
     ] = Path("compensated.csv"),
     match: Annotated[str, typer.Option(help="pose (default) or position.")] = "pose",
+    sheet: Annotated[str | None, typer.Option(help="Sheet of an .xlsx targets file.")] = None,
 ) -> None:
     """Corrected joint commands that make the calibrated robot reach the nominal targets."""
-    from robcal.compensation import compensate_joints, compensate_positions
+    from robcal.compensation import check_same_robot, compensate_joints, compensate_positions
     from robcal.io.dataset import read_targets
     from robcal.report.compensation_report import write_compensation_csv
 
     try:
+        check_output_file(out_file)
         calibrated = load_robot(model)
         base = nominal or calibrated.name.removesuffix("_calibrated")
         if base not in builtin_names() and nominal is None:
             raise InputError(f"{model}: name the nominal robot with --nominal")
         nominal_robot = load_robot(base)
+        check_same_robot(nominal_robot, calibrated)
         if match not in ("pose", "position"):
             raise InputError(f"--match must be pose or position, got {match!r}")
-        wanted = read_targets(targets, nominal_robot.n_joints)
+        wanted = read_targets(targets, nominal_robot.n_joints, sheet=sheet)
         if wanted.positions is not None:
             result = compensate_positions(nominal_robot, calibrated, wanted.positions, wanted.q)
             kind = "tool positions"
@@ -752,10 +769,10 @@ def compensate(
             how: Literal["pose", "position"] = "pose" if match == "pose" else "position"
             result = compensate_joints(nominal_robot, calibrated, wanted.q, match=how)
             kind = "joint programs"
+        write_compensation_csv(result, out_file)
     except RobcalError as exc:
         _fail(str(exc))
         return
-    write_compensation_csv(result, out_file)
     n = result.q.shape[0]
     out.print(
         f"{n} {kind}: {n - result.n_refused} compensated (largest predicted residual "

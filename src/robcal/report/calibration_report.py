@@ -64,6 +64,11 @@ def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
             "rms_reduction_nominal": v.reduction_nominal,
         },
         "split": res.split,
+        "verdict": {
+            "helps": res.verdict.helps,
+            "reason": res.verdict.reason,
+            "paired_z": res.verdict.z,
+        },
         "baselines": {"nominal": v.stats_before.as_dict(), "nominal_tool": v.stats_tool.as_dict()},
         "parameters": [
             {
@@ -165,6 +170,8 @@ def headline(d: dict[str, Any]) -> str:
         f"instruments fitted ({what}; {v['before']['rms']:.4f} mm with only the instruments "
         "fitted)."
     )
+    if not d["verdict"]["helps"]:
+        text += f" The fit did not help: {d['verdict']['reason']}."
     if d["implausible"]:
         text += f" {len(d['implausible'])} identified change(s) are physically implausible."
     if not d["adequacy"]["explained"]:
@@ -304,9 +311,12 @@ CALIBRATION_FILES: tuple[str, ...] = (
 
 
 def write_outputs(
-    res: CalibrationResult, out_dir: str | Path, force: bool = False
+    res: CalibrationResult, out_dir: str | Path, force: bool = False, model: bool = True
 ) -> dict[str, Path]:
     """Write every output into ``out_dir``, all or nothing; returns their final paths by name.
+
+    ``model`` False leaves out the calibrated model (YAML and URDF) and writes only what
+    explains the result (a fit that did not help is not handed out without ``--force``).
 
     The files are written into a temporary folder beside (or inside) ``out_dir`` and moved into
     place when complete (:func:`robcal.outputs.output_dir`): a failure, a full disk or Ctrl-C
@@ -318,12 +328,13 @@ def write_outputs(
     kind = res.dataset.kind
     files: dict[str, Path] = {}
     with output_dir(final, force, CALIBRATION_FILES) as out:
-        robot_path = out / "calibrated_robot.yaml"
-        robot_path.write_text(
-            robot_to_yaml(res.calibrated, "calibrated by robcal"), encoding="utf-8"
-        )
-        files["robot"] = robot_path
-        files["urdf"] = write_urdf(res.calibrated, out / "calibrated_robot.urdf")
+        if model:
+            robot_path = out / "calibrated_robot.yaml"
+            robot_path.write_text(
+                robot_to_yaml(res.calibrated, "calibrated by robcal"), encoding="utf-8"
+            )
+            files["robot"] = robot_path
+            files["urdf"] = write_urdf(res.calibrated, out / "calibrated_robot.urdf")
         figures = {
             f"Validation {kind} errors before and after": plots.validation_histograms(
                 v.before, v.after, out / "validation_histograms.png", kind
