@@ -200,3 +200,12 @@ def test_verdict_needs_more_than_noise() -> None:
     assert verdict(clear, est).helps
     lost = verdict(clear, replace(est, converged=False, message="cap"))
     assert not lost.helps and lost.reason == "the estimator did not converge (cap)"
+
+
+@pytest.mark.parametrize("k", ["1", "-2"])
+def test_kfold_one_is_refused_not_a_silent_hold_out(
+    table: pd.DataFrame, tmp_path: Path, k: str
+) -> None:
+    code, out = _calibrate(_write(table, tmp_path / "d.csv"), tmp_path / "o", "--kfold", k)
+    line = _one_line_error(code, out)
+    assert f"--kfold must be 0 (a hold-out) or at least 2 folds, got {k}" in line

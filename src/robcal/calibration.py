@@ -239,6 +239,9 @@ class CalibrationOptions:
             raise InputError(
                 f"unknown extra candidate(s) {bad}; expected {', '.join(known_extras())}"
             )
+        if self.kfold == 1 or self.kfold < 0:
+            raise InputError(f"--kfold must be 0 (a hold-out) or at least 2 folds, got "
+                             f"{self.kfold}")  # fmt: skip
         if self.kfold <= 1 and not 0.0 < self.holdout < 1.0:
             raise InputError(f"the hold-out fraction must lie in (0, 1), got {self.holdout}")
 
