@@ -1,6 +1,6 @@
 """Ctrl-C, for real: a SIGINT to the process group of a running ``robcal`` command.
 
-The command runs as the console script does (``robcal.cli.main``) in a new session, so that
+The command runs as the console script does (``robcal._entry.main``) in a new session, so that
 ``os.killpg`` reaches its worker processes too, as a terminal's Ctrl-C does. Each test checks
 that it ends within a few seconds with exit status 130, the one line ``robcal: interrupted`` and
 no traceback, that no process of its session survives it (workers included), and that nothing
@@ -33,7 +33,7 @@ STOP_WITHIN_S = 5.0
 
 
 def _start(args: list[str], cwd: Path) -> subprocess.Popen[str]:
-    code = "from robcal.cli import main; main()"
+    code = "from robcal._entry import main; main()"  # what the console script runs
     return subprocess.Popen(
         [sys.executable, "-c", code, *args],
         cwd=cwd,
@@ -160,3 +160,17 @@ def test_ctrl_c_leaves_earlier_results_as_they_were(tmp_path: Path) -> None:
     assert (out / "study.csv").read_text() == "earlier\n"
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "study.csv"]
     assert _leftovers(tmp_path) == []
+
+
+def test_ctrl_c_while_robcal_is_still_loading(tmp_path: Path) -> None:
+    """The first second goes to importing numpy, scipy and numba: a Ctrl-C then still ends
+    with status 130 and one line, no traceback."""
+    proc = _start(["demo"], tmp_path)
+    try:
+        time.sleep(0.15)  # the interpreter is up, robcal.cli is still importing
+        stderr = _interrupt_and_check(proc)
+        assert stderr.strip() == "robcal: interrupted", stderr
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
