@@ -178,12 +178,13 @@ def test_a_fit_that_does_not_help_is_not_a_success(table: pd.DataFrame, tmp_path
     # LM on the same file helps, clearly.
     code, out = _calibrate(path, tmp_path / "lm")
     doc = json.loads((tmp_path / "lm" / "result.json").read_text())
-    assert code == 0 and doc["verdict"]["helps"] and doc["verdict"]["paired_z"] > 2
+    assert code == 0 and doc["verdict"]["helps"] and doc["verdict"]["sign_test_p"] < 0.05
 
 
 def test_verdict_needs_more_than_noise() -> None:
-    """The paired test: a model better on average by less than its noise does not help; one
-    clearly better does; a non-converged estimate never does."""
+    """The sign test: a model closer on about half the poses does not help; one closer on
+    nearly all does, however spread the baseline's errors; a non-converged estimate never
+    does; twelve poses all closer are enough, four are not."""
     from dataclasses import replace
 
     from robcal.calibration import Validation, verdict
@@ -200,6 +201,14 @@ def test_verdict_needs_more_than_noise() -> None:
     assert verdict(clear, est).helps
     lost = verdict(clear, replace(est, converged=False, message="cap"))
     assert not lost.helps and lost.reason == "the estimator did not converge (cap)"
+    # A fit at the noise floor against heavy-tailed baseline errors (the case a test on
+    # squared errors refused): every pose closer.
+    heavy = np.array([0.02, 0.03, 0.05, 0.04, 0.06, 0.02, 0.03, 0.04, 0.05, 0.03, 0.02, 1.3])
+    tiny = np.full(12, 0.015)
+    twelve = verdict(Validation("v", np.arange(12), heavy * 10, tiny, heavy * 10), est)
+    assert twelve.helps and twelve.better == 1.0 and twelve.p == pytest.approx(0.5**12)
+    four = verdict(Validation("v", np.arange(4), heavy[:4] * 10, tiny[:4], heavy[:4] * 10), est)
+    assert not four.helps and "too few to show it, --kfold 5" in (four.reason or "")
 
 
 @pytest.mark.parametrize("k", ["1", "-2"])
@@ -209,3 +218,61 @@ def test_kfold_one_is_refused_not_a_silent_hold_out(
     code, out = _calibrate(_write(table, tmp_path / "d.csv"), tmp_path / "o", "--kfold", k)
     line = _one_line_error(code, out)
     assert f"--kfold must be 0 (a hold-out) or at least 2 folds, got {k}" in line
+
+
+def test_one_gross_error_among_good_readings_stops_the_run(
+    table: pd.DataFrame, tmp_path: Path
+) -> None:
+    """A distance 300 mm off (possible for the robot, so not caught before the fit): a robust
+    fit puts it thousands of sigma away; least squares would spread it, so the run stops
+    naming the row, and --drop-outliers or --method lm_robust gets a good model."""
+    t = table.copy()
+    t.loc[4, "distance"] += 300.0  # file row 6
+    path = _write(t, tmp_path / "shift.csv")
+    line = _one_line_error(*_calibrate(path, tmp_path / "o"))
+    assert "row 6: a gross error" in line and "--drop-outliers" in line
+    for extra in (["--drop-outliers"], ["--method", "lm_robust"]):
+        code, out = _calibrate(path, tmp_path / extra[-1], *extra)
+        doc = json.loads((tmp_path / extra[-1] / "result.json").read_text())
+        assert code == 0 and doc["validation"]["after"]["rms"] < 0.05, (extra, out)
+
+
+def test_a_key_twice_in_a_robot_file_or_column_map_is_an_error(tmp_path: Path) -> None:
+    """YAML keeps the last of two equal keys silently; robcal names the key and its line."""
+    from robcal.errors import DataError, RobotFileError
+    from robcal.io.dataset import load_column_map
+    from robcal.io.robot_file import parse_robot, robot_to_yaml
+
+    text = robot_to_yaml(load_robot("er20_c10"))
+    twice = text.replace("tool: ", "tool: {x: 0, y: 0, z: 5}\ntool: ", 1)
+    with pytest.raises(RobotFileError, match=r"key 'tool' appears twice .*\(line \d+\); keep one"):
+        parse_robot(twice, "r.yaml")
+    parse_robot(text, "r.yaml")  # once is fine
+    cmap = tmp_path / "map.yaml"
+    cmap.write_text("columns: {distance: wire, distance: wire2}\n")
+    with pytest.raises(DataError, match="key 'distance' appears twice"):
+        load_column_map(cmap)
+
+
+def test_blank_lines_keep_the_row_numbers_and_header_spaces_are_ignored(
+    table: pd.DataFrame, tmp_path: Path
+) -> None:
+    """A blank line counts in a spreadsheet's row numbers, so an error after it names the row
+    the user sees; a header cell "distance " is the distance column."""
+    lines = _write(table, tmp_path / "d.csv").read_text().splitlines()
+    lines.insert(5, "")  # a blank line 6: the pose of file line 7 is row 7
+    cells = lines[10].split(",")
+    cells[1] = "oops"  # file line 11
+    lines[10] = ",".join(cells)
+    path = tmp_path / "blank.csv"
+    path.write_text("\n".join(lines) + "\n")
+    line = _one_line_error(*_calibrate(path, tmp_path / "o"))
+    assert "row 11, column 'j2': 'oops' is not a number" in line
+    data = read_dataset(tmp_path / "d.csv", 6)
+    lines = (tmp_path / "d.csv").read_text().splitlines()
+    lines.insert(3, "   ")
+    lines[0] = lines[0].replace("distance", "distance ")
+    (tmp_path / "spaced.csv").write_text("\n".join(lines) + "\n")
+    spaced = read_dataset(tmp_path / "spaced.csv", 6)
+    np.testing.assert_array_equal(spaced.distance, data.distance)
+    assert list(spaced.rows[:4]) == [2, 3, 5, 6]  # row 4 was blank

@@ -50,9 +50,7 @@ def _calibrate(campaign: Path, name: str, *extra: str) -> tuple[int, str, dict]:
 
 @pytest.fixture(scope="module")
 def default_run(campaign: Path) -> tuple[int, str, dict]:  # type: ignore[type-arg]
-    # --force: the fit does not clearly beat the tool-fitted baseline (exit 1), and the tests
-    # below compare its model with the truth.
-    return _calibrate(campaign, "default", "--force")
+    return _calibrate(campaign, "default")
 
 
 @pytest.fixture(scope="module")
@@ -75,9 +73,10 @@ def test_the_default_fit_stays_within_the_tolerances_and_says_the_model_misses_s
     default_run: tuple[int, str, dict],  # type: ignore[type-arg]
 ) -> None:
     code, text, doc = default_run
-    # Not a success: 2% below the tool-fitted baseline on 200 poses is within the noise.
-    assert code == 1 and not doc["verdict"]["helps"], text
-    assert "the fit did not help" in text and "written because of --force" in text
+    # On the random split the model is a little closer on most held-out poses (2% in RMS):
+    # a success by the sign test, with the warning below that neighbours validate each other.
+    assert code == 0 and doc["verdict"]["helps"], text
+    assert 0.5 < doc["verdict"]["share_of_poses_closer"] < 0.8
     assert doc["prior"]["kind"] == "tolerance"
     assert doc["implausible"] == [] and "implausible" not in text
     for p in doc["parameters"]:

@@ -304,46 +304,62 @@ class Validation:
         return 1.0 - self.stats_after.rms / b if b > 0 else float("nan")
 
 
-#: The calibrated model must beat the best baseline by this many standard errors of the paired
-#: difference of squared validation errors.
-HELPS_Z = 2.0
+#: The calibrated model must beat the better baseline on more validation poses than chance
+#: would give: a one-sided sign test at this level.
+HELPS_P = 0.05
+#: A suspect this many robust sigma off (and beyond 20 stated sigmas) is a gross error: no fit
+#: but a robust one survives it, so it stops the run unless left out or fitted robustly.
+GROSS_Z = 1000.0
 
 
 @dataclass(frozen=True)
 class Verdict:
-    """Whether the calibration helped: ``helps`` False with ``reason`` when the validation error
-    is not below the better baseline by more than the noise (``z`` standard errors of the paired
-    difference), or when the estimator did not converge."""
+    """Whether the calibration helped: ``helps`` False with ``reason`` when the validation RMS is
+    not below the better baseline's, or the calibrated model is closer on too few validation
+    poses to rule out chance (one-sided sign test, ``p`` >= :data:`HELPS_P`), or the estimator
+    did not converge. ``better``: the share of validation poses the calibrated model gets
+    closer."""
 
     helps: bool
     reason: str | None
-    z: float
+    p: float
+    better: float
 
 
 def verdict(validation: Validation, estimate: Estimate) -> Verdict:
-    """Judge a calibration against the better of the two baselines, pose by pose."""
+    """Judge a calibration against the better of the two baselines, pose by pose.
+
+    A sign test, not a test on squared errors: with a good fit the gain per pose is the
+    baseline's own error squared, whose spread over a dozen poses says nothing about the fit.
+    """
+    from scipy.stats import binom
+
     base_label, base = min(
         (("the nominal robot with the instruments fitted", validation.before),
          ("the nominal robot with the instruments and tool point fitted", validation.tool)),
         key=lambda item: float(np.mean(item[1] ** 2)),
     )  # fmt: skip
-    gain = base**2 - validation.after**2
-    spread = float(np.std(gain, ddof=1)) if gain.size > 1 else 0.0
-    mean = float(np.mean(gain))
-    z = mean / (spread / np.sqrt(gain.size)) if spread > 0 else (np.inf if mean > 0 else 0.0)
+    n = int(base.size)
+    wins = int(np.sum(np.abs(validation.after) < np.abs(base)))
+    p = float(binom.sf(wins - 1, n, 0.5)) if n else 1.0
+    better = wins / n if n else 0.0
     if not estimate.converged:
-        return Verdict(False, f"the estimator did not converge ({estimate.message})", z)
-    if z <= HELPS_Z:
-        after = float(np.sqrt(np.mean(validation.after**2)))
-        rms = float(np.sqrt(np.mean(base**2)))
+        return Verdict(False, f"the estimator did not converge ({estimate.message})", p, better)
+    after = float(np.sqrt(np.mean(validation.after**2)))
+    rms = float(np.sqrt(np.mean(base**2)))
+    if after >= rms or p >= HELPS_P:
         worse = "above" if after >= rms else "not clearly below"
+        few = (f"; {n} validation poses are too few to show it, --kfold 5 validates on all"
+               if n < 8 and after < rms else "")  # fmt: skip
         return Verdict(
             False,
             f"the calibrated model's validation error ({after:.4g} mm RMS) is {worse} that of "
-            f"{base_label} ({rms:.4g} mm; paired z = {z:.2g})",
-            z,
+            f"{base_label} ({rms:.4g} mm; closer on {wins} of {n} poses, sign test "
+            f"p = {p:.2g}){few}",
+            p,
+            better,
         )
-    return Verdict(True, None, z)
+    return Verdict(True, None, p, better)
 
 
 @dataclass(frozen=True)
@@ -518,7 +534,8 @@ def _fit(
     if options.prior == "none" or factor is None:
         return _Fit(free, report, METHODS[options.method](free, rng), None)
     method = None if options.method == "lm" else METHODS[options.method]
-    estimate, noise = maximum_a_posteriori(free, method, rng, factor)
+    robust = options.method == "lm_robust"
+    estimate, noise = maximum_a_posteriori(free, method, rng, factor, robust=robust)
     return _Fit(free, report, estimate, noise)
 
 
@@ -602,6 +619,7 @@ def calibrate(
     say("identifying")
     fit = _fit(robot, data.select(fit_rows), opts)
     suspects = _suspects(fit.problem, fit.estimate, opts.method, data.rows[fit_rows])
+    _refuse_gross(suspects, fit.problem, dataset.path, opts)
     if suspects and opts.drop_outliers:
         bad = {s.row for s in suspects}
         dropped += sorted(bad)
@@ -736,6 +754,25 @@ def _suspects(
     """
     screening = estimate if method == "lm_robust" else robust_lm(problem)
     return robust_outliers(per_pose(problem, screening.residuals), rows)
+
+
+def _refuse_gross(
+    suspects: list[Suspect], problem: Problem, path: str, options: CalibrationOptions
+) -> None:
+    """Stop on a reading a robust fit puts :data:`GROSS_Z` robust sigma (and 20 stated sigma)
+    off: a least-squares fit spreads it over every parameter. ``--drop-outliers`` leaves it out
+    and ``--method lm_robust`` down-weights it instead."""
+    if options.drop_outliers or options.method == "lm_robust":
+        return
+    sigma = float(problem.model.sigma)
+    gross = [s for s in suspects if s.score > GROSS_Z and abs(s.residual) > 20 * sigma]
+    if gross:
+        rows = ", ".join(str(s.row) for s in gross[:10]) + (", ..." if len(gross) > 10 else "")
+        raise DataError(
+            f"{path} row {gross[0].row}: a gross error: {gross[0].reason}; a least-squares fit "
+            f"would spread it over the robot ({len(gross)} such row(s): {rows}); correct it, "
+            "leave it out with --drop-outliers, or fit with --method lm_robust"
+        )
 
 
 def _without_rows(

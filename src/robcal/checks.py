@@ -114,10 +114,13 @@ def check_pose_count(n_measurements: int, n_free: int, where: str) -> None:
 
 @dataclass(frozen=True)
 class Suspect:
-    """A row that looks wrong, and why."""
+    """A row that looks wrong and why; for a residual, how far off (robust sigma) and the
+    residual itself (mm); 0 otherwise."""
 
     row: int
     reason: str
+    score: float = 0.0
+    residual: float = 0.0
 
 
 def robust_outliers(
@@ -138,6 +141,8 @@ def robust_outliers(
             int(rows[i]),
             f"residual {residuals[i]:+.4f} mm is {score[i]:.1f} robust sigma "
             f"from the median (scale {scale:.4f} mm)",
+            float(score[i]),
+            float(residuals[i]),
         )
         for i in np.flatnonzero(score > z)
     ]

@@ -15,7 +15,7 @@ from dataclasses import replace
 import numpy as np
 
 from robcal.estimators.base import Estimate
-from robcal.estimators.lm import levenberg_marquardt
+from robcal.estimators.lm import levenberg_marquardt, robust_lm, robust_scale
 from robcal.problems.prior import PriorProblem, posterior_covariance
 from robcal.problems.protocols import CalibrationProblem
 
@@ -35,6 +35,7 @@ def maximum_a_posteriori(
     estimator: object,
     rng: np.random.Generator,
     factor: float = 1.0,
+    robust: bool = False,
 ) -> tuple[Estimate, float]:
     """A MAP estimate of ``problem``'s free parameters and the noise level used (as its
     residuals are given: mm for an unweighted problem).
@@ -48,6 +49,10 @@ def maximum_a_posteriori(
     rng : numpy.random.Generator
     factor : float
         Every tolerance multiplied by it.
+    robust : bool
+        Find the noise level with robust fits (:func:`robcal.estimators.lm.robust_lm`) and the
+        residuals' robust scale, so that a few gross errors do not inflate it (for a robust
+        estimator: with the RMS, one 300 mm reading would make every tolerance dominate).
 
     Returns
     -------
@@ -61,11 +66,14 @@ def maximum_a_posteriori(
     iterations = 0
     delta = np.zeros(problem.n_free)
     for _ in range(NOISE_PASSES):
-        fit = levenberg_marquardt(PriorProblem(problem, noise, factor), x0=delta,
-                                  with_covariance=False)  # fmt: skip
+        goal = PriorProblem(problem, noise, factor)
+        fit = (robust_lm(goal) if robust else
+               levenberg_marquardt(goal, x0=delta, with_covariance=False))  # fmt: skip
         iterations += fit.iterations
         delta = fit.delta
-        new = max(stated, residual_noise(problem, delta))
+        scale = (robust_scale(problem.residuals(delta)) if robust
+                 else residual_noise(problem, delta))  # fmt: skip
+        new = max(stated, scale)
         settled = abs(new - noise) <= 0.05 * noise
         noise = new
         if settled:

@@ -33,6 +33,7 @@ import yaml
 from numpy.typing import NDArray
 
 from robcal.errors import DataError
+from robcal.io import yaml_text
 
 FloatArray = NDArray[np.float64]
 
@@ -121,7 +122,7 @@ def load_column_map(path: str | Path) -> ColumnMap:
     """
     where = str(path)
     try:
-        doc = yaml.safe_load(Path(path).read_text(encoding="utf-8")) or {}
+        doc = yaml_text.load(Path(path).read_text(encoding="utf-8")) or {}
     except (OSError, yaml.YAMLError) as exc:
         raise DataError(f"{where}: cannot read the column map ({exc})".replace("\n", " ")) from None
     if not isinstance(doc, dict):
@@ -327,7 +328,15 @@ def _read_csv(path: Path) -> Any:
 
     header = read(header=None, nrows=1)  # the names as written (pandas renames repeats)
     _check_header([str(c) for c in header.iloc[0]] if len(header) else [], str(path))
-    return read()
+    # Blank lines carry no pose, but they count when a spreadsheet numbers the rows: keep
+    # each remaining row's own number (header = row 1).
+    table = read(skip_blank_lines=False)
+    empty = table.isna() | table.astype(str).apply(lambda col: col.str.strip() == "")
+    filled = ~empty.all(axis=1)
+    rows = np.flatnonzero(filled.to_numpy()) + 2
+    table = table[filled.to_numpy()].reset_index(drop=True)
+    table.attrs["rows"] = rows
+    return table
 
 
 def _read_xlsx(path: Path, sheet: str | None) -> Any:
@@ -438,6 +447,12 @@ def _find_joints(columns: Sequence[str], n_joints: int, where: str) -> tuple[str
     return tuple(found[k][0] for k in range(1, n_joints + 1))
 
 
+def _row_numbers(table: Any) -> NDArray[np.intp]:
+    """Each table row's number in the file as a spreadsheet shows it (header = row 1; blank
+    lines of a CSV counted)."""
+    return np.asarray(table.attrs.get("rows", np.arange(2, len(table) + 2)), dtype=np.intp)
+
+
 def _numbers(table: Any, column: str, where: str, unit: str, decimal: str = ".") -> FloatArray:
     """Column ``column`` as floats; missing or non-numeric cells raise with row and column."""
     import pandas as pd
@@ -449,7 +464,7 @@ def _numbers(table: Any, column: str, where: str, unit: str, decimal: str = ".")
     for i in np.flatnonzero(~np.isfinite(values)):
         cell = raw.iloc[i]
         text = "" if cell is None else str(cell).strip()
-        row = int(i) + 2
+        row = int(_row_numbers(table)[i])
         if text == "" or text.lower() in ("nan", "na", "n/a", "none", "null"):
             raise DataError(f"{where} row {row}, column '{column}': missing value; "
                             f"expected a number in {unit}")  # fmt: skip
@@ -479,7 +494,7 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
     p = Path(path)
     where = str(p)
     table = _read_table(p, cmap.sheet)
-    names = [str(c) for c in table.columns]
+    names = [str(c).strip() for c in table.columns]  # "distance " is the distance column
     table.columns = names
     if len(table) == 0:
         raise DataError(f"{where}: the table has no rows: a header (row 1) and no data rows below "
@@ -526,7 +541,8 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
         labels_raw = [str(v).strip() for v in table[station_col]]
         for i, lab in enumerate(labels_raw):
             if lab == "" or lab.lower() == "nan":
-                raise DataError(f"{where} row {i + 2}, column '{station_col}': missing station "
+                raise DataError(f"{where} row {_row_numbers(table)[i]}, column '{station_col}': "
+                                "missing station "
                                 "label")  # fmt: skip
         labels = tuple(sorted(set(labels_raw), key=_natural))
         station = np.array([labels.index(v) for v in labels_raw], dtype=np.intp)
@@ -542,7 +558,7 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
         distance=distance,
         station=station,
         station_labels=labels,
-        rows=np.arange(2, len(table) + 2, dtype=np.intp),
+        rows=_row_numbers(table),
         columns=resolved,
         tcp=tcp,
         ignored=ignored,
@@ -623,7 +639,7 @@ def read_targets(
     where = str(p)
     cmap = ColumnMap(joint_unit=joint_unit, length_unit=length_unit)
     table = _read_table(p, sheet)
-    names = [str(c) for c in table.columns]
+    names = [str(c).strip() for c in table.columns]  # "distance " is the distance column
     table.columns = names
     if len(table) == 0:
         raise DataError(f"{where}: the table has no rows")

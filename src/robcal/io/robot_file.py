@@ -43,6 +43,7 @@ import numpy as np
 import yaml
 
 from robcal.errors import RobotFileError
+from robcal.io import yaml_text
 from robcal.parameters import Parameter
 from robcal.robot import Robot
 
@@ -153,7 +154,7 @@ def _check_angle(
 def parse_robot(text: str, where: str) -> Robot:
     """Parse and validate a robot description (the YAML text of a file called ``where``)."""
     try:
-        doc = yaml.safe_load(text)
+        doc = yaml_text.load(text)
     except yaml.YAMLError as exc:
         raise RobotFileError(f"{where}: not valid YAML ({exc})".replace("\n", " ")) from None
     if not isinstance(doc, dict):

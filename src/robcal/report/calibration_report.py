@@ -67,7 +67,8 @@ def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
         "verdict": {
             "helps": res.verdict.helps,
             "reason": res.verdict.reason,
-            "paired_z": res.verdict.z,
+            "sign_test_p": res.verdict.p,
+            "share_of_poses_closer": res.verdict.better,
         },
         "baselines": {"nominal": v.stats_before.as_dict(), "nominal_tool": v.stats_tool.as_dict()},
         "parameters": [
