@@ -231,6 +231,17 @@ def test_one_gross_error_among_good_readings_stops_the_run(
     path = _write(t, tmp_path / "shift.csv")
     line = _one_line_error(*_calibrate(path, tmp_path / "o"))
     assert "row 6: a gross error" in line and "--drop-outliers" in line
+    # In a validation fold it would make any model look alike: every pose is screened.
+    from robcal.calibration import CalibrationOptions, _split
+    from robcal.splits import parse_split
+
+    data = read_dataset(path, 6)
+    folds, _ = _split(data, CalibrationOptions(), parse_split("random"))
+    held = int(folds[0][0])
+    t2 = table.copy()
+    t2.loc[held, "distance"] -= 300.0
+    line = _one_line_error(*_calibrate(_write(t2, tmp_path / "held.csv"), tmp_path / "h"))
+    assert f"row {held + 2}: a gross error" in line
     for extra in (["--drop-outliers"], ["--method", "lm_robust"]):
         code, out = _calibrate(path, tmp_path / extra[-1], *extra)
         doc = json.loads((tmp_path / extra[-1] / "result.json").read_text())

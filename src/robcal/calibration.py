@@ -58,7 +58,7 @@ from robcal.measurements.point_distance import (
     fit_anchor_and_offset,
 )
 from robcal.measurements.position import Position, fit_instrument
-from robcal.metrics import ErrorStats, error_stats
+from robcal.metrics import ErrorStats, error_stats, robust_scale
 from robcal.parameters import ParameterSpace, parse_tolerances, with_tolerances
 from robcal.problems import Problem
 from robcal.problems.chain import JOINT_BLOCKS, JointBlock, joint_block
@@ -618,8 +618,9 @@ def calibrate(
 
     say("identifying")
     fit = _fit(robot, data.select(fit_rows), opts)
-    suspects = _suspects(fit.problem, fit.estimate, opts.method, data.rows[fit_rows])
-    _refuse_gross(suspects, fit.problem, dataset.path, opts)
+    screening = _screening(fit.problem, fit.estimate, opts.method)
+    _refuse_gross(fit.problem, screening, data, dataset.path, opts)
+    suspects = _suspects(fit.problem, screening, data.rows[fit_rows])
     if suspects and opts.drop_outliers:
         bad = {s.row for s in suspects}
         dropped += sorted(bad)
@@ -743,35 +744,46 @@ def _split(
                  data.path)  # fmt: skip
 
 
-def _suspects(
-    problem: Problem, estimate: Estimate, method: str, rows: NDArray[np.intp]
-) -> list[Suspect]:
-    """Readings a robust fit puts far off, by file row (``rows``: those of the fit's poses).
+def _screening(problem: Problem, estimate: Estimate, method: str) -> Estimate:
+    """A robust fit to judge readings by (the estimate itself for ``lm_robust``): a plain fit
+    spreads a gross error over its neighbours and would flag good readings with it."""
+    return estimate if method == "lm_robust" else robust_lm(problem)
 
-    Outliers are judged on a robust fit's residuals (the estimate itself for ``lm_robust``
-    without a prior): a plain fit spreads a gross error over its neighbours and would flag good
-    readings with it.
-    """
-    screening = estimate if method == "lm_robust" else robust_lm(problem)
+
+def _suspects(problem: Problem, screening: Estimate, rows: NDArray[np.intp]) -> list[Suspect]:
+    """Readings the robust ``screening`` fit puts far off, by file row (``rows``: those of the
+    fit's poses)."""
     return robust_outliers(per_pose(problem, screening.residuals), rows)
 
 
 def _refuse_gross(
-    suspects: list[Suspect], problem: Problem, path: str, options: CalibrationOptions
+    problem: Problem, screening: Estimate, data: Dataset, path: str, options: CalibrationOptions
 ) -> None:
-    """Stop on a reading a robust fit puts :data:`GROSS_Z` robust sigma (and 20 stated sigma)
-    off: a least-squares fit spreads it over every parameter. ``--drop-outliers`` leaves it out
-    and ``--method lm_robust`` down-weights it instead."""
+    """Stop on a reading, among all the poses (validation ones included), that the robust
+    ``screening`` fit puts :data:`GROSS_Z` robust sigma (and 20 stated sigma) off: a
+    least-squares fit spreads it over every parameter, and in a validation fold it would make
+    any model look alike. ``--drop-outliers`` leaves it out and ``--method lm_robust``
+    down-weights it instead."""
     if options.drop_outliers or options.method == "lm_robust":
         return
+    fitted = per_pose(problem, screening.residuals)
+    scale = robust_scale(fitted)
+    if scale <= 0:
+        return
+    every = _predict_other(problem, screening.full, data)
+    score = np.abs(every - np.median(fitted)) / scale
     sigma = float(problem.model.sigma)
-    gross = [s for s in suspects if s.score > GROSS_Z and abs(s.residual) > 20 * sigma]
-    if gross:
-        rows = ", ".join(str(s.row) for s in gross[:10]) + (", ..." if len(gross) > 10 else "")
+    gross = np.flatnonzero((score > GROSS_Z) & (np.abs(every) > 20 * sigma))
+    if gross.size:
+        rows = [int(r) for r in data.rows[gross]]
+        shown = ", ".join(str(r) for r in rows[:10]) + (", ..." if len(rows) > 10 else "")
+        i = int(gross[0])
         raise DataError(
-            f"{path} row {gross[0].row}: a gross error: {gross[0].reason}; a least-squares fit "
-            f"would spread it over the robot ({len(gross)} such row(s): {rows}); correct it, "
-            "leave it out with --drop-outliers, or fit with --method lm_robust"
+            f"{path} row {rows[0]}: a gross error: a robust fit misses this reading by "
+            f"{every[i]:+.4g} mm, {score[i]:.0f} robust sigma (scale {scale:.4g} mm); a "
+            f"least-squares fit would spread it over the robot ({len(rows)} such row(s): "
+            f"{shown}); correct it, leave it out with --drop-outliers, or fit with --method "
+            "lm_robust"
         )
 
 

@@ -331,7 +331,7 @@ def _read_csv(path: Path) -> Any:
     # Blank lines carry no pose, but they count when a spreadsheet numbers the rows: keep
     # each remaining row's own number (header = row 1).
     table = read(skip_blank_lines=False)
-    empty = table.isna() | table.astype(str).apply(lambda col: col.str.strip() == "")
+    empty = table.isna().to_numpy() | (table.astype(str).apply(lambda c: c.str.strip()) == "")
     filled = ~empty.all(axis=1)
     rows = np.flatnonzero(filled.to_numpy()) + 2
     table = table[filled.to_numpy()].reset_index(drop=True)
