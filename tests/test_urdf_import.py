@@ -101,3 +101,26 @@ def test_cli_takes_a_urdf_robot(tmp_path: Path) -> None:
     res = CliRunner().invoke(app, ["identifiability", "--robot", str(path), "--json"])
     assert res.exit_code == 0, res.output
     assert '"rank": ' in res.stdout
+
+
+def test_a_urdf_in_millimetres_is_refused(tmp_path: Path) -> None:
+    """URDF lengths are metres; a file written in mm would make a robot 1000x too large."""
+    import re
+
+    from robcal.errors import RobotFileError
+
+    text = robot_to_urdf(load_robot("ur5"))
+
+    def to_mm(match: re.Match[str]) -> str:
+        return 'xyz="' + " ".join(f"{float(v) * 1000:g}" for v in match.group(1).split()) + '"'
+
+    mm = re.sub(r'xyz="([^"]*)"', to_mm, text)
+    assert mm != text
+    path = tmp_path / "mm.urdf"
+    path.write_text(mm)
+    with pytest.raises(
+        RobotFileError, match="URDF lengths are metres, so the file's look like mil"
+    ):
+        robot_from_urdf(path)
+    (tmp_path / "m.urdf").write_text(text)
+    robot_from_urdf(tmp_path / "m.urdf")  # the same file in metres reads

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robcal.errors import RobotFileError
+from robcal.io.robot_file import REACH_MM
 from robcal.kinematics import rpy_from_matrix, rpy_matrix
 from robcal.robot import Robot
 
@@ -282,6 +283,13 @@ def robot_from_urdf(path: str | Path, name: str | None = None, tip: str | None =
     rx, ry, rz = rpy_from_matrix(_frame_rotation(x[0], z[0]))
     base = np.array([*o[0], rx, ry, rz])
     tool = _frame_rotation(x[-1], z[-1]).T @ (pose.tool_world - o[-1])
+    reach = float(np.sum(np.abs(a)) + np.sum(np.abs(d)) + np.linalg.norm(tool))
+    if not REACH_MM[0] <= reach <= REACH_MM[1]:
+        raise RobotFileError(
+            f"{where}: reach {reach:.4g} mm is implausible for a robot (a robot reaches "
+            f"{REACH_MM[0]:g} mm to {REACH_MM[1] / 1000:g} m); URDF lengths are metres, so the "
+            "file's look like " + ("millimetres" if reach > REACH_MM[1] else "a wrong scale")
+        )
     return Robot(
         name=name or root.get("name") or "urdf_robot",
         alpha=alpha,
