@@ -66,3 +66,17 @@ def assert_jacobian_matches(problem, rng: np.random.Generator, spread: float = 1
     scale = np.maximum(np.abs(J).max(axis=0), 1e-3 * np.abs(J).max())
     rel = np.abs(J - fd).max(axis=0) / scale
     assert rel.max() < 1e-6, problem.free[int(np.argmax(rel))]
+
+
+#: A two-joint robot file (mm, deg) for the robot-file tests: one base text that each test
+#: edits with ``str.replace``.
+TWO_JOINT_YAML = """
+name: two
+units: {length: mm, angle: deg}
+mdh:
+  alpha: [0, 90]
+  a: [0, 100]
+  theta: [0, -90]
+  d: [300, 0]
+limits: {min: [-90, -90], max: [90, 90]}
+"""

@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from helpers import TWO_JOINT_YAML
 from robcal.cli import app
 from robcal.errors import DataError, RobotFileError
 from robcal.io import ColumnMap, builtin_names, load_robot, parse_robot, read_dataset
@@ -264,17 +265,7 @@ def test_sheet_of_a_csv_is_an_error(tmp_path: Path) -> None:
 
 
 # --- robot files: numbers and plausible values --------------------------------------------------
-GOOD = """
-name: two
-units: {length: mm, angle: deg}
-mdh:
-  alpha: [0, 90]
-  a: [0, 100]
-  theta: [0, -90]
-  d: [300, 0]
-limits: {min: [-90, -90], max: [90, 90]}
-tool: {x: 0, y: 0, z: 50}
-"""
+GOOD = TWO_JOINT_YAML + "tool: {x: 0, y: 0, z: 50}\n"
 
 
 def _robot_error(tmp_path: Path, text: str) -> str:

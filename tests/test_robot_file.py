@@ -6,23 +6,14 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from helpers import perturbed, random_q
+from helpers import TWO_JOINT_YAML, perturbed, random_q
 from robcal.cli import app
 from robcal.errors import RobotFileError
 from robcal.io import builtin_names, load_robot, parse_robot, robot_to_yaml
 from robcal.kinematics import forward
 from robcal.robot import Robot
 
-GOOD = """
-name: two
-units: {length: mm, angle: deg}
-mdh:
-  alpha: [0, 90]
-  a: [0, 100]
-  theta: [0, -90]
-  d: [300, 0]
-limits: {min: [-90, -90], max: [90, 90]}
-"""
+GOOD = TWO_JOINT_YAML
 
 
 def test_builtins_load_and_name_sources() -> None:

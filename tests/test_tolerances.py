@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from helpers import TWO_JOINT_YAML
 from robcal.errors import InputError, RobotFileError
 from robcal.io.robot_file import parse_robot, robot_to_yaml
 from robcal.parameters import (
@@ -20,16 +21,7 @@ from robcal.robot import Robot
 
 DEG = np.pi / 180.0
 
-TWO = """
-name: two
-units: {length: mm, angle: deg}
-mdh:
-  alpha: [0, 90]
-  a: [0, 100]
-  theta: [0, -90]
-  d: [300, 0]
-limits: {min: [-90, -90], max: [90, 90]}
-"""
+TWO = TWO_JOINT_YAML
 
 TWO_M_RAD = """
 name: two
