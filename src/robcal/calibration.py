@@ -602,17 +602,8 @@ def calibrate(
     opts = options or CalibrationOptions()
     say = progress or (lambda stage: None)
     say("checking the data")
-    check_joint_units(dataset, robot)
-    check_dataset(dataset, robot)
     notes: list[str] = []
-    data, dropped = _impossible(dataset, robot, opts, notes)
-    data, thinned = _thin(data, robot, opts, notes)
-    dropped += thinned
-    tcp_flags = tcp_contradictions(data, robot, opts.tcp_tol_mm)
-    if tcp_flags and opts.drop_outliers:
-        flagged = {s.row for s in tcp_flags}
-        dropped += sorted(flagged)
-        data = data.select(~np.isin(data.rows, list(flagged)))
+    data, dropped, tcp_flags = _prepare(dataset, robot, opts, notes)
     spec = parse_split(opts.split)
     folds, fit_rows = _split(data, opts, spec)
 
@@ -638,14 +629,6 @@ def calibrate(
 
     calibrated_robot, fitted_model = problem.split(estimate.full)
     calibrated_robot = _renamed(calibrated_robot, robot, dataset.path, opts.method)
-    status = {d.name: d.status for d in trust.determination}
-    parameters = [
-        ParameterRow(r.name, r.unit, float(x0), float(d), float(sd), r.tolerance, status[r.name])
-        for r, x0, d, sd in zip(
-            problem.space.free_records, problem.x_ref[problem.free_index], estimate.delta,
-            estimate.std, strict=True,
-        )
-    ]  # fmt: skip
     correlations = _correlations(estimate)
     prior = PriorSummary(opts.prior, fit.noise, curve, float(curve_baseline))
     warnings = notes + _warnings(dataset, correlations, report, suspects, opts)
@@ -656,7 +639,7 @@ def calibrate(
         model=fitted_model,
         report=report,
         estimate=estimate,
-        parameters=parameters,
+        parameters=_parameter_rows(problem, estimate, trust),
         correlations=correlations,
         outliers=suspects,
         tcp_flags=tcp_flags,
@@ -673,6 +656,36 @@ def calibrate(
         verdict=verdict(validation, estimate),
         warnings=warnings,
     )
+
+
+def _prepare(
+    dataset: Dataset, robot: Robot, options: CalibrationOptions, notes: list[str]
+) -> tuple[Dataset, list[int], list[Suspect]]:
+    """The checks before any fit: units, values, impossible readings, close poses and the
+    controller's TCP; the poses kept, the rows left out and the TCP contradictions."""
+    check_joint_units(dataset, robot)
+    check_dataset(dataset, robot)
+    data, dropped = _impossible(dataset, robot, options, notes)
+    data, thinned = _thin(data, robot, options, notes)
+    dropped += thinned
+    tcp_flags = tcp_contradictions(data, robot, options.tcp_tol_mm)
+    if tcp_flags and options.drop_outliers:
+        flagged = {s.row for s in tcp_flags}
+        dropped += sorted(flagged)
+        data = data.select(~np.isin(data.rows, list(flagged)))
+    return data, dropped, tcp_flags
+
+
+def _parameter_rows(problem: Problem, estimate: Estimate, trust: Trust) -> list[ParameterRow]:
+    """One row per identified parameter: nominal, error, std, tolerance, what the data say."""
+    status = {d.name: d.status for d in trust.determination}
+    return [
+        ParameterRow(r.name, r.unit, float(x0), float(d), float(sd), r.tolerance, status[r.name])
+        for r, x0, d, sd in zip(
+            problem.space.free_records, problem.x_ref[problem.free_index], estimate.delta,
+            estimate.std, strict=True,
+        )
+    ]  # fmt: skip
 
 
 def _impossible(

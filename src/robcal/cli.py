@@ -505,6 +505,12 @@ def calibrate(
         _fail(str(exc))
         return
     _print_calibration(result, files)
+    _finish(result, force, strict)
+
+
+def _finish(result: CalibrationResult, force: bool, strict: bool) -> None:
+    """Exit status 1, with a red line each, when the fit did not help or (``--strict``) an
+    identified change is implausible."""
     failed = False
     if not result.verdict.helps:
         written = ("written because of --force" if force else
