@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 import numpy as np
@@ -18,6 +19,15 @@ from robcal.study import StudyRow
 from robcal.units import display_factor, display_unit
 
 FloatArray = NDArray[np.float64]
+
+
+def _save(fig: Any, path: str | Path) -> Path:
+    """Lay out, write (PNG, 110 dpi) and close ``fig``; the path written."""
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
 
 
 def study_boxplot(
@@ -50,11 +60,7 @@ def study_boxplot(
     axes[0][0].set_ylabel("validation RMS vs true distances (mm)")
     n_seeds = len({r.seed for r in rows})
     fig.suptitle(f"The paper's scenario, {n_seeds} seeds per noise model")
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def validation_histograms(
@@ -76,11 +82,7 @@ def validation_histograms(
                       else "|predicted - measured position| (mm)")  # fmt: skip
         ax.set_ylabel("poses")
         ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def error_per_pose(
@@ -99,11 +101,7 @@ def error_per_pose(
     ax.set_ylabel(f"|{quantity} error| (mm)")
     ax.legend()
     ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def singular_values(values: FloatArray, rank: int, rtol: float, path: str | Path) -> Path:
@@ -119,11 +117,7 @@ def singular_values(values: FloatArray, rank: int, rtol: float, path: str | Path
     ax.set_title(f"identifiability: rank {rank} of {rel.size}")
     ax.legend()
     ax.grid(True, which="both", axis="y", alpha=0.3)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def residual_structure(
@@ -159,11 +153,7 @@ def residual_structure(
                      fontsize=10)  # fmt: skip
         ax.grid(True, alpha=0.3)
     fig.suptitle("residual structure: correlation r and the share of variance the trend explains")
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def predicted_error(
@@ -198,8 +188,4 @@ def predicted_error(
     ax.set_xlabel("predicted 1-sigma position error of the tool point (mm)")
     ax.set_ylabel("configurations")
     ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, path)
