@@ -531,20 +531,49 @@ def trajectory_campaign(
         One station ``"A"``; ``true`` the geometric distances, ``unmodelled`` the smooth error,
         ``measured`` their sum plus noise; ``description`` the path and the error.
     """
-    n = nominal.n_joints
     if home_deg is None:
         home_deg = (
             ER20_TRAJECTORY_HOME_DEG
             if nominal.name == "er20_c10"
             else tuple(np.degrees(0.5 * (nominal.q_min + nominal.q_max)))
         )
+    if unmodelled_rms_mm < 0.0:
+        raise InputError(f"the unmodelled error's RMS must be >= 0 mm, got {unmodelled_rms_mm}")
+    lower, upper = _trajectory_box(nominal, home_deg, spans_deg)
+    q = smooth_path(rng, n_poses, lower, upper)
+    true_robot = nominal.with_errors(errors)
+    sensor = PointDistance(anchor if anchor is not None else default_anchor(nominal))
+    points = tool_points(true_robot, q)
+    true = sensor.predict(points)
+    axis = mean_cable_direction(points, sensor.anchor)
+    phases = (float(rng.uniform(0.0, 2.0 * np.pi)), float(rng.uniform(0.0, 2.0 * np.pi)))
+    unmodelled = cable_direction_error(
+        points, sensor.anchor, unmodelled_rms_mm, axis=axis, phases=phases
+    )
+    noise = noise or NoiseModel("uniform", 0.02)
+    measured = true + unmodelled + noise.sample(rng, n_poses)
+    step = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    description = _trajectory_description(
+        n_poses, home_deg, spans_deg, lower, upper, float(np.median(step)), unmodelled_rms_mm,
+        phases, axis,
+    )  # fmt: skip
+    return SyntheticStations(
+        true_robot, (sensor,), ("A",), q, np.zeros(n_poses, dtype=np.intp), measured, true,
+        unmodelled, description,
+    )  # fmt: skip
+
+
+def _trajectory_box(
+    nominal: Robot, home_deg: Sequence[float], spans_deg: Sequence[float | None]
+) -> tuple[FloatArray, FloatArray]:
+    """Per-joint bounds (rad) of ``home_deg +- spans_deg`` (a span of None: the joint's range,
+    5% inside its limits); the box must lie within the limits."""
+    n = nominal.n_joints
     if len(home_deg) != n or len(spans_deg) != n:
         raise InputError(
             f"{nominal.name} has {n} joints: home_deg and spans_deg need {n} values each, "
             f"got {len(home_deg)} and {len(spans_deg)}"
         )
-    if unmodelled_rms_mm < 0.0:
-        raise InputError(f"the unmodelled error's RMS must be >= 0 mm, got {unmodelled_rms_mm}")
     width = nominal.q_max - nominal.q_min
     lower = np.empty(n)
     upper = np.empty(n)
@@ -561,27 +590,29 @@ def trajectory_campaign(
             raise InputError(
                 f"joint {j + 1}: home {h:g} +- {s:g} deg leaves the limits [{lo:g}, {hi:g}] deg"
             )
-    q = smooth_path(rng, n_poses, lower, upper)
-    true_robot = nominal.with_errors(errors)
-    sensor = PointDistance(anchor if anchor is not None else default_anchor(nominal))
-    points = tool_points(true_robot, q)
-    true = sensor.predict(points)
-    axis = mean_cable_direction(points, sensor.anchor)
-    phases = (float(rng.uniform(0.0, 2.0 * np.pi)), float(rng.uniform(0.0, 2.0 * np.pi)))
-    unmodelled = cable_direction_error(
-        points, sensor.anchor, unmodelled_rms_mm, axis=axis, phases=phases
-    )
-    noise = noise or NoiseModel("uniform", 0.02)
-    measured = true + unmodelled + noise.sample(rng, n_poses)
-    step = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    description: dict[str, Any] = {
+    return lower, upper
+
+
+def _trajectory_description(
+    n_poses: int,
+    home_deg: Sequence[float],
+    spans_deg: Sequence[float | None],
+    lower: FloatArray,
+    upper: FloatArray,
+    median_step: float,
+    unmodelled_rms_mm: float,
+    phases: tuple[float, float],
+    axis: FloatArray,
+) -> dict[str, Any]:
+    """What ``truth.json`` says about the path and the unmodelled error."""
+    return {
         "path": {
             "kind": "trajectory",
             "poses": n_poses,
             "home_deg": [float(h) for h in home_deg],
             "spans_deg": [None if s is None else float(s) for s in spans_deg],
             "ranges_deg": np.degrees(np.stack([lower, upper], axis=1)).round(6).tolist(),
-            "median_step_mm": float(np.median(step)),
+            "median_step_mm": median_step,
             "shape": "per joint a sum of 3 sinusoids of 0.5 to 4 cycles over the path, random "
             "phases, scaled to the joint's range",
         },
@@ -596,7 +627,3 @@ def trajectory_campaign(
             "rms_mm over the campaign",
         },
     }
-    return SyntheticStations(
-        true_robot, (sensor,), ("A",), q, np.zeros(n_poses, dtype=np.intp), measured, true,
-        unmodelled, description,
-    )  # fmt: skip
