@@ -163,7 +163,10 @@ def test_the_predicted_error_is_larger_outside_the_campaign(
     assert f"{p['inside']:.4g} mm inside the campaign's joint ranges" in text
 
 
-def test_the_report_shows_the_warnings_and_the_new_figures(campaign: Path) -> None:
+def test_the_report_shows_the_warnings_and_the_new_figures(
+    campaign: Path,
+    unconstrained_run: tuple[int, str, dict],  # type: ignore[type-arg]
+) -> None:
     html = (campaign / "none" / "report.html").read_text()
     assert "Implausible changes" in html and "no built robot is that far" in html
     assert "Model adequacy" in html and "does NOT explain" in html

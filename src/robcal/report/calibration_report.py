@@ -193,25 +193,9 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
-    """The self-contained HTML report."""
-    d = result_to_dict(res)
-    v = d["validation"]
-    e = html.escape
-    when = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    verdict = headline(d)
-    stats = _table(
-        ["", "Max (mm)", "Mean (mm)", "RMS (mm)"],
-        [[label] + [f"{v[key][k]:.4f}" for k in ("max", "mean", "rms")]
-         for label, key in BASELINE_ROWS],
-    )  # fmt: skip
-    params = _table(
-        ["Parameter", "Unit", "Nominal or start", "Identified error", "Std", "Tolerance", "Data"],
-        [[p["name"], p["unit"], f"{p['nominal']:.6g}", f"{p['error']:+.5f}", f"{p['std']:.5f}",
-          "free" if p["tolerance"] is None else f"{p['tolerance']:.3g}",
-          p["determined"].replace("_", " ")]
-         for p in d["parameters"]],
-    )  # fmt: skip
+def _trust_sections(d: dict[str, Any]) -> tuple[str, str, str, str, str]:
+    """The report's trust parts, from :func:`result_to_dict`: the joint-range table, the prior
+    curve, the adequacy sentence, the residual-structure table and the predicted accuracy."""
     joints = _table(
         ["Joint", "Campaign min (deg)", "max (deg)", "Span (deg)", "Limits (deg)", "Share"],
         [[str(u["joint"]), f"{u['min_deg']:.1f}", f"{u['max_deg']:.1f}", f"{u['span_deg']:.1f}",
@@ -243,6 +227,29 @@ def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
         f"covariance): {ps['inside']:.4g} mm inside the campaign's joint ranges, "
         f"{ps['limits']:.4g} mm over the full joint limits."
     )
+    return joints, curve, adequacy, structure, predicted
+
+
+def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
+    """The self-contained HTML report."""
+    d = result_to_dict(res)
+    v = d["validation"]
+    e = html.escape
+    when = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    verdict = headline(d)
+    stats = _table(
+        ["", "Max (mm)", "Mean (mm)", "RMS (mm)"],
+        [[label] + [f"{v[key][k]:.4f}" for k in ("max", "mean", "rms")]
+         for label, key in BASELINE_ROWS],
+    )  # fmt: skip
+    params = _table(
+        ["Parameter", "Unit", "Nominal or start", "Identified error", "Std", "Tolerance", "Data"],
+        [[p["name"], p["unit"], f"{p['nominal']:.6g}", f"{p['error']:+.5f}", f"{p['std']:.5f}",
+          "free" if p["tolerance"] is None else f"{p['tolerance']:.3g}",
+          p["determined"].replace("_", " ")]
+         for p in d["parameters"]],
+    )  # fmt: skip
+    joints, curve, adequacy, structure, predicted = _trust_sections(d)
     implausible = "".join(f"<li>{e(x['sentence'])}</li>" for x in d["implausible_details"])
     eliminated = "".join(f"<li>{e(x['reason'])}</li>" for x in d["identifiability"]["eliminated"])
     suspects = (
