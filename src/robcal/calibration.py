@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -64,6 +65,8 @@ from robcal.problems import Problem
 from robcal.problems.chain import JOINT_BLOCKS, JointBlock, joint_block
 from robcal.problems.prior import PriorProblem
 from robcal.robot import Robot, mdh_names, parallel_betas
+from robcal import streamed_calibration as streamed
+from robcal.estimators.streamed import Prior
 from robcal.sanity import check_joint_units, check_reading_scale, impossible_readings
 from robcal.simulation import sample_configurations
 from robcal.splits import SplitSpec, blocked_folds, describe, parse_split, split
@@ -98,6 +101,8 @@ CURVE_MUCH_BETTER = 0.8
 ADEQUACY_LIMIT = 3.0
 #: Configurations sampled for the predicted accuracy inside the campaign and over the limits.
 OUTSIDE_SAMPLES = 2000
+#: ``solver`` values: the streamed fits apply to the default ``lm`` method.
+SOLVERS = ("streamed", "dense")
 
 
 def known_extras() -> tuple[str, ...]:
@@ -230,6 +235,10 @@ class CalibrationOptions:
     payload_column : str
         The column of the payload's mass at each pose (kg), read when ``extras`` holds
         ``compliance`` and the file has it; without it the robot's payload holds for every pose.
+    solver : {"streamed", "dense"}
+        With the default ``lm`` method, ``streamed`` reduces the readings a chunk of poses at a
+        time (:mod:`robcal.streamed_calibration`: memory independent of the Jacobian, no work
+        done twice); ``dense`` builds the whole Jacobian, as every other method does.
     """
 
     method: str = "lm"
@@ -247,8 +256,12 @@ class CalibrationOptions:
     sigma: float | None = None
     curve: bool = True
     payload_column: str = PAYLOAD_COLUMN
+    solver: str = "streamed"
 
     def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise InputError(f"--solver: unknown {self.solver!r}; expected "
+                             f"{' or '.join(SOLVERS)}")  # fmt: skip
         if self.prior not in PRIORS:
             raise InputError(f"--prior: unknown {self.prior!r}; expected {' or '.join(PRIORS)}")
         parse_split(self.split)
@@ -571,6 +584,18 @@ class _Fit:
     report: IdentifiabilityReport
     estimate: Estimate
     noise: float | None  # the prior's whitening level (mm), None without prior
+    streamed: streamed.StreamedFit | None = None
+
+    @cached_property
+    def baseline(self) -> Estimate:
+        """The tool-fitted baseline on the same poses (computed once)."""
+        if self.streamed is None:
+            return _tool_baseline(self.problem)
+        return streamed.baseline(self.streamed, _baseline_names(self.problem))
+
+
+def _streams(options: CalibrationOptions) -> bool:
+    return options.solver == "streamed" and options.method == "lm"
 
 
 def _fit(
@@ -581,11 +606,16 @@ def _fit(
     problem = _problem(robot, data, options)
     needed = len(options.subset) if options.subset else structural_rank(problem, options.seed)
     check_pose_count(problem.n_measurements, needed, data.path)
+    no_prior = options.prior == "none" or factor is None
+    if _streams(options):
+        fit = streamed.identify(problem, options.subset, None if no_prior else factor)
+        check_pose_count(problem.n_measurements, len(fit.report.chosen), data.path)
+        return _Fit(fit.stream.problem, fit.report, fit.estimate, fit.noise, fit)  # type: ignore[arg-type]
     report = analyze(problem, subset=options.subset)
     check_pose_count(problem.n_measurements, len(report.chosen), data.path)
     free = problem.with_free(report.chosen)
     rng = np.random.default_rng(options.seed)
-    if options.prior == "none" or factor is None:
+    if no_prior:
         return _Fit(free, report, METHODS[options.method](free, rng), None)
     method = None if options.method == "lm" else METHODS[options.method]
     robust = options.method == "lm_robust"
@@ -593,14 +623,19 @@ def _fit(
     return _Fit(free, report, estimate, noise)
 
 
+def _baseline_names(problem: Problem) -> list[str]:
+    """The tool-fitted baseline's candidates: the instrument parameters of ``problem``'s free
+    set plus ``tool.x/y/z``."""
+    k = problem.chain.n_parameters
+    instrument = [n for n, i in zip(problem.free, problem.free_index, strict=True) if i >= k]
+    return instrument + [r.name for r in problem.space.records if r.block == "tool"]
+
+
 def _tool_baseline(problem: Problem) -> Estimate:
     """The nominal robot with the instruments and the tool point fitted (LM, no prior): the
     instrument parameters of ``problem``'s free set plus ``tool.x/y/z``, less whatever the data
     cannot identify."""
-    k = problem.chain.n_parameters
-    instrument = [n for n, i in zip(problem.free, problem.free_index, strict=True) if i >= k]
-    tool = [r.name for r in problem.space.records if r.block == "tool"]
-    candidate = problem.with_free(instrument + tool)
+    candidate = problem.with_free(_baseline_names(problem))
     return levenberg_marquardt(candidate.with_free(analyze(candidate).chosen))
 
 
@@ -668,7 +703,7 @@ def calibrate(
 
     say("identifying")
     fit = _fit(robot, data.select(fit_rows), opts)
-    screening = _screening(fit.problem, fit.estimate, opts.method)
+    screening = _screening(fit, opts.method)
     _refuse_gross(fit.problem, screening, data, dataset.path, opts)
     suspects = _suspects(fit.problem, screening, data.rows[fit_rows])
     if suspects and opts.drop_outliers:
@@ -819,10 +854,13 @@ def _split(
                  data.path)  # fmt: skip
 
 
-def _screening(problem: Problem, estimate: Estimate, method: str) -> Estimate:
+def _screening(fit: _Fit, method: str) -> Estimate:
     """A robust fit to judge readings by (the estimate itself for ``lm_robust``): a plain fit
-    spreads a gross error over its neighbours and would flag good readings with it."""
-    return estimate if method == "lm_robust" else robust_lm(problem)
+    spreads a gross error over its neighbours and would flag good readings with it. A streamed
+    fit's runs on a subsample (:func:`robcal.streamed_calibration.screening_fit`)."""
+    if method == "lm_robust":
+        return fit.estimate
+    return robust_lm(fit.problem) if fit.streamed is None else streamed.screening_fit(fit.problem)
 
 
 def _suspects(problem: Problem, screening: Estimate, rows: NDArray[np.intp]) -> list[Suspect]:
@@ -899,7 +937,7 @@ def _validate(
             say("validating")
             fit = fitted
         held = data.select(np.sort(fold))
-        baseline = _tool_baseline(fit.problem)
+        baseline = fit.baseline
         before.append(_predict_other(fit.problem, fit.problem.full(), held, options))
         tool.append(_predict_other(fit.problem, baseline.full, held, options))
         after.append(_predict_other(fit.problem, fit.estimate.full, held, options))
@@ -937,6 +975,8 @@ def _prior_curve(
         stated = float(np.sqrt(fitted.problem.noise_variance))
         noise = max(stated, residual_noise(fitted.problem, fitted.estimate.delta))
     folds = blocked_folds(data.n_poses, CURVE_FOLDS)
+    if fitted.streamed is not None:
+        return _linear_curve(robot, data, options, fitted, folds, noise, say)
     trains = [_problem(robot, data.select(np.setdiff1d(np.arange(data.n_poses), fold)), options)
               .with_free(fitted.problem.free) for fold in folds]  # fmt: skip
     out: list[tuple[float | None, float]] = []
@@ -953,6 +993,49 @@ def _prior_curve(
         out.append((factor, _rms(errors)))
     baseline = [_predict_other(train, _tool_baseline(train).full, data.select(fold), options)
                 for fold, train in zip(folds, trains, strict=True)]  # fmt: skip
+    return tuple(out), _rms(baseline)
+
+
+def _same_reference(problem: Problem, data: Dataset, options: CalibrationOptions) -> Problem:
+    """``data``'s poses as a problem with ``problem``'s reference model and parameter records,
+    so that its errors mean what ``problem``'s mean."""
+    readings = data.distance if data.positions is None else data.positions.reshape(-1)
+    out = Problem(problem.robot, problem.model, data.q, readings, problem.free, data.station,
+                  blocks=problem.chain.blocks, pose_data=pose_loads(data, options))  # fmt: skip
+    out.space = problem.space
+    return out
+
+
+def _linear_curve(
+    robot: Robot,
+    data: Dataset,
+    options: CalibrationOptions,
+    fitted: _Fit,
+    folds: list[IntArray],
+    noise: float,
+    say: Callable[[str], None],
+) -> tuple[tuple[tuple[float | None, float], ...], float]:
+    """:func:`_prior_curve` for a streamed fit: each fold's fit one Gauss-Newton step from the
+    main fit (and from the main baseline) on the other folds' factors."""
+    say("prior-strength curve (one pass for every fold and tolerance)")
+    whole = _same_reference(fitted.problem, data, options)
+    main = whole.with_free(fitted.problem.free)
+    at = fitted.estimate.delta
+    parts = streamed.fold_factors(main, folds, at)
+    held = [data.select(fold) for fold in folds]
+    out: list[tuple[float | None, float]] = []
+    for factor in (*CURVE_FACTORS, None):
+        prior = None if factor is None else Prior.of(main, factor)
+        fits = streamed.fold_steps(parts, at, None if factor is None else noise, prior)
+        errors = [_predict_other(main, main.full(d), h, options) for d, h in
+                  zip(fits, held, strict=True)]  # fmt: skip
+        out.append((factor, _rms(errors)))
+    base = fitted.baseline
+    tool = whole.with_free(base.names)
+    fits = streamed.fold_steps(streamed.fold_factors(tool, folds, base.delta), base.delta,
+                               None, None)  # fmt: skip
+    baseline = [_predict_other(tool, tool.full(d), h, options) for d, h in
+                zip(fits, held, strict=True)]  # fmt: skip
     return tuple(out), _rms(baseline)
 
 

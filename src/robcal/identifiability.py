@@ -87,7 +87,10 @@ class IdentifiabilityReport:
 
 
 def scaled(
-    J: FloatArray, units: Sequence[str] | None = None, length: float = 1000.0
+    J: FloatArray,
+    units: Sequence[str] | None = None,
+    length: float = 1000.0,
+    rows: int | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Column-scaled copy of ``J`` and the column norms.
 
@@ -95,6 +98,8 @@ def scaled(
     effect" instead of being blown up to unit norm. The test is unit-aware: a length column
     (mm per mm) is negligible below ``ZERO_RTOL * sqrt(m)``; an angle or dimensionless column
     (mm per rad) is first divided by ``length``, a characteristic distance of the problem (mm).
+    ``m`` is ``rows`` when ``J`` stands for a taller matrix with the same column geometry (the
+    triangular factor of a streamed problem), else ``J``'s own row count.
     """
     norms = np.linalg.norm(J, axis=0)
     if units is None:
@@ -102,7 +107,7 @@ def scaled(
     else:
         factor = np.array([1.0 if u == "mm" else length for u in units])
         per_length = norms / factor
-    zero = per_length <= ZERO_RTOL * np.sqrt(J.shape[0])
+    zero = per_length <= ZERO_RTOL * np.sqrt(J.shape[0] if rows is None else rows)
     out = np.where(zero, 0.0, J / np.where(zero, 1.0, norms))
     return out, np.where(zero, 0.0, norms)
 
@@ -281,6 +286,7 @@ def analyze(
     rtol: float = DEFAULT_RTOL,
     subset: Sequence[str] | None = None,
     method: str = "ordered",
+    factor: tuple[FloatArray, int] | None = None,
 ) -> IdentifiabilityReport:
     """Identifiability of ``candidates`` from ``problem``'s poses, at its reference parameters.
 
@@ -299,6 +305,12 @@ def analyze(
         How the subset is chosen when none is given: ``"ordered"`` keeps the first independent
         parameters in :func:`preference_order`; ``"qr"`` takes QR with column pivoting. Both are
         deterministic for a given input.
+    factor : (array of shape (n_candidates, n_candidates), int), optional
+        Instead of the Jacobian at the reference, a matrix with its column geometry and the
+        number of readings it stands for: the triangular factor of a streamed problem
+        (:class:`robcal.problems.streamed.Reduced`, columns in ``candidates`` order). Every
+        answer depends on the Jacobian only through its columns' lengths, angles and spans,
+        which the factor keeps, so the report is the same.
 
     Returns
     -------
@@ -306,7 +318,13 @@ def analyze(
     """
     names = list(problem.free if candidates is None else candidates)
     sub = problem.with_free(names)
-    Js, _ = scaled(sub.jacobian(np.zeros(len(names))), sub.free_units, sub.characteristic_length)
+    if factor is None:
+        J, rows = sub.jacobian(np.zeros(len(names))), None
+    else:
+        J, rows = factor
+        if J.shape != (len(names), len(names)):
+            raise IdentifiabilityError(f"a factor of shape {J.shape} for {len(names)} candidates")
+    Js, _ = scaled(J, sub.free_units, sub.characteristic_length, rows)
     s = np.asarray(np.linalg.svd(Js, compute_uv=False), dtype=np.float64)
     rank = numerical_rank(s, rtol)
     if subset is None and method == "ordered":

@@ -1,0 +1,141 @@
+"""The fits of a calibration, streamed: one pass per iteration, no work done twice.
+
+:mod:`robcal.calibration` runs these instead of the dense fits when it identifies with the
+default Levenberg-Marquardt (with or without the tolerance prior). What each pass over the
+readings gives is used as far as it goes:
+
+- one pass at the reference model, over every candidate and the tool point: its factor
+  (:class:`~robcal.problems.streamed.Reduced`) gives the identifiability analysis, the first
+  step of the fit, and the analysis and first step of the tool-fitted baseline;
+- the fit's passes end at the estimate, whose factor gives the covariance;
+- the robust screening fit runs on an evenly spaced subsample (:data:`SCREEN_POSES`), and the
+  readings are judged by its prediction at every pose;
+- the prior-strength curve's fold fits are one Gauss-Newton step from the main fit, solved from
+  each fold's factor at the main estimate (one pass for all folds), instead of a fit per fold
+  and tolerance scaling: the model is linear over such small changes (the difference from
+  iterated fits is measured in ``tests/test_streamed.py``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robcal.estimators.base import Estimate
+from robcal.estimators.lm import robust_lm
+from robcal.estimators.streamed import Point, Prior, streamed_lm, streamed_map
+from robcal.identifiability import IdentifiabilityReport, analyze
+from robcal.problems import Problem
+from robcal.problems.streamed import Reduced, Stream, merge, one_thread
+
+FloatArray = NDArray[np.float64]
+
+#: Poses the robust screening fit uses at most (evenly spaced over the fit's poses).
+SCREEN_POSES = 10_000
+
+
+@dataclass(frozen=True)
+class StreamedFit:
+    """What a streamed identification leaves for the rest of the calibration.
+
+    Attributes
+    ----------
+    stream : Stream
+        The fit's poses, with the chosen free set.
+    nominal : Reduced
+        The factor at the reference model over every candidate and the tool point.
+    nominal_residuals : array
+        The residuals there (mm).
+    report : IdentifiabilityReport
+    estimate : Estimate
+    noise : float or None
+        The prior's whitening level (mm), None without a prior.
+    """
+
+    stream: Stream
+    nominal: Reduced
+    nominal_residuals: FloatArray
+    report: IdentifiabilityReport
+    estimate: Estimate
+    noise: float | None
+
+
+def _with_tool(problem: Problem) -> list[str]:
+    """``problem``'s free set and the tool point (what the baseline needs), once each."""
+    names = list(problem.free)
+    names += [r.name for r in problem.space.records if r.block == "tool" and r.name not in names]
+    return names
+
+
+def identify(
+    problem: Problem, subset: Sequence[str] | None, factor: float | None
+) -> StreamedFit:
+    """Analyse and identify ``problem`` (its free set: the candidates), with the tolerance
+    prior scaled by ``factor``, or without a prior when ``factor`` is None."""
+    wide = Stream.of(problem.with_free(_with_tool(problem)))
+    zeros = np.zeros(wide.problem.n_free)
+    nominal, residuals = wide.reduce(zeros)
+    cand = nominal.columns(problem.free)
+    report = analyze(problem, subset=subset, factor=(cand.factor, cand.m))
+    stream = wide.with_free(report.chosen)
+    start = Point(np.zeros(len(report.chosen)), nominal.columns(report.chosen), residuals)
+    if factor is None:
+        return StreamedFit(stream, nominal, residuals, report, streamed_lm(stream, start), None)
+    estimate, noise = streamed_map(stream, start, factor)
+    return StreamedFit(stream, nominal, residuals, report, estimate, noise)
+
+
+def baseline(fit: StreamedFit, names: Sequence[str]) -> Estimate:
+    """LM without a prior on ``names`` (the instruments and the tool point) less what the data
+    cannot identify, from the reference model: analysis and first step from the reference
+    factor."""
+    cand = fit.nominal.columns(names)
+    report = analyze(fit.stream.problem.with_free(names), factor=(cand.factor, cand.m))
+    stream = fit.stream.with_free(report.chosen)
+    start = Point(np.zeros(len(report.chosen)), fit.nominal.columns(report.chosen),
+                  fit.nominal_residuals)  # fmt: skip
+    return streamed_lm(stream, start)
+
+
+def screening_fit(problem: Problem, n: int = SCREEN_POSES) -> Estimate:
+    """The robust fit that judges the readings: on at most ``n`` evenly spaced poses, its
+    residuals at every pose of ``problem``."""
+    if problem.n_poses <= n:
+        return robust_lm(problem)
+    idx = np.unique(np.linspace(0, problem.n_poses - 1, n).round().astype(np.intp))
+    with one_thread():
+        sub = robust_lm(problem.subset(idx))
+    return replace(sub, residuals=problem.residuals(sub.delta))
+
+
+def fold_factors(problem: Problem, folds: Sequence[NDArray[np.intp]], delta: FloatArray) -> list[
+    Reduced
+]:
+    """The factor of each fold's poses at the free errors ``delta`` (one pass in all)."""
+    return [Stream.of(problem.subset(fold)).reduce(delta)[0] for fold in folds]
+
+
+def fold_steps(
+    parts: Sequence[Reduced],
+    delta: FloatArray,
+    noise: float | None,
+    prior: Prior | None,
+) -> list[FloatArray]:
+    """For each fold, the free errors fitted to the other folds: one Gauss-Newton step from
+    ``delta`` on their merged factor, whitened by ``noise`` with the ``prior``'s rows (or plain
+    least squares when ``noise`` is None)."""
+    out = []
+    for k in range(len(parts)):
+        train = merge([p for j, p in enumerate(parts) if j != k])
+        A, b = train.factor, train.z
+        if noise is not None:
+            A, b = A / noise, b / noise
+            if prior is not None and prior.rows.size:
+                A = np.vstack([A, prior.matrix(train.n)])
+                b = np.concatenate([b, prior.weights * delta[prior.rows]])
+        step = np.linalg.lstsq(A, -b, rcond=None)[0]
+        out.append(np.asarray(delta + step, dtype=np.float64))
+    return out
