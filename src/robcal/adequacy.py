@@ -20,6 +20,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
@@ -59,25 +60,67 @@ def _pair(x: ArrayLike, r: ArrayLike, what: str = "x") -> tuple[FloatArray, Floa
     return xa, ra
 
 
+@njit(cache=True)
+def _trend_at(xs: FloatArray, rs: FloatArray, a: float, k: int, span: float) -> float:  # pragma: no cover - compiled
+    """The local linear fit at ``a`` over sorted samples ``xs``, ``rs`` (see
+    :func:`_local_linear`)."""
+    n = xs.size
+    right = np.searchsorted(xs, a)
+    left = right - 1
+    h = 0.0
+    for _ in range(k):  # merge outwards from a: the k-th nearest sample's distance
+        if left < 0:
+            h = xs[right] - a
+            right += 1
+        elif right >= n:
+            h = a - xs[left]
+            left -= 1
+        elif a - xs[left] <= xs[right] - a:
+            h = a - xs[left]
+            left -= 1
+        else:
+            h = xs[right] - a
+            right += 1
+    reach = h * (1.0 + 1e-3)  # the k-th nearest gets a small weight rather than none
+    lo = np.searchsorted(xs, a - reach) if h > 0 else np.searchsorted(xs, a)
+    hi = np.searchsorted(xs, a + reach, side="right") if h > 0 else np.searchsorted(
+        xs, a, side="right"
+    )
+    w = np.ones(hi - lo)
+    if h > 0:
+        for j in range(lo, hi):
+            u = abs(xs[j] - a) / reach
+            t = 1.0 - u * u * u
+            w[j - lo] = t * t * t if u < 1.0 else 0.0
+    sw = swx = swr = 0.0
+    for j in range(hi - lo):  # plain loops: np.dot would wake BLAS threads for every point
+        sw += w[j]
+        swx += w[j] * xs[lo + j]
+        swr += w[j] * rs[lo + j]
+    xm, rm = swx / sw, swr / sw
+    sxx = sxr = 0.0
+    for j in range(hi - lo):
+        dx = xs[lo + j] - xm
+        sxx += w[j] / sw * dx * dx
+        sxr += w[j] / sw * dx * rs[lo + j]
+    slope = sxr / sxx if sxx > (1e-12 * span) ** 2 else 0.0
+    return float(rm + slope * (a - xm))
+
+
 def _local_linear(x: FloatArray, r: FloatArray, at: FloatArray, k: int) -> FloatArray:
     """Tricube-weighted linear fit of ``r`` on ``x`` over the ``k`` samples nearest each point of
     ``at`` (and every sample tied with the ``k``-th), evaluated there; the weighted mean where
-    those samples share one ``x``."""
-    dist = np.abs(at[:, None] - x[None, :])  # (n_at, n)
-    h = np.partition(dist, k - 1, axis=1)[:, k - 1 : k]  # distance of the k-th nearest
-    # The k-th nearest gets a small weight rather than none; at h = 0, the tied samples alone.
-    u = np.divide(dist, h * (1.0 + 1e-3), out=np.zeros_like(dist), where=h > 0)
-    w = np.where(h > 0, np.where(u < 1.0, (1.0 - u**3) ** 3, 0.0), dist == 0.0)
-    w /= w.sum(axis=1, keepdims=True)
-    xm = w @ x
-    rm = w @ r
-    dx = x[None, :] - xm[:, None]
-    sxx = np.sum(w * dx**2, axis=1)
-    sxr = np.sum(w * dx * r[None, :], axis=1)
-    flat = sxx <= (1e-12 * np.ptp(x)) ** 2
-    slope = np.divide(sxr, sxx, out=np.zeros_like(sxr), where=~flat)
-    out: FloatArray = rm + slope * (at - xm)
-    return out
+    those samples share one ``x``.
+
+    The samples are sorted once; the ``k`` nearest to a point are found by walking outwards
+    from it in that order, and every sample with a weight lies in one contiguous run, so each
+    point costs ``O(k)`` rather than ``O(n)`` (compiled: a million residuals take a fraction
+    of a second).
+    """
+    order = np.argsort(x, kind="stable")
+    xs, rs = np.ascontiguousarray(x[order]), np.ascontiguousarray(r[order])
+    span = float(np.ptp(x))
+    return np.array([_trend_at(xs, rs, float(a), k, span) for a in at])
 
 
 def smoothed_trend(x: ArrayLike, r: ArrayLike, n_points: int = 50) -> tuple[FloatArray, FloatArray]:
@@ -126,6 +169,10 @@ def _pearson(x: FloatArray, r: FloatArray) -> float:
     if x.size < 2 or np.ptp(x) == 0.0 or np.ptp(r) == 0.0 or sxx <= 0.0 or srr <= 0.0:
         return 0.0
     return float(np.clip((dx @ dr) / np.sqrt(sxx * srr), -1.0, 1.0))
+
+
+#: Residuals a trend is fitted to at most (:func:`residual_structure`).
+TREND_SAMPLES = 100_000
 
 
 def _trend_share(x: FloatArray, r: FloatArray, grid: FloatArray, trend: FloatArray) -> float:
@@ -185,11 +232,19 @@ def residual_structure(
     -------
     list of Structure
         One per variable, in the mapping's order.
+
+    Notes
+    -----
+    Above :data:`TREND_SAMPLES` residuals the trend is fitted to every ``k``-th of them (in the
+    given order, ``k`` the smallest step that leaves at most that many): with ten thousand
+    neighbours per grid point it is already smooth to a hundredth of the noise. The
+    correlation and the trend share use every residual.
     """
     out = []
     for name, (values, unit) in variables.items():
         x, r = _pair(values, residuals, f"variable {name!r}")
-        grid, trend = smoothed_trend(x, r)
+        step = -(-x.size // TREND_SAMPLES)
+        grid, trend = smoothed_trend(x[::step], r[::step])
         out.append(Structure(name, unit, _pearson(x, r), _trend_share(x, r, grid, trend),
                              x, r, grid, trend))  # fmt: skip
     return out
@@ -209,7 +264,8 @@ def dominant(structures: Sequence[Structure], share: float = 0.2) -> list[Struct
     """The variables whose trend explains at least ``share`` of the residual variance, and at
     least twice what noise alone would (:func:`noise_share`), the strongest first (what to name
     in "the residual follows joint 5 and the row order")."""
-    kept = [s for s in structures if s.trend_share >= max(share, 2.0 * noise_share(s.r.size))]
+    kept = [s for s in structures
+            if s.trend_share >= max(share, 2.0 * noise_share(min(s.r.size, TREND_SAMPLES)))]  # fmt: skip
     return sorted(kept, key=lambda s: s.trend_share, reverse=True)
 
 

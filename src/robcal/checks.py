@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 from numpy.typing import NDArray
 
 from robcal.errors import DataError
@@ -66,13 +67,13 @@ def check_dataset(dataset: Dataset, robot: Robot) -> None:
         )
     readings = dataset.distance[:, None] if dataset.positions is None else dataset.positions
     key = np.column_stack([dataset.q, readings, dataset.station])
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    first_of = first[inverse.reshape(-1)]  # where each row's values first appear
-    repeats = np.flatnonzero(first_of != np.arange(dataset.n_poses))
+    # Hashed rows (pandas), not a sort of the whole table: a million rows take a tenth of a second.
+    repeats = np.flatnonzero(pd.DataFrame(key).duplicated(keep="first").to_numpy())
     if repeats.size:
         i = int(repeats[0])
+        first = int(np.flatnonzero(np.all(key == key[i], axis=1))[0])
         raise DataError(
-            f"{where} row {dataset.rows[i]}: duplicates row {dataset.rows[first_of[i]]} (same "
+            f"{where} row {dataset.rows[i]}: duplicates row {dataset.rows[first]} (same "
             "joints, station and reading, so a copied row, not a second reading); remove one"
         )
 

@@ -98,8 +98,9 @@ def check_reading_scale(dataset: Dataset, robot: Robot, skip: NDArray[np.intp]) 
     """Raise when the readings' spread is impossible (too large) or implausible (far too small)
     for the tool's motion: a wrong ``--length-unit``. ``skip``: poses already known to be wrong
     (:func:`impossible_readings`), left out of the spreads."""
-    keep = np.setdiff1d(np.arange(dataset.n_poses), skip)
-    data = dataset.select(keep)
+    keep = np.ones(dataset.n_poses, dtype=bool)
+    keep[skip] = False
+    data = dataset if keep.all() else dataset.select(keep)
     points = tool_points(robot, data.q)
     unit = data.columns.length_unit
     smaller = "try --length-unit mm" if unit == "m" else "check the column holds mm"

@@ -160,6 +160,14 @@ def pulley_cable(
     return np.asarray(length), np.asarray(direction), np.asarray(phi - sin)
 
 
+def _radius_slope(diff: FloatArray, length: FloatArray, axis: FloatArray) -> FloatArray:
+    """``dL/dr = phi - sin(phi)`` at radius 0 (as :func:`pulley_cable` gives it): the cable then
+    points along ``diff``, at the angle ``phi`` from the swivel axis."""
+    h = diff @ axis
+    rho = np.linalg.norm(diff - h[:, None] * axis, axis=1)
+    return np.asarray(np.arctan2(rho, h) - rho / length)
+
+
 def _readings_many(points: FloatArray, per: FloatArray, axis: FloatArray) -> FloatArray:
     """Readings of station parameters ``per`` (s, p, 7) at ``points`` (s, p, 3) -> (s, p)."""
     diff = points - per[..., 0:3]
@@ -298,7 +306,7 @@ class PointDistance:
                 row = int(np.flatnonzero(L <= 0.0)[0])
                 raise InputError(f"pose {row}: the tool point coincides with the anchor")
             unit = diff / L[:, None]
-            d_radius = pulley_cable(diff, self.axis, 0.0)[2]
+            d_radius = _radius_slope(diff, L, np.asarray(self.axis))
         else:
             L, unit, d_radius = pulley_cable(diff, self.axis, self.radius)
         g = 1.0 + self.scale + 2.0 * self.quad * L
@@ -446,9 +454,25 @@ class DistanceStations:
             self.labels,
         )
 
+    def _stations(self, p: FloatArray, station: ArrayLike | None) -> NDArray[np.intp]:
+        st = np.zeros(p.shape[0], dtype=np.intp) if station is None else np.asarray(station)
+        n = len(self.labels)
+        if st.shape != (p.shape[0],) or (st.size and (st.min() < 0 or st.max() >= n)):
+            raise InputError(f"station indices must be 0..{len(self.labels) - 1}, one per pose")
+        return np.asarray(st, dtype=np.intp)
+
     def predict(self, points: ArrayLike, station: ArrayLike | None = None) -> FloatArray:
         """Readings (n_poses,) for tool points (n_poses, 3) measured by ``station`` (n_poses,)."""
-        return self.jacobians(points, station)[0]
+        p = np.asarray(points, dtype=np.float64)
+        st = self._stations(p, station)
+        if len(self.labels) == 1:
+            return self.sensors[0].predict(p)
+        out = np.empty(p.shape[0])
+        for k, sensor in enumerate(self.sensors):
+            rows = np.flatnonzero(st == k)
+            if rows.size:
+                out[rows] = sensor.predict(p[rows])
+        return out
 
     def predict_many(self, points: FloatArray, own: FloatArray, station: ArrayLike) -> FloatArray:
         """Readings of many parameter sets: ``points`` (s, p, 3), ``own`` (s, 7 S) -> (s, p)."""
@@ -462,10 +486,9 @@ class DistanceStations:
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Readings, d reading / d point (n_poses, 3) and d reading / d own (n_poses, 7 S)."""
         p = np.asarray(points, dtype=np.float64)
-        st = np.zeros(p.shape[0], dtype=np.intp) if station is None else np.asarray(station)
-        n = len(self.labels)
-        if st.shape != (p.shape[0],) or (st.size and (st.min() < 0 or st.max() >= n)):
-            raise InputError(f"station indices must be 0..{len(self.labels) - 1}, one per pose")
+        st = self._stations(p, station)
+        if len(self.labels) == 1:  # one station: no rows to pick out
+            return self.sensors[0].jacobians(p)
         readings = np.empty(p.shape[0])
         d_point = np.empty((p.shape[0], 3))
         d_own = np.zeros((p.shape[0], N_OWN * len(self.labels)))
