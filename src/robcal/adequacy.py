@@ -61,7 +61,7 @@ def _pair(x: ArrayLike, r: ArrayLike, what: str = "x") -> tuple[FloatArray, Floa
 
 
 @njit(cache=True)
-def _trend_at(xs: FloatArray, rs: FloatArray, a: float, k: int, span: float) -> float:  # pragma: no cover - compiled
+def _trend_at(xs: FloatArray, rs: FloatArray, a: float, k: int, span: float) -> float:
     """The local linear fit at ``a`` over sorted samples ``xs``, ``rs`` (see
     :func:`_local_linear`)."""
     n = xs.size
@@ -83,8 +83,10 @@ def _trend_at(xs: FloatArray, rs: FloatArray, a: float, k: int, span: float) -> 
             right += 1
     reach = h * (1.0 + 1e-3)  # the k-th nearest gets a small weight rather than none
     lo = np.searchsorted(xs, a - reach) if h > 0 else np.searchsorted(xs, a)
-    hi = np.searchsorted(xs, a + reach, side="right") if h > 0 else np.searchsorted(
-        xs, a, side="right"
+    hi = (
+        np.searchsorted(xs, a + reach, side="right")
+        if h > 0
+        else np.searchsorted(xs, a, side="right")
     )
     w = np.ones(hi - lo)
     if h > 0:
@@ -264,8 +266,8 @@ def dominant(structures: Sequence[Structure], share: float = 0.2) -> list[Struct
     """The variables whose trend explains at least ``share`` of the residual variance, and at
     least twice what noise alone would (:func:`noise_share`), the strongest first (what to name
     in "the residual follows joint 5 and the row order")."""
-    kept = [s for s in structures
-            if s.trend_share >= max(share, 2.0 * noise_share(min(s.r.size, TREND_SAMPLES)))]  # fmt: skip
+    floor = [max(share, 2.0 * noise_share(min(s.r.size, TREND_SAMPLES))) for s in structures]
+    kept = [s for s, f in zip(structures, floor, strict=True) if s.trend_share >= f]
     return sorted(kept, key=lambda s: s.trend_share, reverse=True)
 
 

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robcal import adequacy as adq
+from robcal import streamed_calibration as streamed
 from robcal.assessment import (
     Determination,
     Implausible,
@@ -49,6 +50,7 @@ from robcal.errors import DataError, InputError
 from robcal.estimators import METHODS, Estimate, robust_lm
 from robcal.estimators.lm import levenberg_marquardt
 from robcal.estimators.map import maximum_a_posteriori, residual_noise
+from robcal.estimators.streamed import Prior
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.io.dataset import Dataset
 from robcal.kinematics import tool_points
@@ -65,8 +67,6 @@ from robcal.problems import Problem
 from robcal.problems.chain import JOINT_BLOCKS, JointBlock, joint_block
 from robcal.problems.prior import PriorProblem
 from robcal.robot import Robot, mdh_names, parallel_betas
-from robcal import streamed_calibration as streamed
-from robcal.estimators.streamed import Prior
 from robcal.sanity import check_joint_units, check_reading_scale, impossible_readings
 from robcal.simulation import sample_configurations
 from robcal.splits import SplitSpec, blocked_folds, describe, parse_split, split
@@ -615,7 +615,7 @@ def _fit(
     check_pose_count(problem.n_measurements, len(report.chosen), data.path)
     free = problem.with_free(report.chosen)
     rng = np.random.default_rng(options.seed)
-    if no_prior:
+    if no_prior or factor is None:
         return _Fit(free, report, METHODS[options.method](free, rng), None)
     method = None if options.method == "lm" else METHODS[options.method]
     robust = options.method == "lm_robust"

@@ -70,9 +70,7 @@ def _with_tool(problem: Problem) -> list[str]:
     return names
 
 
-def identify(
-    problem: Problem, subset: Sequence[str] | None, factor: float | None
-) -> StreamedFit:
+def identify(problem: Problem, subset: Sequence[str] | None, factor: float | None) -> StreamedFit:
     """Analyse and identify ``problem`` (its free set: the candidates), with the tolerance
     prior scaled by ``factor``, or without a prior when ``factor`` is None."""
     wide = Stream.of(problem.with_free(_with_tool(problem)))
@@ -111,9 +109,9 @@ def screening_fit(problem: Problem, n: int = SCREEN_POSES) -> Estimate:
     return replace(sub, residuals=problem.residuals(sub.delta))
 
 
-def fold_factors(problem: Problem, folds: Sequence[NDArray[np.intp]], delta: FloatArray) -> list[
-    Reduced
-]:
+def fold_factors(
+    problem: Problem, folds: Sequence[NDArray[np.intp]], delta: FloatArray
+) -> list[Reduced]:
     """The factor of each fold's poses at the free errors ``delta`` (one pass in all)."""
     return [Stream.of(problem.subset(fold)).reduce(delta)[0] for fold in folds]
 

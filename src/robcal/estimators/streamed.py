@@ -231,8 +231,7 @@ def streamed_map(
         if settled:
             break
     A, _, _ = _linear(point, noise, prior)
-    return (
-        _estimate(stream, point, posterior_covariance(A), stream.passes - passes,
-                  time.perf_counter() - t, ok, message),  # fmt: skip
-        noise,
-    )
+    used = stream.passes - passes
+    estimate = _estimate(stream, point, posterior_covariance(A), used, time.perf_counter() - t,
+                         ok, message)  # fmt: skip
+    return estimate, noise

@@ -137,7 +137,8 @@ def chunks(problem: CalibrationProblem, size: int = CHUNK_POSES) -> list[Calibra
     out: list[CalibrationProblem] = []
     for a in range(0, problem.n_poses, size):
         b = min(a + size, problem.n_poses)
-        data = problem.chain.with_poses(np.arange(a, b)).pose_data if problem.chain.pose_data else {}
+        chain = problem.chain
+        data = chain.with_poses(np.arange(a, b)).pose_data if chain.pose_data else {}
         piece = Problem(problem.robot, problem.model, problem.q[a:b],
                         problem.measured[a * k : b * k], problem.free, problem.station[a:b],
                         blocks=problem.chain.blocks, pose_data=data)  # fmt: skip
@@ -185,16 +186,12 @@ class Stream:
         problem is), one piece at a time.
         """
         d = np.asarray(delta, dtype=np.float64)
-        n = self.problem.n_free
-        R = np.zeros((0, n + 1))
-        residuals = []
+        residuals: list[FloatArray] = []
         with one_thread():
             R = self._factor(d, residuals)
         self.passes += 1
-        names = tuple(self.problem.free)
-        return Reduced(names, _square(R), int(sum(r.size for r in residuals))), np.concatenate(
-            residuals
-        )
+        r = np.concatenate(residuals)
+        return Reduced(tuple(self.problem.free), _square(R), int(r.size)), r
 
     def _factor(self, d: FloatArray, residuals: list[FloatArray]) -> FloatArray:
         n = self.problem.n_free
