@@ -50,7 +50,8 @@ from robcal.errors import DataError, InputError
 from robcal.estimators import METHODS, Estimate, robust_lm
 from robcal.estimators.lm import levenberg_marquardt
 from robcal.estimators.map import maximum_a_posteriori, residual_noise
-from robcal.estimators.streamed import Prior
+from robcal.estimators.streamed import Prior, start_at
+from robcal.estimators.streamed import fit as fit_streamed
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.io.dataset import Dataset
 from robcal.kinematics import tool_points
@@ -66,6 +67,7 @@ from robcal.parameters import ParameterSpace, parse_tolerances, with_tolerances
 from robcal.problems import Problem
 from robcal.problems.chain import JOINT_BLOCKS, JointBlock, joint_block
 from robcal.problems.prior import PriorProblem
+from robcal.problems.streamed import Stream
 from robcal.robot import Robot, mdh_names, parallel_betas
 from robcal.sanity import check_joint_units, check_reading_scale, impossible_readings
 from robcal.simulation import sample_configurations
@@ -95,6 +97,8 @@ PAYLOAD_COLUMN = "payload_kg"
 #: Tolerance scalings of the prior-strength curve (then no prior), and its blocked folds.
 CURVE_FACTORS = (0.5, 1.0, 2.0, 4.0)
 CURVE_FOLDS = 5
+#: Poses a streamed fit's prior-strength curve uses at most (every k-th in row order).
+CURVE_POSES = 20_000
 #: The unconstrained fit "much better" than the default: below this share of its RMS.
 CURVE_MUCH_BETTER = 0.8
 #: The residual RMS above this many stated sigmas: the model does not explain the data.
@@ -406,13 +410,15 @@ class PriorSummary:
     ``curve``: (tolerance factor or None for no prior, blocked-validation RMS in mm) with LM
     fits; ``baseline``: the tool-fitted baseline's RMS on the same blocked folds (nan without
     a curve); ``noise``: the noise level (mm) the readings were whitened by (None without
-    prior).
+    prior); ``poses``: the poses the curve was computed on (every k-th of a long campaign,
+    :data:`CURVE_POSES`; 0 without a curve).
     """
 
     kind: str
     noise: float | None
     curve: tuple[tuple[float | None, float], ...]
     baseline: float = float("nan")
+    poses: int = 0
 
 
 @dataclass(frozen=True)
@@ -715,8 +721,8 @@ def calibrate(
     problem, report, estimate = fit.problem, fit.report, fit.estimate
 
     validation = _validate(robot, data, folds, fit, opts, spec, say)
-    curve, curve_baseline = (
-        _prior_curve(robot, data, opts, fit, say) if opts.curve else ((), np.nan)
+    curve, curve_baseline, curve_poses = (
+        _prior_curve(robot, data, opts, fit, say) if opts.curve else ((), np.nan, 0)
     )
     say("assessing the result")
     trust = _trust(problem, estimate, data.select(fit_rows), opts)
@@ -725,7 +731,7 @@ def calibrate(
     calibrated_robot = _with_blocks(calibrated_robot, problem, estimate.full)
     calibrated_robot = _renamed(calibrated_robot, robot, dataset.path, opts.method)
     correlations = _correlations(estimate)
-    prior = PriorSummary(opts.prior, fit.noise, curve, float(curve_baseline))
+    prior = PriorSummary(opts.prior, fit.noise, curve, float(curve_baseline), curve_poses)
     warnings = notes + _warnings(dataset, correlations, report, suspects, opts)
     warnings += _filter_warning(opts)
     warnings += _trust_warnings(trust, prior, validation, data, robot, spec)
@@ -961,7 +967,7 @@ def _prior_curve(
     options: CalibrationOptions,
     fitted: _Fit,
     say: Callable[[str], None],
-) -> tuple[tuple[tuple[float | None, float], ...], float]:
+) -> tuple[tuple[tuple[float | None, float], ...], float, int]:
     """Blocked 5-fold validation RMS (mm) of LM fits with the tolerances scaled by
     :data:`CURVE_FACTORS`, then without a prior; and the tool-fitted baseline's on the same
     folds.
@@ -974,9 +980,9 @@ def _prior_curve(
     if noise is None:
         stated = float(np.sqrt(fitted.problem.noise_variance))
         noise = max(stated, residual_noise(fitted.problem, fitted.estimate.delta))
-    folds = blocked_folds(data.n_poses, CURVE_FOLDS)
     if fitted.streamed is not None:
-        return _linear_curve(robot, data, options, fitted, folds, noise, say)
+        return _streamed_curve(robot, data, options, fitted, noise, say)
+    folds = blocked_folds(data.n_poses, CURVE_FOLDS)
     trains = [_problem(robot, data.select(np.setdiff1d(np.arange(data.n_poses), fold)), options)
               .with_free(fitted.problem.free) for fold in folds]  # fmt: skip
     out: list[tuple[float | None, float]] = []
@@ -993,7 +999,7 @@ def _prior_curve(
         out.append((factor, _rms(errors)))
     baseline = [_predict_other(train, _tool_baseline(train).full, data.select(fold), options)
                 for fold, train in zip(folds, trains, strict=True)]  # fmt: skip
-    return tuple(out), _rms(baseline)
+    return tuple(out), _rms(baseline), data.n_poses
 
 
 def _same_reference(problem: Problem, data: Dataset, options: CalibrationOptions) -> Problem:
@@ -1006,37 +1012,51 @@ def _same_reference(problem: Problem, data: Dataset, options: CalibrationOptions
     return out
 
 
-def _linear_curve(
+def _streamed_curve(
     robot: Robot,
     data: Dataset,
     options: CalibrationOptions,
     fitted: _Fit,
-    folds: list[IntArray],
     noise: float,
     say: Callable[[str], None],
-) -> tuple[tuple[tuple[float | None, float], ...], float]:
-    """:func:`_prior_curve` for a streamed fit: each fold's fit one Gauss-Newton step from the
-    main fit (and from the main baseline) on the other folds' factors."""
-    say("prior-strength curve (one pass for every fold and tolerance)")
-    whole = _same_reference(fitted.problem, data, options)
+) -> tuple[tuple[tuple[float | None, float], ...], float, int]:
+    """:func:`_prior_curve` for a streamed fit, and the poses it used.
+
+    Each fold's fits are iterated streamed LM from the main fit (and from the main baseline),
+    each tolerance scaling warm-started from the last, as the dense curve does. Above
+    :data:`CURVE_POSES` poses it runs on every ``k``-th pose (in row order, so the blocked folds
+    stay runs of the campaign): the curve compares prior strengths, and one linearized step is
+    not enough where the data leave directions weak (it moved a no-prior fit's validation RMS
+    fourfold on a campaign whose wrist hardly moves).
+    """
+    step = -(-data.n_poses // CURVE_POSES)
+    thin = data if step == 1 else data.select(np.arange(0, data.n_poses, step))
+    folds = blocked_folds(thin.n_poses, CURVE_FOLDS)
+    whole = _same_reference(fitted.problem, thin, options)
     main = whole.with_free(fitted.problem.free)
-    at = fitted.estimate.delta
-    parts = streamed.fold_factors(main, folds, at)
-    held = [data.select(fold) for fold in folds]
+    trains = [np.setdiff1d(np.arange(thin.n_poses), fold) for fold in folds]
+    held = [thin.select(fold) for fold in folds]
+    streams = [Stream.of(main.subset(train)) for train in trains]
+    points = [start_at(s, fitted.estimate.delta) for s in streams]
     out: list[tuple[float | None, float]] = []
     for factor in (*CURVE_FACTORS, None):
-        prior = None if factor is None else Prior.of(main, factor)
-        fits = streamed.fold_steps(parts, at, None if factor is None else noise, prior)
-        errors = [_predict_other(main, main.full(d), h, options) for d, h in
-                  zip(fits, held, strict=True)]  # fmt: skip
+        say(f"prior-strength curve: tolerances x{factor}" if factor else
+            "prior-strength curve: no prior")  # fmt: skip
+        for k, stream in enumerate(streams):
+            prior = None if factor is None else Prior.of(main, factor)
+            points[k] = fit_streamed(stream, points[k], 1.0 if factor is None else noise,
+                                     prior)[0]  # fmt: skip
+        errors = [_predict_other(main, main.full(p.delta), h, options) for p, h in
+                  zip(points, held, strict=True)]  # fmt: skip
         out.append((factor, _rms(errors)))
     base = fitted.baseline
     tool = whole.with_free(base.names)
-    fits = streamed.fold_steps(streamed.fold_factors(tool, folds, base.delta), base.delta,
-                               None, None)  # fmt: skip
-    baseline = [_predict_other(tool, tool.full(d), h, options) for d, h in
-                zip(fits, held, strict=True)]  # fmt: skip
-    return tuple(out), _rms(baseline)
+    errors = []
+    for train, h in zip(trains, held, strict=True):
+        stream = Stream.of(tool.subset(train))
+        point = fit_streamed(stream, start_at(stream, base.delta))[0]
+        errors.append(_predict_other(tool, tool.full(point.delta), h, options))
+    return tuple(out), _rms(errors), thin.n_poses
 
 
 def _trust(

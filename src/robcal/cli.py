@@ -635,8 +635,10 @@ def _print_trust(d: dict[str, Any]) -> None:
             for c in curve
         )
         base = d["prior"]["curve_baseline_rms"]
-        out.print(f"  blocked 5-fold validation RMS (mm, LM) with the tolerances scaled: {cells}; "
-                  f"nominal with tool point fitted {base:.4f}")  # fmt: skip
+        used, total = d["prior"]["curve_poses"], d["prior"]["curve_of_poses"]
+        on = f" (on every {-(-total // used)}th pose, {used} of {total})" if used < total else ""
+        out.print(f"  blocked 5-fold validation RMS (mm, LM) with the tolerances scaled{on}: "
+                  f"{cells}; nominal with tool point fitted {base:.4f}")  # fmt: skip
     a = d["adequacy"]
     word = "explains" if a["explained"] else "[red]does not explain[/red]"
     out.print(

@@ -108,9 +108,12 @@ def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
                 {"tolerance_factor": f, "blocked_validation_rms": rms} for f, rms in res.prior.curve
             ],
             "curve_baseline_rms": res.prior.baseline if np.isfinite(res.prior.baseline) else None,
+            "curve_poses": res.prior.poses,
+            "curve_of_poses": res.dataset.n_poses - len(res.dropped_rows),
             "curve_note": "blocked 5-fold validation RMS (mm) of LM fits with the tolerances "
             "scaled by tolerance_factor; null: no prior; curve_baseline_rms: the nominal robot "
-            "with instruments and tool point fitted, on the same folds",
+            "with instruments and tool point fitted, on the same folds; curve_poses: the poses "
+            "the curve used, of curve_of_poses (every k-th pose of a longer campaign)",
         },
         "determined": {d.name: d.status for d in t.determination},
         "determination_sentence": t.sentence,
