@@ -324,7 +324,17 @@ def study(
     out_dir: Annotated[
         Path, typer.Option("--out", help="Folder for study.csv and study.png.")
     ] = Path("robcal-study"),
-    workers: Annotated[int, typer.Option(help="Worker processes (default: all cores).")] = 0,
+    workers: Annotated[
+        int,
+        typer.Option(
+            help="Worker processes of the embedded dask cluster (default: one per core; 1: "
+            "in this process, no cluster)."
+        ),
+    ] = 0,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(help="Run on a running dask cluster instead: its scheduler, tcp://HOST:PORT."),
+    ] = None,
     force: Annotated[
         bool, typer.Option("--force", help="Replace earlier study results in --out.")
     ] = False,
@@ -341,8 +351,8 @@ def study(
         _fail(str(exc))
         return
     n_workers = workers if workers > 0 else (os.cpu_count() or 1)
-    rows = _noise_study_with_progress(robot, seeds, kinds, names, poses, n_workers)
     try:
+        rows = _noise_study_with_progress(robot, seeds, kinds, names, poses, n_workers, scheduler)
         csv_path, png = write_study(rows, out_dir, force=force)
     except RobcalError as exc:
         _fail(str(exc))
@@ -364,7 +374,13 @@ def _choices(text: str, known: Sequence[str], option: str) -> list[str]:
 
 
 def _noise_study_with_progress(
-    robot: Robot, seeds: int, kinds: list[str], names: list[str], poses: int, workers: int
+    robot: Robot,
+    seeds: int,
+    kinds: list[str],
+    names: list[str],
+    poses: int,
+    workers: int,
+    scheduler: str | None = None,
 ) -> list[StudyRow]:
     """:func:`robcal.study.noise_study` with a progress bar on stderr."""
     with Progress(
@@ -384,6 +400,7 @@ def _noise_study_with_progress(
             n_identify=poses,
             workers=workers,
             progress=lambda done, total: bar.update(task, completed=done),
+            scheduler=scheduler,
         )
 
 

@@ -7,6 +7,8 @@ prints it as one line and exits with status 2.
 
 from __future__ import annotations
 
+from typing import Any
+
 
 class RobcalError(Exception):
     """Base class of every error robcal raises on bad input."""
@@ -26,3 +28,21 @@ class DataError(RobcalError):
 
 class IdentifiabilityError(RobcalError):
     """A requested parameter subset cannot be identified from the data."""
+
+
+class ClusterLostError(RobcalError):
+    """The dask cluster running a fan-out went away before every task had finished.
+
+    Attributes
+    ----------
+    outcomes : list of robcal.fanout.Outcome
+        The tasks that had finished, in item order (each with its ``index``).
+    """
+
+    def __init__(self, message: str, outcomes: list[Any]) -> None:
+        super().__init__(message)
+        self.outcomes = outcomes
+
+
+class TaskError(RobcalError):
+    """A task that robcal fanned out (a data set of a study, ...) raised."""

@@ -6,19 +6,13 @@ This module runs the numbers; it prints nothing. :func:`run_seed_study` returns 
 
 from __future__ import annotations
 
-import multiprocessing
-import os
-import signal
-import threading
-import time
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from robcal.errors import InputError
+from robcal import fanout
+from robcal.errors import InputError, TaskError
 from robcal.estimators import METHODS, Estimate
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.kinematics import tool_points
@@ -52,8 +46,6 @@ ANCHOR_NAMES = ("anchor.x", "anchor.y", "anchor.z")
 
 #: Standard deviation of the seed's uniform +-0.02 mm distance noise (mm).
 SEED_NOISE_STD = 0.02 / np.sqrt(3.0)
-
-_BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 #: Every estimator, in the order the reports list them.
 ALL_METHODS: tuple[str, ...] = ("ls", "lm", "lm_robust", "ekf", "rpf", "ekf+rpf")
@@ -248,8 +240,9 @@ def noise_study(
     n_identify: int = 50,
     workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    scheduler: str | None = None,
 ) -> list[StudyRow]:
-    """Every method on every (noise model, seed) pair of the seed scenario.
+    """Every method on every (noise model, seed) pair of the paper's scenario.
 
     Parameters
     ----------
@@ -257,113 +250,43 @@ def noise_study(
     seeds : sequence of int
     noise_kinds : sequence of str
         Noise models of :func:`robcal.simulation.matched_noise`, all with the standard deviation
-        of the seed's uniform +-0.02 mm noise (0.0115 mm); ``gaussian_outliers`` adds +-0.5 mm to
-        5% of the readings.
+        of the paper's uniform +-0.02 mm noise (0.0115 mm); ``gaussian_outliers`` adds +-0.5 mm
+        to 5% of the readings.
     methods : sequence of str
     n_identify : int
-        Identification poses (50 in the seed); 50 more validate.
+        Identification poses (50 in the paper); 50 more validate.
     workers : int
-        Processes to run the data sets in (1: in this process).
+        Worker processes of the embedded dask cluster (1: in this process, no cluster).
     progress : callable ``(done, total)``, optional
+    scheduler : str, optional
+        ``"tcp://HOST:PORT"`` of a running dask scheduler to run the data sets on instead.
 
     Returns
     -------
     list of StudyRow
-        In (noise, seed, method) order, ``"before"`` included.
+        In (noise, seed, method) order, ``"before"`` included. Each data set draws from its
+        own seed only, so the rows (wall times apart) do not depend on ``workers`` or on the
+        cluster.
+
+    Raises
+    ------
+    robcal.errors.TaskError
+        A data set's study raised (the message names its noise model and seed).
+    robcal.errors.ClusterLostError
+        The cluster went away before every data set was done.
     """
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise InputError(f"unknown method(s) {unknown}; known: {', '.join(METHODS)}")
     jobs = [(nominal, k, s, n_identify, tuple(methods)) for k in noise_kinds for s in seeds]
-    rows: list[list[StudyRow]] = [[] for _ in jobs]
-    if workers <= 1:
-        for i, job in enumerate(jobs):
-            rows[i] = _study_job(job)
-            if progress:
-                progress(i + 1, len(jobs))
-    else:
-        # One BLAS thread per worker: the workers already fill the cores, and the filters' small
-        # matrix products only lose to thread hand-offs. Fresh (spawned) workers read the setting.
-        saved = {k: os.environ.get(k) for k in _BLAS_THREAD_VARS}
-        os.environ.update({k: "1" for k in _BLAS_THREAD_VARS})
-        try:
-            _run_in_pool(jobs, rows, workers, progress)
-        finally:
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
-    return [r for group in rows for r in group]
-
-
-def _run_in_pool(
-    jobs: list[tuple[Robot, str, int, int, tuple[str, ...]]],
-    rows: list[list[StudyRow]],
-    workers: int,
-    progress: Callable[[int, int], None] | None,
-) -> None:
-    """Run ``jobs`` in spawned worker processes, filling ``rows`` in job order.
-
-    Ctrl-C (``KeyboardInterrupt``) or any error in the parent stops the pool at once: jobs not
-    started are cancelled and the workers are terminated, not awaited (a seed study runs for
-    minutes). A terminal's Ctrl-C reaches the whole process group; the workers ignore it, from
-    birth, so that only the parent acts on it and a second Ctrl-C cannot interrupt the stopping.
-    """
-    context = multiprocessing.get_context("spawn")
-    # Spawned workers start with the parent's ignored SIGINT (an ignored signal survives exec
-    # and Python then installs no handler of its own), before the initializer even runs.
-    with _sigint_ignored():
-        pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=context, initializer=_ignore_sigint
-        )
-        try:
-            futures = {pool.submit(_study_job, job): i for i, job in enumerate(jobs)}
-        except BaseException:
-            _stop_pool(pool)
-            raise
-    try:
-        for done, fut in enumerate(as_completed(futures), start=1):
-            rows[futures[fut]] = fut.result()
-            if progress:
-                progress(done, len(jobs))
-    except BaseException:
-        with _sigint_ignored():
-            _stop_pool(pool)
-        raise
-    pool.shutdown(wait=True)
-
-
-def _ignore_sigint() -> None:
-    """Initializer of every worker: Ctrl-C is the parent's to handle."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-@contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """Ignore Ctrl-C for the block (in the main thread; elsewhere signals never arrive)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
-
-
-def _stop_pool(pool: ProcessPoolExecutor, grace_s: float = 1.0) -> None:
-    """Cancel the jobs not started and end every worker now: terminate, then kill."""
-    # The executor forgets its processes on shutdown; take them first (a private attribute,
-    # present from Python 3.8 on; 3.14's ``terminate_workers`` does the same).
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for p in processes:
-        if p.is_alive():
-            p.terminate()
-    deadline = time.monotonic() + grace_s
-    for p in processes:
-        p.join(max(0.0, deadline - time.monotonic()))
-        if p.is_alive():
-            p.kill()
-            p.join(grace_s)
+    outcomes = fanout.run(_study_job, jobs, scheduler=scheduler, workers=workers,
+                          progress=progress)  # fmt: skip
+    failed = [(jobs[o.index], o.error) for o in outcomes if o.error is not None]
+    if failed:
+        (_, kind, seed, _, _), error = failed[0]
+        raise TaskError(f"{len(failed)} of {len(jobs)} data sets failed; the first, noise "
+                        f"{kind} seed {seed}: {error}")  # fmt: skip
+    return [row for o in outcomes if o.value is not None for row in o.value]
 
 
 @dataclass(frozen=True)
