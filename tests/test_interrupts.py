@@ -105,6 +105,8 @@ def _leftovers(folder: Path) -> list[str]:
 
 
 def test_ctrl_c_stops_a_study_and_its_workers_at_once(tmp_path: Path) -> None:
+    """The study's embedded dask cluster: its worker processes (spawned by its nannies, in the
+    command's process group) end with it, and a second Ctrl-C does not break the stopping."""
     out = tmp_path / "study"
     proc = _start(["study", "--seeds", "50", "--workers", "2", "--out", str(out)], tmp_path)
     try:

@@ -32,7 +32,8 @@ T = TypeVar("T")
 #: fill the cores, and the estimators' small matrix products only lose to thread hand-offs).
 BLAS_THREAD_VARS: tuple[str, ...] = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
-#: Loggers of dask.distributed and its transport, kept at ERROR while :func:`run` works.
+#: Loggers of dask.distributed and its transport, silenced while :func:`run` works: what goes
+#: wrong reaches the caller as an outcome's error or an exception.
 _NOISY_LOGGERS = ("distributed", "tornado", "bokeh")
 
 #: How long a cluster may have no worker, or a lost scheduler be retried, before :func:`run`
@@ -269,16 +270,13 @@ def _distributed() -> Any:
 
 @contextmanager
 def _quiet() -> Iterator[None]:
-    """Keep dask.distributed's loggers at ERROR for the block."""
-    loggers = [logging.getLogger(name) for name in _NOISY_LOGGERS]
-    levels = [lg.level for lg in loggers]
-    for lg in loggers:
-        lg.setLevel(logging.ERROR)
-    try:
-        yield
-    finally:
-        for lg, level in zip(loggers, levels, strict=True):
-            lg.setLevel(level)
+    """Silence dask.distributed's loggers (CRITICAL only), for good: a client's background
+    tasks may still log after :func:`run` has returned (a lost scheduler's reconnection)."""
+    _distributed()  # its import configures its loggers, some with levels of their own
+    names = [n for n in list(logging.root.manager.loggerDict) if n.split(".")[0] in _NOISY_LOGGERS]
+    for name in {*_NOISY_LOGGERS, *names}:
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    yield
 
 
 #: Above this pickled size (bytes) ``fn`` is sent to every worker once instead of in each task.
@@ -324,6 +322,10 @@ def _collect(
             done, not_done = wait(pending, timeout=_POLL_S, return_when="FIRST_COMPLETED")
         except TimeoutError:  # distributed's way of saying "none yet"
             done, not_done = set(), set(pending)
+        except Exception:  # FuturesCancelledError: the client lost the scheduler
+            if any(f.status in ("cancelled", "lost") for f in pending):
+                raise _lost(outcomes, total, "the scheduler is gone") from None
+            raise
         pending = list(not_done)
         for fut in done:
             i = futures[fut]
