@@ -54,8 +54,9 @@ def _start_cluster(folder: Path) -> tuple[str, list[subprocess.Popen[bytes]]]:
     log = (folder / "cluster.log").open("wb")
     scheduler = [str(DASK), "scheduler", "--host", "127.0.0.1", "--port", "0",
                  "--no-dashboard", "--scheduler-file", str(info)]  # fmt: skip
+    # no nanny: the worker is this one process, so that killing it leaves no orphan
     worker = [str(DASK), "worker", "--scheduler-file", str(info), "--nworkers", "1",
-              "--nthreads", "1", "--no-dashboard"]  # fmt: skip
+              "--nthreads", "1", "--no-dashboard", "--no-nanny"]  # fmt: skip
     procs = [subprocess.Popen(scheduler, env=_env(), stdout=log, stderr=log)]
     try:
         deadline = time.monotonic() + PROCESS_TIMEOUT_S
@@ -190,5 +191,6 @@ def test_a_lost_cluster_raises_with_what_finished(
         assert time.monotonic() - started < 30.0
         assert [(o.index, o.error) for o in info.value.outcomes] == [(0, None), (1, None)]
     finally:
+        procs[1].kill()  # its scheduler is gone: a graceful stop would wait for it
         for p in reversed(procs):
             _stop(p)
