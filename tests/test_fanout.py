@@ -194,3 +194,23 @@ def test_a_lost_cluster_raises_with_what_finished(
         procs[1].kill()  # its scheduler is gone: a graceful stop would wait for it
         for p in reversed(procs):
             _stop(p)
+
+
+def test_plan_curve_is_the_same_on_a_cluster(er20: Robot, cluster: str) -> None:
+    """``robcal plan --scheduler``: the curve's planned designs run on the cluster, the random
+    ones here, and the plan is the one computed here alone."""
+    import numpy as np
+
+    from robcal.planning.candidates import Constraints
+    from robcal.planning.plan import make_setup, plan_campaign
+
+    cons = Constraints(joint_box=np.stack([er20.q_min, er20.q_max], axis=1))
+    setup = make_setup(er20, "drawwire")
+    kw = dict(n_candidates=2000, curve=(10, 20, 30))
+    here = plan_campaign(er20, setup, 20, cons, np.random.default_rng(5), **kw)  # type: ignore[arg-type]
+    there = plan_campaign(er20, setup, 20, cons, np.random.default_rng(5), scheduler=cluster,
+                          **kw)  # type: ignore[arg-type]  # fmt: skip
+    assert [c.n_poses for c in here.curve] == [10, 20, 30]
+    assert here.curve == there.curve
+    assert here.curve[0].planned > here.curve[2].planned  # more poses, better: not all equal
+    assert np.array_equal(here.q, there.q)

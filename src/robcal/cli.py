@@ -1153,6 +1153,17 @@ def plan(
         bool, typer.Option(help="Predict the accuracy against the number of poses (10-200).")
     ] = True,
     seed: Annotated[int, typer.Option(help="Seed of the candidate pool.")] = 0,
+    workers: Annotated[
+        int,
+        typer.Option(
+            help="Worker processes for the curve's designs (default 1: here; a cluster's start "
+            "costs more than it saves on a small machine)."
+        ),
+    ] = 1,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(help="Run the curve's designs on a running dask cluster: tcp://HOST:PORT."),
+    ] = None,
     force: Annotated[
         bool, typer.Option("--force", help="Replace an earlier plan in --out.")
     ] = False,
@@ -1220,7 +1231,7 @@ def plan(
                 region = _length_box(anchor_region, "--anchor-region")
                 result = plan_campaign(
                     model, setup, poses, cons, rng, criterion, candidates, region, ext, tol,
-                    curve=None if not curve else PLAN_CURVE,
+                    curve=None if not curve else PLAN_CURVE, workers=workers, scheduler=scheduler,
                 )  # fmt: skip
             status.update("writing the plan")
             files = write_plan(result, out_dir, force=force)

@@ -20,9 +20,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from robcal import fanout
 from robcal.assessment import Determination, determination, joint_usage, summary_sentence
 from robcal.calibration import INSTRUMENT_SIGMA, candidates
-from robcal.errors import InputError
+from robcal.errors import InputError, TaskError
 from robcal.identifiability import analyze
 from robcal.kinematics import tool_point_jacobian
 from robcal.measurements import DistanceStations, PointDistance, Position
@@ -461,15 +462,34 @@ class _Planner:
         B = self.blocks[design.chosen]
         return self.evaluation.predict(B if fixed is None else np.concatenate([fixed, B]))
 
-    def curve(self, poses: Sequence[int]) -> list[CurvePoint]:
-        """Planned and random predicted validation RMS at each pose count."""
-        out = []
-        for n in poses:
-            if n > self.blocks.shape[0]:
-                break
-            planned = self.predict(self.choose(n)).validation_rms
-            out.append(CurvePoint(n, planned, self.random_prediction(n).validation_rms))
-        return out
+    def planned_rms(self, n: int) -> float:
+        """Predicted validation RMS of the best ``n`` units (draws nothing)."""
+        return self.predict(self.choose(n)).validation_rms
+
+    def curve(
+        self, poses: Sequence[int], workers: int = 1, scheduler: str | None = None
+    ) -> list[CurvePoint]:
+        """Planned and random predicted validation RMS at each pose count.
+
+        The planned designs (the exchange algorithm at each count, most of the time) run
+        through :func:`robcal.fanout.run` when ``workers > 1`` or ``scheduler`` is given; they
+        draw nothing, and the random designs are drawn here in the order of the counts, so the
+        curve is the same either way.
+        """
+        counts = [int(n) for n in poses]
+        if any(n > self.blocks.shape[0] for n in counts):
+            counts = counts[: next(i for i, n in enumerate(counts) if n > self.blocks.shape[0])]
+        if workers > 1 or scheduler is not None:
+            outcomes = fanout.run(self.planned_rms, counts, workers=workers, scheduler=scheduler)
+            failed = [o for o in outcomes if o.error is not None]
+            if failed:
+                raise TaskError(f"the planned design of {counts[failed[0].index]} poses "
+                                f"failed: {failed[0].error}")  # fmt: skip
+            planned = [float(o.value) for o in outcomes if o.value is not None]
+        else:
+            planned = [self.planned_rms(n) for n in counts]
+        return [CurvePoint(n, p, self.random_prediction(n).validation_rms)
+                for n, p in zip(counts, planned, strict=True)]  # fmt: skip
 
 
 def _anchor_value(planner: _Planner, sub: NDArray[np.intp], anchors: FloatArray, n: int) -> float:
@@ -570,6 +590,8 @@ def plan_campaign(
     tolerance: str = "",
     curve: Sequence[int] | None = CURVE_POSES,
     pool: Pool | None = None,
+    workers: int = 1,
+    scheduler: str | None = None,
 ) -> Plan:
     """Choose ``n_poses`` poses (and the anchors, given a region) for ``robot`` and ``setup``.
 
@@ -598,6 +620,10 @@ def plan_campaign(
         Pose counts of the predicted-accuracy curve; None for none.
     pool : Pool, optional
         A candidate pool drawn before (then ``n_candidates`` is ignored).
+    workers, scheduler
+        Where the curve's planned designs run (:meth:`_Planner.curve`): by default here, one
+        after the other; ``workers > 1`` on an embedded dask cluster, ``scheduler``
+        (``"tcp://HOST:PORT"``) on a running one. The plan is the same either way.
     """
     c = check_criterion(criterion)
     if n_poses < 1:
@@ -632,7 +658,7 @@ def plan_campaign(
         search = AnchorSearch(search.region, search.centre, search.centre_anchors,
                               search.centre_value, design.value, search.centre_prediction,
                               search.evaluated, c)  # fmt: skip
-    return _finish_plan(planner, design, search, curve)
+    return _finish_plan(planner, design, search, curve, workers, scheduler)
 
 
 def _finish_plan(
@@ -640,6 +666,8 @@ def _finish_plan(
     design: Design,
     search: AnchorSearch | None,
     curve: Sequence[int] | None,
+    workers: int = 1,
+    scheduler: str | None = None,
 ) -> Plan:
     units = planner.units
     pose = units.pose[design.chosen]
@@ -652,8 +680,9 @@ def _finish_plan(
     return Plan(
         planner.robot, planner.setup, planner.criterion, q, units.station[design.chosen],
         planner.pool.points[pose], planner.free, planner.eliminated, design, planned, random,
-        planner.curve(curve) if curve else [], planner.constraints, planner.pool,
-        int(units.pose.size), sentence, search, warnings, None, tuple(planner.rows.records),
+        planner.curve(curve, workers, scheduler) if curve else [], planner.constraints,
+        planner.pool, int(units.pose.size), sentence, search, warnings, None,
+        tuple(planner.rows.records),
     )  # fmt: skip
 
 
