@@ -215,7 +215,7 @@ class BagImport:
         """The reading columns written."""
         return COLUMNS[self.kind]
 
-    def summary(self, tolerance_ms: float | None = None) -> str:
+    def summary(self) -> str:
         """``paired N of M measurements; dropped K: a before the first joint state, ...``."""
         n_drop = sum(self.dropped.values())
         head = f"paired {self.n_paired} of {self.n_measurements} measurements"
