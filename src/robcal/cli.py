@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
 import json
 import os
 import signal
 import sys
-from collections.abc import Sequence
-from dataclasses import replace
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import FrameType
 from typing import Annotated, Any, Literal, NoReturn
@@ -43,7 +45,7 @@ from robcal.report.calibration_report import (
     CALIBRATION_FILES,
     headline,
     result_to_dict,
-    write_outputs,
+    write_calibration,
 )
 from robcal.report.identifiability_report import identifiability_json
 from robcal.report.simulation_files import SIMULATION_FILES
@@ -408,14 +410,44 @@ def _names(text: str) -> tuple[str, ...]:
     return tuple(t.strip() for t in text.split(",") if t.strip())
 
 
-@app.command()
-def calibrate(
+@dataclass(frozen=True)
+class _CalibrateArgs:
+    """The options ``robcal calibrate`` and ``robcal batch`` share, as typed (see
+    :func:`_calibrate_options` for their meaning)."""
+
+    robot: str
+    method: str
+    config: Path | None
+    joints: str | None
+    distance: str | None
+    station: str | None
+    tcp: str | None
+    joint_unit: str | None
+    length_unit: str | None
+    position: str | None
+    decimal: str | None
+    holdout: float
+    kfold: int
+    extras: str
+    subset: str | None
+    drop_outliers: bool
+    min_move: float | None
+    seed: int
+    prior: str
+    tolerance: str | None
+    split: str
+    sigma: float | None
+    strict: bool
+    curve: bool
+    sheet: str | None
+    force: bool
+    tool: str | None
+    payload: str | None
+
+
+def _calibrate_options(
     robot: Annotated[str, typer.Option(help="Built-in robot name or robot YAML file.")],
-    data: Annotated[Path, typer.Option(help="Measurements: .csv, .xlsx or .parquet.")],
     method: Annotated[str, typer.Option(help="lm, lm_robust, ls, ekf, rpf or ekf+rpf.")] = "lm",
-    out_dir: Annotated[Path, typer.Option("--out", help="Folder for the outputs.")] = Path(
-        "robcal-calibration"
-    ),
     config: Annotated[
         Path | None, typer.Option(help="YAML column map (columns: joints, distance, ...).")
     ] = None,
@@ -492,35 +524,74 @@ def calibrate(
             "--extras compliance; a payload_kg column overrides its mass per pose."
         ),
     ] = None,
+) -> _CalibrateArgs:
+    """The calibration options, declared once: :func:`_with_calibrate_options` adds them to
+    every command that calibrates."""
+    return _CalibrateArgs(**locals())
+
+
+def _with_calibrate_options(command: Callable[..., None]) -> Callable[..., None]:
+    """``command(own options..., args: _CalibrateArgs)`` as a command that takes its own options
+    and every option of :func:`_calibrate_options`, which it receives gathered in ``args``."""
+    own = [p for p in inspect.signature(command, eval_str=True).parameters.values()
+           if p.name != "args"]  # fmt: skip
+    shared = list(inspect.signature(_calibrate_options, eval_str=True).parameters.values())
+
+    @functools.wraps(command)
+    def wrapper(**kwargs: Any) -> None:
+        args = _calibrate_options(**{p.name: kwargs.pop(p.name) for p in shared})
+        command(**kwargs, args=args)
+
+    params = [p.replace(kind=inspect.Parameter.KEYWORD_ONLY) for p in [*own, *shared]]
+    wrapper.__signature__ = inspect.Signature(params, return_annotation=None)  # type: ignore[attr-defined]
+    wrapper.__annotations__ = {p.name: p.annotation for p in params}
+    return wrapper
+
+
+def _calibration_setup(args: _CalibrateArgs) -> tuple[Robot, ColumnMap, CalibrationOptions]:
+    """The nominal robot (with ``--tool``, ``--payload``), the column map and the
+    :class:`~robcal.calibration.CalibrationOptions` the options give; a bad one raises a
+    one-line :class:`~robcal.errors.RobcalError`."""
+    model = _with_tool_and_payload(load_robot(args.robot), args.tool, args.payload)
+    cmap = _column_map(args.config, args.joints, args.distance, args.station, args.tcp,
+                       args.joint_unit, args.length_unit, args.position, args.decimal)  # fmt: skip
+    cmap = replace(cmap, sheet=args.sheet or cmap.sheet)
+    options = CalibrationOptions(
+        method=args.method, holdout=args.holdout, kfold=args.kfold,
+        extras=parse_extras(args.extras), subset=_names(args.subset) if args.subset else None,
+        drop_outliers=args.drop_outliers, seed=args.seed, min_move_mm=args.min_move,
+        prior=args.prior, tolerance=args.tolerance or "", split=args.split, sigma=args.sigma,
+        curve=args.curve,
+    )  # fmt: skip
+    return model, cmap, options
+
+
+@app.command()
+@_with_calibrate_options
+def calibrate(
+    data: Annotated[Path, typer.Option(help="Measurements: .csv, .xlsx or .parquet.")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Folder for the outputs.")] = Path(
+        "robcal-calibration"
+    ),
+    *,
+    args: _CalibrateArgs,
 ) -> None:
     """Calibrate a robot from a measurement file and write model, report and plots."""
     try:
-        check_output_dir(out_dir, force, CALIBRATION_FILES)
-        model = load_robot(robot)
-        model = _with_tool_and_payload(model, tool, payload)
-        cmap = _column_map(
-            config, joints, distance, station, tcp, joint_unit, length_unit, position, decimal
-        )
-        cmap = replace(cmap, sheet=sheet or cmap.sheet)
-        options = CalibrationOptions(
-            method=method, holdout=holdout, kfold=kfold, extras=parse_extras(extras),
-            subset=_names(subset) if subset else None, drop_outliers=drop_outliers,
-            seed=seed, min_move_mm=min_move, prior=prior, tolerance=tolerance or "",
-            split=split, sigma=sigma, curve=curve,
-        )  # fmt: skip
+        check_output_dir(out_dir, args.force, CALIBRATION_FILES)
+        model, cmap, options = _calibration_setup(args)
         dataset = read_dataset(data, model.n_joints, cmap)
         with Console(stderr=True).status("calibrating") as status:
             result = run_calibration(
                 model, dataset, options, progress=lambda stage: status.update(stage)
             )
             status.update("writing the report")
-            keep = result.verdict.helps or force
-            files = write_outputs(result, out_dir, force=force, model=keep)
+            files = write_calibration(result, out_dir, force=args.force)
     except RobcalError as exc:
         _fail(str(exc))
         return
     _print_calibration(result, files)
-    _finish(result, force, strict)
+    _finish(result, args.force, args.strict)
 
 
 def _finish(result: CalibrationResult, force: bool, strict: bool) -> None:

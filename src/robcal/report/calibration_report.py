@@ -370,3 +370,11 @@ def write_outputs(
         report_path.write_text(report_html(res, figures), encoding="utf-8")
         files["report"] = report_path
     return {k: final / p.name for k, p in files.items()}
+
+
+def write_calibration(
+    res: CalibrationResult, out_dir: str | Path, force: bool = False
+) -> dict[str, Path]:
+    """What ``robcal calibrate --out`` writes: :func:`write_outputs`, with the calibrated model
+    only when the fit helped (``res.verdict.helps``) or ``force``."""
+    return write_outputs(res, out_dir, force=force, model=res.verdict.helps or force)
