@@ -230,6 +230,18 @@ def _trust_sections(d: dict[str, Any]) -> tuple[str, str, str, str, str]:
     return joints, curve, adequacy, structure, predicted
 
 
+#: The style sheet of robcal's HTML reports.
+REPORT_STYLE = """
+body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; color: #222; }
+table { border-collapse: collapse; margin: 0.5em 0 1.5em; }
+th, td { border: 1px solid #ccc; padding: 3px 8px; text-align: right; }
+th:first-child, td:first-child { text-align: left; }
+img { max-width: 100%; } figure { margin: 1em 0; }
+.verdict { font-size: 1.15em; background: #eef6ee; padding: 0.6em 1em; }
+.bad { color: #a00; }
+"""
+
+
 def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
     """The self-contained HTML report."""
     d = result_to_dict(res)
@@ -268,15 +280,7 @@ def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
 <title>robcal calibration report: {e(d["robot"])}</title>
-<style>
-body {{ font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; color: #222; }}
-table {{ border-collapse: collapse; margin: 0.5em 0 1.5em; }}
-th, td {{ border: 1px solid #ccc; padding: 3px 8px; text-align: right; }}
-th:first-child, td:first-child {{ text-align: left; }}
-img {{ max-width: 100%; }} figure {{ margin: 1em 0; }}
-.verdict {{ font-size: 1.15em; background: #eef6ee; padding: 0.6em 1em; }}
-.bad {{ color: #a00; }}
-</style></head><body>
+<style>{REPORT_STYLE}</style></head><body>
 <h1>Calibration of {e(d["robot"])}</h1>
 <p>Data <code>{e(d["data"])}</code>: {d["n_poses"]} poses, stations
 {e(", ".join(s or "(one)" for s in d["stations"]))}. Method <b>{e(d["method"])}</b>.

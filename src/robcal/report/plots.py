@@ -241,3 +241,32 @@ def plan_points(
     ax.set_zlabel("z (mm)")
     ax.legend(loc="upper left", fontsize=8)
     return _save(fig, path)
+
+
+def fleet_rms(
+    names: Sequence[str],
+    before: FloatArray,
+    tool: FloatArray,
+    after: FloatArray,
+    path: str | Path,
+) -> Path:
+    """Validation RMS (mm, log scale) per campaign: the nominal robot with the instruments
+    fitted, with the tool point fitted too, and the calibrated model; ``nan`` (a failed file)
+    leaves a gap."""
+    x = np.arange(len(names))
+    fig, ax = plt.subplots(figsize=(max(6.0, min(16.0, 0.25 * len(names) + 3.0)), 3.8))
+    ax.plot(x, before, "o", color="0.6", label="nominal, instruments fitted")
+    ax.plot(x, tool, "s", color="tab:orange", label="nominal, tool point fitted too")
+    ax.plot(x, after, "D", color="tab:blue", label="calibrated")
+    for i in np.flatnonzero(~np.isfinite(after)):
+        ax.text(float(i), 0.03, "no fit", transform=ax.get_xaxis_transform(), rotation=90,
+                ha="center", va="bottom", fontsize=7, color="tab:red")  # fmt: skip
+    ax.set_yscale("log")
+    ax.set_ylabel("validation RMS (mm)")
+    ax.set_xticks(x)
+    labels = list(names) if len(names) <= 30 else [str(i + 1) for i in x]
+    ax.set_xticklabels(labels, rotation=60 if len(names) > 6 else 0, ha="right", fontsize=7)
+    ax.set_xlabel("campaign" if len(names) <= 30 else "campaign (row of the fleet table)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
