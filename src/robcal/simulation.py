@@ -368,6 +368,29 @@ def simulate_stations(
                              description=_loading_description(loading))  # fmt: skip
 
 
+def campaign_series(
+    nominal: Robot,
+    errors: dict[str, float],
+    n_campaigns: int,
+    n_poses: int,
+    seed: int = 0,
+    drifts: dict[int, dict[str, float]] | None = None,
+    noise: NoiseModel | None = None,
+) -> list[tuple[SyntheticStations, dict[str, float]]]:
+    """One robot measured again and again (what ``robcal batch`` takes): campaign ``k`` reads
+    the true robot ``nominal + errors``, plus ``drifts[k]`` (parameter name -> change, mm or
+    rad) if given, at its own poses and noise (:func:`simulate_stations`, one station,
+    generator seeded ``seed + k``). Returns each campaign with its true errors."""
+    out = []
+    for k in range(n_campaigns):
+        errs = dict(errors)
+        for name, change in (drifts or {}).get(k, {}).items():
+            errs[name] = errs.get(name, 0.0) + change
+        rng = np.random.default_rng(seed + k)
+        out.append((simulate_stations(nominal, errs, n_poses, rng, noise=noise), errs))
+    return out
+
+
 def _bent(nominal: Robot, q: FloatArray, loading: Loading | None) -> FloatArray:
     """The joint angles the true geometry sees: ``q`` plus the loading's deflection."""
     return q if loading is None else q + loading.deflection(nominal, q)
