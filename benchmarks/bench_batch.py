@@ -12,10 +12,11 @@ PASS or FAIL for each:
 - the campaigns calibrated are exactly the 48 good ones, the two broken ones failed with their
   reasons, the exit status is 1;
 - the fleet table's figures are those of each campaign's result.json;
-- the calibrated validation RMS against the RMS of the noise actually drawn in each file: a
-  model that found the truth leaves about sqrt(1 + p/n) times the noise (p parameters, n poses
-  per fit; 1.2 here), so the median ratio must lie in 0.9..1.6 and every one below 2.5; and
-  every campaign below a fifth of its tool-fitted baseline;
+- the calibrated validation RMS against the RMS of the noise actually drawn in each file: out
+  of sample, a least-squares fit of p parameters to n random poses leaves about
+  sqrt((n - 1) / (n - p - 1)) times the noise (1.6 for 19 parameters and 32 poses per fold), so
+  the median ratio must lie within 0.8..1.25 times that and every one below twice it; and every
+  campaign below a fifth of its tool-fitted baseline;
 - every true drift flagged (campaign and parameter), each move within 3 of its combined sigmas
   of the true change; and the flags on parameters that did not drift no more than the 3-sigma
   rule gives by chance (the binomial 99% quantile of 0.27% of the judged estimates).
@@ -144,6 +145,10 @@ def check_all(out: Path, folder: Path, truth: dict[str, dict[str, float]], code:
         for s in ok
     )  # fmt: skip
     passed.append(check("fleet table against result.json", same, f"{len(ok)} campaigns"))
+    first = json.loads((out / ok[0] / "result.json").read_text())
+    n_fit = first["n_poses"] * (1 - 1 / 5)  # poses per fold's fit (--kfold 5)
+    p = len(first["parameters"])
+    expect = math.sqrt((n_fit - 1) / (n_fit - p - 1))
     ratios, gains = [], []
     for s in good:
         df = pd.read_csv(folder / f"{s}.csv")
@@ -151,9 +156,10 @@ def check_all(out: Path, folder: Path, truth: dict[str, dict[str, float]], code:
         ratios.append(float(rows[s]["after_rms_mm"]) / noise)
         gains.append(float(rows[s]["tool_rms_mm"]) / float(rows[s]["after_rms_mm"]))
     passed.append(check("after-RMS against the drawn noise",
-                        0.9 < float(np.median(ratios)) < 1.6 and max(ratios) < 2.5,
+                        0.8 * expect < float(np.median(ratios)) < 1.25 * expect
+                        and max(ratios) < 2 * expect,
                         f"calibrated RMS / noise RMS from {min(ratios):.2f} to {max(ratios):.2f} "
-                        f"(median {np.median(ratios):.2f})"))  # fmt: skip
+                        f"(median {np.median(ratios):.2f}; expected {expect:.2f})"))  # fmt: skip
     spread = f"baseline / calibrated from {min(gains):.1f} to {max(gains):.1f}"
     passed.append(check("after-RMS against the tool-fitted baseline", min(gains) > 5.0, spread))
     passed.append(check_drift(out, n))
