@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
 import json
 import os
 import signal
 import sys
-from collections.abc import Sequence
-from dataclasses import replace
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import FrameType
 from typing import Annotated, Any, Literal, NoReturn
@@ -43,7 +46,7 @@ from robcal.report.calibration_report import (
     CALIBRATION_FILES,
     headline,
     result_to_dict,
-    write_outputs,
+    write_calibration,
 )
 from robcal.report.identifiability_report import identifiability_json
 from robcal.report.simulation_files import SIMULATION_FILES
@@ -425,14 +428,44 @@ def _names(text: str) -> tuple[str, ...]:
     return tuple(t.strip() for t in text.split(",") if t.strip())
 
 
-@app.command()
-def calibrate(
+@dataclass(frozen=True)
+class _CalibrateArgs:
+    """The options ``robcal calibrate`` and ``robcal batch`` share, as typed (see
+    :func:`_calibrate_options` for their meaning)."""
+
+    robot: str
+    method: str
+    config: Path | None
+    joints: str | None
+    distance: str | None
+    station: str | None
+    tcp: str | None
+    joint_unit: str | None
+    length_unit: str | None
+    position: str | None
+    decimal: str | None
+    holdout: float
+    kfold: int
+    extras: str
+    subset: str | None
+    drop_outliers: bool
+    min_move: float | None
+    seed: int
+    prior: str
+    tolerance: str | None
+    split: str
+    sigma: float | None
+    strict: bool
+    curve: bool
+    sheet: str | None
+    force: bool
+    tool: str | None
+    payload: str | None
+
+
+def _calibrate_options(
     robot: Annotated[str, typer.Option(help="Built-in robot name or robot YAML file.")],
-    data: Annotated[Path, typer.Option(help="Measurements: .csv, .xlsx or .parquet.")],
     method: Annotated[str, typer.Option(help="lm, lm_robust, ls, ekf, rpf or ekf+rpf.")] = "lm",
-    out_dir: Annotated[Path, typer.Option("--out", help="Folder for the outputs.")] = Path(
-        "robcal-calibration"
-    ),
     config: Annotated[
         Path | None, typer.Option(help="YAML column map (columns: joints, distance, ...).")
     ] = None,
@@ -509,35 +542,187 @@ def calibrate(
             "--extras compliance; a payload_kg column overrides its mass per pose."
         ),
     ] = None,
+) -> _CalibrateArgs:
+    """The calibration options, declared once: :func:`_with_calibrate_options` adds them to
+    every command that calibrates."""
+    return _CalibrateArgs(**locals())
+
+
+def _with_calibrate_options(command: Callable[..., None]) -> Callable[..., None]:
+    """``command(own options..., args: _CalibrateArgs)`` as a command that takes its own options
+    and every option of :func:`_calibrate_options`, which it receives gathered in ``args``."""
+    own = [p for p in inspect.signature(command, eval_str=True).parameters.values()
+           if p.name != "args"]  # fmt: skip
+    shared = list(inspect.signature(_calibrate_options, eval_str=True).parameters.values())
+
+    @functools.wraps(command)
+    def wrapper(**kwargs: Any) -> None:
+        args = _calibrate_options(**{p.name: kwargs.pop(p.name) for p in shared})
+        command(**kwargs, args=args)
+
+    params = [p.replace(kind=inspect.Parameter.KEYWORD_ONLY) for p in [*own, *shared]]
+    wrapper.__signature__ = inspect.Signature(params, return_annotation=None)  # type: ignore[attr-defined]
+    wrapper.__annotations__ = {p.name: p.annotation for p in params}
+    return wrapper
+
+
+def _calibration_setup(args: _CalibrateArgs) -> tuple[Robot, ColumnMap, CalibrationOptions]:
+    """The nominal robot (with ``--tool``, ``--payload``), the column map and the
+    :class:`~robcal.calibration.CalibrationOptions` the options give; a bad one raises a
+    one-line :class:`~robcal.errors.RobcalError`."""
+    model = _with_tool_and_payload(load_robot(args.robot), args.tool, args.payload)
+    cmap = _column_map(args.config, args.joints, args.distance, args.station, args.tcp,
+                       args.joint_unit, args.length_unit, args.position, args.decimal)  # fmt: skip
+    cmap = replace(cmap, sheet=args.sheet or cmap.sheet)
+    options = CalibrationOptions(
+        method=args.method, holdout=args.holdout, kfold=args.kfold,
+        extras=parse_extras(args.extras), subset=_names(args.subset) if args.subset else None,
+        drop_outliers=args.drop_outliers, seed=args.seed, min_move_mm=args.min_move,
+        prior=args.prior, tolerance=args.tolerance or "", split=args.split, sigma=args.sigma,
+        curve=args.curve,
+    )  # fmt: skip
+    return model, cmap, options
+
+
+@app.command()
+@_with_calibrate_options
+def calibrate(
+    data: Annotated[Path, typer.Option(help="Measurements: .csv, .xlsx or .parquet.")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Folder for the outputs.")] = Path(
+        "robcal-calibration"
+    ),
+    *,
+    args: _CalibrateArgs,
 ) -> None:
     """Calibrate a robot from a measurement file and write model, report and plots."""
     try:
-        check_output_dir(out_dir, force, CALIBRATION_FILES)
-        model = load_robot(robot)
-        model = _with_tool_and_payload(model, tool, payload)
-        cmap = _column_map(
-            config, joints, distance, station, tcp, joint_unit, length_unit, position, decimal
-        )
-        cmap = replace(cmap, sheet=sheet or cmap.sheet)
-        options = CalibrationOptions(
-            method=method, holdout=holdout, kfold=kfold, extras=parse_extras(extras),
-            subset=_names(subset) if subset else None, drop_outliers=drop_outliers,
-            seed=seed, min_move_mm=min_move, prior=prior, tolerance=tolerance or "",
-            split=split, sigma=sigma, curve=curve,
-        )  # fmt: skip
+        check_output_dir(out_dir, args.force, CALIBRATION_FILES)
+        model, cmap, options = _calibration_setup(args)
         dataset = read_dataset(data, model.n_joints, cmap)
         with Console(stderr=True).status("calibrating") as status:
             result = run_calibration(
                 model, dataset, options, progress=lambda stage: status.update(stage)
             )
             status.update("writing the report")
-            keep = result.verdict.helps or force
-            files = write_outputs(result, out_dir, force=force, model=keep)
+            files = write_calibration(result, out_dir, force=args.force)
     except RobcalError as exc:
         _fail(str(exc))
         return
     _print_calibration(result, files)
-    _finish(result, force, strict)
+    _finish(result, args.force, args.strict)
+
+
+@app.command()
+@_with_calibrate_options
+def batch(
+    data: Annotated[
+        list[str],
+        typer.Option(
+            help="Measurement files: a path or a quoted pattern ('runs/*.csv', 'runs/**/data.csv'"
+            "); repeat for more."
+        ),
+    ],
+    out_dir: Annotated[
+        Path,
+        typer.Option("--out", help="Folder for one folder per file and the fleet table."),
+    ] = Path("robcal-batch"),
+    drift: Annotated[
+        str,
+        typer.Option(
+            help="Compare each campaign's parameters with the fleet's median (default) or "
+            "with the previous file's (one robot over time, files sorting by date)."
+        ),
+    ] = "median",
+    workers: Annotated[
+        int | None, typer.Option(help="Worker processes (default: one per core).")
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            help="Address of a running dask scheduler, tcp://HOST:PORT (the workers must see "
+            "the data files and --out)."
+        ),
+    ] = None,
+    *,
+    args: _CalibrateArgs,
+) -> None:
+    """Calibrate many campaigns (a fleet, or one robot over weeks): one folder per file, the fleet
+    table, the parameters that drifted."""
+    from robcal.batch import DRIFT_REFERENCES, find_files, run_batch
+
+    try:
+        if drift not in DRIFT_REFERENCES:
+            raise InputError(f"--drift must be {' or '.join(DRIFT_REFERENCES)}, got {drift!r}")
+        if workers is not None and workers < 1:
+            raise InputError(f"--workers must be at least 1, got {workers}")
+        model, cmap, options = _calibration_setup(args)
+        paths, notes = find_files(data, out_dir)
+        with _batch_progress(len(paths)) as progress:
+            result = run_batch(
+                model, paths, cmap, options, out_dir, force=args.force, reference=drift,
+                workers=workers, scheduler=scheduler, progress=progress, notes=notes,
+            )  # fmt: skip
+    except RobcalError as exc:
+        _fail(str(exc))
+        return
+    _print_batch(result)
+    _finish_batch(result, args.strict)
+
+
+@contextmanager
+def _batch_progress(total: int) -> Iterator[Callable[[int, int], None]]:
+    """``(done, total)`` told to stderr: a live line on a terminal, else one line per file."""
+    err = Console(stderr=True, highlight=False)
+    if not err.is_terminal:
+        yield lambda done, n: err.print(f"calibrated {done} of {n}")
+        return
+    with err.status(f"calibrating {total} file(s)") as status:
+        yield lambda done, n: status.update(f"calibrated {done} of {n}")
+
+
+def _print_batch(result: Any) -> None:
+    """The fleet table, the failed files with their reasons, the drift, the files written."""
+    from robcal.report.fleet_report import move_text
+
+    table = Table(title=f"{result.robot}: validation RMS (mm) of {len(result.campaigns)} "
+                  "campaigns", title_justify="left")  # fmt: skip
+    for col in ("File", "Status", "Poses", "Nominal", "Tool fitted", "Calibrated", "Drifted"):
+        table.add_column(col, justify="left" if col in ("File", "Status", "Drifted") else "right")
+    for c in result.campaigns:
+        status = c.status if c.status == "ok" else f"[red]{c.status}[/red]"
+        cells = [f"{x:.4f}" if np.isfinite(x) else "-" for x in (c.before_rms, c.tool_rms,
+                                                                 c.after_rms)]  # fmt: skip
+        drifted = "; ".join(move_text(d, m) for d, m in result.drifted_in(c.name))
+        table.add_row(c.name, status, str(c.n_poses) if c.status != "failed" else "-", *cells,
+                      drifted)  # fmt: skip
+    out.print(table)
+    for note in result.notes:
+        out.print(f"  note: {note}", soft_wrap=True)
+    for c in result.campaigns:
+        if c.status != "ok":
+            out.print(f"  [red]{c.status}[/red] {c.name}: {c.reason}", soft_wrap=True)
+    n_moves = sum(len(d.drifted) for d in result.drift)
+    rule = ("the fleet's median" if result.reference == "median" else
+            "the previous campaign")  # fmt: skip
+    out.print(f"  drift: {n_moves} parameter move(s) beyond {result.sigmas:g} combined sigmas "
+              f"from {rule} (the rule is in fleet.html)")  # fmt: skip
+    out.print(f"  wrote {', '.join(str(p) for p in result.files.values())} and one folder per "
+              "file", soft_wrap=True)  # fmt: skip
+
+
+def _finish_batch(result: Any, strict: bool) -> None:
+    """Exit status 1, with a red line, when a file failed or was kept back, or (``--strict``) a
+    campaign has an implausible change."""
+    failed, kept = len(result.with_status("failed")), len(result.with_status("kept-back"))
+    implausible = [c.name for c in result.campaigns if c.implausible] if strict else []
+    if failed or kept:
+        out.print(f"[red]{failed} of {len(result.campaigns)} file(s) failed and {kept} were kept "
+                  "back (the fit did not help); exit status 1[/red]")  # fmt: skip
+    if implausible:
+        out.print(f"[red]--strict: implausible changes in {', '.join(implausible)}; exit status "
+                  "1[/red]")  # fmt: skip
+    if failed or kept or implausible:
+        raise typer.Exit(1)
 
 
 def _finish(result: CalibrationResult, force: bool, strict: bool) -> None:
