@@ -19,6 +19,7 @@ accuracy, and how accurate the model is predicted to be outside the campaign
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -67,7 +68,7 @@ from robcal.parameters import ParameterSpace, parse_tolerances, with_tolerances
 from robcal.problems import Problem
 from robcal.problems.chain import JOINT_BLOCKS, JointBlock, joint_block
 from robcal.problems.prior import PriorProblem
-from robcal.problems.streamed import Stream
+from robcal.problems.streamed import Stream, one_thread
 from robcal.robot import Robot, mdh_names, parallel_betas
 from robcal.sanity import check_joint_units, check_reading_scale, impossible_readings
 from robcal.simulation import sample_configurations
@@ -700,7 +701,14 @@ def calibrate(
     CalibrationResult
     """
     opts = options or CalibrationOptions()
-    say = progress or (lambda stage: None)
+    # The streamed path's matrices are all small or tall and narrow: BLAS threads only contend.
+    with one_thread() if _streams(opts) else nullcontext():
+        return _calibrate(robot, dataset, opts, progress or (lambda stage: None))
+
+
+def _calibrate(
+    robot: Robot, dataset: Dataset, opts: CalibrationOptions, say: Callable[[str], None]
+) -> CalibrationResult:
     say("checking the data")
     notes: list[str] = []
     data, dropped, tcp_flags = _prepare(dataset, robot, opts, notes)

@@ -101,10 +101,10 @@ def baseline(fit: StreamedFit, names: Sequence[str]) -> Estimate:
 def screening_fit(problem: Problem, n: int = SCREEN_POSES) -> Estimate:
     """The robust fit that judges the readings: on at most ``n`` evenly spaced poses, its
     residuals at every pose of ``problem``."""
-    if problem.n_poses <= n:
-        return robust_lm(problem)
-    idx = np.unique(np.linspace(0, problem.n_poses - 1, n).round().astype(np.intp))
-    with one_thread():
+    with one_thread():  # tall, narrow SVDs: BLAS threads only contend (4x slower when busy)
+        if problem.n_poses <= n:
+            return robust_lm(problem)
+        idx = np.unique(np.linspace(0, problem.n_poses - 1, n).round().astype(np.intp))
         sub = robust_lm(problem.subset(idx))
     return replace(sub, residuals=problem.residuals(sub.delta))
 
