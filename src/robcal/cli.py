@@ -461,6 +461,7 @@ class _CalibrateArgs:
     force: bool
     tool: str | None
     payload: str | None
+    solver: str
 
 
 def _calibrate_options(
@@ -542,6 +543,13 @@ def _calibrate_options(
             "--extras compliance; a payload_kg column overrides its mass per pose."
         ),
     ] = None,
+    solver: Annotated[
+        str,
+        typer.Option(
+            help="streamed (default, method lm): the readings reduced a chunk of poses at a "
+            "time, for any length of campaign; dense: the whole Jacobian at once."
+        ),
+    ] = "streamed",
 ) -> _CalibrateArgs:
     """The calibration options, declared once: :func:`_with_calibrate_options` adds them to
     every command that calibrates."""
@@ -579,7 +587,7 @@ def _calibration_setup(args: _CalibrateArgs) -> tuple[Robot, ColumnMap, Calibrat
         extras=parse_extras(args.extras), subset=_names(args.subset) if args.subset else None,
         drop_outliers=args.drop_outliers, seed=args.seed, min_move_mm=args.min_move,
         prior=args.prior, tolerance=args.tolerance or "", split=args.split, sigma=args.sigma,
-        curve=args.curve,
+        curve=args.curve, solver=args.solver,
     )  # fmt: skip
     return model, cmap, options
 
