@@ -125,12 +125,7 @@ def load_column_map(path: str | Path) -> ColumnMap:
     setting is silently left at its default.
     """
     where = str(path)
-    try:
-        doc = yaml_text.load(Path(path).read_text(encoding="utf-8")) or {}
-    except (OSError, yaml.YAMLError) as exc:
-        raise DataError(f"{where}: cannot read the column map ({exc})".replace("\n", " ")) from None
-    if not isinstance(doc, dict):
-        raise DataError(f"{where}: expected a mapping with 'columns' and 'units'")
+    doc = read_map(path, "'columns' and 'units'")
     _known_keys(doc, MAP_KEYS, where, "")
     cols = doc.get("columns", {}) or {}
     units = doc.get("units", {}) or {}
@@ -166,6 +161,19 @@ def load_column_map(path: str | Path) -> ColumnMap:
 MAP_KEYS = ("columns", "units", "decimal", "sigma", "sheet")
 COLUMN_KEYS = ("joints", "distance", "station", "tcp", "position")
 UNIT_KEYS = ("joints", "length")
+
+
+def read_map(path: str | Path, expected: str) -> dict[Any, Any]:
+    """A column-map YAML file's mapping (``{}`` when empty); a file that cannot be read, is not
+    YAML or is not a mapping (of ``expected``) is a one-line :class:`DataError`."""
+    where = str(path)
+    try:
+        doc = yaml_text.load(Path(path).read_text(encoding="utf-8")) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise DataError(f"{where}: cannot read the column map ({exc})".replace("\n", " ")) from None
+    if not isinstance(doc, dict):
+        raise DataError(f"{where}: expected a mapping with {expected}")
+    return doc
 
 
 def _known_keys(doc: dict[Any, Any], known: Sequence[str], where: str, prefix: str) -> None:

@@ -22,11 +22,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from robcal.errors import DataError, InputError, RobcalError
-from robcal.io import yaml_text
 from robcal.io.dataset import (
     ANGLE_UNITS,
     LENGTH_UNITS,
@@ -37,6 +35,7 @@ from robcal.io.dataset import (
     _require_columns,
     _row_numbers,
     _table,
+    read_map,
 )
 from robcal.orientation import Convention, parse_convention, to_matrix
 
@@ -236,12 +235,7 @@ def load_pose_map(path: str | Path) -> PoseColumns:
     A key robcal does not know is an error with a suggestion.
     """
     where = str(path)
-    try:
-        doc = yaml_text.load(Path(path).read_text(encoding="utf-8")) or {}
-    except (OSError, yaml.YAMLError) as exc:
-        raise DataError(f"{where}: cannot read the column map ({exc})".replace("\n", " ")) from None
-    if not isinstance(doc, dict):
-        raise DataError(f"{where}: expected a mapping with 'columns', 'orientation' and 'sigma'")
+    doc = read_map(path, "'columns', 'orientation' and 'sigma'")
     _known_keys(doc, POSE_MAP_KEYS, where, "")
     sections: dict[str, dict[Any, Any]] = {}
     for name, known in (("columns", POSE_COLUMN_KEYS), ("units", POSE_UNIT_KEYS),
