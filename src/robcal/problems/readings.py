@@ -152,9 +152,12 @@ class Problem(MeasuredProblem):
         model = self.model.with_vector(x[k:])
         points, dp = self.chain.points_and_jacobian(x[:k], self.q)
         readings, d_point, d_own = model.jacobians(points, self.station)
-        if model.n_outputs > 1:
-            dp = dp[self.pose_of_row]
-        J = np.concatenate([np.einsum("nk,nkp->np", d_point, dp), d_own], axis=1)
+        k = model.n_outputs
+        if k > 1:  # each pose's k readings from its one point: (n, k, 3) @ (n, 3, p)
+            chain = np.matmul(d_point.reshape(-1, k, 3), dp).reshape(readings.size, -1)
+        else:
+            chain = np.einsum("nk,nkp->np", d_point, dp)
+        J = np.concatenate([chain, d_own], axis=1)
         return readings, J
 
     def raw_residuals_many(self, full: FloatArray) -> ResidualsOfRows:
