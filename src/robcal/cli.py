@@ -75,8 +75,81 @@ app = typer.Typer(
     no_args_is_help=True,
     help="Kinematic calibration of serial robots from distance measurements.",
 )
-out = Console(highlight=False, width=None if sys.stdout.isatty() else 110)
 
+
+def _width() -> int | None:
+    """The terminal's width: ``COLUMNS`` when set (also when stdout is piped), else the
+    terminal's own, else 110 for a pipe or a file."""
+    columns = os.environ.get("COLUMNS", "")
+    if columns.isdigit() and int(columns) > 0:
+        return int(columns)
+    return None if sys.stdout.isatty() else 110
+
+
+out = Console(highlight=False, width=_width())
+
+#: About how long the first run of an installation compiles robcal's kernels (s, two cores).
+COMPILE_SECONDS = 10
+#: Commands that compute nothing, so compile nothing.
+_NO_KERNELS = ("robots",)
+
+
+def _versions() -> str:
+    """``robcal X`` and the versions of numpy, scipy and numba, on one line."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    def of(name: str) -> str:
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return "not installed"
+
+    from robcal import __version__
+
+    try:
+        robcal_version = version("robcal")
+    except PackageNotFoundError:  # run from a source tree
+        robcal_version = __version__
+    deps = ", ".join(f"{name} {of(name)}" for name in ("numpy", "scipy", "numba"))
+    return f"robcal {robcal_version} ({deps}; Python {sys.version.split()[0]})"
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        sys.stdout.write(_versions() + "\n")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    ctx: typer.Context,
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            is_eager=True,
+            callback=_print_version,
+            help="Print robcal's version and numpy's, scipy's and numba's, then exit.",
+        ),
+    ] = False,
+) -> None:
+    """Kinematic calibration of serial robots from distance measurements."""
+    if ctx.invoked_subcommand in _NO_KERNELS or ctx.resilient_parsing:
+        return
+    if "--help" in ctx.args or "--help" in sys.argv[1:]:
+        return
+    from robcal._jit import cold_kernels
+
+    if cold_kernels():
+        Console(stderr=True, highlight=False).print(
+            f"robcal: compiling robcal's kernels (first run only, about {COMPILE_SECONDS} s)...",
+            markup=False,
+            soft_wrap=True,
+        )
+
+
+#: The help of every ``--robot`` option.
+ROBOT_HELP = "A built-in robot name (robcal robots), a robot YAML file or a URDF file."
 #: ``--subset`` values that mean the paper's eq. 28 (``seed`` kept for existing scripts).
 SUBSET_PAPER = ("paper", "seed")
 #: ``--errors`` values of ``robcal simulate`` that mean the paper's Table 2.
@@ -264,9 +337,7 @@ def demo(
 
 @app.command()
 def identifiability(
-    robot: Annotated[
-        str, typer.Option(help="Built-in robot name or robot YAML file.")
-    ] = "er20_c10",
+    robot: Annotated[str, typer.Option(help=ROBOT_HELP)] = "er20_c10",
     poses: Annotated[
         int, typer.Option(help="Random calibration poses within the joint limits.")
     ] = 50,
@@ -410,7 +481,7 @@ def _names(text: str) -> tuple[str, ...]:
 
 @app.command()
 def calibrate(
-    robot: Annotated[str, typer.Option(help="Built-in robot name or robot YAML file.")],
+    robot: Annotated[str, typer.Option(help=ROBOT_HELP)],
     data: Annotated[Path, typer.Option(help="Measurements: .csv, .xlsx or .parquet.")],
     method: Annotated[str, typer.Option(help="lm, lm_robust, ls, ekf, rpf or ekf+rpf.")] = "lm",
     out_dir: Annotated[Path, typer.Option("--out", help="Folder for the outputs.")] = Path(
@@ -597,7 +668,7 @@ def _print_calibration(result: CalibrationResult, files: dict[str, Path]) -> Non
     out.print(f"  {headline(d)}")
     _print_trust(d)
     ptable = Table(title="Identified parameter errors")
-    for col in ("Parameter", "Unit", "Nominal", "Error", "Std", "Tolerance", "Data"):
+    for col in ("Parameter", "Unit", "Nominal or start", "Error", "Std", "Tolerance", "Data"):
         ptable.add_column(col, justify="left" if col in ("Parameter", "Data") else "right")
     for p in d["parameters"]:
         tol = "free" if p["tolerance"] is None else f"{p['tolerance']:.3g}"
@@ -659,9 +730,7 @@ def _print_flags(result: CalibrationResult) -> None:
 
 @app.command()
 def simulate(
-    robot: Annotated[
-        str, typer.Option(help="Built-in robot name or robot YAML file.")
-    ] = "er20_c10",
+    robot: Annotated[str, typer.Option(help=ROBOT_HELP)] = "er20_c10",
     poses: Annotated[int, typer.Option(help="Number of poses.")] = 100,
     stations: Annotated[int, typer.Option(help="Number of draw-wire stations.")] = 1,
     errors: Annotated[
@@ -981,8 +1050,8 @@ def compensate(
     nominal: Annotated[
         str | None,
         typer.Option(
-            help="The controller's nominal robot (default: the built-in the model "
-            "was calibrated from)."
+            help="The controller's nominal robot: a built-in name, a robot YAML file or a URDF "
+            "file (default: the built-in the model was calibrated from)."
         ),
     ] = None,
     out_file: Annotated[
@@ -1008,14 +1077,16 @@ def compensate(
             raise InputError(f"--match must be pose or position, got {match!r}")
         wanted = read_targets(targets, nominal_robot.n_joints, sheet=sheet)
         if wanted.positions is not None:
-            result = compensate_positions(nominal_robot, calibrated, wanted.positions, wanted.q)
+            result = compensate_positions(nominal_robot, calibrated, wanted.positions, wanted.q,
+                                          labels=wanted.rows)  # fmt: skip
             kind = "tool positions"
         else:
             assert wanted.q is not None
             how: Literal["pose", "position"] = "pose" if match == "pose" else "position"
-            result = compensate_joints(nominal_robot, calibrated, wanted.q, match=how)
+            result = compensate_joints(nominal_robot, calibrated, wanted.q, match=how,
+                                       labels=wanted.rows)  # fmt: skip
             kind = "joint programs"
-        write_compensation_csv(result, out_file)
+        write_compensation_csv(result, out_file, rows=wanted.rows)
     except RobcalError as exc:
         _fail(str(exc))
         return
@@ -1040,9 +1111,7 @@ def compensate(
 
 @app.command()
 def plan(
-    robot: Annotated[
-        str, typer.Option(help="Built-in robot name, robot YAML or URDF file.")
-    ] = "er20_c10",
+    robot: Annotated[str, typer.Option(help=ROBOT_HELP)] = "er20_c10",
     instrument: Annotated[
         str,
         typer.Option(

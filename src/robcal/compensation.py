@@ -24,7 +24,7 @@ orientation rows dimensionless and comparable: a rotation of 1 rad moves a point
 by ``L`` mm.
 
 Refusals. A target is *refused* (``ok`` False, ``reasons`` holds a sentence that starts with
-``"target <row>: "``, rows 0-based) when
+``"target <label>: "``: 0-based rows, or the ``labels`` given) when
 
 * it is out of reach: the iteration did not bring the residual below the tolerance (the reason
   gives the remaining error in mm, and in rad for the orientation);
@@ -101,8 +101,8 @@ class Compensation:
     ok : array of shape (n_targets,), bool
         True if the target converged, is within the joint limits and is not singular.
     reasons : tuple of str, length n_targets
-        ``""`` for accepted targets, else one sentence ``"target <row>: ..."`` (rows 0-based)
-        giving every cause of the refusal.
+        ``""`` for accepted targets, else one sentence ``"target <label>: ..."`` (0-based rows,
+        or the ``labels`` given) giving every cause of the refusal.
     iterations : array of shape (n_targets,), int
         Damped Gauss-Newton iterations used (for :func:`compensate_positions`, those of the
         nominal solution and of the correction together).
@@ -431,6 +431,7 @@ def compensate_joints(
     tol_rad: float | None = None,
     max_iter: int = 50,
     singular_threshold: float = SINGULAR_THRESHOLD,
+    labels: ArrayLike | None = None,
 ) -> Compensation:
     """Correct joint programs so the calibrated robot reaches what the nominal model promises.
 
@@ -456,6 +457,9 @@ def compensate_joints(
     singular_threshold : float
         Smallest accepted scale-free singular value of the joint Jacobian at the solution
         (6 x n_joints for ``"pose"``, 3 x n_joints for ``"position"``).
+    labels : array of int, shape (n_targets,), optional
+        The number each target's refusal sentence gives it (``"target <label>: ..."``), e.g.
+        its row in the targets file; default 0-based indices.
 
     Returns
     -------
@@ -474,8 +478,19 @@ def compensate_joints(
     q0 = nominal.check_configurations(q_program, "q_program")
     R_target, p_target = _flange_and_point(nominal, q0)
     return _correct(
-        calibrated, q0, p_target, R_target, match, tol_mm, tol_rad, max_iter, singular_threshold
-    )
+        calibrated, q0, p_target, R_target, match, tol_mm, tol_rad, max_iter, singular_threshold,
+        _labels(labels, q0.shape[0]),
+    )  # fmt: skip
+
+
+def _labels(labels: ArrayLike | None, n: int) -> IntArray:
+    """Target numbers for the refusal sentences: ``labels`` or ``0..n-1``."""
+    if labels is None:
+        return np.arange(n, dtype=np.int64)
+    out = np.asarray(labels, dtype=np.int64).reshape(-1)
+    if out.size != n:
+        raise InputError(f"labels has {out.size} entries for {n} targets")
+    return out
 
 
 def _correct(
@@ -535,6 +550,7 @@ def compensate_positions(
     tol_rad: float | None = None,
     max_iter: int = 50,
     singular_threshold: float = SINGULAR_THRESHOLD,
+    labels: ArrayLike | None = None,
 ) -> Compensation:
     """Joint commands at which the calibrated robot puts its tool point on desired positions.
 
@@ -572,6 +588,8 @@ def compensate_positions(
     singular_threshold : float
         Smallest accepted scale-free singular value of the 6 x n_joints joint Jacobian of the
         calibrated model at the solution.
+    labels : array of int, shape (n_targets,), optional
+        The number each target's refusal sentence gives it (default 0-based indices).
 
     Returns
     -------
@@ -592,8 +610,9 @@ def compensate_positions(
     targets = _check_targets(targets_mm)
     stage1 = _nominal_solutions(nominal, targets, q_start, tol_mm, max_iter)
     return _correct_nominal_solutions(
-        nominal, calibrated, targets, stage1, tol_mm, tol_rad, max_iter, singular_threshold
-    )
+        nominal, calibrated, targets, stage1, tol_mm, tol_rad, max_iter, singular_threshold,
+        _labels(labels, targets.shape[0]),
+    )  # fmt: skip
 
 
 def _check_targets(targets_mm: ArrayLike) -> FloatArray:
@@ -673,6 +692,7 @@ def _correct_nominal_solutions(
     tol_rad: float | None,
     max_iter: int,
     threshold: float,
+    labels: IntArray,
 ) -> Compensation:
     """Stage 2: on the *calibrated* model, the target point and the nominal solution's flange.
 
@@ -689,7 +709,7 @@ def _correct_nominal_solutions(
     rot = np.zeros(n)
     ok = np.zeros(n, dtype=bool)
     reasons = [
-        f"target {i}: out of reach: no configuration within the joint limits brings the "
+        f"target {labels[i]}: out of reach: no configuration within the joint limits brings the "
         f"nominal model closer than {stage1.position_error[i]:.6g} mm to the target (the "
         f"calibrated model is {error[i]:.6g} mm from it at that configuration)."
         for i in range(n)
@@ -698,7 +718,7 @@ def _correct_nominal_solutions(
     if rows.size:
         comp = _correct(
             calibrated, stage1.q[rows], targets[rows], R_nom[rows], "pose",
-            tol_mm, tol_rad, max_iter, threshold, labels=rows,
+            tol_mm, tol_rad, max_iter, threshold, labels=labels[rows],
         )  # fmt: skip
         q[rows] = comp.q
         iterations[rows] += comp.iterations

@@ -4,7 +4,7 @@ Format (units are stated in the file; lengths ``mm`` or ``m``, angles ``deg`` or
 
     name: er20_c10
     description: EFORT ER20-C10, 6-axis, 20 kg payload
-    source: Seed paper, Table 1
+    source: the paper, Table 1
     convention: mdh        # Rot(x, alpha[i-1]) Trans(x, a[i-1]) Rot(z, theta[i]) Trans(z, d[i])
     units: {length: mm, angle: deg}
     joints: [j1, j2, j3, j4, j5, j6]     # optional names

@@ -5,13 +5,17 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from robcal.compensation import Compensation
 from robcal.outputs import output_file
 
 
-def write_compensation_csv(result: Compensation, path: str | Path) -> Path:
-    """One row per target: ``j1..jN`` (deg), ``predicted_error_mm``, ``ok`` and ``reason``.
+def write_compensation_csv(
+    result: Compensation, path: str | Path, rows: NDArray[np.intp] | None = None
+) -> Path:
+    """One row per target: ``row`` (the target's row in its file, header = 1, when ``rows`` is
+    given), ``j1..jN`` (deg), ``predicted_error_mm``, ``ok`` and ``reason``.
 
     Written to a temporary file beside ``path`` and renamed over it when complete
     (:func:`robcal.outputs.output_file`): a failure or a full disk leaves ``path`` as it was and
@@ -22,6 +26,8 @@ def write_compensation_csv(result: Compensation, path: str | Path) -> Path:
     frame = pd.DataFrame(
         np.degrees(result.q), columns=[f"j{k + 1}" for k in range(result.q.shape[1])]
     )
+    if rows is not None:
+        frame.insert(0, "row", np.asarray(rows, dtype=np.int64))
     frame["predicted_error_mm"] = result.predicted_error
     frame["ok"] = result.ok
     frame["reason"] = list(result.reasons)

@@ -1,8 +1,8 @@
 name: er20_c10
 description: EFORT ER20-C10, 6-axis industrial robot, 20 kg payload, 0.08 mm repeatability
 source: >-
-  Seed paper (Kinematic Calibration of Industrial Robots Based on Distance Information Using a
-  Hybrid Identification Method), Table 1. The paper gives no controller joint limits; the limits
+  The paper Kinematic Calibration of Industrial Robots Based on Distance Information Using a
+  Hybrid Identification Method, Table 1. The paper gives no controller joint limits; the limits
   below are the joint ranges its Section 4 samples calibration poses from.
 convention: mdh   # Rot(x, alpha[i-1]) Trans(x, a[i-1]) Rot(z, theta[i]) Trans(z, d[i])
 units: {length: mm, angle: deg}

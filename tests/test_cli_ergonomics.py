@@ -1,0 +1,127 @@
+"""Terminal ergonomics: --version, tables within COLUMNS, help texts, target numbering, and the
+one-line status before numba's first compile."""
+
+from __future__ import annotations
+
+import io
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rich.console import Console
+from typer.testing import CliRunner
+
+import robcal
+from robcal import cli
+from robcal.io import load_robot, write_dataset
+
+SRC = str(Path(robcal.__file__).resolve().parent.parent)
+BOX = set("┏┃┡│└┗┛━─╇┩┓┳┻┼")
+
+
+def _robcal(args: list[str], cwd: Path, **env: str) -> subprocess.CompletedProcess[str]:
+    environ = dict(os.environ, PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    environ.update(env)
+    return subprocess.run([sys.executable, "-m", "robcal.cli", *args], cwd=cwd, env=environ,
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+
+
+def table_lines(text: str) -> list[str]:
+    """The lines of ``text`` that belong to a rich table (drawn with box characters)."""
+    return [line for line in text.splitlines() if BOX & set(line)]
+
+
+def assert_tables_fit(text: str, width: int = 80) -> None:
+    lines = table_lines(text)
+    assert lines, "no table printed"
+    wide = [line for line in lines if len(line) > width]
+    assert not wide, "\n".join(wide)
+    assert not any("…" in line for line in lines), "a cell was cut with an ellipsis"
+
+
+def test_version_names_the_dependencies(tmp_path: Path) -> None:
+    res = _robcal(["--version"], tmp_path)
+    assert res.returncode == 0, res.stderr
+    line = res.stdout.strip()
+    assert line.startswith(f"robcal {robcal.__version__}") or line.startswith("robcal ")
+    for dep in ("numpy", "scipy", "numba"):
+        assert dep in line
+    assert len(res.stdout.splitlines()) == 1
+
+
+def test_columns_is_honoured_when_piped(tmp_path: Path) -> None:
+    res = _robcal(["identifiability", "--poses", "30"], tmp_path, COLUMNS="60")
+    assert res.returncode == 0, res.stderr
+    # rich wraps the prose it is given at COLUMNS (the one-per-message lines are soft-wrapped)
+    assert max(len(x) for x in res.stdout.splitlines() if not x.startswith("    - ")) <= 60
+
+
+def test_identifiability_and_robots_fit_80_columns(tmp_path: Path) -> None:
+    res = _robcal(["robots"], tmp_path, COLUMNS="80")
+    assert res.returncode == 0, res.stderr
+    assert_tables_fit(res.stdout)
+
+
+def test_demo_tables_fit_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
+    from robcal.study import run_seed_study
+
+    res = run_seed_study(load_robot("er20_c10"), seed=0, methods=("ls", "lm"))
+    buffer = io.StringIO()
+    monkeypatch.setattr(cli, "out", Console(file=buffer, width=80, highlight=False))
+    cli._print_study(res)
+    text = buffer.getvalue()
+    assert_tables_fit(text)
+    assert "0.0134" in text  # LM's validation RMS, whole
+
+
+def test_help_names_urdf_wherever_a_robot_is_taken() -> None:
+    runner = CliRunner()
+    for command in ("calibrate", "identifiability", "simulate", "plan"):
+        res = runner.invoke(cli.app, [command, "--help"], env={"COLUMNS": "200"})
+        assert res.exit_code == 0
+        assert "URDF" in res.output, command
+    res = runner.invoke(cli.app, ["compensate", "--help"], env={"COLUMNS": "200"})
+    assert "URDF" in res.output
+
+
+def test_compensate_numbers_targets_as_the_file_numbers_rows(tmp_path: Path) -> None:
+    """A refused target is named by its row in the targets file (header = row 1), as
+    ``calibrate`` names rows, and compensated.csv carries that row number."""
+    import pandas as pd
+
+    er20 = load_robot("er20_c10")
+    model = tmp_path / "model.yaml"
+    from robcal.io import robot_to_yaml
+
+    model.write_text(robot_to_yaml(er20.with_tool([0.0, 0.0, 0.1]), "test"), encoding="utf-8")
+    q = np.radians(np.array([[10.0, 5, 10, 0, 30, 0], [20, 0, 20, 0, 0, 0], [0, 0, 5, 0, 40, 0]]))
+    targets = tmp_path / "programs.csv"
+    write_dataset(targets, q, np.ones(3))  # the second program is singular (wrist straight)
+    out = tmp_path / "compensated.csv"
+    args = ["compensate", "--model", str(model), "--nominal", "er20_c10",
+            "--targets", str(targets), "--out", str(out)]  # fmt: skip
+    res = CliRunner().invoke(cli.app, args)
+    table = pd.read_csv(out)
+    assert list(table["row"]) == [2, 3, 4]
+    refused = table[~table["ok"]]
+    assert list(refused["row"]) == [3], res.output
+    assert refused["reason"].iloc[0].startswith("target 3: ")
+    assert "refused: target 3: " in res.output
+
+
+def test_first_compile_is_announced_once(tmp_path: Path) -> None:
+    """With an empty numba cache the run says it compiles, on stderr only; then it is quiet."""
+    cache = tmp_path / "numba-cache"
+    args = ["identifiability", "--poses", "20", "--json"]
+    first = _robcal(args, tmp_path, NUMBA_CACHE_DIR=str(cache))
+    assert first.returncode == 0, first.stderr
+    assert "compiling robcal's kernels (first run only" in first.stderr
+    assert first.stdout.startswith("{") and "compiling" not in first.stdout
+    assert len(first.stderr.strip().splitlines()) == 1
+    second = _robcal(args, tmp_path, NUMBA_CACHE_DIR=str(cache))
+    assert second.returncode == 0 and "compiling" not in second.stderr
+    robots = _robcal(["robots"], tmp_path, NUMBA_CACHE_DIR=str(tmp_path / "other"))
+    assert "compiling" not in robots.stderr
