@@ -1,0 +1,403 @@
+"""Run the README's blocks and check the figures it states (used by ``tests/test_readme.py``).
+
+- Every fenced ``bash``/``sh``/``console`` and ``python`` block is run, in README order, unless
+  the line just before its fence is ``<!-- not run: REASON -->``.
+- Shell blocks hold ``robcal`` commands only (``\\`` continues a line, ``#`` starts a comment).
+  They run as ``python -m robcal.cli ...`` in one temporary folder per README section (``##``
+  heading), so a section's later commands see its earlier outputs; ``tests/data`` is linked
+  into that folder, so the README names the shipped subsets as a user in a clone would, and a
+  path under ``../shared/datasets`` is mapped to its shipped subset by :data:`SHARED_SUBSETS`.
+  Every command must exit 0.
+- Python blocks are executed in one namespace per README section, in that section's folder.
+- A block followed by a ``text`` or ``output`` block must print that text: words equal, and each
+  number equal to what was printed when rounded to the decimals the README shows.
+- Figures stated in prose are checked by :data:`CLAIMS`: a pattern of README text with one
+  group per figure, and a function computing each figure from what the blocks ran.
+
+:func:`check_figures` is a pure function of the README text and the blocks' results, so a test
+can change a stated figure and see that it is reported.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import re
+import shlex
+import subprocess
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parent.parent
+README = REPO / "README.md"
+
+RUN_LANGS = ("bash", "sh", "console", "python")
+OUTPUT_LANGS = ("text", "output")
+NOT_RUN = re.compile(r"^<!--\s*not run:\s*(?P<reason>.+?)\s*-->\s*$")
+FENCE = re.compile(r"^```(?P<lang>[\w+-]*)\s*$")
+
+#: Files of ``../shared/datasets`` the README may name, and the shipped subset that stands in
+#: for each (relative to the repository root).
+SHARED_SUBSETS = {
+    "Series_C/measurements_random_poses.csv": "tests/data/ur10/series_c_subset.csv",
+    "Series_D/measurements_iso_cubes.csv": "tests/data/ur10/series_d_subset.csv",
+    "3D_UR5_uncalibrated_grid_cleaned.csv": "tests/data/ur5/grid_subset.csv",
+    "3D_UR5_uncalibrated_random_cleaned.csv": "tests/data/ur5/random.csv",
+}
+
+
+@dataclass
+class Block:
+    """A fenced block of the README."""
+
+    index: int
+    lang: str
+    text: str
+    line: int  # of the opening fence, 1-based
+    section: str
+    skip: str | None = None  # the reason of a ``not run`` marker
+    expected: str | None = None  # the text block that follows it
+
+    @property
+    def runs(self) -> bool:
+        return self.lang in RUN_LANGS
+
+    @property
+    def where(self) -> str:
+        return f"README.md:{self.line} [{self.section}]"
+
+
+def parse_blocks(text: str) -> list[Block]:
+    """Every fenced block of ``text``, with its section, marker and expected output."""
+    lines = text.splitlines()
+    blocks: list[Block] = []
+    section = "(top)"
+    previous_end = -1
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        if line.startswith("## "):
+            section = line[3:].strip()
+        m = FENCE.match(line)
+        if m is None:
+            i += 1
+            continue
+        end = i + 1
+        while end < len(lines) and lines[end].strip() != "```":
+            end += 1
+        marker = NOT_RUN.match(lines[i - 1].strip()) if i > 0 else None
+        block = Block(
+            index=len(blocks),
+            lang=m["lang"],
+            text="\n".join(lines[i + 1 : end]) + "\n",
+            line=i + 1,
+            section=section,
+            skip=marker["reason"] if marker else None,
+        )
+        if block.lang in OUTPUT_LANGS:
+            previous = blocks[-1] if blocks else None
+            between = lines[previous_end + 1 : i] if previous else []
+            if previous and previous.runs and all(not s.strip() or s.strip() == "prints"
+                                                  for s in between):  # fmt: skip
+                previous.expected = block.text
+        blocks.append(block)
+        previous_end = end
+        i = end + 1
+    return blocks
+
+
+def shell_commands(text: str) -> list[list[str]]:
+    """The commands of a shell block: continuation lines joined, comments and prompts dropped."""
+    joined = re.sub(r"\\\n", " ", text)
+    commands = []
+    for line in joined.splitlines():
+        line = line.strip()
+        if line.startswith("$ "):
+            line = line[2:]
+        words = shlex.split(line, comments=True)
+        if words:
+            commands.append(words)
+    return commands
+
+
+@dataclass
+class BlockResult:
+    block: Block
+    output: str = ""
+    error: str | None = None  # why the block failed
+    skipped: str | None = None
+
+
+@dataclass
+class Run:
+    """What running the README's blocks gave."""
+
+    results: list[BlockResult]
+    folders: dict[str, Path]
+    namespaces: dict[str, dict[str, Any]]
+    cache: dict[str, Any] = field(default_factory=dict)
+
+    def folder(self, section: str) -> Path:
+        return self.folders[section]
+
+    def namespace(self, section: str) -> dict[str, Any]:
+        return self.namespaces[section]
+
+    def json(self, section: str, path: str) -> Any:
+        key = f"{section}/{path}"
+        if key not in self.cache:
+            self.cache[key] = json.loads((self.folder(section) / path).read_text())
+        return self.cache[key]
+
+
+def _map_path(word: str) -> str:
+    if "../shared/datasets/" not in word:
+        return word
+    tail = word.split("../shared/datasets/", 1)[1]
+    for name, subset in SHARED_SUBSETS.items():
+        if tail.endswith(name):
+            return str(REPO / subset)
+    raise AssertionError(f"{word}: no shipped subset stands in for it (see SHARED_SUBSETS)")
+
+
+def _env(columns: int) -> dict[str, str]:
+    import robcal
+
+    src = str(Path(robcal.__file__).resolve().parent.parent)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = src + os.pathsep + env.get("PYTHONPATH", "")
+    env["COLUMNS"] = str(columns)
+    env.pop("ROBCAL_NO_STATUS", None)
+    return env
+
+
+def _run_shell(block: Block, cwd: Path, env: dict[str, str]) -> BlockResult:
+    out = []
+    for words in shell_commands(block.text):
+        if words[0] != "robcal":
+            why = "is not a robcal command; mark the block <!-- not run: REASON -->"
+            return BlockResult(block, error=f"{block.where}: {words[0]!r} {why}")
+        args = [_map_path(w) for w in words[1:]]
+        proc = subprocess.run(
+            [sys.executable, "-m", "robcal.cli", *args], cwd=cwd, env=env,
+            capture_output=True, text=True, timeout=900,
+        )  # fmt: skip
+        out.append(proc.stdout)
+        if proc.returncode != 0:
+            return BlockResult(block, "".join(out), error=f"{block.where}: `{' '.join(words)}` "
+                               f"exited {proc.returncode}: {proc.stderr[-2000:]}")  # fmt: skip
+    return BlockResult(block, "".join(out))
+
+
+def _run_python(block: Block, cwd: Path, namespace: dict[str, Any]) -> BlockResult:
+    buffer = io.StringIO()
+    here = Path.cwd()
+    try:
+        os.chdir(cwd)
+        with contextlib.redirect_stdout(buffer):
+            exec(compile(block.text, block.where, "exec"), namespace)
+    except Exception as exc:  # a failing block is reported, with what it printed
+        return BlockResult(block, buffer.getvalue(), error=f"{block.where}: {exc!r}")
+    finally:
+        os.chdir(here)
+    return BlockResult(block, buffer.getvalue())
+
+
+def run_readme(text: str, root: Path, columns: int = 80) -> Run:
+    """Run every block of ``text`` (see the module docstring) in folders under ``root``."""
+    env = _env(columns)
+    results: list[BlockResult] = []
+    folders: dict[str, Path] = {}
+    namespaces: dict[str, dict[str, Any]] = {}
+    for block in parse_blocks(text):
+        if not block.runs:
+            continue
+        if block.skip is not None:
+            results.append(BlockResult(block, skipped=block.skip))
+            continue
+        if block.section not in folders:
+            folder = root / f"section{len(folders):02d}"
+            (folder / "tests").mkdir(parents=True)
+            (folder / "tests" / "data").symlink_to(REPO / "tests" / "data")
+            folders[block.section] = folder
+            namespaces[block.section] = {"__name__": "__readme__"}
+        cwd = folders[block.section]
+        if block.lang == "python":
+            results.append(_run_python(block, cwd, namespaces[block.section]))
+        else:
+            results.append(_run_shell(block, cwd, env))
+    return Run(results, folders, namespaces)
+
+
+NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
+TOKEN = re.compile(NUMBER.pattern + r"|[^\W\d_]+|\S")
+
+
+def decimals(shown: str) -> int:
+    """Decimals of a number as printed (``"0.0134"`` -> 4, ``"39"`` -> 0)."""
+    mantissa = re.split("[eE]", shown)[0]
+    return len(mantissa.split(".")[1]) if "." in mantissa else 0
+
+
+def same_figure(shown: str, value: float) -> bool:
+    """Whether ``value`` rounds to the figure ``shown`` at the decimals it is shown with."""
+    if re.search("[eE]", shown):
+        return f"{value:.{decimals(shown)}e}" == f"{float(shown):.{decimals(shown)}e}"
+    d = decimals(shown)
+    return f"{abs(value):.{d}f}" == f"{abs(float(shown)):.{d}f}" and (
+        float(shown) == 0 or (value < 0) == (float(shown) < 0) or round(value, d) == 0
+    )
+
+
+def compare_output(expected: str, actual: str) -> list[str]:
+    """Differences between a README output block and what was printed, token by token."""
+    want, got = TOKEN.findall(expected), TOKEN.findall(actual)
+    problems = []
+    for k, (w, g) in enumerate(zip(want, got, strict=False)):
+        if NUMBER.fullmatch(w):
+            if not NUMBER.fullmatch(g) or not same_figure(w, float(g)):
+                problems.append(f"token {k}: the README shows {w}, the block printed {g}")
+        elif w != g:
+            problems.append(f"token {k}: the README shows {w!r}, the block printed {g!r}")
+        if len(problems) >= 5:
+            break
+    if len(want) != len(got):
+        problems.append(f"the README shows {len(want)} tokens, the block printed {len(got)}")
+    return problems
+
+
+Value = float | int | str
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A figure the README states in prose: ``pattern`` (a regex with one group per figure)
+    and ``compute(run)``, the figures as the blocks give them. A number is compared at the
+    decimals the README prints; a string must start with the README's text."""
+
+    what: str
+    pattern: str
+    compute: Callable[[Run], Sequence[Value]]
+
+
+def _study(run: Run) -> Any:
+    """The demo's study: the ``result`` of the Python API block (``run_seed_study(robot,
+    seed=0)``, which is what ``robcal demo`` runs with its defaults)."""
+    return run.namespace("Python API")["result"]
+
+
+def _demo_row(key: str) -> Callable[[Run], Sequence[Value]]:
+    def compute(run: Run) -> Sequence[Value]:
+        m = _study(run).methods[key]
+        v = m.validation_measured
+        return (v.max, v.mean, v.rms, m.validation_true.rms)
+
+    return compute
+
+
+def _paper_row(key: str) -> Callable[[Run], Sequence[Value]]:
+    def compute(run: Run) -> Sequence[Value]:
+        from robcal.study import SEED_TABLE3
+
+        return tuple(SEED_TABLE3[key][k] for k in ("max", "mean", "rms"))
+
+    return compute
+
+
+_F = r"([\d.]+)"
+_DEMO_ROWS = {
+    "before (nominal)": "before",
+    "LS, one linearized step": "ls",
+    "LM": "lm",
+    "robust LM": "lm_robust",
+    "EKF": "ekf",
+    "RPF alone": "rpf",
+    "EKF+RPF": "ekf+rpf",
+}
+_PAPER_ROWS = {"LS": "ls", "EKF": "ekf", "EKF+RPF": "ekf+rpf"}
+
+
+def _ur10(run: Run) -> dict[str, Any]:
+    return run.json("Calibrating from your own measurements", "ur10/result.json")  # type: ignore[no-any-return]
+
+
+def _ur10_tool_z(run: Run) -> Sequence[Value]:
+    tool = next(p for p in _ur10(run)["parameters"] if p["name"] == "tool.z")
+    return (tool["nominal"] + tool["error"],)
+
+
+CLAIMS: tuple[Claim, ...] = (
+    Claim("demo: rank and candidates", r"rank (\d+) of the (\d+) candidates",
+          lambda r: (_study(r).report.rank, len(_study(r).report.candidates))),
+    Claim("demo: eliminated", r"why each of the (\d+) others is out",
+          lambda r: (len(_study(r).report.eliminated),)),
+    Claim("demo: an eliminated parameter's reason", r'\*"(d\[3\] cannot be separated[^"]*)"\*',
+          lambda r: tuple(e.reason for e in _study(r).report.eliminated
+                          if e.name == "d[3]")),
+    Claim("demo: noise std", r"\(standard deviation\s+([\d.]+) mm\)",
+          lambda r: (_study(r).scenario.noise.std,)),
+    Claim("demo: noise floor", r"reach the noise floor\s+\(([\d.]+) mm\)",
+          lambda r: (_study(r).scenario.noise.std,)),
+    *(Claim(f"demo table: {label}", rf"\n\| {re.escape(label)} \| {_F} \| {_F} \| {_F} \| {_F} \|",
+            _demo_row(key)) for label, key in _DEMO_ROWS.items()),
+    *(Claim(f"demo table: paper {label}",
+            rf"\n\| \*paper: {re.escape(label)}\* \| {_F} \| {_F} \| {_F} \|", _paper_row(key))
+      for label, key in _PAPER_ROWS.items()),
+    Claim("UR10 subset: poses", r"held-out 20% of those (\d+) poses",
+          lambda r: (_ur10(r)["n_poses"],)),
+    Claim("UR10 subset: nominal", r"poses, ([\d.]+) mm RMS position error for the nominal robot",
+          lambda r: (_ur10(r)["validation"]["before"]["rms"],)),
+    Claim("UR10 subset: tool fitted", r"only the tracker fitted, ([\d.]+) mm with the tool point",
+          lambda r: (_ur10(r)["validation"]["before_tool"]["rms"],)),
+    Claim("UR10 subset: tool length", r"it sits about (\d+) mm along\s+the flange", _ur10_tool_z),
+    Claim("UR10 subset: calibrated", r"tool length\), and ([\d.]+) mm calibrated",
+          lambda r: (_ur10(r)["validation"]["after"]["rms"],)),
+    Claim("UR10 subset: reductions",
+          r"\*\*(\d+)% less than the tool-fitted baseline\*\* \((\d+)% less than the first\)",
+          lambda r: (100 * _ur10(r)["validation"]["rms_reduction"],
+                     100 * _ur10(r)["validation"]["rms_reduction_nominal"])),
+    Claim("UR10 subset: residual ratio", r"The residual is (\d+)x a\s+tracker's ([\d.]+) mm",
+          lambda r: (_ur10(r)["adequacy"]["ratio"], _ur10(r)["adequacy"]["sigma"])),
+)  # fmt: skip
+
+
+def check_claim(claim: Claim, text: str, run: Run) -> list[str]:
+    """Differences between the figures ``text`` states for ``claim`` and the computed ones."""
+    m = re.search(claim.pattern, text)
+    if m is None:
+        return [f"{claim.what}: the README no longer states it (pattern {claim.pattern!r}); "
+                "update CLAIMS in tests/readme_check.py"]  # fmt: skip
+    values = claim.compute(run)
+    if len(values) != len(m.groups()):
+        return [f"{claim.what}: {len(m.groups())} figure(s) stated, {len(values)} computed"]
+    problems = []
+    for shown, value in zip(m.groups(), values, strict=True):
+        if isinstance(value, str):  # text wrapped in the README: compare words
+            shown = " ".join(shown.split())
+            ok = " ".join(value.split()).startswith(shown)
+        else:
+            ok = same_figure(shown, value)
+        if not ok:
+            problems.append(f"{claim.what}: the README states {shown}, the blocks give "
+                            f"{value if isinstance(value, str) else f'{value:.6g}'}")  # fmt: skip
+    return problems
+
+
+def check_figures(text: str, run: Run, claims: Sequence[Claim] = CLAIMS) -> list[str]:
+    """Every stated figure of ``text`` that what ``run`` printed or computed contradicts:
+    output blocks (token by token) and prose claims."""
+    problems = []
+    printed = {r.block.index: r for r in run.results}
+    for block in parse_blocks(text):
+        result = printed.get(block.index)
+        if block.expected is None or result is None or result.skipped or result.error:
+            continue
+        problems += [f"{block.where}: {p}" for p in compare_output(block.expected, result.output)]
+    for claim in claims:
+        problems += check_claim(claim, text, run)
+    return problems
