@@ -185,6 +185,32 @@ def _img(path: Path, alt: str) -> str:
     return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
 
 
+def instrument_positions(res: CalibrationResult) -> tuple[Any, str]:
+    """Where the fitted instruments stand in the robot base frame (mm, shape (k, 3)), and their
+    name: every draw-wire anchor, or the laser tracker's origin."""
+    from robcal.measurements import DistanceStations, PointDistance, Position
+    from robcal.rotations import rpy_matrix
+
+    m = res.model
+    if isinstance(m, Position):  # p_inst = R p + t, so the tracker's origin is -R^T t
+        R = rpy_matrix(*m.inst[3:])
+        return (-(R.T @ np.asarray(m.inst[:3]))).reshape(1, 3), "laser tracker"
+    if isinstance(m, DistanceStations):
+        return np.array([s.anchor for s in m.sensors], dtype=np.float64), "draw-wire anchors"
+    assert isinstance(m, PointDistance)
+    return np.asarray(m.anchor, dtype=np.float64).reshape(1, 3), "draw-wire anchor"
+
+
+def validation_points(res: CalibrationResult) -> Any:
+    """The nominal model's tool points (n, 3) mm at the validation poses, in their order."""
+    from robcal.kinematics import tool_points
+
+    rows = np.asarray(res.dataset.rows)
+    order = np.argsort(rows, kind="stable")
+    index = order[np.searchsorted(rows[order], res.validation.rows)]
+    return tool_points(res.nominal, res.dataset.q[index])
+
+
 def _table(header: list[str], rows: list[list[str]]) -> str:
     head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
     body = "".join(
@@ -262,8 +288,8 @@ def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
     corr = "".join(f"<li>{e(c['a'])} and {e(c['b'])}: rho = {c['rho']:+.3f}</li>"
                    for c in d["correlations"]) or "<li>none</li>"  # fmt: skip
     warn = "".join(f"<li>{e(w)}</li>" for w in d["warnings"]) or "<li>none</li>"
-    figs = "".join(f"<figure>{_img(p, k)}<figcaption>{e(k)}</figcaption></figure>"
-                   for k, p in figures.items())  # fmt: skip
+    figs = "".join(f'<figure id="{e(p.stem)}">{_img(p, k)}<figcaption>{e(k)}</figcaption>'
+                   "</figure>" for k, p in figures.items())  # fmt: skip
     dropped = ", ".join(str(r) for r in d["dropped_rows"]) or "none"
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
@@ -313,6 +339,7 @@ CALIBRATION_FILES: tuple[str, ...] = (
     "singular_values.png",
     "residual_structure.png",
     "predicted_error.png",
+    "tool_points_3d.png",
     "result.json",
     "report.html",
 )
@@ -335,6 +362,9 @@ def write_outputs(
     v = res.validation
     kind = res.dataset.kind
     files: dict[str, Path] = {}
+    n_val = int(v.rows.size)
+    note = plots.sample_note(n_val)
+    anchors, instrument = instrument_positions(res)
     with output_dir(final, force, CALIBRATION_FILES) as out:
         if model:
             robot_path = out / "calibrated_robot.yaml"
@@ -347,20 +377,26 @@ def write_outputs(
             f"Validation {kind} errors before and after": plots.validation_histograms(
                 v.before, v.after, out / "validation_histograms.png", kind
             ),
-            "Validation error per pose": plots.error_per_pose(
+            f"Validation error per pose{note}": plots.error_per_pose(
                 v.rows, v.before, v.after, out / "error_per_pose.png", kind
             ),
             "Singular values of the scaled Jacobian": plots.singular_values(
                 res.report.singular_values, res.report.rank, res.report.rtol,
                 out / "singular_values.png",
             ),
-            "Residual structure: fit residual against each joint, the reading and the row order":
+            "Residual structure: fit residual against each joint, the reading and the row order"
+            + plots.sample_note(max((s.x.size for s in res.trust.structure), default=0)):
                 plots.residual_structure(res.trust.structure, out / "residual_structure.png",
                                          kind),
             "Predicted 1-sigma position error inside the campaign and over the joint limits":
                 plots.predicted_error(res.trust.outside.inside_per_pose,
                                       res.trust.outside.limits_per_pose,
                                       out / "predicted_error.png"),
+            f"Tool points of the {n_val:,} validation poses in 3D (nominal model at the measured "
+            f"joints, robot base frame), coloured by |{kind} error| before and after "
+            f"calibration, with the {instrument}{note}":
+                plots.tool_points_3d(validation_points(res), v.before, v.after, anchors,
+                                     instrument, out / "tool_points_3d.png"),
         }  # fmt: skip
         files.update({f"figure{i}": p for i, p in enumerate(figures.values())})
         result_path = out / "result.json"

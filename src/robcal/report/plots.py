@@ -20,6 +20,22 @@ from robcal.units import display_factor, display_unit
 
 FloatArray = NDArray[np.float64]
 
+#: At most this many points in a scatter plot: a report of a million poses stays fast (a few
+#: seconds) and its PNGs small. Larger sets are shown by :func:`subsample`, evenly spaced.
+MAX_POINTS = 20_000
+
+
+def subsample(n: int, cap: int = MAX_POINTS) -> NDArray[np.intp]:
+    """Indices of at most ``cap`` of ``n`` points, evenly spaced over ``0..n-1`` (all if fewer)."""
+    if n <= cap:
+        return np.arange(n, dtype=np.intp)
+    return np.unique(np.linspace(0, n - 1, cap).round().astype(np.intp))
+
+
+def sample_note(n: int, cap: int = MAX_POINTS) -> str:
+    """What a caption says when a scatter plot of ``n`` poses shows a subsample, else ``""``."""
+    return "" if n <= cap else f" ({subsample(n, cap).size:,} of {n:,} poses shown, evenly spaced)"
+
 
 def _save(fig: Any, path: str | Path) -> Path:
     """Lay out, write (PNG, 110 dpi) and close ``fig``; the path written."""
@@ -92,8 +108,10 @@ def error_per_pose(
     path: str | Path,
     quantity: str = "distance",
 ) -> Path:
-    """Absolute validation error of each pose (by file row), before and after (mm, log scale)."""
+    """Absolute validation error of each pose (by file row), before and after (mm, log scale);
+    at most :data:`MAX_POINTS` poses, evenly spaced in the row order."""
     order = np.argsort(rows)
+    order = order[subsample(order.size)]
     fig, ax = plt.subplots(figsize=(10, 3.8))
     ax.semilogy(rows[order], np.abs(before[order]), "o", ms=3, color="tab:red", label="before")
     ax.semilogy(rows[order], np.abs(after[order]), "o", ms=3, color="tab:green", label="after")
@@ -144,7 +162,8 @@ def residual_structure(
         axes[0][0].text(0.5, 0.5, "no variables", ha="center", va="center")
     for ax, s in zip(axes.flat, structures, strict=False):
         factor = display_factor(s.unit)
-        ax.plot(s.x * factor, s.r, "o", ms=2.5, color="tab:blue", alpha=0.3, mec="none")
+        keep = subsample(s.x.size)
+        ax.plot(s.x[keep] * factor, s.r[keep], "o", ms=2.5, color="tab:blue", alpha=0.3, mec="none")
         ax.plot(s.grid * factor, s.trend, "-", lw=1.6, color="tab:red", label="trend")
         unit = display_unit(s.unit)
         ax.set_xlabel(f"{s.name} ({unit})" if unit else s.name)
@@ -223,7 +242,9 @@ def plan_points(
     path: str | Path,
 ) -> Path:
     """The planned tool points in 3D (mm, robot base frame), coloured by station, with the
-    anchors as stars and the base origin as a black cross."""
+    anchors as stars and the base origin as a black cross (at most :data:`MAX_POINTS` points)."""
+    keep = subsample(points.shape[0])
+    points, station = points[keep], station[keep]
     fig = plt.figure(figsize=(6.5, 5.5))
     ax = fig.add_subplot(projection="3d")
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -241,3 +262,60 @@ def plan_points(
     ax.set_zlabel("z (mm)")
     ax.legend(loc="upper left", fontsize=8)
     return _save(fig, path)
+
+
+def tool_points_3d(
+    points: FloatArray,
+    before: FloatArray,
+    after: FloatArray,
+    instruments: FloatArray,
+    instrument_label: str,
+    path: str | Path,
+) -> Path:
+    """The tool points in 3D (mm, robot base frame), coloured by |error| before and after
+    calibration on one colour scale, in two panels, with the instruments (draw-wire anchors as
+    stars, a tracker as a triangle) and the base origin as a black cross.
+
+    Parameters
+    ----------
+    points : array (n, 3)
+        Tool points, mm: the nominal model at the measured joints.
+    before, after : array (n,)
+        Errors of each pose (mm; signed distances are shown by their size).
+    instruments : array (k, 3)
+        Anchor or tracker positions in the robot base frame (mm).
+    instrument_label : str
+        Legend text of the instruments, e.g. ``"anchor"`` or ``"laser tracker"``.
+    path : path of the PNG to write.
+
+    At most :data:`MAX_POINTS` poses are drawn, evenly spaced (:func:`sample_note` says so).
+    """
+    keep = subsample(points.shape[0])
+    p = np.asarray(points, dtype=np.float64)[keep]
+    errors = [np.abs(np.asarray(before, dtype=np.float64)[keep]),
+              np.abs(np.asarray(after, dtype=np.float64)[keep])]  # fmt: skip
+    finite = np.concatenate([e[np.isfinite(e)] for e in errors])
+    top = float(np.percentile(finite, 99)) if finite.size else 1.0
+    top = top if top > 0 else 1.0
+    fig = plt.figure(figsize=(11, 5.0))
+    marker = "*" if "anchor" in instrument_label else "^"
+    for k, (e, title) in enumerate(zip(errors, ("before (nominal model)", "after calibration"),
+                                       strict=True)):  # fmt: skip
+        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
+        art = ax.scatter(*p.T, c=e, s=6, cmap="viridis", vmin=0.0, vmax=top, depthshade=False)
+        if instruments.size:
+            ax.scatter(*np.asarray(instruments).reshape(-1, 3).T, marker=marker, s=200,
+                       color="tab:red", edgecolor="black", label=instrument_label)  # fmt: skip
+        ax.scatter([0], [0], [0], marker="x", s=60, color="black", label="robot base origin")
+        rms = float(np.sqrt(np.mean(e**2))) if e.size else float("nan")
+        ax.set_title(f"{title}: RMS {rms:.4f} mm", fontsize=10)
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        ax.set_zlabel("z (mm)")
+        ax.legend(loc="upper left", fontsize=7)
+    fig.colorbar(art, ax=fig.axes, shrink=0.7, label="|error| (mm; colour scale capped at the "
+                 "99th percentile)")  # fmt: skip
+    out = Path(path)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
