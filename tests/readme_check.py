@@ -331,7 +331,16 @@ def _ur10_tool_z(run: Run) -> Sequence[Value]:
     return (tool["nominal"] + tool["error"],)
 
 
+_WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
+
+
+def _plots_written(run: Run) -> Sequence[Value]:
+    folder = run.folder("Calibrating from your own measurements") / "calibration"
+    return (_WORDS[len(list(folder.glob("*.png")))],)
+
+
 CLAIMS: tuple[Claim, ...] = (
+    Claim("calibrate: the plots it writes", r"`verdict`\), (\w+) plots", _plots_written),
     Claim("demo: rank and candidates", r"rank (\d+) of the (\d+) candidates",
           lambda r: (_study(r).report.rank, len(_study(r).report.candidates))),
     Claim("demo: eliminated", r"why each of the (\d+) others is out",
