@@ -283,6 +283,9 @@ class Claim:
     what: str
     pattern: str
     compute: Callable[[Run], Sequence[Value]]
+    #: A file the figures need beyond the blocks (the full data sets of ``../shared``); a claim
+    #: whose file is absent is not checked, and :func:`unavailable` lists it.
+    needs: Path | None = None
 
 
 def _study(run: Run) -> Any:
@@ -375,6 +378,93 @@ CLAIMS: tuple[Claim, ...] = (
 )  # fmt: skip
 
 
+#: The full data sets: ``../shared/datasets`` beside the repository, or ``ROBCAL_SHARED_DATASETS``.
+SHARED = Path(os.environ.get("ROBCAL_SHARED_DATASETS", REPO.parent / "shared" / "datasets"))
+UR5_FULL = SHARED / "ur5_wam_laser_tracker" / "UR5"
+UR10_FULL = SHARED / "ur10_laser_tracker" / "Series_C" / "measurements_random_poses.csv"
+
+
+def _ur5_full(run: Run) -> dict[str, float]:
+    """The README's UR5 paragraph, computed as ``tests/test_real_ur5.py`` does on the full set."""
+    if "ur5" in run.cache:
+        return run.cache["ur5"]  # type: ignore[no-any-return]
+    import tempfile
+
+    import numpy as np
+
+    from helpers import ur5_distance_table
+    from robcal.calibration import CalibrationOptions, calibrate, start_model
+    from robcal.io import ColumnMap, load_robot, read_dataset
+    from robcal.kinematics import tool_points
+
+    robot = load_robot("ur5").with_tool([0.0, 0.0, 31.0])
+    with tempfile.TemporaryDirectory() as tmp:
+        grid, random = ur5_distance_table(str(UR5_FULL / "3D_UR5_uncalibrated_grid_cleaned.csv"),
+                                          str(UR5_FULL / "3D_UR5_uncalibrated_random_cleaned.csv"),
+                                          tmp)  # fmt: skip
+        cmap = ColumnMap(tcp=("x_t", "y_t", "z_t"))
+        data = read_dataset(grid, 6, cmap)
+        rnd = read_dataset(random, 6, cmap)
+    res = calibrate(robot, data, CalibrationOptions(holdout=1.0 - 200 / data.n_poses, seed=0))
+    fit_data = data.select(np.isin(data.rows, res.calibration_rows))
+    before = start_model(robot, fit_data, False).predict(tool_points(robot, rnd.q))
+    after = res.model.predict(tool_points(res.calibrated, rnd.q))
+    v = res.validation
+    run.cache["ur5"] = {
+        "held": float(v.rows.size), "before": v.stats_before.rms, "tool": v.stats_tool.rms,
+        "after": v.stats_after.rms, "reduction": 100 * v.reduction,
+        "random_before": float(np.sqrt(np.mean((before - rnd.distance) ** 2))),
+        "random_after": float(np.sqrt(np.mean((after - rnd.distance) ** 2))),
+    }  # fmt: skip
+    return run.cache["ur5"]  # type: ignore[no-any-return]
+
+
+def _ur10_full(run: Run) -> dict[str, float]:
+    """The UR10 example's command on the full Series C file (the Python API, same options)."""
+    if "ur10" in run.cache:
+        return run.cache["ur10"]  # type: ignore[no-any-return]
+    from robcal.calibration import CalibrationOptions, calibrate
+    from robcal.io import ColumnMap, load_robot, read_dataset
+
+    joints = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+              "wrist_2_joint", "wrist_3_joint")  # fmt: skip
+    cmap = ColumnMap(joints=joints, joint_unit="rad", decimal=",",
+                     position=("measurement_x", "measurement_y", "measurement_z"))  # fmt: skip
+    data = read_dataset(UR10_FULL, 6, cmap)
+    res = calibrate(load_robot("ur10").with_tool([0.0, 0.0, 109.0]), data,
+                    CalibrationOptions(curve=False))  # fmt: skip
+    v = res.validation
+    run.cache["ur10"] = {"n": float(data.n_poses), "before": v.stats_before.rms,
+                         "tool": v.stats_tool.rms, "after": v.stats_after.rms,
+                         "reduction": 100 * v.reduction}  # fmt: skip
+    return run.cache["ur10"]  # type: ignore[no-any-return]
+
+
+FULL_CLAIMS: tuple[Claim, ...] = (
+    Claim("UR5 full set: held-out grid",
+          r"RMS distance error on the (\d+) held-out grid poses\s+falls from ([\d.]+) mm "
+          r"\(anchor fitted\) and ([\d.]+) mm \(anchor and tool point fitted\) to ([\d.]+) mm:"
+          r"\s+(\d+)% less",
+          lambda r: tuple(_ur5_full(r)[k] for k in ("held", "before", "tool", "after",
+                                                    "reduction")),
+          needs=UR5_FULL / "3D_UR5_uncalibrated_grid_cleaned.csv"),
+    Claim("UR5 full set: random poses", r"on the 20 random poses from ([\d.]+) to ([\d.]+) mm",
+          lambda r: (_ur5_full(r)["random_before"], _ur5_full(r)["random_after"]),
+          needs=UR5_FULL / "3D_UR5_uncalibrated_random_cleaned.csv"),
+    Claim("UR10 full file", r"On the\s+full file of (\d+) poses \(in `../shared/datasets`\) the "
+          r"same command gives ([\d.]+), ([\d.]+) and ([\d.]+) mm\s+\((\d+)% less",
+          lambda r: tuple(_ur10_full(r)[k] for k in ("n", "before", "tool", "after",
+                                                     "reduction")),
+          needs=UR10_FULL),
+)  # fmt: skip
+
+
+def unavailable(claims: Sequence[Claim]) -> list[str]:
+    """The claims whose data are absent, with the file each needs."""
+    return [f"{c.what} (needs {c.needs})" for c in claims
+            if c.needs is not None and not c.needs.is_file()]  # fmt: skip
+
+
 def check_claim(claim: Claim, text: str, run: Run) -> list[str]:
     """Differences between the figures ``text`` states for ``claim`` and the computed ones."""
     m = re.search(claim.pattern, text)
@@ -408,5 +498,6 @@ def check_figures(text: str, run: Run, claims: Sequence[Claim] = CLAIMS) -> list
             continue
         problems += [f"{block.where}: {p}" for p in compare_output(block.expected, result.output)]
     for claim in claims:
-        problems += check_claim(claim, text, run)
+        if claim.needs is None or claim.needs.is_file():
+            problems += check_claim(claim, text, run)
     return problems

@@ -16,6 +16,7 @@ import pytest
 
 from readme_check import (
     CLAIMS,
+    FULL_CLAIMS,
     README,
     Run,
     check_figures,
@@ -23,6 +24,7 @@ from readme_check import (
     parse_blocks,
     run_readme,
     same_figure,
+    unavailable,
 )
 
 TEXT = README.read_text(encoding="utf-8")
@@ -49,6 +51,24 @@ def test_readme_block_runs(index: int, readme_run: Run) -> None:
 def test_readme_figures_are_what_the_blocks_give(readme_run: Run) -> None:
     problems = check_figures(TEXT, readme_run)
     assert not problems, "\n".join(problems)
+
+
+def test_readme_figures_on_the_full_data_sets(readme_run: Run) -> None:
+    """The figures the README states for the full UR5 and UR10 sets (``../shared/datasets``),
+    where those are present; otherwise this skips and names them."""
+    missing = unavailable(FULL_CLAIMS)
+    if missing:
+        pytest.skip("full data sets absent, not checked: " + "; ".join(missing))
+    problems = check_figures(TEXT, readme_run, FULL_CLAIMS)
+    assert not problems, "\n".join(problems)
+
+
+def test_readme_tables_fit_80_columns(readme_run: Run) -> None:
+    """The shell blocks ran with COLUMNS=80: every table they printed fits."""
+    box = set("┏┃┡│└┗┛━─╇┩┓┳┻┼")
+    wide = [f"{r.block.where}: {line}" for r in readme_run.results
+            for line in r.output.splitlines() if box & set(line) and len(line) > 80]  # fmt: skip
+    assert not wide, "\n".join(wide)
 
 
 def test_readme_checks_the_python_block_output() -> None:
@@ -95,7 +115,7 @@ def test_figure_comparison_at_the_printed_precision() -> None:
 
 
 def test_every_claim_is_stated_once() -> None:
-    for claim in CLAIMS:
+    for claim in CLAIMS + FULL_CLAIMS:
         assert len(re.findall(claim.pattern, TEXT)) == 1, claim.what
 
 
