@@ -53,16 +53,24 @@ def test_version_names_the_dependencies(tmp_path: Path) -> None:
 
 
 def test_columns_is_honoured_when_piped(tmp_path: Path) -> None:
-    res = _robcal(["identifiability", "--poses", "30"], tmp_path, COLUMNS="60")
-    assert res.returncode == 0, res.stderr
-    # rich wraps the prose it is given at COLUMNS (the one-per-message lines are soft-wrapped)
-    assert max(len(x) for x in res.stdout.splitlines() if not x.startswith("    - ")) <= 60
+    """Every line of identifiability's output fits COLUMNS, the reasons wrapped with a hanging
+    indent."""
+    for columns in (60, 80):
+        res = _robcal(["identifiability", "--poses", "30"], tmp_path, COLUMNS=str(columns))
+        assert res.returncode == 0, res.stderr
+        lines = res.stdout.splitlines()
+        assert max(len(x) for x in lines) <= columns, max(lines, key=len)
+        # a reason's continuation lines are indented under its text, not at column 0
+        assert any(x.startswith("      ") and x.strip() for x in lines)
+    res = _robcal(["identifiability", "--poses", "30"], tmp_path)  # piped, no COLUMNS: 110
+    assert max(len(x) for x in res.stdout.splitlines()) > 80
 
 
-def test_identifiability_and_robots_fit_80_columns(tmp_path: Path) -> None:
+def test_robots_fit_80_columns(tmp_path: Path) -> None:
     res = _robcal(["robots"], tmp_path, COLUMNS="80")
     assert res.returncode == 0, res.stderr
     assert_tables_fit(res.stdout)
+    assert max(len(x) for x in res.stdout.splitlines()) <= 80
 
 
 def test_demo_tables_fit_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -74,6 +82,7 @@ def test_demo_tables_fit_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
     cli._print_study(res)
     text = buffer.getvalue()
     assert_tables_fit(text)
+    assert max(len(x) for x in text.splitlines()) <= 80
     assert "0.0134" in text  # LM's validation RMS, whole
 
 

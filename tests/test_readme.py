@@ -63,11 +63,11 @@ def test_readme_figures_on_the_full_data_sets(readme_run: Run) -> None:
     assert not problems, "\n".join(problems)
 
 
-def test_readme_tables_fit_80_columns(readme_run: Run) -> None:
-    """The shell blocks ran with COLUMNS=80: every table they printed fits."""
-    box = set("┏┃┡│└┗┛━─╇┩┓┳┻┼")
-    wide = [f"{r.block.where}: {line}" for r in readme_run.results
-            for line in r.output.splitlines() if box & set(line) and len(line) > 80]  # fmt: skip
+def test_readme_output_fits_80_columns(readme_run: Run) -> None:
+    """The shell blocks ran with COLUMNS=80 (plan, simulate, calibrate): every line they
+    printed fits, tables included, and no table cell was cut with an ellipsis."""
+    wide = [f"{r.block.where}: {line}" for r in readme_run.results if r.block.lang != "python"
+            for line in r.output.splitlines() if len(line) > 80 or "…" in line]  # fmt: skip
     assert not wide, "\n".join(wide)
 
 

@@ -163,6 +163,17 @@ def _fail(message: str) -> None:
     raise typer.Exit(2)
 
 
+def _say(text: str, hang: int = 2) -> None:
+    """Print one message wrapped at the console's width, its continuation lines indented
+    ``hang`` more than its first (``out.print`` would start them at column 0)."""
+    import textwrap
+
+    indent = len(text) - len(text.lstrip(" "))
+    wrapped = textwrap.wrap(text, width=out.width, subsequent_indent=" " * (indent + hang),
+                            break_long_words=False, break_on_hyphens=False)  # fmt: skip
+    out.print("\n".join(wrapped), soft_wrap=True)
+
+
 def _display(unit: str, value: float) -> str:
     """A parameter value (internal ``unit``) in its display unit: degrees for angles."""
     shown = to_display(value, unit)
@@ -209,7 +220,7 @@ def _print_identifiability(report: IdentifiabilityReport, title: str) -> None:
     if report.eliminated:
         out.print("  eliminated:")
         for e in report.eliminated:
-            out.print(f"    - {e.reason}", soft_wrap=True)
+            _say(f"    - {e.reason}")
 
 
 def _stats_cells(stats: Any) -> list[str]:
@@ -288,7 +299,7 @@ def _print_study(res: StudyResult) -> None:
         f"{res.scenario.noise.std:.4f} mm against measured distances."
     )
     for sentence in verdict(res):
-        out.print(f"  {sentence}", soft_wrap=True)
+        _say(f"  {sentence}")
     out.print()
     out.print(_recovery_table(res))
     if res.subset_source != "seed":
@@ -667,17 +678,7 @@ def _print_calibration(result: CalibrationResult, files: dict[str, Path]) -> Non
     out.print(table)
     out.print(f"  {headline(d)}")
     _print_trust(d)
-    ptable = Table(title="Identified parameter errors")
-    for col in ("Parameter", "Unit", "Nominal or start", "Error", "Std", "Tolerance", "Data"):
-        ptable.add_column(col, justify="left" if col in ("Parameter", "Data") else "right")
-    for p in d["parameters"]:
-        tol = "free" if p["tolerance"] is None else f"{p['tolerance']:.3g}"
-        small = p["unit"] not in ("mm", "deg", "1")  # 1/mm, deg/(kN m): significant digits
-        err = f"{p['error']:+.4g}" if small else f"{p['error']:+.5f}"
-        std = f"{p['std']:.3g}" if small else f"{p['std']:.5f}"
-        ptable.add_row(p["name"], p["unit"], f"{p['nominal']:.6g}", err, std, tol,
-                       p["determined"].replace("_", " "))  # fmt: skip
-    out.print(ptable)
+    out.print(_parameter_table(d["parameters"]))
     jtable = Table(title="Joint ranges the campaign used (deg)")
     for col in ("Joint", "Min", "Max", "Span", "Limits", "Share"):
         jtable.add_column(col, justify="right")
@@ -694,6 +695,42 @@ def _print_calibration(result: CalibrationResult, files: dict[str, Path]) -> Non
     )
     _print_flags(result)
     out.print(f"  wrote {', '.join(str(p) for p in files.values())}")
+
+
+#: The parameter table's "Data" words, short, for a terminal too narrow for the long ones.
+_SHORT_STATUS = {"determined": "yes", "weakly determined": "weakly", "not determined": "no"}
+
+
+def _parameter_table(parameters: list[dict[str, Any]]) -> Table:
+    """The identified parameters (from ``result_to_dict``), fitted to the console's width:
+    numbers are never wrapped or cut; names and units fold; on a narrow terminal the "Data"
+    column says yes / weakly / no (whether the data determine the parameter)."""
+    rows = []
+    for p in parameters:
+        tol = "free" if p["tolerance"] is None else f"{p['tolerance']:.3g}"
+        small = p["unit"] not in ("mm", "deg", "1")  # 1/mm, deg/(kN m): significant digits
+        err = f"{p['error']:+.4g}" if small else f"{p['error']:+.5f}"
+        std = f"{p['std']:.3g}" if small else f"{p['std']:.5f}"
+        rows.append([p["name"], p["unit"], f"{p['nominal']:.6g}", err, std, tol,
+                     p["determined"].replace("_", " ")])  # fmt: skip
+    header = ["Parameter", "Unit", "Nominal or start", "Error", "Std", "Tolerance", "Data"]
+    widths = [max([len(r[k]) for r in rows] + [min(len(header[k]), 9)]) for k in range(7)]
+    short = sum(widths) + 3 * len(widths) + 1 > (out.width or 80)
+    if short:
+        header[5] = "Tol."
+        for r in rows:
+            r[6] = _SHORT_STATUS.get(r[6], r[6])
+    table = Table(title="Identified parameter errors")
+    for k, col in enumerate(header):
+        numeric = 2 <= k <= 5
+        table.add_column(col, justify="left" if k in (0, 6) else "right", no_wrap=numeric,
+                         overflow="fold", min_width=max(len(r[k]) for r in rows) if numeric and rows
+                         else None)  # fmt: skip
+    for r in rows:
+        table.add_row(*r)
+    if short:
+        table.caption = "Data: do the data determine the parameter (yes, weakly, no)"
+    return table
 
 
 def _print_trust(d: dict[str, Any]) -> None:
@@ -906,7 +943,7 @@ def simulate(
         _fail(str(exc))
         return
     for note in notes:
-        out.print(note, soft_wrap=True)
+        _say(note)
     out.print(f"wrote {data_path} ({what}), {robot_path} and {truth_path}")
 
 
@@ -1098,13 +1135,13 @@ def compensate(
     )
     if np.any(calibrated.compliance):
         kg = 0.0 if calibrated.payload is None else calibrated.payload.mass
-        out.print(f"  the model's joint compliance is included: the joints bend under gravity "
-                  f"with a {kg:g} kg payload"
-                  f"{' and the link masses' if calibrated.masses else ''}; a different load needs "
-                  "a model calibrated (or stated) with it", soft_wrap=True)  # fmt: skip
+        _say(f"  the model's joint compliance is included: the joints bend under gravity "
+             f"with a {kg:g} kg payload"
+             f"{' and the link masses' if calibrated.masses else ''}; a different load needs "
+             "a model calibrated (or stated) with it")  # fmt: skip
     for reason in result.reasons:
         if reason:
-            out.print(f"  [yellow]refused:[/yellow] {reason}", soft_wrap=True)
+            _say(f"  [yellow]refused:[/yellow] {reason}")
     if result.n_refused:
         raise typer.Exit(1)
 
@@ -1369,33 +1406,30 @@ def _print_plan(result: Any, files: dict[str, Path]) -> None:
         out.print(f"  audited campaign: {result.audit['n_measured']} poses; predicted validation "
                   f"RMS {m.validation_rms:.4g} mm, tool point {m.position_rms:.4g} mm")  # fmt: skip
         if result.audit["measured_sentence"]:
-            out.print(f"  [yellow]{result.audit['measured_sentence']}[/yellow]", soft_wrap=True)
+            _say(f"  [yellow]{result.audit['measured_sentence']}[/yellow]")
         fit = result.audit.get("fit")
         if fit is not None:
             words = fit.sentence()
-            out.print(f"  [red]{words}[/red]" if words else
-                      f"  a fit of the measured readings leaves {fit.rms:.3g} mm RMS, "
-                      f"{fit.ratio:.1f}x the stated sigma", soft_wrap=True)  # fmt: skip
+            _say(f"  [red]{words}[/red]" if words else
+                 f"  a fit of the measured readings leaves {fit.rms:.3g} mm RMS, "
+                 f"{fit.ratio:.1f}x the stated sigma")  # fmt: skip
     _print_plan_table(result)
     if result.sentence:
-        out.print(f"[yellow]{result.sentence}[/yellow]", soft_wrap=True)
+        _say(f"[yellow]{result.sentence}[/yellow]")
     for w in result.warnings:
-        out.print(f"[yellow]warning:[/yellow] {w}", soft_wrap=True)
+        _say(f"[yellow]warning:[/yellow] {w}")
     if result.curve:
         cells = "  ".join(f"{c.n_poses}: {c.planned:.3g}/{c.random:.3g}" for c in result.curve)
-        out.print(f"  predicted validation RMS (mm), planned/random, by poses: {cells}",
-                  soft_wrap=True)  # fmt: skip
-    out.print("wrote " + ", ".join(str(p) for p in files.values()), soft_wrap=True)
+        _say(f"  predicted validation RMS (mm), planned/random, by poses: {cells}")  # fmt: skip
+    _say("wrote " + ", ".join(str(p) for p in files.values()))
     if s.pairs:
-        out.print("  each row of poses.csv is a pair: measure the bar between pose a and pose b; "
-                  "robcal.problems.PairProblem calibrates from the readings (Python)",
-                  soft_wrap=True)  # fmt: skip
+        _say("  each row of poses.csv is a pair: measure the bar between pose a and pose b; "
+             "robcal.problems.PairProblem calibrates from the readings (Python)")  # fmt: skip
     if s.anchors is not None:
-        out.print(f"  next: robcal simulate --poses-file {files['poses.csv']} checks the plan "
-                  "against a known truth; then measure the poses, add a 'distance' column (mm) "
-                  "and run robcal calibrate on the file (it holds 20% of the poses out to "
-                  "validate: plan for them, or validate with --kfold 5)",
-                  soft_wrap=True)  # fmt: skip
+        _say(f"  next: robcal simulate --poses-file {files['poses.csv']} checks the plan "
+             "against a known truth; then measure the poses, add a 'distance' column (mm) "
+             "and run robcal calibrate on the file (it holds 20% of the poses out to "
+             "validate: plan for them, or validate with --kfold 5)")  # fmt: skip
 
 
 def _print_plan_table(result: Any) -> None:
