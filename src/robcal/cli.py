@@ -78,8 +78,81 @@ app = typer.Typer(
     no_args_is_help=True,
     help="Kinematic calibration of serial robots from distance measurements.",
 )
-out = Console(highlight=False, width=None if sys.stdout.isatty() else 110)
 
+
+def _width() -> int | None:
+    """The terminal's width: ``COLUMNS`` when set (also when stdout is piped), else the
+    terminal's own, else 110 for a pipe or a file."""
+    columns = os.environ.get("COLUMNS", "")
+    if columns.isdigit() and int(columns) > 0:
+        return int(columns)
+    return None if sys.stdout.isatty() else 110
+
+
+out = Console(highlight=False, width=_width())
+
+#: About how long the first run of an installation compiles robcal's kernels (s, two cores).
+COMPILE_SECONDS = 10
+#: Commands that compute nothing, so compile nothing.
+_NO_KERNELS = ("robots",)
+
+
+def _versions() -> str:
+    """``robcal X`` and the versions of numpy, scipy and numba, on one line."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    def of(name: str) -> str:
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return "not installed"
+
+    from robcal import __version__
+
+    try:
+        robcal_version = version("robcal")
+    except PackageNotFoundError:  # run from a source tree
+        robcal_version = __version__
+    deps = ", ".join(f"{name} {of(name)}" for name in ("numpy", "scipy", "numba"))
+    return f"robcal {robcal_version} ({deps}; Python {sys.version.split()[0]})"
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        sys.stdout.write(_versions() + "\n")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    ctx: typer.Context,
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            is_eager=True,
+            callback=_print_version,
+            help="Print robcal's version and numpy's, scipy's and numba's, then exit.",
+        ),
+    ] = False,
+) -> None:
+    """Kinematic calibration of serial robots from distance measurements."""
+    if ctx.invoked_subcommand in _NO_KERNELS or ctx.resilient_parsing:
+        return
+    if "--help" in ctx.args or "--help" in sys.argv[1:]:
+        return
+    from robcal._jit import cold_kernels
+
+    if cold_kernels():
+        Console(stderr=True, highlight=False).print(
+            f"robcal: compiling robcal's kernels (first run only, about {COMPILE_SECONDS} s)...",
+            markup=False,
+            soft_wrap=True,
+        )
+
+
+#: The help of every ``--robot`` option.
+ROBOT_HELP = "A built-in robot name (robcal robots), a robot YAML file or a URDF file."
 #: ``--subset`` values that mean the paper's eq. 28 (``seed`` kept for existing scripts).
 SUBSET_PAPER = ("paper", "seed")
 #: ``--errors`` values of ``robcal simulate`` that mean the paper's Table 2.
@@ -91,6 +164,17 @@ def _fail(message: str) -> None:
     line = " ".join(part.strip() for part in f"robcal: error: {message}".splitlines())
     Console(stderr=True, highlight=False).print(line, soft_wrap=True, markup=False)
     raise typer.Exit(2)
+
+
+def _say(text: str, hang: int = 2) -> None:
+    """Print one message wrapped at the console's width, its continuation lines indented
+    ``hang`` more than its first (``out.print`` would start them at column 0)."""
+    import textwrap
+
+    indent = len(text) - len(text.lstrip(" "))
+    wrapped = textwrap.wrap(text, width=out.width, subsequent_indent=" " * (indent + hang),
+                            break_long_words=False, break_on_hyphens=False)  # fmt: skip
+    out.print("\n".join(wrapped), soft_wrap=True)
 
 
 def _display(unit: str, value: float) -> str:
@@ -139,7 +223,7 @@ def _print_identifiability(report: IdentifiabilityReport, title: str) -> None:
     if report.eliminated:
         out.print("  eliminated:")
         for e in report.eliminated:
-            out.print(f"    - {e.reason}", soft_wrap=True)
+            _say(f"    - {e.reason}")
 
 
 def _stats_cells(stats: Any) -> list[str]:
@@ -218,7 +302,7 @@ def _print_study(res: StudyResult) -> None:
         f"{res.scenario.noise.std:.4f} mm against measured distances."
     )
     for sentence in verdict(res):
-        out.print(f"  {sentence}", soft_wrap=True)
+        _say(f"  {sentence}")
     out.print()
     out.print(_recovery_table(res))
     if res.subset_source != "seed":
@@ -267,9 +351,7 @@ def demo(
 
 @app.command()
 def identifiability(
-    robot: Annotated[
-        str, typer.Option(help="Built-in robot name or robot YAML file.")
-    ] = "er20_c10",
+    robot: Annotated[str, typer.Option(help=ROBOT_HELP)] = "er20_c10",
     poses: Annotated[
         int, typer.Option(help="Random calibration poses within the joint limits.")
     ] = 50,
@@ -465,7 +547,7 @@ class _CalibrateArgs:
 
 
 def _calibrate_options(
-    robot: Annotated[str, typer.Option(help="Built-in robot name or robot YAML file.")],
+    robot: Annotated[str, typer.Option(help=ROBOT_HELP)],
     method: Annotated[str, typer.Option(help="lm, lm_robust, ls, ekf, rpf or ekf+rpf.")] = "lm",
     config: Annotated[
         Path | None, typer.Option(help="YAML column map (columns: joints, distance, ...).")
@@ -806,17 +888,7 @@ def _print_calibration(result: CalibrationResult, files: dict[str, Path]) -> Non
     out.print(table)
     out.print(f"  {headline(d)}")
     _print_trust(d)
-    ptable = Table(title="Identified parameter errors")
-    for col in ("Parameter", "Unit", "Nominal", "Error", "Std", "Tolerance", "Data"):
-        ptable.add_column(col, justify="left" if col in ("Parameter", "Data") else "right")
-    for p in d["parameters"]:
-        tol = "free" if p["tolerance"] is None else f"{p['tolerance']:.3g}"
-        small = p["unit"] not in ("mm", "deg", "1")  # 1/mm, deg/(kN m): significant digits
-        err = f"{p['error']:+.4g}" if small else f"{p['error']:+.5f}"
-        std = f"{p['std']:.3g}" if small else f"{p['std']:.5f}"
-        ptable.add_row(p["name"], p["unit"], f"{p['nominal']:.6g}", err, std, tol,
-                       p["determined"].replace("_", " "))  # fmt: skip
-    out.print(ptable)
+    out.print(_parameter_table(d["parameters"]))
     jtable = Table(title="Joint ranges the campaign used (deg)")
     for col in ("Joint", "Min", "Max", "Span", "Limits", "Share"):
         jtable.add_column(col, justify="right")
@@ -833,6 +905,42 @@ def _print_calibration(result: CalibrationResult, files: dict[str, Path]) -> Non
     )
     _print_flags(result)
     out.print(f"  wrote {', '.join(str(p) for p in files.values())}")
+
+
+#: The parameter table's "Data" words, short, for a terminal too narrow for the long ones.
+_SHORT_STATUS = {"determined": "yes", "weakly determined": "weakly", "not determined": "no"}
+
+
+def _parameter_table(parameters: list[dict[str, Any]]) -> Table:
+    """The identified parameters (from ``result_to_dict``), fitted to the console's width:
+    numbers are never wrapped or cut; names and units fold; on a narrow terminal the "Data"
+    column says yes / weakly / no (whether the data determine the parameter)."""
+    rows = []
+    for p in parameters:
+        tol = "free" if p["tolerance"] is None else f"{p['tolerance']:.3g}"
+        small = p["unit"] not in ("mm", "deg", "1")  # 1/mm, deg/(kN m): significant digits
+        err = f"{p['error']:+.4g}" if small else f"{p['error']:+.5f}"
+        std = f"{p['std']:.3g}" if small else f"{p['std']:.5f}"
+        rows.append([p["name"], p["unit"], f"{p['nominal']:.6g}", err, std, tol,
+                     p["determined"].replace("_", " ")])  # fmt: skip
+    header = ["Parameter", "Unit", "Nominal or start", "Error", "Std", "Tolerance", "Data"]
+    widths = [max([len(r[k]) for r in rows] + [min(len(header[k]), 9)]) for k in range(7)]
+    short = sum(widths) + 3 * len(widths) + 1 > (out.width or 80)
+    if short:
+        header[5] = "Tol."
+        for r in rows:
+            r[6] = _SHORT_STATUS.get(r[6], r[6])
+    table = Table(title="Identified parameter errors")
+    for k, col in enumerate(header):
+        numeric = 2 <= k <= 5
+        table.add_column(col, justify="left" if k in (0, 6) else "right", no_wrap=numeric,
+                         overflow="fold", min_width=max(len(r[k]) for r in rows) if numeric and rows
+                         else None)  # fmt: skip
+    for r in rows:
+        table.add_row(*r)
+    if short:
+        table.caption = "Data: do the data determine the parameter (yes, weakly, no)"
+    return table
 
 
 def _print_trust(d: dict[str, Any]) -> None:
@@ -871,9 +979,7 @@ def _print_flags(result: CalibrationResult) -> None:
 
 @app.command()
 def simulate(
-    robot: Annotated[
-        str, typer.Option(help="Built-in robot name or robot YAML file.")
-    ] = "er20_c10",
+    robot: Annotated[str, typer.Option(help=ROBOT_HELP)] = "er20_c10",
     poses: Annotated[int, typer.Option(help="Number of poses.")] = 100,
     stations: Annotated[int, typer.Option(help="Number of draw-wire stations.")] = 1,
     errors: Annotated[
@@ -1049,7 +1155,7 @@ def simulate(
         _fail(str(exc))
         return
     for note in notes:
-        out.print(note, soft_wrap=True)
+        _say(note)
     out.print(f"wrote {data_path} ({what}), {robot_path} and {truth_path}")
 
 
@@ -1193,8 +1299,8 @@ def compensate(
     nominal: Annotated[
         str | None,
         typer.Option(
-            help="The controller's nominal robot (default: the built-in the model "
-            "was calibrated from)."
+            help="The controller's nominal robot: a built-in name, a robot YAML file or a URDF "
+            "file (default: the built-in the model was calibrated from)."
         ),
     ] = None,
     out_file: Annotated[
@@ -1220,14 +1326,16 @@ def compensate(
             raise InputError(f"--match must be pose or position, got {match!r}")
         wanted = read_targets(targets, nominal_robot.n_joints, sheet=sheet)
         if wanted.positions is not None:
-            result = compensate_positions(nominal_robot, calibrated, wanted.positions, wanted.q)
+            result = compensate_positions(nominal_robot, calibrated, wanted.positions, wanted.q,
+                                          labels=wanted.rows)  # fmt: skip
             kind = "tool positions"
         else:
             assert wanted.q is not None
             how: Literal["pose", "position"] = "pose" if match == "pose" else "position"
-            result = compensate_joints(nominal_robot, calibrated, wanted.q, match=how)
+            result = compensate_joints(nominal_robot, calibrated, wanted.q, match=how,
+                                       labels=wanted.rows)  # fmt: skip
             kind = "joint programs"
-        write_compensation_csv(result, out_file)
+        write_compensation_csv(result, out_file, rows=wanted.rows)
     except RobcalError as exc:
         _fail(str(exc))
         return
@@ -1239,22 +1347,20 @@ def compensate(
     )
     if np.any(calibrated.compliance):
         kg = 0.0 if calibrated.payload is None else calibrated.payload.mass
-        out.print(f"  the model's joint compliance is included: the joints bend under gravity "
-                  f"with a {kg:g} kg payload"
-                  f"{' and the link masses' if calibrated.masses else ''}; a different load needs "
-                  "a model calibrated (or stated) with it", soft_wrap=True)  # fmt: skip
+        _say(f"  the model's joint compliance is included: the joints bend under gravity "
+             f"with a {kg:g} kg payload"
+             f"{' and the link masses' if calibrated.masses else ''}; a different load needs "
+             "a model calibrated (or stated) with it")  # fmt: skip
     for reason in result.reasons:
         if reason:
-            out.print(f"  [yellow]refused:[/yellow] {reason}", soft_wrap=True)
+            _say(f"  [yellow]refused:[/yellow] {reason}")
     if result.n_refused:
         raise typer.Exit(1)
 
 
 @app.command()
 def plan(
-    robot: Annotated[
-        str, typer.Option(help="Built-in robot name, robot YAML or URDF file.")
-    ] = "er20_c10",
+    robot: Annotated[str, typer.Option(help=ROBOT_HELP)] = "er20_c10",
     instrument: Annotated[
         str,
         typer.Option(
@@ -1523,33 +1629,30 @@ def _print_plan(result: Any, files: dict[str, Path]) -> None:
         out.print(f"  audited campaign: {result.audit['n_measured']} poses; predicted validation "
                   f"RMS {m.validation_rms:.4g} mm, tool point {m.position_rms:.4g} mm")  # fmt: skip
         if result.audit["measured_sentence"]:
-            out.print(f"  [yellow]{result.audit['measured_sentence']}[/yellow]", soft_wrap=True)
+            _say(f"  [yellow]{result.audit['measured_sentence']}[/yellow]")
         fit = result.audit.get("fit")
         if fit is not None:
             words = fit.sentence()
-            out.print(f"  [red]{words}[/red]" if words else
-                      f"  a fit of the measured readings leaves {fit.rms:.3g} mm RMS, "
-                      f"{fit.ratio:.1f}x the stated sigma", soft_wrap=True)  # fmt: skip
+            _say(f"  [red]{words}[/red]" if words else
+                 f"  a fit of the measured readings leaves {fit.rms:.3g} mm RMS, "
+                 f"{fit.ratio:.1f}x the stated sigma")  # fmt: skip
     _print_plan_table(result)
     if result.sentence:
-        out.print(f"[yellow]{result.sentence}[/yellow]", soft_wrap=True)
+        _say(f"[yellow]{result.sentence}[/yellow]")
     for w in result.warnings:
-        out.print(f"[yellow]warning:[/yellow] {w}", soft_wrap=True)
+        _say(f"[yellow]warning:[/yellow] {w}")
     if result.curve:
         cells = "  ".join(f"{c.n_poses}: {c.planned:.3g}/{c.random:.3g}" for c in result.curve)
-        out.print(f"  predicted validation RMS (mm), planned/random, by poses: {cells}",
-                  soft_wrap=True)  # fmt: skip
-    out.print("wrote " + ", ".join(str(p) for p in files.values()), soft_wrap=True)
+        _say(f"  predicted validation RMS (mm), planned/random, by poses: {cells}")  # fmt: skip
+    _say("wrote " + ", ".join(str(p) for p in files.values()))
     if s.pairs:
-        out.print("  each row of poses.csv is a pair: measure the bar between pose a and pose b; "
-                  "robcal.problems.PairProblem calibrates from the readings (Python)",
-                  soft_wrap=True)  # fmt: skip
+        _say("  each row of poses.csv is a pair: measure the bar between pose a and pose b; "
+             "robcal.problems.PairProblem calibrates from the readings (Python)")  # fmt: skip
     if s.anchors is not None:
-        out.print(f"  next: robcal simulate --poses-file {files['poses.csv']} checks the plan "
-                  "against a known truth; then measure the poses, add a 'distance' column (mm) "
-                  "and run robcal calibrate on the file (it holds 20% of the poses out to "
-                  "validate: plan for them, or validate with --kfold 5)",
-                  soft_wrap=True)  # fmt: skip
+        _say(f"  next: robcal simulate --poses-file {files['poses.csv']} checks the plan "
+             "against a known truth; then measure the poses, add a 'distance' column (mm) "
+             "and run robcal calibrate on the file (it holds 20% of the poses out to "
+             "validate: plan for them, or validate with --kfold 5)")  # fmt: skip
 
 
 def _print_plan_table(result: Any) -> None:
