@@ -105,7 +105,7 @@ def test_cli_writes_every_output(tmp_path: Path, er20: Robot) -> None:
     assert doc["identifiability"]["rank"] == 19
     assert doc["validation"]["after"]["rms"] < doc["validation"]["before"]["rms"]
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 5 and "RMS" in html
+    assert html.count("data:image/png;base64,") == 6 and "RMS" in html
     for key in ("tolerances", "prior", "determined", "implausible", "baselines", "split",
                 "adequacy", "predicted_std_mm"):  # fmt: skip
         assert key in doc, key
