@@ -148,10 +148,16 @@ def test_both_blocked_figures_side_by_side(
     _, text, doc = default_run
     curve = {c["tolerance_factor"]: c["blocked_validation_rms"] for c in doc["prior"]["curve"]}
     assert list(curve) == [0.5, 1.0, 2.0, 4.0, None]
-    # The unconstrained fit extrapolates badly to the held-out runs of the path.
-    assert curve[None] > 5 * curve[1.0]
+    # The unconstrained fit extrapolates badly to the held-out runs of the path. Its fold fits
+    # run away along the directions the path does not determine and stop before converging,
+    # and the curve says so: the figure depends on where the optimizer stops (16.2 mm after
+    # MINPACK's 2,000 evaluations with --solver dense, 4.8 mm after the streamed fit's 100
+    # passes); either way it is over four times the default prior's.
+    converged = {c["tolerance_factor"]: c["converged"] for c in doc["prior"]["curve"]}
+    assert not converged[None] and all(converged[f] for f in (0.5, 1.0, 2.0, 4.0))
+    assert curve[None] > 4 * curve[1.0]
     assert doc["prior"]["curve_baseline_rms"] > 0
-    assert f"x1 {curve[1.0]:.4f}" in text and f"none {curve[None]:.4f}" in text
+    assert f"x1 {curve[1.0]:.4f}" in text and f"none {curve[None]:.4f} (not converged)" in text
 
 
 def test_the_predicted_error_is_larger_outside_the_campaign(

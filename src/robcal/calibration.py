@@ -22,6 +22,7 @@ from collections.abc import Callable, Sequence
 from contextlib import nullcontext
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -412,7 +413,9 @@ class PriorSummary:
     fits; ``baseline``: the tool-fitted baseline's RMS on the same blocked folds (nan without
     a curve); ``noise``: the noise level (mm) the readings were whitened by (None without
     prior); ``poses``: the poses the curve was computed on (every k-th of a long campaign,
-    :data:`CURVE_POSES`; 0 without a curve).
+    :data:`CURVE_POSES`; 0 without a curve); ``unconverged``: the tolerance factors (None: no
+    prior) at which a fold's fit stopped before converging, so that its figure depends on where
+    the optimizer stopped (an unconstrained fit that runs away along undetermined directions).
     """
 
     kind: str
@@ -420,6 +423,7 @@ class PriorSummary:
     curve: tuple[tuple[float | None, float], ...]
     baseline: float = float("nan")
     poses: int = 0
+    unconverged: tuple[float | None, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -585,6 +589,13 @@ def structural_rank(problem: Problem, seed: int = 0) -> int:
     return analyze(synthetic).rank
 
 
+class _Curve(NamedTuple):
+    points: tuple[tuple[float | None, float], ...]
+    baseline: float
+    poses: int
+    unconverged: tuple[float | None, ...]
+
+
 @dataclass(frozen=True)
 class _Fit:
     problem: Problem  # the free set chosen, no prior: predictions and residuals in mm
@@ -611,8 +622,9 @@ def _fit(
     """Identify on ``data``: with the tolerance prior scaled by ``factor`` when the options
     ask for a prior and ``factor`` is not None, else unregularized."""
     problem = _problem(robot, data, options)
-    needed = len(options.subset) if options.subset else structural_rank(problem, options.seed)
-    check_pose_count(problem.n_measurements, needed, data.path)
+    if problem.n_measurements <= problem.n_free:  # else enough whatever the rank (<= n_free)
+        needed = len(options.subset) if options.subset else structural_rank(problem, options.seed)
+        check_pose_count(problem.n_measurements, needed, data.path)
     no_prior = options.prior == "none" or factor is None
     if _streams(options):
         fit = streamed.identify(problem, options.subset, None if no_prior else factor)
@@ -729,9 +741,7 @@ def _calibrate(
     problem, report, estimate = fit.problem, fit.report, fit.estimate
 
     validation = _validate(robot, data, folds, fit, opts, spec, say)
-    curve, curve_baseline, curve_poses = (
-        _prior_curve(robot, data, opts, fit, say) if opts.curve else ((), np.nan, 0)
-    )
+    curve = _prior_curve(robot, data, opts, fit, say) if opts.curve else _Curve((), np.nan, 0, ())
     say("assessing the result")
     trust = _trust(problem, estimate, data.select(fit_rows), opts)
 
@@ -739,7 +749,8 @@ def _calibrate(
     calibrated_robot = _with_blocks(calibrated_robot, problem, estimate.full)
     calibrated_robot = _renamed(calibrated_robot, robot, dataset.path, opts.method)
     correlations = _correlations(estimate)
-    prior = PriorSummary(opts.prior, fit.noise, curve, float(curve_baseline), curve_poses)
+    prior = PriorSummary(opts.prior, fit.noise, curve.points, float(curve.baseline), curve.poses,
+                         curve.unconverged)  # fmt: skip
     warnings = notes + _warnings(dataset, correlations, report, suspects, opts)
     warnings += _filter_warning(opts)
     warnings += _trust_warnings(trust, prior, validation, data, robot, spec)
@@ -975,7 +986,7 @@ def _prior_curve(
     options: CalibrationOptions,
     fitted: _Fit,
     say: Callable[[str], None],
-) -> tuple[tuple[tuple[float | None, float], ...], float, int]:
+) -> _Curve:
     """Blocked 5-fold validation RMS (mm) of LM fits with the tolerances scaled by
     :data:`CURVE_FACTORS`, then without a prior; and the tool-fitted baseline's on the same
     folds.
@@ -994,6 +1005,7 @@ def _prior_curve(
     trains = [_problem(robot, data.select(np.setdiff1d(np.arange(data.n_poses), fold)), options)
               .with_free(fitted.problem.free) for fold in folds]  # fmt: skip
     out: list[tuple[float | None, float]] = []
+    unconverged: list[float | None] = []
     starts = [np.zeros(fitted.problem.n_free) for _ in folds]  # each fold from its last fit
     for factor in (*CURVE_FACTORS, None):
         say(f"prior-strength curve: tolerances x{factor}" if factor else
@@ -1004,10 +1016,12 @@ def _prior_curve(
             fit = levenberg_marquardt(goal, x0=starts[k], with_covariance=False)
             starts[k] = fit.delta
             errors.append(_predict_other(train, fit.full, data.select(fold), options))
+            if not fit.converged and factor not in unconverged:
+                unconverged.append(factor)
         out.append((factor, _rms(errors)))
     baseline = [_predict_other(train, _tool_baseline(train).full, data.select(fold), options)
                 for fold, train in zip(folds, trains, strict=True)]  # fmt: skip
-    return tuple(out), _rms(baseline), data.n_poses
+    return _Curve(tuple(out), _rms(baseline), data.n_poses, tuple(unconverged))
 
 
 def _same_reference(problem: Problem, data: Dataset, options: CalibrationOptions) -> Problem:
@@ -1027,8 +1041,8 @@ def _streamed_curve(
     fitted: _Fit,
     noise: float,
     say: Callable[[str], None],
-) -> tuple[tuple[tuple[float | None, float], ...], float, int]:
-    """:func:`_prior_curve` for a streamed fit, and the poses it used.
+) -> _Curve:
+    """:func:`_prior_curve` for a streamed fit.
 
     Each fold's fits are iterated streamed LM from the main fit (and from the main baseline),
     each tolerance scaling warm-started from the last, as the dense curve does. Above
@@ -1047,13 +1061,16 @@ def _streamed_curve(
     streams = [Stream.of(main.subset(train)) for train in trains]
     points = [start_at(s, fitted.estimate.delta) for s in streams]
     out: list[tuple[float | None, float]] = []
+    unconverged: list[float | None] = []
     for factor in (*CURVE_FACTORS, None):
         say(f"prior-strength curve: tolerances x{factor}" if factor else
             "prior-strength curve: no prior")  # fmt: skip
         for k, stream in enumerate(streams):
             prior = None if factor is None else Prior.of(main, factor)
-            points[k] = fit_streamed(stream, points[k], 1.0 if factor is None else noise,
-                                     prior)[0]  # fmt: skip
+            points[k], ok, _ = fit_streamed(stream, points[k], 1.0 if factor is None else noise,
+                                            prior)  # fmt: skip
+            if not ok and factor not in unconverged:
+                unconverged.append(factor)
         errors = [_predict_other(main, main.full(p.delta), h, options) for p, h in
                   zip(points, held, strict=True)]  # fmt: skip
         out.append((factor, _rms(errors)))
@@ -1064,7 +1081,7 @@ def _streamed_curve(
         stream = Stream.of(tool.subset(train))
         point = fit_streamed(stream, start_at(stream, base.delta))[0]
         errors.append(_predict_other(tool, tool.full(point.delta), h, options))
-    return tuple(out), _rms(errors), thin.n_poses
+    return _Curve(tuple(out), _rms(errors), thin.n_poses, tuple(unconverged))
 
 
 def _trust(

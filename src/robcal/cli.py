@@ -950,6 +950,7 @@ def _print_trust(d: dict[str, Any]) -> None:
         cells = ", ".join(
             ("none" if c["tolerance_factor"] is None else f"x{c['tolerance_factor']:g}")
             + f" {c['blocked_validation_rms']:.4f}"
+            + ("" if c["converged"] else " (not converged)")
             for c in curve
         )
         base = d["prior"]["curve_baseline_rms"]

@@ -105,7 +105,12 @@ def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
             "kind": res.prior.kind,
             "noise_mm": res.prior.noise,
             "curve": [
-                {"tolerance_factor": f, "blocked_validation_rms": rms} for f, rms in res.prior.curve
+                {
+                    "tolerance_factor": f,
+                    "blocked_validation_rms": rms,
+                    "converged": f not in res.prior.unconverged,
+                }
+                for f, rms in res.prior.curve
             ],
             "curve_baseline_rms": res.prior.baseline if np.isfinite(res.prior.baseline) else None,
             "curve_poses": res.prior.poses,
@@ -113,7 +118,9 @@ def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
             "curve_note": "blocked 5-fold validation RMS (mm) of LM fits with the tolerances "
             "scaled by tolerance_factor; null: no prior; curve_baseline_rms: the nominal robot "
             "with instruments and tool point fitted, on the same folds; curve_poses: the poses "
-            "the curve used, of curve_of_poses (every k-th pose of a longer campaign)",
+            "the curve used, of curve_of_poses (every k-th pose of a longer campaign); converged "
+            "false: a fold's fit stopped before converging, so its figure depends on where the "
+            "optimizer stopped",
         },
         "determined": {d.name: d.status for d in t.determination},
         "determination_sentence": t.sentence,
@@ -232,7 +239,9 @@ def _trust_sections(d: dict[str, Any]) -> tuple[str, str, str, str, str]:
           f"{100 * u['share_of_limits']:.0f}%"] for u in d["joint_usage"]],
     )  # fmt: skip
     curve_rows = [["none" if c["tolerance_factor"] is None else f"x{c['tolerance_factor']:g}",
-                   f"{c['blocked_validation_rms']:.4f}"] for c in d["prior"]["curve"]]  # fmt: skip
+                   f"{c['blocked_validation_rms']:.4f}"
+                   + ("" if c["converged"] else " (a fold's fit did not converge)")]
+                  for c in d["prior"]["curve"]]  # fmt: skip
     if d["prior"]["curve_baseline_rms"] is not None:
         curve_rows.append(
             ["(nominal, tool point fitted)", f"{d['prior']['curve_baseline_rms']:.4f}"]
