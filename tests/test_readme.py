@@ -29,8 +29,11 @@ from readme_check import (
 
 TEXT = README.read_text(encoding="utf-8")
 BLOCKS = [b for b in parse_blocks(TEXT) if b.runs]
-#: Blocks the README may leave unrun, by section: skipping must stay rare.
-MAY_SKIP = {"Quick start"}
+#: Blocks the README may leave unrun, by section: skipping must stay rare. Besides the quick
+#: start (it installs and runs this suite): a cluster started in the background (a real
+#: scheduler and worker run in tests/test_fanout.py) and a bag recorded on a robot (the test
+#: writes its own bag and round-trips it in tests/test_bag.py).
+MAY_SKIP = {"Quick start", "`robcal study`", "ROS 2 bags"}
 
 
 @pytest.fixture(scope="module")

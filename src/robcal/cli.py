@@ -787,17 +787,16 @@ def _print_batch(result: Any) -> None:
                       drifted)  # fmt: skip
     out.print(table)
     for note in result.notes:
-        out.print(f"  note: {note}", soft_wrap=True)
+        _say(f"  note: {note}")
     for c in result.campaigns:
         if c.status != "ok":
-            out.print(f"  [red]{c.status}[/red] {c.name}: {c.reason}", soft_wrap=True)
+            _say(f"  [red]{c.status}[/red] {c.name}: {c.reason}")
     n_moves = sum(len(d.drifted) for d in result.drift)
     rule = ("the fleet's median" if result.reference == "median" else
             "the previous campaign")  # fmt: skip
-    out.print(f"  drift: {n_moves} parameter move(s) beyond {result.sigmas:g} combined sigmas "
-              f"from {rule} (the rule is in fleet.html)")  # fmt: skip
-    out.print(f"  wrote {', '.join(str(p) for p in result.files.values())} and one folder per "
-              "file", soft_wrap=True)  # fmt: skip
+    _say(f"  drift: {n_moves} parameter move(s) beyond {result.sigmas:g} combined sigmas "
+         f"from {rule} (the rule is in fleet.html)")  # fmt: skip
+    _say(f"  wrote {', '.join(str(p) for p in result.files.values())} and one folder per file")
 
 
 def _finish_batch(result: Any, strict: bool) -> None:
