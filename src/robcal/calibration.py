@@ -65,6 +65,7 @@ from robcal.measurements.position import Position, fit_instrument
 from robcal.metrics import ErrorStats, error_stats, robust_scale
 from robcal.parameters import ParameterSpace, parse_tolerances, with_tolerances
 from robcal.problems import Problem
+from robcal.problems.base import ProblemBase
 from robcal.problems.chain import JOINT_BLOCKS, JointBlock, joint_block
 from robcal.problems.prior import PriorProblem
 from robcal.problems.streamed import Stream
@@ -620,16 +621,26 @@ def _fit(
     report = analyze(problem, subset=options.subset)
     check_pose_count(problem.n_measurements, len(report.chosen), data.path)
     free = problem.with_free(report.chosen)
-    rng = np.random.default_rng(options.seed)
-    if no_prior or factor is None:
-        return _Fit(free, report, METHODS[options.method](free, rng), None)
-    method = None if options.method == "lm" else METHODS[options.method]
-    robust = options.method == "lm_robust"
-    estimate, noise = maximum_a_posteriori(free, method, rng, factor, robust=robust)
+    estimate, noise = identify(free, options, None if no_prior else factor)
     return _Fit(free, report, estimate, noise)
 
 
-def _baseline_names(problem: Problem) -> list[str]:
+def identify(
+    free: ProblemBase, options: CalibrationOptions, factor: float | None = 1.0
+) -> tuple[Estimate, float | None]:
+    """The estimate of ``free``'s free parameters (any problem: one instrument or a
+    combination) and the noise level the prior whitened by: ``options.method`` on the problem
+    when ``factor`` is None, else the maximum a posteriori fit with the tolerances scaled by
+    ``factor`` (noise None without a prior)."""
+    rng = np.random.default_rng(options.seed)
+    if factor is None:
+        return METHODS[options.method](free, rng), None
+    method = None if options.method == "lm" else METHODS[options.method]
+    robust = options.method == "lm_robust"
+    return maximum_a_posteriori(free, method, rng, factor, robust=robust)
+
+
+def _baseline_names(problem: ProblemBase) -> list[str]:
     """The tool-fitted baseline's candidates: the instrument parameters of ``problem``'s free
     set plus ``tool.x/y/z``."""
     k = problem.chain.n_parameters
@@ -637,7 +648,7 @@ def _baseline_names(problem: Problem) -> list[str]:
     return instrument + [r.name for r in problem.space.records if r.block == "tool"]
 
 
-def _tool_baseline(problem: Problem) -> Estimate:
+def _tool_baseline(problem: ProblemBase) -> Estimate:
     """The nominal robot with the instruments and the tool point fitted (LM, no prior): the
     instrument parameters of ``problem``'s free set plus ``tool.x/y/z``, less whatever the data
     cannot identify."""
@@ -781,7 +792,15 @@ def _prepare(
 
 def _parameter_rows(problem: Problem, estimate: Estimate, trust: Trust) -> list[ParameterRow]:
     """One row per identified parameter: nominal, error, std, tolerance, what the data say."""
-    status = {d.name: d.status for d in trust.determination}
+    return parameter_rows(problem, estimate, trust.determination)
+
+
+def parameter_rows(
+    problem: ProblemBase, estimate: Estimate, found: Sequence[Determination]
+) -> list[ParameterRow]:
+    """One row per free parameter of ``problem`` (any problem): nominal, error, std,
+    tolerance and its ``found`` status (:func:`robcal.assessment.determination`)."""
+    status = {d.name: d.status for d in found}
     return [
         ParameterRow(r.name, r.unit, float(x0), float(d), float(sd), r.tolerance, status[r.name])
         for r, x0, d, sd in zip(

@@ -587,14 +587,23 @@ def _calibration_setup(args: _CalibrateArgs) -> tuple[Robot, ColumnMap, Calibrat
 @app.command()
 @_with_calibrate_options
 def calibrate(
-    data: Annotated[Path, typer.Option(help="Measurements: .csv, .xlsx or .parquet.")],
+    data: Annotated[
+        Path | None, typer.Option(help="Measurements: .csv, .xlsx or .parquet.")
+    ] = None,
     out_dir: Annotated[Path, typer.Option("--out", help="Folder for the outputs.")] = Path(
         "robcal-calibration"
     ),
+    campaign: Annotated[
+        Path | None,
+        typer.Option(help="Campaign YAML: several files and instruments (instead of --data)."),
+    ] = None,
     *,
     args: _CalibrateArgs,
 ) -> None:
     """Calibrate a robot from a measurement file and write model, report and plots."""
+    if campaign is not None or data is None:
+        _calibrate_campaign(campaign, data, out_dir, args)
+        return
     try:
         check_output_dir(out_dir, args.force, CALIBRATION_FILES)
         model, cmap, options = _calibration_setup(args)
@@ -610,6 +619,105 @@ def calibrate(
         return
     _print_calibration(result, files)
     _finish(result, args.force, args.strict)
+
+
+#: Options of ``calibrate`` that describe one file: a campaign file states them per part.
+_SINGLE_FILE_OPTIONS = ("config", "joints", "distance", "station", "tcp", "joint_unit",
+                        "length_unit", "position", "decimal", "sheet", "sigma")  # fmt: skip
+
+
+def _calibrate_campaign(
+    campaign: Path | None, data: Path | None, out_dir: Path, args: _CalibrateArgs
+) -> None:
+    """``robcal calibrate --campaign``: read, calibrate, print, write, exit as calibrate does."""
+    from robcal.campaign import calibrate_campaign, load_campaign
+    from robcal.report.campaign_report import CAMPAIGN_FILES, write_campaign
+
+    if campaign is None:
+        _fail("give --data FILE (one measurement file) or --campaign FILE (a campaign YAML)")
+        return
+    if data is not None:
+        _fail("give --campaign or --data, not both: a campaign file lists its measurement files")
+        return
+    given = [f"--{n.replace('_', '-')}" for n in _SINGLE_FILE_OPTIONS
+             if getattr(args, n) is not None]  # fmt: skip
+    if given:
+        _fail(f"{', '.join(given)}: describe one --data file; a campaign file states each part's "
+              "columns, units and sigma")  # fmt: skip
+        return
+    try:
+        check_output_dir(out_dir, args.force, CAMPAIGN_FILES)
+        model, _, options = _calibration_setup(args)
+        plan = load_campaign(campaign)
+        with Console(stderr=True).status("calibrating") as status:
+            result = calibrate_campaign(model, plan, options,
+                                        progress=lambda stage: status.update(stage))  # fmt: skip
+            status.update("writing the report")
+            files = write_campaign(result, out_dir, force=args.force)
+    except RobcalError as exc:
+        _fail(str(exc))
+        return
+    _print_campaign(result, files)
+    _finish_campaign(result, args.force, args.strict)
+
+
+def _print_campaign(result: Any, files: dict[str, Path]) -> None:
+    """Parts, identifiability, the per-part validation table (80 columns), verdict, warnings."""
+    from robcal.report.campaign_report import MODEL_ROWS, campaign_to_dict
+
+    d = campaign_to_dict(result)
+    n_id = sum(p["identify_rows"] for p in d["parts"])
+    out.print(f"[bold]{result.nominal.name}[/bold] from campaign {d['campaign']}: "
+              f"{len(d['parts'])} part(s), {n_id} rows identify; method {d['method']}, prior "
+              f"{d['prior']}", soft_wrap=True)  # fmt: skip
+    for p in d["parts"]:
+        out.print(f"  {p['name']}: {p['instrument']}, sigma {p['sigma_mm']:g} mm, "
+                  f"{p['identify_rows']} identify, {p['validate_rows']} validate")  # fmt: skip
+    _print_identifiability(result.report, "Identifiability")
+    table = Table(title="Validation error (mm) per part", width=80)
+    for col, justify in (("Part", "left"), ("Model", "left"), ("Max", "right"),
+                         ("Mean", "right"), ("RMS", "right")):  # fmt: skip
+        table.add_column(col, justify=justify)  # type: ignore[arg-type]
+    short = {"before": "nominal, instr. fitted", "before_tool": "+ tool point fitted",
+             "after": "calibrated"}  # fmt: skip
+    for v in d["validation"]:
+        for _, key in MODEL_ROWS:
+            name = f"{v['name']} ({v['error']}, {v['n']})" if key == "before" else ""
+            table.add_row(name, short[key], *(f"{v[key][k]:.4f}" for k in ("max", "mean",
+                                                                          "rms")))  # fmt: skip
+        word = "helps" if v["verdict"]["helps"] else "[red]does not help[/red]"
+        table.add_row("", f"{word}, p = {v['verdict']['sign_test_p']:.2g}", "", "", "",
+                      end_section=True)  # fmt: skip
+    out.print(table)
+    for f in d["fit"]["adequacy"]:
+        word = "explains" if f["explained"] else "[red]does not explain[/red]"
+        out.print(f"  {f['parts']} ({f['instrument']}): residual RMS {f['residual_rms']:.4g} mm "
+                  f"= {f['ratio']:.1f}x the stated {f['sigma']:g} mm; the model {word} "
+                  "them")  # fmt: skip
+    for w in result.warnings:
+        colour = "red" if w.startswith("implausible") else "yellow"
+        out.print(f"  [{colour}]warning:[/{colour}] {w}", soft_wrap=True)
+    verdict = "helps" if result.verdict.helps else "[red]does not help[/red]"
+    out.print(f"  verdict: the calibration {verdict}")
+    out.print(f"  wrote {', '.join(str(p) for p in files.values())}", soft_wrap=True)
+
+
+def _finish_campaign(result: Any, force: bool, strict: bool) -> None:
+    """Exit status 1 as :func:`_finish`: the fit did not help, or (``--strict``) a change is
+    implausible."""
+    failed = False
+    if not result.verdict.helps:
+        written = ("written because of --force" if force else
+                   "not written (--force writes it)")  # fmt: skip
+        out.print(f"[red]the fit did not help: {result.verdict.reason}; the calibrated model was "
+                  f"{written}; exit status 1[/red]")  # fmt: skip
+        failed = True
+    if strict and result.implausible:
+        out.print(f"[red]--strict: {len(result.implausible)} implausible change(s); exit status "
+                  "1[/red]")  # fmt: skip
+        failed = True
+    if failed:
+        raise typer.Exit(1)
 
 
 @app.command()

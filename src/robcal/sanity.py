@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from robcal.errors import DataError
 from robcal.io.dataset import ANGLE_UNITS, Dataset
+from robcal.io.pair_file import PairDataset
 from robcal.kinematics import tool_points
 from robcal.metrics import robust_scale
 from robcal.robot import Robot
@@ -139,3 +140,31 @@ def check_reading_scale(dataset: Dataset, robot: Robot, skip: NDArray[np.intp]) 
                 f"{tool:.4g} mm (RMS about its centre): the length unit looks wrong (read as "
                 f"{unit}; {larger})"
             )
+
+
+def check_pair_lengths(data: PairDataset, robot: Robot) -> None:
+    """Raise when a pair file's lengths cannot be in its declared unit: a length reads the
+    distance between two tool points, so the median length is near the median nominal distance
+    of the pairs (a built robot is within millimetres of its drawing); below
+    :data:`TOO_SMALL` of it the lengths are metres read as mm, above ``1 / TOO_SMALL`` mm read as
+    metres."""
+    if data.n_pairs == 0:
+        return
+    points = tool_points(robot, data.q)
+    nominal = np.linalg.norm(points[data.pairs[:, 0]] - points[data.pairs[:, 1]], axis=1)
+    expected, seen = float(np.median(nominal)), float(np.median(data.length))
+    unit = data.columns.length_unit
+    if expected > 5.0 and seen < TOO_SMALL * expected:
+        raise DataError(
+            f"{data.path}, column {data.columns.length!r}: the lengths (median {seen:.4g} mm) are "
+            f"far shorter than the nominal distances between the pairs' tool points (median "
+            f"{expected:.4g} mm): the length unit looks wrong (read as {unit}; try "
+            "--length-unit m, 'units: {length: m}' in a campaign file)"
+        )
+    if seen > expected / TOO_SMALL + SLACK_MM:
+        raise DataError(
+            f"{data.path}, column {data.columns.length!r}: the lengths (median {seen:.4g} mm) are "
+            f"far longer than the nominal distances between the pairs' tool points (median "
+            f"{expected:.4g} mm): the length unit looks wrong (read as {unit}; try "
+            "--length-unit mm, 'units: {length: mm}' in a campaign file)"
+        )

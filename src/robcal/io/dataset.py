@@ -129,25 +129,32 @@ def load_column_map(path: str | Path) -> ColumnMap:
         doc = yaml_text.load(Path(path).read_text(encoding="utf-8")) or {}
     except (OSError, yaml.YAMLError) as exc:
         raise DataError(f"{where}: cannot read the column map ({exc})".replace("\n", " ")) from None
+    return column_map_from_doc(doc, where)
+
+
+def column_map_from_doc(doc: Any, where: str, prefix: str = "") -> ColumnMap:
+    """A :class:`ColumnMap` from a parsed column map (:func:`load_column_map`'s fields);
+    ``where`` and ``prefix`` (e.g. ``"parts[0]."``) name it in messages."""
     if not isinstance(doc, dict):
         raise DataError(f"{where}: expected a mapping with 'columns' and 'units'")
-    _known_keys(doc, MAP_KEYS, where, "")
+    _known_keys(doc, MAP_KEYS, where, prefix)
     cols = doc.get("columns", {}) or {}
     units = doc.get("units", {}) or {}
     for name, section, known in (("columns", cols, COLUMN_KEYS), ("units", units, UNIT_KEYS)):
         if not isinstance(section, dict):
-            raise DataError(f"{where}: field '{name}' must be a mapping of "
+            raise DataError(f"{where}: field '{prefix}{name}' must be a mapping of "
                             f"{', '.join(known)}")  # fmt: skip
-        _known_keys(section, known, where, f"{name}.")
+        _known_keys(section, known, where, f"{prefix}{name}.")
     joints = cols.get("joints")
     tcp = cols.get("tcp")
     if tcp is not None and (not isinstance(tcp, list) or len(tcp) != 3):
-        raise DataError(f"{where}: field 'columns.tcp' must list three column names (x, y, z)")
+        raise DataError(f"{where}: field '{prefix}columns.tcp' must list three column names "
+                        "(x, y, z)")  # fmt: skip
     position = cols.get("position")
     if position is not None and (not isinstance(position, list) or len(position) != 3):
-        raise DataError(f"{where}: field 'columns.position' must list three column names")
+        raise DataError(f"{where}: field '{prefix}columns.position' must list three column names")
     if joints is not None and not isinstance(joints, list):
-        raise DataError(f"{where}: field 'columns.joints' must be a list of column names")
+        raise DataError(f"{where}: field '{prefix}columns.joints' must be a list of column names")
     return ColumnMap(
         joints=tuple(str(j) for j in joints) if joints else None,
         distance=str(cols.get("distance", "distance")),
@@ -157,7 +164,7 @@ def load_column_map(path: str | Path) -> ColumnMap:
         length_unit=str(units.get("length", "mm")),
         position=(str(position[0]), str(position[1]), str(position[2])) if position else None,
         decimal=str(doc.get("decimal", ".")),
-        sigma=_sigma(doc.get("sigma"), where),
+        sigma=_sigma(doc.get("sigma"), where, prefix),
         sheet=None if doc.get("sheet") is None else str(doc["sheet"]),
         station_named=bool(cols.get("station")),
     )
@@ -177,13 +184,14 @@ def _known_keys(doc: dict[Any, Any], known: Sequence[str], where: str, prefix: s
                             + f" (known: {', '.join(known)})")  # fmt: skip
 
 
-def _sigma(value: Any, where: str) -> float | None:
+def _sigma(value: Any, where: str, prefix: str = "") -> float | None:
     if value is None:
         return None
     try:
         return float(value)
     except (TypeError, ValueError):
-        raise DataError(f"{where}: field 'sigma' must be a number of mm, got {value!r}") from None
+        raise DataError(f"{where}: field '{prefix}sigma' must be a number of mm, "
+                        f"got {value!r}") from None  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -240,24 +240,31 @@ def load_pose_map(path: str | Path) -> PoseColumns:
         doc = yaml_text.load(Path(path).read_text(encoding="utf-8")) or {}
     except (OSError, yaml.YAMLError) as exc:
         raise DataError(f"{where}: cannot read the column map ({exc})".replace("\n", " ")) from None
+    return pose_columns_from_doc(doc, where)
+
+
+def pose_columns_from_doc(doc: Any, where: str, prefix: str = "") -> PoseColumns:
+    """A :class:`PoseColumns` from a parsed pose column map (:func:`load_pose_map`'s fields);
+    ``where`` and ``prefix`` (e.g. ``"parts[0]."``) name it in messages."""
     if not isinstance(doc, dict):
         raise DataError(f"{where}: expected a mapping with 'columns', 'orientation' and 'sigma'")
-    _known_keys(doc, POSE_MAP_KEYS, where, "")
+    _known_keys(doc, POSE_MAP_KEYS, where, prefix)
     sections: dict[str, dict[Any, Any]] = {}
     for name, known in (("columns", POSE_COLUMN_KEYS), ("units", POSE_UNIT_KEYS),
                         ("sigma", POSE_SIGMA_KEYS)):  # fmt: skip
         section = doc.get(name, {}) or {}
         if not isinstance(section, dict):
-            raise DataError(f"{where}: field '{name}' must be a mapping of {', '.join(known)}")
-        _known_keys(section, known, where, f"{name}.")
+            raise DataError(f"{where}: field '{prefix}{name}' must be a mapping of "
+                            f"{', '.join(known)}")  # fmt: skip
+        _known_keys(section, known, where, f"{prefix}{name}.")
         sections[name] = section
     cols, units, sigma = sections["columns"], sections["units"], sections["sigma"]
     if "orientation" not in doc:
-        raise DataError(f"{where}: field 'orientation' is missing: name the convention, e.g. "
-                        "'orientation: quat-wxyz'")  # fmt: skip
+        raise DataError(f"{where}: field '{prefix}orientation' is missing: name the "
+                        "convention, e.g. 'orientation: quat-wxyz'")  # fmt: skip
     for key, unit in (("position", "mm"), ("orientation", "deg")):
         if not isinstance(sigma.get(key), int | float) or isinstance(sigma.get(key), bool):
-            raise DataError(f"{where}: field 'sigma.{key}' must be a number of {unit} "
+            raise DataError(f"{where}: field '{prefix}sigma.{key}' must be a number of {unit} "
                             f"(1 sigma), got {sigma.get(key)!r}")  # fmt: skip
 
     def names(key: str, n: int | None) -> tuple[str, ...] | None:
@@ -266,7 +273,7 @@ def load_pose_map(path: str | Path) -> PoseColumns:
             return None
         if not isinstance(value, list) or (n is not None and len(value) != n):
             count = f"{n} " if n is not None else ""
-            raise DataError(f"{where}: field 'columns.{key}' must list {count}column names")
+            raise DataError(f"{where}: field '{prefix}columns.{key}' must list {count}column names")
         return tuple(str(v) for v in value)
 
     position = names("position", 3)

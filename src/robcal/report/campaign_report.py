@@ -1,0 +1,243 @@
+"""What ``robcal calibrate --campaign`` writes: the calibrated model (YAML, URDF), result.json and
+a short self-contained report.html with every part's validation."""
+
+from __future__ import annotations
+
+import datetime as dt
+import html
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robcal import __version__
+from robcal.campaign import CampaignResult, PartValidation
+from robcal.io.robot_file import robot_to_yaml
+from robcal.io.urdf import write_urdf
+from robcal.outputs import output_dir
+from robcal.report.calibration_report import REPORT_STYLE
+from robcal.units import display_unit, to_display
+
+#: Every file :func:`write_campaign` writes: a folder holding any of them holds earlier results.
+CAMPAIGN_FILES: tuple[str, ...] = (
+    "calibrated_robot.yaml",
+    "calibrated_robot.urdf",
+    "result.json",
+    "report.html",
+)
+#: The three models of a part's validation, as the table and the report name them.
+MODEL_ROWS = (
+    ("nominal, instruments fitted", "before"),
+    ("nominal, instruments and tool point fitted", "before_tool"),
+    ("calibrated", "after"),
+)
+
+
+def part_dict(pv: PartValidation) -> dict[str, Any]:
+    """One part's validation: its error statistics (mm) under the three models, the reduction
+    against the tool-fitted baseline and the verdict."""
+    v = pv.validation
+    out: dict[str, Any] = {
+        "name": pv.name,
+        "instrument": pv.instrument,
+        "error": pv.kind,
+        "n": int(v.rows.size),
+        "rows": [int(r) for r in v.rows],
+        "before": v.stats_before.as_dict(),
+        "before_tool": v.stats_tool.as_dict(),
+        "after": v.stats_after.as_dict(),
+        "rms_reduction": v.reduction,
+        "rms_reduction_nominal": v.reduction_nominal,
+        "verdict": {"helps": pv.verdict.helps, "reason": pv.verdict.reason,
+                    "sign_test_p": pv.verdict.p, "share_closer": pv.verdict.better},
+    }  # fmt: skip
+    if pv.orientation is not None:
+        out["orientation_deg"] = {k: s.as_dict() for (_, k), s in zip(MODEL_ROWS, pv.orientation,
+                                                                     strict=True)}  # fmt: skip
+    return out
+
+
+def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
+    """A JSON-ready summary. Lengths in mm, angles in deg, rows as numbered in each file."""
+    r = res.report
+    return {
+        "robcal_version": __version__,
+        "campaign": res.campaign.path,
+        "robot": res.nominal.name,
+        "method": res.options.method,
+        "prior": res.options.prior,
+        "noise": res.noise,
+        "units": "each parameter in the unit its row states (lengths mm, angles deg, scales 1); "
+        "rows as numbered in each data file (header = 1)",
+        "parts": [
+            {
+                "name": p.name,
+                "instrument": p.instrument,
+                "file": str(p.file),
+                "use": p.use,
+                "sigma_mm": p.sigma,
+                "identify_rows": res.counts[p.name][0],
+                "validate_rows": res.counts[p.name][1],
+            }
+            for p in res.campaign.parts
+        ],
+        "identifiability": {
+            "candidates": list(r.candidates),
+            "rank": r.rank,
+            "chosen": list(r.chosen),
+            "condition_number": r.condition_number,
+            "singular_values": r.singular_values.tolist(),
+            "eliminated": [{"name": e.name, "reason": e.reason} for e in r.eliminated],
+        },
+        "fit": {
+            "iterations": res.estimate.iterations,
+            "converged": res.estimate.converged,
+            "residual_rms_mm": {f.name: f.adequacy.residual_rms for f in res.fits},
+            "adequacy": [
+                {
+                    "parts": f.name,
+                    "instrument": f.instrument,
+                    "residual_rms": f.adequacy.residual_rms,
+                    "sigma": f.adequacy.sigma,
+                    "ratio": f.adequacy.ratio,
+                    "explained": f.adequacy.explained,
+                }
+                for f in res.fits
+            ],
+        },
+        "validation": [part_dict(v) for v in res.validations],
+        "verdict": {
+            "helps": res.verdict.helps,
+            "reason": res.verdict.reason,
+            "sign_test_p": res.verdict.p,
+            "share_closer": res.verdict.better,
+        },
+        "parameters": [
+            {
+                "name": p.name,
+                "unit": display_unit(p.unit),
+                "nominal": to_display(p.nominal, p.unit),
+                "error": to_display(p.error, p.unit),
+                "std": to_display(p.std, p.unit),
+                "tolerance": None if p.tolerance is None else to_display(p.tolerance, p.unit),
+                "determined": p.status,
+            }
+            for p in res.parameters
+        ],
+        "implausible": [x.name for x in res.implausible],
+        "implausible_details": [
+            {"name": x.name, "factor": x.factor, "sentence": x.sentence} for x in res.implausible
+        ],
+        "determination_sentence": res.sentence,
+        "correlations": [{"a": a, "b": b, "rho": rho} for a, b, rho in res.correlations],
+        "warnings": res.warnings,
+    }
+
+
+def headline(d: dict[str, Any]) -> str:
+    """The verdict in one sentence."""
+    if d["verdict"]["helps"]:
+        cells = "; ".join(
+            f"{v['name']} {v['after']['rms']:.4f} mm RMS {v['error']} error against "
+            f"{v['before_tool']['rms']:.4f} mm tool-fitted"
+            for v in d["validation"]
+        )
+        return f"The calibration helps on every part that validates ({cells})."
+    return f"The fit did not help: {d['verdict']['reason']}."
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>"
+                   for row in rows)  # fmt: skip
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def campaign_html(res: CampaignResult) -> str:
+    """The self-contained HTML report (no figures)."""
+    d = campaign_to_dict(res)
+    e = html.escape
+    when = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    parts = _table(
+        ["Part", "Instrument", "File", "Sigma (mm)", "Identify rows", "Validate rows"],
+        [[p["name"], p["instrument"], p["file"], f"{p['sigma_mm']:g}", str(p["identify_rows"]),
+          str(p["validate_rows"])] for p in d["parts"]],
+    )  # fmt: skip
+    rows = []
+    for v in d["validation"]:
+        for label, key in MODEL_ROWS:
+            rows.append([v["name"], f"{v['error']} ({v['n']} rows)", label,
+                         *(f"{v[key][k]:.4f}" for k in ("max", "mean", "rms"))])  # fmt: skip
+        rows.append([v["name"], "", "verdict", "helps" if v["verdict"]["helps"] else
+                     "does not help", f"p = {v['verdict']['sign_test_p']:.2g}", ""])  # fmt: skip
+    validation = _table(["Part", "Error", "Model", "Max (mm)", "Mean (mm)", "RMS (mm)"], rows)
+    fits = _table(
+        ["Identifying parts", "Instrument", "Residual RMS (mm)", "Stated sigma (mm)", "Ratio"],
+        [[a["parts"], a["instrument"], f"{a['residual_rms']:.4g}", f"{a['sigma']:g}",
+          f"{a['ratio']:.1f}"] for a in d["fit"]["adequacy"]],
+    )  # fmt: skip
+    params = _table(
+        ["Parameter", "Unit", "Nominal or start", "Identified error", "Std", "Tolerance", "Data"],
+        [[p["name"], p["unit"], f"{p['nominal']:.6g}", f"{p['error']:+.5f}", f"{p['std']:.5f}",
+          "free" if p["tolerance"] is None else f"{p['tolerance']:.3g}",
+          p["determined"].replace("_", " ")] for p in d["parameters"]],
+    )  # fmt: skip
+    eliminated = "".join(f"<li>{e(x['reason'])}</li>" for x in d["identifiability"]["eliminated"])
+    warn = "".join(f"<li>{e(w)}</li>" for w in d["warnings"]) or "<li>none</li>"
+    idf = d["identifiability"]
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<title>robcal campaign report: {e(d["robot"])}</title>
+<style>{REPORT_STYLE}</style></head><body>
+<h1>Calibration of {e(d["robot"])} from a campaign</h1>
+<p>Campaign <code>{e(d["campaign"])}</code>. Method <b>{e(d["method"])}</b>, prior
+{e(d["prior"])}. robcal {e(d["robcal_version"])}, {when}. Lengths in mm, angles in degrees.</p>
+<p class="verdict{"" if d["verdict"]["helps"] else " bad"}">{e(headline(d))}</p>
+<h2>Parts</h2>{parts}
+<h2>Validation</h2><p>Each part's validation rows, under the nominal robot with the instruments
+fitted, with the instruments and the tool point fitted, and calibrated (a position's error is its
+length). The verdict is a one-sided sign test against the better baseline.</p>{validation}
+<h2>Fit</h2>{fits}
+<h2>Identifiability</h2><p>Rank {idf["rank"]} of {len(idf["candidates"])} candidate parameters;
+condition number of the identified subset {idf["condition_number"]:.1f}. Left out:</p>
+<ul>{eliminated}</ul>
+<h2>What the data determine</h2>
+<p>{e(d["determination_sentence"] or "Every identified parameter is determined by the data.")}</p>
+<h2>Identified parameters</h2>{params}
+<h2>Warnings</h2><ul>{warn}</ul>
+<p>Not computed for campaigns (yet): the prior-strength curve, outlier screening, the residual
+structure and the predicted accuracy outside the data; a single file through
+<code>robcal calibrate --data</code> has them.</p>
+</body></html>
+"""
+
+
+def write_campaign(
+    res: CampaignResult, out_dir: str | Path, force: bool = False
+) -> dict[str, Path]:
+    """Write the outputs into ``out_dir``, all or nothing (:func:`robcal.outputs.output_dir`);
+    the calibrated model only when the fit helped or ``force``. Returns the final paths."""
+    final = Path(out_dir)
+    files: dict[str, Path] = {}
+    with output_dir(final, force, CAMPAIGN_FILES) as out:
+        if res.verdict.helps or force:
+            robot_path = out / "calibrated_robot.yaml"
+            robot_path.write_text(robot_to_yaml(res.calibrated, "calibrated by robcal"),
+                                  encoding="utf-8")  # fmt: skip
+            files["robot"] = robot_path
+            files["urdf"] = write_urdf(res.calibrated, out / "calibrated_robot.urdf")
+        doc = campaign_to_dict(res)
+        result_path = out / "result.json"
+        result_path.write_text(json.dumps(doc, indent=2, default=_json), encoding="utf-8")
+        files["result"] = result_path
+        report_path = out / "report.html"
+        report_path.write_text(campaign_html(res), encoding="utf-8")
+        files["report"] = report_path
+    return {k: final / p.name for k, p in files.items()}
+
+
+def _json(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
