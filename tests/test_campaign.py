@@ -287,3 +287,45 @@ def test_row_lists() -> None:
     for bad in ("1-5", "5-2", "a-b", "2-9/0", ""):
         with pytest.raises(DataError):
             parse_rows(bad, "x")
+
+
+def test_a_6d_pose_part_with_draw_wires(tmp_path: Path) -> None:
+    """tracker-pose: the orientation convention and both sigmas from the campaign entry."""
+    from scipy.spatial.transform import Rotation
+
+    from robcal.kinematics import forward
+    from robcal.rotations import rpy_matrix
+
+    path, nominal, truth = _mixed(tmp_path, seed=5)
+    rng = np.random.default_rng(6)
+    true = nominal.with_errors({k: v for k, v in SEED_ERRORS.items() if k != "d[6]"})
+    true = true.with_tool([0.4, -0.3, 100.5])
+    lo, hi = np.maximum(nominal.q_min, -np.pi) * 0.8, np.minimum(nominal.q_max, np.pi) * 0.8
+    q = rng.uniform(lo, hi, (40, 6))
+    probe = (0.01, -0.02, 0.0)  # a turn about the flange's z axis would be theta[6]'s
+    pos = Position(TRACKER).predict(tool_points(true, q)).reshape(-1, 3)
+    pos += rng.normal(0, 0.02, pos.shape)
+    R = rpy_matrix(*TRACKER[3:]) @ forward(true, q)[:, :3, :3] @ rpy_matrix(*probe)
+    noise = Rotation.from_rotvec(rng.normal(0, np.radians(0.005), (40, 3)))
+    quat = (noise * Rotation.from_matrix(R)).as_quat()  # x, y, z, w
+    t = pd.DataFrame({f"j{k + 1}": np.degrees(q[:, k]) for k in range(6)})
+    t[["x_mm", "y_mm", "z_mm"]] = pos
+    t[["qx", "qy", "qz", "qw"]] = quat
+    t.to_csv(tmp_path / "pose.csv", index=False, float_format="%.12g")
+    text = path.read_text().split("  - {name: tracker")[0]
+    path.write_text(text + "  - {name: probe, instrument: tracker-pose, file: pose.csv,"
+                    " orientation: quat-xyzw, sigma: {position: 0.02, orientation: 0.005},"
+                    ' identify_rows: "2-31"}\n')  # fmt: skip
+    res = calibrate_campaign(nominal, load_campaign(path))
+    truth.update(dict(zip(("probe.rx", "probe.ry", "probe.rz"), probe, strict=True)))
+    z = {p.name: (p.nominal + p.error - truth[p.name]) / p.std for p in res.parameters}
+    assert {"probe.rx", "probe.ry", "inst.rz", "tool.x"} <= set(z)
+    # theta[6] and probe.rz are one turn about the flange's z axis: probe.rz is left out at its
+    # start (the rigid fit's), and theta[6] takes the difference, so it has no truth of its own.
+    assert "probe.rz" not in z and "theta[6]" in z
+    others = [abs(v) for n, v in z.items() if n != "theta[6]"]
+    # 34 parameters: max 3.54 (alpha[2]) at this seed, 1.9 to 2.9 at seeds 7 to 15.
+    assert max(others) <= 4.0 and sum(v > 3.0 for v in others) <= 1, z
+    probe_v = next(v for v in res.validations if v.name == "probe")
+    assert probe_v.orientation is not None and probe_v.verdict.helps
+    assert res.verdict.helps, res.verdict.reason
