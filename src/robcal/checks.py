@@ -34,6 +34,18 @@ OUTLIER_Z = 3.5
 TCP_TOL_MM = 1.0
 
 
+def _repeated(key: FloatArray) -> NDArray[np.bool_]:
+    """Rows whose 64-bit hash (of their bits) an earlier row has: a superset of the repeated
+    rows, found in one pass instead of a sort of the whole table (a million rows in a few
+    hundredths of a second); the caller compares the candidates value by value."""
+    bits = np.ascontiguousarray(key).view(np.uint64)
+    h = np.zeros(bits.shape[0], dtype=np.uint64)
+    for j in range(bits.shape[1]):  # multiply-rotate mixing; uint64 arithmetic wraps
+        h = (h ^ bits[:, j]) * np.uint64(0x9E3779B97F4A7C15)
+        h ^= h >> np.uint64(29)
+    return np.asarray(pd.Series(h).duplicated(keep="first").to_numpy(), dtype=bool)
+
+
 def check_dataset(dataset: Dataset, robot: Robot) -> None:
     """Raise :class:`DataError` for the first value that cannot be calibrated on.
 
@@ -66,16 +78,14 @@ def check_dataset(dataset: Dataset, robot: Robot) -> None:
             f"{dataset.distance[i]:g} mm; a distance must be greater than 0"
         )
     readings = dataset.distance[:, None] if dataset.positions is None else dataset.positions
-    key = np.column_stack([dataset.q, readings, dataset.station])
-    # Hashed rows (pandas), not a sort of the whole table: a million rows take a tenth of a second.
-    repeats = np.flatnonzero(pd.DataFrame(key).duplicated(keep="first").to_numpy())
-    if repeats.size:
-        i = int(repeats[0])
-        first = int(np.flatnonzero(np.all(key == key[i], axis=1))[0])
-        raise DataError(
-            f"{where} row {dataset.rows[i]}: duplicates row {dataset.rows[first]} (same "
-            "joints, station and reading, so a copied row, not a second reading); remove one"
-        )
+    key = np.column_stack([dataset.q, readings, dataset.station]) + 0.0  # -0.0 is 0.0
+    for row in np.flatnonzero(_repeated(key)):
+        same = np.flatnonzero(np.all(key == key[row], axis=1))
+        if same[0] < row:
+            raise DataError(
+                f"{where} row {dataset.rows[row]}: duplicates row {dataset.rows[same[0]]} (same "
+                "joints, station and reading, so a copied row, not a second reading); remove one"
+            )
 
 
 def steps(dataset: Dataset, robot: Robot) -> FloatArray:
