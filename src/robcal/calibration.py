@@ -798,8 +798,9 @@ def _prepare(
     check_joint_units(dataset, robot)
     check_dataset(dataset, robot)
     pose_loads(dataset, options)  # a bad payload cell is refused before any fit
-    data, dropped = _impossible(dataset, robot, options, notes)
-    data, thinned = _thin(data, robot, options, notes)
+    points = tool_points(robot, dataset.q)  # the nominal tool points, once for every check
+    data, dropped = _impossible(dataset, robot, options, notes, points)
+    data, thinned = _thin(data, robot, options, notes, points if data is dataset else None)
     dropped += thinned
     tcp_flags = tcp_contradictions(data, robot, options.tcp_tol_mm)
     if tcp_flags and options.drop_outliers:
@@ -830,12 +831,18 @@ def parameter_rows(
 
 
 def _impossible(
-    dataset: Dataset, robot: Robot, options: CalibrationOptions, notes: list[str]
+    dataset: Dataset,
+    robot: Robot,
+    options: CalibrationOptions,
+    notes: list[str],
+    points: FloatArray | None = None,
 ) -> tuple[Dataset, list[int]]:
     """Check the readings' scale (:mod:`robcal.sanity`); readings no robot near the nominal can
-    produce stop the run, or are left out and listed with ``drop_outliers``."""
-    bad = impossible_readings(dataset, robot)
-    check_reading_scale(dataset, robot, bad if bad.size <= dataset.n_poses // 2 else bad[:0])
+    produce stop the run, or are left out and listed with ``drop_outliers``. ``points``: the
+    nominal tool points at ``dataset.q``, when the caller has them."""
+    bad = impossible_readings(dataset, robot, points)
+    check_reading_scale(dataset, robot, bad if bad.size <= dataset.n_poses // 2 else bad[:0],
+                        points)  # fmt: skip
     if bad.size == 0:
         return dataset, []
     rows = [int(r) for r in dataset.rows[bad]]
@@ -857,14 +864,18 @@ def _impossible(
 
 
 def _thin(
-    dataset: Dataset, robot: Robot, options: CalibrationOptions, notes: list[str]
+    dataset: Dataset,
+    robot: Robot,
+    options: CalibrationOptions,
+    notes: list[str],
+    points: FloatArray | None = None,
 ) -> tuple[Dataset, list[int]]:
     """Close consecutive poses: counted in a note by default, left out on an explicit
     ``min_move_mm`` (their rows listed in the note and returned)."""
     if dataset.n_poses < 2:
         return dataset, []
     if options.min_move_mm is None:
-        step = steps(dataset, robot)
+        step = steps(dataset, robot, points)
         n_close = int(np.sum(step < MIN_MOVE_MM))
         if n_close:
             notes.append(

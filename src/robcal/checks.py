@@ -88,9 +88,10 @@ def check_dataset(dataset: Dataset, robot: Robot) -> None:
             )
 
 
-def steps(dataset: Dataset, robot: Robot) -> FloatArray:
-    """How far (mm) the nominal tool point moves from each pose to the next, (n_poses - 1,)."""
-    points = tool_points(robot, dataset.q)
+def steps(dataset: Dataset, robot: Robot, points: FloatArray | None = None) -> FloatArray:
+    """How far (mm) the nominal tool point moves from each pose to the next, (n_poses - 1,);
+    ``points``: the nominal tool points at ``dataset.q``, when the caller has them."""
+    points = tool_points(robot, dataset.q) if points is None else points
     return np.asarray(np.linalg.norm(np.diff(points, axis=0), axis=1), dtype=np.float64)
 
 

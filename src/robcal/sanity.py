@@ -76,10 +76,13 @@ def _cloud_radius(points: FloatArray) -> tuple[float, float]:
     return float(np.sqrt(np.mean(r**2))), float(r.max())
 
 
-def impossible_readings(dataset: Dataset, robot: Robot) -> NDArray[np.intp]:
+def impossible_readings(
+    dataset: Dataset, robot: Robot, points: FloatArray | None = None
+) -> NDArray[np.intp]:
     """Poses (indices) whose reading no robot near the nominal one can produce: farther from the
-    median reading of its station (or the median position) than the tool cloud's diameter."""
-    points = tool_points(robot, dataset.q)
+    median reading of its station (or the median position) than the tool cloud's diameter.
+    ``points``: the nominal tool points at ``dataset.q``, when the caller has them."""
+    points = tool_points(robot, dataset.q) if points is None else points
     bad: list[NDArray[np.intp]] = []
     if dataset.positions is not None:
         _, radius = _cloud_radius(points)
@@ -95,14 +98,17 @@ def impossible_readings(dataset: Dataset, robot: Robot) -> NDArray[np.intp]:
     return np.sort(np.concatenate(bad)) if bad else np.zeros(0, dtype=np.intp)
 
 
-def check_reading_scale(dataset: Dataset, robot: Robot, skip: NDArray[np.intp]) -> None:
+def check_reading_scale(
+    dataset: Dataset, robot: Robot, skip: NDArray[np.intp], points: FloatArray | None = None
+) -> None:
     """Raise when the readings' spread is impossible (too large) or implausible (far too small)
     for the tool's motion: a wrong ``--length-unit``. ``skip``: poses already known to be wrong
-    (:func:`impossible_readings`), left out of the spreads."""
+    (:func:`impossible_readings`), left out of the spreads; ``points``: the nominal tool points
+    at ``dataset.q``, when the caller has them."""
     keep = np.ones(dataset.n_poses, dtype=bool)
     keep[skip] = False
     data = dataset if keep.all() else dataset.select(keep)
-    points = tool_points(robot, data.q)
+    points = tool_points(robot, data.q) if points is None else points[keep]
     unit = data.columns.length_unit
     smaller = "try --length-unit mm" if unit == "m" else "check the column holds mm"
     larger = "try --length-unit m" if unit == "mm" else "check the column holds metres"
