@@ -92,7 +92,8 @@ def test_good_files_calibrate_and_broken_ones_are_listed_with_their_reasons(
     assert "--length-unit m" in rows["week04"]["reason"]
     assert rows["week04"]["after_rms_mm"] == "" and rows["week04"]["n_poses"] == ""
     assert not (out / "week03").exists() and not (out / "week04").exists()
-    assert "failed week03:" in output and "missing column(s) distance" in output
+    words = " ".join(output.split())  # the messages wrap at the terminal's width
+    assert "failed week03:" in words and "missing column(s) distance" in words
 
 
 def test_exactly_the_drifted_parameter_is_flagged_in_its_campaign(

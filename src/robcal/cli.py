@@ -445,7 +445,7 @@ def study(
     summary = summarize(rows)
     out.print(_summary_table(summary, seeds, poses))
     for sentence in study_verdict(summary, rows):
-        out.print(f"  {sentence}", soft_wrap=True)
+        _say(f"  {sentence}")
     out.print(f"  wrote {csv_path} and {png}")
 
 
@@ -757,9 +757,9 @@ def _print_campaign(result: Any, files: dict[str, Path]) -> None:
 
     d = campaign_to_dict(result)
     n_id = sum(p["identify_rows"] for p in d["parts"])
-    out.print(f"[bold]{result.nominal.name}[/bold] from campaign {d['campaign']}: "
-              f"{len(d['parts'])} part(s), {n_id} rows identify; method {d['method']}, prior "
-              f"{d['prior']}", soft_wrap=True)  # fmt: skip
+    _say(f"[bold]{result.nominal.name}[/bold] from campaign {d['campaign']}: "
+         f"{len(d['parts'])} part(s), {n_id} rows identify; method {d['method']}, prior "
+         f"{d['prior']}")  # fmt: skip
     for p in d["parts"]:
         out.print(f"  {p['name']}: {p['instrument']}, sigma {p['sigma_mm']:g} mm, "
                   f"{p['identify_rows']} identify, {p['validate_rows']} validate")  # fmt: skip
@@ -786,10 +786,10 @@ def _print_campaign(result: Any, files: dict[str, Path]) -> None:
                   "them")  # fmt: skip
     for w in result.warnings:
         colour = "red" if w.startswith("implausible") else "yellow"
-        out.print(f"  [{colour}]warning:[/{colour}] {w}", soft_wrap=True)
+        _say(f"  [{colour}]warning:[/{colour}] {w}")
     verdict = "helps" if result.verdict.helps else "[red]does not help[/red]"
     out.print(f"  verdict: the calibration {verdict}")
-    out.print(f"  wrote {', '.join(str(p) for p in files.values())}", soft_wrap=True)
+    _say(f"  wrote {', '.join(str(p) for p in files.values())}")
 
 
 def _finish_campaign(result: Any, force: bool, strict: bool) -> None:
