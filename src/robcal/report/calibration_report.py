@@ -10,18 +10,35 @@ import base64
 import datetime as dt
 import html
 import json
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from robcal import __version__
-from robcal.calibration import CalibrationResult
+from robcal.calibration import CalibrationResult, ParameterRow
 from robcal.io.robot_file import robot_to_yaml
 from robcal.io.urdf import write_urdf
 from robcal.outputs import output_dir
 from robcal.report import plots
 from robcal.units import display_unit, to_display
+
+
+def parameters_list(rows: Sequence[ParameterRow]) -> list[dict[str, Any]]:
+    """The identified parameters as the JSON lists them, in display units (mm, deg)."""
+    return [
+        {
+            "name": p.name,
+            "unit": display_unit(p.unit),
+            "nominal": to_display(p.nominal, p.unit),
+            "error": to_display(p.error, p.unit),
+            "std": to_display(p.std, p.unit),
+            "tolerance": None if p.tolerance is None else to_display(p.tolerance, p.unit),
+            "determined": p.status,
+        }
+        for p in rows
+    ]
 
 
 def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
@@ -71,18 +88,7 @@ def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
             "share_of_poses_closer": res.verdict.better,
         },
         "baselines": {"nominal": v.stats_before.as_dict(), "nominal_tool": v.stats_tool.as_dict()},
-        "parameters": [
-            {
-                "name": p.name,
-                "unit": display_unit(p.unit),
-                "nominal": to_display(p.nominal, p.unit),
-                "error": to_display(p.error, p.unit),
-                "std": to_display(p.std, p.unit),
-                "tolerance": None if p.tolerance is None else to_display(p.tolerance, p.unit),
-                "determined": p.status,
-            }
-            for p in res.parameters
-        ],
+        "parameters": parameters_list(res.parameters),
         **_trust_dict(res),
         "correlations": [{"a": a, "b": b, "rho": r} for a, b, r in res.correlations],
         "suspected_outliers": [{"row": s.row, "reason": s.reason} for s in res.outliers],

@@ -16,8 +16,7 @@ from robcal.campaign import CampaignResult, PartValidation
 from robcal.io.robot_file import robot_to_yaml
 from robcal.io.urdf import write_urdf
 from robcal.outputs import output_dir
-from robcal.report.calibration_report import REPORT_STYLE
-from robcal.units import display_unit, to_display
+from robcal.report.calibration_report import REPORT_STYLE, parameters_list
 
 #: Every file :func:`write_campaign` writes: a folder holding any of them holds earlier results.
 CAMPAIGN_FILES: tuple[str, ...] = (
@@ -113,18 +112,7 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
             "sign_test_p": res.verdict.p,
             "share_closer": res.verdict.better,
         },
-        "parameters": [
-            {
-                "name": p.name,
-                "unit": display_unit(p.unit),
-                "nominal": to_display(p.nominal, p.unit),
-                "error": to_display(p.error, p.unit),
-                "std": to_display(p.std, p.unit),
-                "tolerance": None if p.tolerance is None else to_display(p.tolerance, p.unit),
-                "determined": p.status,
-            }
-            for p in res.parameters
-        ],
+        "parameters": parameters_list(res.parameters),
         "implausible": [x.name for x in res.implausible],
         "implausible_details": [
             {"name": x.name, "factor": x.factor, "sentence": x.sentence} for x in res.implausible
