@@ -775,6 +775,49 @@ def calibrate_campaign(
                          f"{', '.join(CAMPAIGN_EXTRAS)})")  # fmt: skip
     notes: list[str] = []
     say("reading the campaign's files")
+    ordered, fitting, combined = _combined(robot, campaign, opts, notes)
+
+    say("analysing identifiability")
+    report = analyze(combined, subset=opts.subset)
+    check_pose_count(combined.n_measurements, len(report.chosen), campaign.path)
+    problem = combined.with_free(report.chosen)
+    say("identifying")
+    estimate, noise = identify(problem, opts, None if opts.prior == "none" else 1.0)
+    say("fitting the baselines")
+    baseline = _tool_baseline(problem)
+    say("validating")
+    validations = _validate_parts(robot, ordered, fitting, problem, baseline, estimate)
+
+    say("assessing the result")
+    records = problem.space.free_records
+    found = determination(records, estimate.std)
+    q_all = np.concatenate([getattr(g.problem, "q") for g in fitting])  # noqa: B009
+    usage = joint_usage(q_all, robot)
+    sentence = summary_sentence(usage, found, prior=opts.prior != "none")
+    fits = _part_fits(fitting, problem, estimate)
+    bad = implausible(records, estimate.delta, estimate.std)
+    correlations = _correlations(estimate)
+    calibrated = problem.split(estimate.full)[0]
+    calibrated = replace(calibrated, name=f"{robot.name}_calibrated",
+                         source=f"robcal calibrate ({opts.method}) of {robot.name} from campaign "
+                         f"{campaign.path}")  # fmt: skip
+    warnings = _campaign_warnings(notes, correlations, report, bad, sentence, fits, validations)
+    counts = {p.name: (int(i.size), int(v.size)) for g in ordered
+              for p, i, v in zip(g.parts, g.ident, g.val, strict=True)}  # fmt: skip
+    return CampaignResult(
+        campaign=campaign, nominal=robot, calibrated=calibrated, report=report,
+        estimate=estimate, noise=noise, parameters=parameter_rows(problem, estimate, found),
+        correlations=correlations, determination=found, implausible=bad, joints=usage,
+        sentence=sentence, fits=fits, validations=validations, counts=counts, options=opts,
+        verdict=_campaign_verdict(validations), warnings=warnings,
+    )  # fmt: skip
+
+
+def _combined(
+    robot: Robot, campaign: Campaign, opts: CalibrationOptions, notes: list[str]
+) -> tuple[list[_Group], list[_Group], CombinedProblem]:
+    """Every part read and split, grouped by instrument; the groups that identify; and their
+    problems combined (each weighted by its sigma) over the candidates."""
     groups: dict[str, _Group] = {}
     for part in campaign.parts:
         data = _read(part, robot, opts, notes)
@@ -792,7 +835,6 @@ def calibrate_campaign(
     if not fitting:
         raise DataError(f"{campaign.path}: no part identifies; give a part 'use: identify' or "
                         "'use: both'")  # fmt: skip
-    index = {id(g): k for k, g in enumerate(fitting)}
     parts = [g.problem for g in fitting if g.problem is not None]
     free = (*names, *(n for g in fitting for n in g.own))
     combined = CombinedProblem(parts, [None] * len(parts), free)
@@ -800,17 +842,20 @@ def calibrate_campaign(
         records = combined.space.records
         combined.space = ParameterSpace(with_tolerances(records, parse_tolerances(
             opts.tolerance, records)), combined.free)  # fmt: skip
+    return ordered, fitting, combined
 
-    say("analysing identifiability")
-    report = analyze(combined, subset=opts.subset)
-    check_pose_count(combined.n_measurements, len(report.chosen), campaign.path)
-    problem = combined.with_free(report.chosen)
-    say("identifying")
-    estimate, noise = identify(problem, opts, None if opts.prior == "none" else 1.0)
-    say("fitting the baselines")
-    baseline = _tool_baseline(problem)
 
-    say("validating")
+def _validate_parts(
+    robot: Robot,
+    ordered: list[_Group],
+    fitting: list[_Group],
+    problem: CombinedProblem,
+    baseline: Estimate,
+    estimate: Estimate,
+) -> list[PartValidation]:
+    """Every part's validation rows: the nominal robot with the instruments fitted, with the
+    tool point too, and the calibrated model, judged by the sign test."""
+    index = {id(g): k for k, g in enumerate(fitting)}
     validations = []
     for g in ordered:
         for part, data, val in zip(g.parts, g.data, g.val, strict=True):
@@ -828,16 +873,17 @@ def calibrate_campaign(
             validations.append(PartValidation(part.name, part.instrument,
                                               ERROR_KIND[part.instrument], v,
                                               verdict(v, estimate), orient))  # fmt: skip
+    return validations
 
-    say("assessing the result")
-    records = problem.space.free_records
-    found = determination(records, estimate.std)
-    q_all = np.concatenate([getattr(p, "q") for p in parts])  # noqa: B009
-    usage = joint_usage(q_all, robot)
-    sentence = summary_sentence(usage, found, prior=opts.prior != "none")
+
+def _part_fits(
+    fitting: list[_Group], problem: CombinedProblem, estimate: Estimate
+) -> list[PartFit]:
+    """How well the fit explains each identifying group's readings, against its sigma."""
     fits = []
     for k, g in enumerate(fitting):
-        part_problem = parts[k]
+        part_problem = g.problem
+        assert part_problem is not None
         r = part_problem.raw_residuals(problem.split_part(estimate.full, k), False)[0]
         if isinstance(part_problem, PoseProblem):
             r = r.reshape(-1, 6)[:, :3].reshape(-1)
@@ -845,12 +891,21 @@ def calibrate_campaign(
         fits.append(PartFit(", ".join(p.name for p, i in zip(g.parts, g.ident, strict=True)
                                       if i.size), g.instrument, int(r.size),
                             adq.adequacy(r, sigma, ADEQUACY_LIMIT)))  # fmt: skip
-    bad = implausible(records, estimate.delta, estimate.std)
-    correlations = _correlations(estimate)
-    calibrated = problem.split(estimate.full)[0]
-    calibrated = replace(calibrated, name=f"{robot.name}_calibrated",
-                         source=f"robcal calibrate ({opts.method}) of {robot.name} from campaign "
-                         f"{campaign.path}")  # fmt: skip
+    return fits
+
+
+def _campaign_warnings(
+    notes: list[str],
+    correlations: list[tuple[str, str, float]],
+    report: IdentifiabilityReport,
+    bad: list[Implausible],
+    sentence: str | None,
+    fits: list[PartFit],
+    validations: list[PartValidation],
+) -> list[str]:
+    """The sentences a user should read: notes, correlations, weak directions, implausible
+    changes, what the data determine, unexplained readings, parts where the tool point alone
+    did as well."""
     warnings = list(notes)
     if correlations:
         warnings.append(f"{len(correlations)} parameter pair(s) correlated beyond |rho| > 0.95: "
@@ -872,12 +927,4 @@ def calibrate_campaign(
             warnings.append(f"part {pv.name!r}: calibration did not beat fitting the tool point "
                             f"alone ({pv.validation.stats_after.rms:.4g} mm against "
                             f"{pv.validation.stats_tool.rms:.4g} mm)")  # fmt: skip
-    counts = {p.name: (int(i.size), int(v.size)) for g in ordered
-              for p, i, v in zip(g.parts, g.ident, g.val, strict=True)}  # fmt: skip
-    return CampaignResult(
-        campaign=campaign, nominal=robot, calibrated=calibrated, report=report,
-        estimate=estimate, noise=noise, parameters=parameter_rows(problem, estimate, found),
-        correlations=correlations, determination=found, implausible=bad, joints=usage,
-        sentence=sentence, fits=fits, validations=validations, counts=counts, options=opts,
-        verdict=_campaign_verdict(validations), warnings=warnings,
-    )  # fmt: skip
+    return warnings
