@@ -110,8 +110,10 @@ def check_reading_scale(
     data = dataset if keep.all() else dataset.select(keep)
     points = tool_points(robot, data.q) if points is None else points[keep]
     unit = data.columns.length_unit
-    smaller = "try --length-unit mm" if unit == "m" else "check the column holds mm"
-    larger = "try --length-unit m" if unit == "mm" else "check the column holds metres"
+    smaller = ("try --length-unit mm, or 'units: {length: mm}' in a column map or campaign file"
+               if unit == "m" else "check the column holds mm")  # fmt: skip
+    larger = ("try --length-unit m, or 'units: {length: m}' in a column map or campaign file"
+              if unit == "mm" else "check the column holds metres")  # fmt: skip
     if data.positions is not None:
         if data.n_poses < MIN_POSES:
             return
