@@ -127,14 +127,15 @@ def test_ctrl_c_stops_a_study_and_its_workers_at_once(tmp_path: Path) -> None:
 def test_ctrl_c_stops_a_calibration_without_partial_output(tmp_path: Path) -> None:
     er20 = load_robot("er20_c10")
     rng = np.random.default_rng(3)
-    sim = simulate_stations(er20, random_errors(er20, rng), 10000, rng)
+    sim = simulate_stations(er20, random_errors(er20, rng), 30000, rng)
     data = write_dataset(tmp_path / "big.csv", sim.q, sim.measured)
     out = tmp_path / "calibration"
-    proc = _start(
-        ["calibrate", "--robot", "er20_c10", "--data", str(data), "--out", str(out)], tmp_path
-    )
+    # The dense solver: the streamed one calibrates these poses in about a second.
+    args = ["calibrate", "--robot", "er20_c10", "--data", str(data), "--out", str(out),
+            "--solver", "dense"]  # fmt: skip
+    proc = _start(args, tmp_path)
     try:
-        time.sleep(3.5)  # imports take about 1 s; the calibration of 10000 poses about 8 s
+        time.sleep(3.5)  # imports take about 1 s; the dense calibration of 30000 poses 7 s+
         _interrupt_and_check(proc)
     finally:
         if proc.poll() is None:
