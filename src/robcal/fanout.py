@@ -195,11 +195,19 @@ def _spawn_workers(cluster: Any, workers: int, env: dict[str, str]) -> None:
     its own), so that only this process acts on it, by stopping the cluster. The spell lasts
     until the processes exist (milliseconds), not until they have started (a second or more).
     """
+    import dask
+
     before = {p.pid for p in multiprocessing.active_children()}
     saved = {k: os.environ.get(k) for k in env}
     os.environ.update(env)  # spawned processes inherit it; the nannies' env says it again
+    # dask starts its workers with MALLOC_TRIM_THRESHOLD_ set, to hand freed memory back to the
+    # system; that also pins glibc's mmap threshold at 128 kB, so that every temporary array of
+    # the filters (2,000 particles x 19 parameters: 300 kB) is mapped and unmapped afresh, and
+    # a study's data set took 3.4 s in a worker against 2.7 s without it (measured).
+    spawn_env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+    spawn_env.pop("MALLOC_TRIM_THRESHOLD_", None)
     try:
-        with _sigint_ignored():
+        with _sigint_ignored(), dask.config.set({"distributed.nanny.pre-spawn-environ": spawn_env}):
             cluster.scale(workers)
             deadline = time.monotonic() + LOST_AFTER_S
             while time.monotonic() < deadline:
