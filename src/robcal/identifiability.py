@@ -280,6 +280,19 @@ def _reason(
     )
 
 
+def _scaled_columns(sub: CalibrationProblem, factor: tuple[FloatArray, int] | None) -> FloatArray:
+    """The column-scaled Jacobian of ``sub``'s free set at its reference, or of the matrix
+    ``factor`` gives in its place (see :func:`analyze`)."""
+    n = sub.n_free
+    if factor is None:
+        J, rows = sub.jacobian(np.zeros(n)), None
+    else:
+        J, rows = factor
+        if J.shape != (n, n):
+            raise IdentifiabilityError(f"a factor of shape {J.shape} for {n} candidates")
+    return scaled(J, sub.free_units, sub.characteristic_length, rows)[0]
+
+
 def analyze(
     problem: CalibrationProblem,
     candidates: Sequence[str] | None = None,
@@ -318,13 +331,7 @@ def analyze(
     """
     names = list(problem.free if candidates is None else candidates)
     sub = problem.with_free(names)
-    if factor is None:
-        J, rows = sub.jacobian(np.zeros(len(names))), None
-    else:
-        J, rows = factor
-        if J.shape != (len(names), len(names)):
-            raise IdentifiabilityError(f"a factor of shape {J.shape} for {len(names)} candidates")
-    Js, _ = scaled(J, sub.free_units, sub.characteristic_length, rows)
+    Js = _scaled_columns(sub, factor)
     s = np.asarray(np.linalg.svd(Js, compute_uv=False), dtype=np.float64)
     rank = numerical_rank(s, rtol)
     if subset is None and method == "ordered":
