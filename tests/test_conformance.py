@@ -23,13 +23,14 @@ from joint_scale_block import JointScale
 from robcal.errors import InputError
 from robcal.io import load_robot
 from robcal.kinematics import forward, tool_points
-from robcal.measurements import DistanceStations, PointDistance, Position
+from robcal.measurements import DistanceStations, FixedPoints, Planes, PointDistance, Position
 from robcal.measurements.pair_distance import PairDistance, consecutive_pairs
 from robcal.parameters import KIND_UNITS, ParameterSpace
 from robcal.problems import (
     CalibrationProblem,
     CombinedProblem,
     Compliance,
+    ContactProblem,
     JointBlock,
     MeasurementModel,
     PairProblem,
@@ -90,6 +91,31 @@ def _pair() -> tuple[MeasurementModel, Any]:
     return PairDistance(offset=3.5, scale=1e-3), consecutive_pairs(N_POSES)
 
 
+def _planes() -> tuple[MeasurementModel, Any]:
+    """Three tilted planes, away from their reference normals, and a 6 mm probe ball."""
+    model = Planes(("table", "wall", "side"),
+                   ((1200.0, 0.0, 200.0), (1600.0, 100.0, 700.0), (900.0, 900.0, 600.0)),
+                   ((0.0, 0.1, 1.0), (-1.0, 0.0, 0.2), (0.1, -1.0, 0.0)),
+                   (0.01, -0.02, 3.0, -0.03, 0.02, -1.5, 0.015, 0.01, 0.7), radius=6.0)  # fmt: skip
+    return model, np.arange(N_POSES) % 3
+
+
+def _fixed_points() -> tuple[MeasurementModel, Any]:
+    """Three sockets, two of them tied by known distances (a star C <- A -> B) along oblique
+    directions, so that every coordinate of a tilt's effect is of the distance's size."""
+    model = FixedPoints(("A", "B", "C"),
+                        ((1200.0, -150.0, 400.0), (1390.0, 40.0, 580.0), (1010.0, 60.0, 250.0)),
+                        (("A", "B", 300.0), ("A", "C", 250.0)),
+                        (1201.0, -149.0, 401.0, 0.02, -0.01, 0.03, 0.01))  # fmt: skip
+    return model, np.arange(N_POSES) % 3
+
+
+def _free_points() -> tuple[MeasurementModel, Any]:
+    """Two sockets without a known distance."""
+    model = FixedPoints(("A", "B"), ((1200.0, -150.0, 400.0), (1100.0, 150.0, 420.0)))
+    return model, np.arange(N_POSES) % 2
+
+
 MODELS: dict[str, Callable[[], tuple[MeasurementModel, Any]]] = {
     "point": _point,
     "stations": _stations,
@@ -97,6 +123,9 @@ MODELS: dict[str, Callable[[], tuple[MeasurementModel, Any]]] = {
     "stations with pulleys": _pulley_stations,
     "position": _position,
     "pair": _pair,
+    "planes": _planes,
+    "fixed points with distances": _fixed_points,
+    "fixed points": _free_points,
 }
 
 
@@ -182,6 +211,12 @@ def _readings_problem(model: Any, station: Any, blocks: tuple[JointBlock, ...] =
     robot, q = _robot(), _q()
     measured = model.predict(tool_points(robot, q), station) + 0.3
     return Problem(robot, model, q, measured, (), station, blocks=blocks)
+
+
+def _contact_problem(model: Any, label: Any) -> ContactProblem:
+    robot, q = _robot(), _q()
+    measured = model.predict(tool_points(robot, q), label) + 0.3
+    return ContactProblem(robot, model, q, label, (), measured)
 
 
 def _with_joint_block() -> Problem:
@@ -286,6 +321,9 @@ PROBLEMS: dict[str, Callable[[], Any]] = {
     "joint block, 6D poses": _poses_with_joint_block,
     "compliance, payload per pose": _compliance_with_payloads,
     "compliance, UR5 link masses": _compliance_ur5_masses,
+    "planes": lambda: _contact_problem(*_planes()),
+    "fixed points with distances": lambda: _contact_problem(*_fixed_points()),
+    "fixed points": lambda: _contact_problem(*_free_points()),
 }
 
 

@@ -7,6 +7,8 @@ all that estimators, the identifiability analysis and the report use:
   one or several anchors, tracker positions);
 - :class:`PairProblem`: distances between two configurations' tool points (ballbar, ISO 9283);
 - :class:`PoseProblem`: full 6D poses from a probe on a tracker;
+- :class:`ContactProblem`: touches of planes or a ball seated in fixed sockets (joint angles
+  and a label only; :func:`plane_problem`, :func:`fixed_point_problem` check and build them);
 - :class:`CombinedProblem`: any of these together, each weighted by its sigma.
 
 Importing the package registers the joint blocks that ship with robcal (``compliance``:
@@ -17,6 +19,7 @@ from robcal.problems.base import ProblemBase
 from robcal.problems.chain import JointBlock, register_joint_block
 from robcal.problems.combined import CombinedProblem
 from robcal.problems.compliance import Compliance
+from robcal.problems.contact import ContactProblem, fixed_point_problem, plane_problem
 from robcal.problems.pairs import PairProblem
 from robcal.problems.poses import POSE_NAMES, POSE_UNITS, PoseProblem
 from robcal.problems.protocols import CalibrationProblem, MeasurementModel, ResidualsOfRows
@@ -28,6 +31,7 @@ __all__ = [
     "CalibrationProblem",
     "CombinedProblem",
     "Compliance",
+    "ContactProblem",
     "JointBlock",
     "MeasurementModel",
     "PairProblem",
@@ -36,5 +40,7 @@ __all__ = [
     "ProblemBase",
     "ResidualsMany",
     "ResidualsOfRows",
+    "fixed_point_problem",
+    "plane_problem",
     "register_joint_block",
 ]
