@@ -30,7 +30,7 @@ DEFAULT_RTOL = 1e-9
 WEAK_RTOL = 1e-6
 ZERO_RTOL = 1e-10
 #: Blocks whose parameters move the whole robot relative to the instrument, like joint 1's.
-FRAME_BLOCKS = ("anchor", "base", "instrument")
+FRAME_BLOCKS = ("anchor", "base", "instrument", "plane", "point")
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,10 @@ KIND_UNITS = {
 #: a compliance and a geometric parameter cannot be told apart (one payload, few poses), the
 #: geometry keeps the effect: it has a drawing and a tolerance to be judged by, and a
 #: compliance whose load never changes has nothing but the torque's shape over the poses to
-#: separate it. Blocks not listed come last, in their order in the problem.
+#: separate it. The contact instruments' own parameters (a plane's tilts and offset, a fixed
+#: point's position) come first, as an anchor does: they absorb every motion of the whole
+#: robot. A probe ball's radius comes last: it shifts every touch alike, as the plane offsets
+#: do, so they keep the effect. Blocks not listed come last, in their order in the problem.
 PREFERENCE = {
     "anchor": 0,
     "sensor": 1,
@@ -62,6 +65,9 @@ PREFERENCE = {
     "probe": 10,
     "pair": 10,
     "compliance": 11,
+    "plane": 0,
+    "point": 0,
+    "tip": 12,
 }
 
 _DEG = np.pi / 180.0

@@ -232,12 +232,14 @@ def fit_planes(
 
     Each plane is the least-squares plane of its touches (the smallest principal direction of
     their spread), shifted by ``radius`` against its normal; the normal points to the side of
-    ``towards`` (mm, default the world origin, where the robot stands), so that the probe
-    touches from that side. Needs three touches per plane not on one line.
+    ``towards`` (mm, one point (3,) or one per plane (K, 3); default the world origin, where
+    the robot stands), the side the probe touches from. Needs three touches per plane not on
+    one line.
     """
     p = np.asarray(points, dtype=np.float64)
     st = np.asarray(plane, dtype=np.intp)
     side = np.zeros(3) if towards is None else np.asarray(towards, dtype=np.float64)
+    sides = np.broadcast_to(side, (len(labels), 3))
     pts, normals = [], []
     for k, lab in enumerate(labels):
         P = p[st == k]
@@ -253,7 +255,7 @@ def fit_planes(
                 "that line is unseen; touch it at points spread over its face"
             )
         n = Vt[2]
-        if np.dot(side - c, n) < 0:
+        if np.dot(sides[k] - c, n) < 0:
             n = -n
         pts.append(tuple(c - radius * n))
         normals.append(tuple(n))

@@ -308,3 +308,46 @@ def fixed_point_problem(
         tied = tuple((a, b, float(d)) for (a, b), d in (distances or {}).items())
         points = FixedPoints(names, start, tied, sigma=sigma)  # type: ignore[arg-type]
     return ContactProblem(robot, points, qa, index, free, blocks=blocks, pose_data=pose_data)
+
+
+def scale_fixed(problem: ContactProblem) -> bool:
+    """Whether the data can fix the robot's overall size: only a known distance between two
+    fixed points does; planes of unknown position never do."""
+    return isinstance(problem.model, FixedPoints) and bool(problem.model.distances)
+
+
+def scale_held(problem: ContactProblem, candidates: Sequence[str]) -> tuple[str, str] | None:
+    """The link length held at its drawing to fix the robot's size, and why; None when a known
+    distance fixes it.
+
+    A robot scaled about any point moves every touch along its plane's normal and every socket
+    as a whole, which the planes' offsets and the sockets' unknown positions absorb: the scale
+    is a null direction of the data. At the nominal model it does not show as one (the nominal
+    touches are not exactly planar, so the direction has a small first-order effect), and a
+    free fit can shrink the robot towards a point that touches every plane; so one length, the
+    longest link among ``candidates``, is left out before the analysis.
+    """
+    if scale_fixed(problem):
+        return None
+    links = [r for r in problem.space.records if r.name in candidates and r.block in ("a", "d")
+             and r.joint != 1]  # fmt: skip
+    if not links:
+        return None
+    longest = max(links, key=lambda r: abs(r.nominal))
+    name = longest.name
+    if isinstance(problem.model, Planes):
+        why = (
+            f"{name} is held at its drawing to fix the robot's size: no number of planes of "
+            "unknown position fixes it (a robot scaled about any point moves every touch along "
+            "its plane's normal, which the offsets absorb; one plane cannot even fix the scale "
+            "of the links parallel to it); add a known length, e.g. a gauge's two faces of "
+            "known thickness or a draw-wire or ballbar part"
+        )
+    else:
+        why = (
+            f"{name} is held at its drawing to fix the robot's size: one point, or several of "
+            "unknown position, cannot fix the scale (a robot scaled about any point moves the "
+            "sockets, which their unknown positions absorb); give the known distance between "
+            "two sockets"
+        )
+    return name, why
