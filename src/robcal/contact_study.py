@@ -12,6 +12,7 @@ estimator is consistent for when parameters left out (the whole-robot frame, the
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -140,3 +141,60 @@ def _signs(problem: ContactProblem, data: ContactData) -> FloatArray:
     assert isinstance(problem.model, Planes)
     agree = np.sign(np.sum(problem.model.unit_normals() * data.truth.unit_normals(), axis=1))
     return np.asarray(agree[data.label])
+
+
+@dataclass(frozen=True)
+class ContactFit:
+    """A contact calibration of measured data (:func:`calibrate_contact`).
+
+    Attributes
+    ----------
+    robot : Robot
+        The calibrated robot.
+    problem : ContactProblem
+        The problem over the identified subset.
+    report : IdentifiabilityReport
+    held : tuple of (str, str) or None
+        The length held to fix the scale, and why.
+    delta, std : arrays (n_free,)
+        The identified errors and their standard deviations (rad, mm).
+    rms : float
+        RMS reading at the estimate (mm).
+    wall_s : float
+        Analysis and fit (s).
+    """
+
+    robot: Robot
+    problem: ContactProblem
+    report: IdentifiabilityReport
+    held: tuple[str, str] | None
+    delta: FloatArray
+    std: FloatArray
+    rms: float
+    wall_s: float
+
+
+def calibrate_contact(problem: ContactProblem) -> ContactFit:
+    """Analyse :func:`contact_candidates` (the scale held when nothing fixes it) and fit the
+    identifiable subset by Levenberg-Marquardt."""
+    start = time.perf_counter()
+    candidates = contact_candidates(problem)
+    held = scale_held(problem, candidates)
+    if held is not None:
+        candidates = [c for c in candidates if c != held[0]]
+    report = analyze(problem, candidates)
+    fit = problem.with_free(report.chosen)
+    est = levenberg_marquardt(fit)
+    robot = fit.split(est.full)[0]
+    rms = float(np.sqrt(np.mean(est.residuals**2)))
+    return ContactFit(robot, fit, report, held, est.delta, np.sqrt(np.diag(est.covariance)), rms,
+                      time.perf_counter() - start)  # fmt: skip
+
+
+def socket_spread(robot: Robot, q: FloatArray, labels: NDArray[np.str_] | list[str]) -> float:
+    """Mean distance (mm) of the ball centres from their socket's mean: each socket's point
+    re-identified as the mean of its poses (the figure the MUKCa tool reports)."""
+    p = tool_points(robot, q)
+    lab = np.asarray(labels)
+    d = [np.linalg.norm(p[lab == g] - p[lab == g].mean(axis=0), axis=1) for g in np.unique(lab)]
+    return float(np.mean(np.concatenate(d)))

@@ -20,6 +20,8 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from robcal.errors import IdentifiabilityError
+from robcal.measurements.fixed_point import INSTRUMENT as POINTS
+from robcal.measurements.plane import INSTRUMENT as PLANES
 from robcal.parameters import Parameter
 from robcal.problems.protocols import CalibrationProblem
 from robcal.robot import Robot
@@ -273,11 +275,41 @@ def _reason(
             "geometry), so its deflection looks like a change of the geometry; measure with a "
             "second payload, or over a wider range of the joints that carry the load"
         )
+    contact = _explain_contact(rec, pnames, problem)
+    if contact is not None:
+        return contact
     listed = ", ".join(f"{c:+.3g}·{p}" for p, c in partners)
     return (
         f"{rec.name} cannot be separated from {', '.join(pnames)}: at these poses its effect "
         f"equals {listed} (scaled units)"
     )
+
+
+def _explain_contact(
+    rec: Parameter, pnames: Sequence[str], problem: CalibrationProblem
+) -> str | None:
+    """Why a parameter of a contact calibration (planes, fixed points) is out, if a contact
+    reason applies."""
+    joined = ", ".join(pnames)
+    if rec.block == "tip":
+        return (
+            f"{rec.name} cannot be separated from {joined}: a larger ball moves every touch "
+            "away from its plane alike, as moving each plane does; state the radius (measure "
+            "the ball) instead of identifying it"
+        )
+    if PLANES in problem.instrument:
+        return (
+            f"{rec.name} cannot be separated from {joined}: a plane does not see motion within "
+            "it, and at these touches this parameter moves the probe along the planes as "
+            "those do; touch planes of more orientations, over more of each face"
+        )
+    if POINTS in problem.instrument:
+        return (
+            f"{rec.name} cannot be separated from {joined}: a socket sees the robot only "
+            "through how the tool turns about it, and these poses turn it too little about "
+            "some axis; pivot the ball further, about every axis"
+        )
+    return None
 
 
 def _scaled_columns(sub: CalibrationProblem, factor: tuple[FloatArray, int] | None) -> FloatArray:
