@@ -291,6 +291,13 @@ def _explain_contact(
     """Why a parameter of a contact calibration (planes, fixed points) is out, if a contact
     reason applies."""
     joined = ", ".join(pnames)
+    n = problem.robot.n_joints
+    if rec.name == f"theta[{n}]" and set(pnames) <= {"tool.x", "tool.y"}:
+        return (
+            f"{rec.name} cannot be separated from {joined}: the tool point is near axis {n}, "
+            f"so turning joint {n}'s zero swings it about the axis as moving it across the "
+            "flange does"
+        )
     if rec.block == "tip":
         return (
             f"{rec.name} cannot be separated from {joined}: a larger ball moves every touch "

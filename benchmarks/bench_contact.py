@@ -1,0 +1,127 @@
+"""Contact calibrations (issue 25): simulated planes and sockets, and the MUKCa Panda data.
+
+Run: ``python benchmarks/bench_contact.py [--seeds 20] [--data DIR]``.
+
+1. Simulated ER20-C10 with the paper's Table 2 errors (:func:`robcal.contact_study.
+   run_contact_study`): 3 planes of different orientations, then 2 sockets 300 mm apart with
+   that distance known; 300 poses each, the first 150 identify, the last 150 validate, uniform
+   +-0.02 mm contact noise (std 0.0115 mm). Targets: validation RMS <= 0.016 mm on every seed,
+   and the identified parameters within 3 sigma of the truth (as the identified subset
+   expresses it). With 25 parameters a seed has all of them within 3 sigma with probability
+   0.9973^25 = 0.93 even for a perfect estimator, so the benchmark counts the seeds where all
+   are (printed) but judges the number of estimates outside 3 sigma against the binomial 99%
+   quantile of chance. Also printed: the median fit time.
+2. The MUKCa Panda (``../shared/datasets/mukca_panda_2``, MIT): calibrated on ``front_center``
+   (two sockets 50 mm apart), the arm then fixed and each other placement's sockets
+   re-identified as the mean ball centre of their poses; the figure is the mean distance of the
+   ball centres from their socket's mean, for the nominal URDF, the upstream tool's calibrated
+   URDF and robcal, with robcal's analysis-and-fit time (median of 5).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import scipy.stats
+
+from robcal.contact_study import calibrate_contact, run_contact_study, socket_spread
+from robcal.io import load_robot, robot_from_urdf
+from robcal.problems import fixed_point_problem
+
+DATA = Path(__file__).resolve().parents[3] / "shared" / "datasets" / "mukca_panda_2"
+
+
+def simulated(seeds: int) -> bool:
+    nominal = load_robot("er20_c10")
+    ok = True
+    for kind in ("planes", "sockets"):
+        rows = [run_contact_study(nominal, kind, seed) for seed in range(seeds)]
+        val = [r.validation_rms for r in rows]
+        within = [bool(np.all(np.abs(r.z) <= 3.0)) for r in rows]
+        share = np.mean(np.concatenate([np.abs(r.z) <= 3.0 for r in rows]))
+        worst = max(rows, key=lambda r: float(np.abs(r.z).max()))
+        held = rows[0].held[0] if rows[0].held else "none (the known distance fixes the scale)"
+        print(f"\n{kind}: {len(rows[0].names)} parameters identified, held for scale: {held}")
+        before = statistics.median(r.before_rms for r in rows)
+        print(f"  before (nominal): median validation RMS {before:.4f} mm")
+        print(f"  validation RMS: median {statistics.median(val):.4f}, max {max(val):.4f} mm; "
+              f"<= 0.016 on {sum(v <= 0.016 for v in val)} of {len(rows)} seeds")  # fmt: skip
+        print(f"  all parameters within 3 sigma on {sum(within)} of {len(rows)} seeds; "
+              f"{share:.4f} of all estimates (worst |z| {np.abs(worst.z).max():.2f}, "
+              f"{worst.names[int(np.argmax(np.abs(worst.z)))]}, seed {worst.seed})")  # fmt: skip
+        print(f"  fit time: median {statistics.median(r.wall_s for r in rows) * 1e3:.0f} ms")
+        outside = int(sum(np.sum(np.abs(r.z) > 3.0) for r in rows))
+        n_est = int(sum(r.z.size for r in rows))
+        bound = int(scipy.stats.binom.ppf(0.99, n_est, 1.0 - 0.9973))
+        expected = 0.9973 ** rows[0].z.size * len(rows)
+        print(f"  {outside} of {n_est} estimates outside 3 sigma; chance alone gives up to "
+              f"{bound} (binomial 99%), and all of a seed's {rows[0].z.size} within 3 sigma on "
+              f"{expected:.1f} of {len(rows)} seeds on average")  # fmt: skip
+        passed = max(val) <= 0.016 and outside <= bound
+        print(f"  {'PASS' if passed else 'FAIL'}: noise floor on every seed, 3 sigma as by chance")
+        ok = ok and passed
+    return ok
+
+
+def _placement(data: Path, name: str) -> tuple[np.ndarray, list[str]]:
+    df = pd.read_csv(data / f"panda_2_{name}.csv")
+    return df[[f"j{i}" for i in range(1, 8)]].to_numpy(), df["point"].astype(str).tolist()
+
+
+def panda(data: Path) -> None:
+    nominal = robot_from_urdf(data / "panda.urdf")
+    upstream = robot_from_urdf(data / "panda_mukca_calibrated.urdf")
+    q, labels = _placement(data, "front_center")
+    times, fit = [], None
+    for _ in range(5):
+        problem = fixed_point_problem(nominal, q, labels, (), distances={("A", "B"): 50.0},
+                                      sigma=0.1)  # fmt: skip
+        start = time.perf_counter()
+        fit = calibrate_contact(problem)
+        times.append(time.perf_counter() - start)
+    assert fit is not None
+    names = sorted(p.name[len("panda_2_") : -4] for p in data.glob("panda_2_*.csv"))
+    print(f"\nMUKCa Panda: {len(fit.report.chosen)} parameters identified on front_center, "
+          f"RMS {fit.rms:.3f} mm per coordinate; fit {statistics.median(times) * 1e3:.0f} ms "
+          f"(median of 5)")  # fmt: skip
+    print("  mean distance to the socket mean (mm)")
+    print(f"  {'placement':14s} {'nominal':>8s} {'upstream':>9s} {'robcal':>7s}")
+    others: dict[str, list[float]] = {"nominal": [], "upstream": [], "robcal": []}
+    for name in names:
+        qq, ll = _placement(data, name)
+        figs = {k: socket_spread(r, qq, ll) for k, r in
+                (("nominal", nominal), ("upstream", upstream), ("robcal", fit.robot))}  # fmt: skip
+        if name != "front_center":
+            for k, v in figs.items():
+                others[k].append(v)
+        mark = "  (training)" if name == "front_center" else ""
+        print(f"  {name:14s} {figs['nominal']:8.3f} {figs['upstream']:9.3f} "
+              f"{figs['robcal']:7.3f}{mark}")  # fmt: skip
+    mean = {k: float(np.mean(v)) for k, v in others.items()}
+    ratio = mean["robcal"] / mean["upstream"]
+    print(f"  {'others, mean':14s} {mean['nominal']:8.3f} {mean['upstream']:9.3f} "
+          f"{mean['robcal']:7.3f}   robcal / upstream {ratio:.3f}")  # fmt: skip
+    for e in fit.report.eliminated:
+        print(f"  out: {e.reason}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--data", type=Path, default=DATA)
+    args = parser.parse_args()
+    ok = simulated(args.seeds)
+    if args.data.is_dir():
+        panda(args.data)
+    else:
+        print(f"\nMUKCa Panda: {args.data} not found, skipped")
+    print("\nPASS" if ok else "\nFAIL")
+
+
+if __name__ == "__main__":
+    main()
