@@ -26,7 +26,7 @@ from robcal.io import load_robot, robot_from_urdf
 from robcal.kinematics import tool_points
 from robcal.measurements import FixedPoints, Planes, fit_planes
 from robcal.problems import ContactProblem, fixed_point_problem, plane_problem
-from robcal.problems.contact import scale_held
+from robcal.problems.contact import describe_planes, scale_held
 from robcal.robot import Robot
 from robcal.simulation import SEED_ERRORS
 
@@ -100,6 +100,16 @@ def test_too_few_touches_or_poses_for_a_label(er20: Robot) -> None:
     few = [*sockets.labels[:-1], "C"]
     with pytest.raises(InputError, match=r"socket 'C' has 1 poses.*at least 3 times"):
         fixed_point_problem(er20, sockets.q, few, ())
+
+
+def test_what_the_planes_orientations_fix(er20: Robot) -> None:
+    three, _ = default_planes(er20)
+    assert describe_planes(three).startswith("3 planes of three independent orientations")
+    two = Planes(("table", "wall"), three.points[:2], three.normals[:2])
+    sentence = describe_planes(two)
+    assert "only across the line they meet along ([0.0, 1.0, 0.0])" in sentence
+    one = Planes(("table",), three.points[:1], three.normals[:1])
+    assert "cannot fix the scale of the links parallel to it" in describe_planes(one)
 
 
 def test_parallel_planes_are_refused(er20: Robot) -> None:

@@ -180,6 +180,30 @@ def check_plane_orientations(planes: Planes) -> None:
         )
 
 
+def describe_planes(planes: Planes) -> str:
+    """What ``planes``' orientations fix, in a sentence: the directions in which the touches
+    see the tool point (the rank of the normals), and what no set of planes fixes."""
+    n = np.asarray(planes.normals)
+    s = np.linalg.svd(n, compute_uv=False)
+    rank = int(np.sum(s > np.sin(np.radians(MIN_PLANE_ANGLE_DEG)) * s[0]))
+    k = len(planes.labels)
+    never = ("the base (every motion of the whole robot tilts or shifts the planes) and the "
+             "robot's overall size stay unseen")  # fmt: skip
+    if rank >= 3:
+        return (f"{k} planes of three independent orientations see the tool point in every "
+                f"direction; {never}")  # fmt: skip
+    if rank == 2:
+        line = np.cross(n[0], n[int(np.argmax(np.linalg.norm(np.cross(n[0], n), axis=1)))])
+        line = line * np.sign(line[int(np.argmax(np.abs(line)))])  # its larger end positive
+        along = np.round(line / np.linalg.norm(line), 2).tolist()
+        return (f"{k} planes of two orientations see the tool point only across the line they "
+                f"meet along ({along}): motion along it is unseen, a plane does not see motion "
+                f"within it; add a plane facing along that line; and {never}")  # fmt: skip
+    return (f"{k} parallel plane(s) see the tool point along one direction only: a plane does "
+            f"not see motion within it, and one plane cannot fix the scale of the links "
+            f"parallel to it; {never}")  # fmt: skip
+
+
 def plane_problem(
     robot: Robot,
     q: ArrayLike,
