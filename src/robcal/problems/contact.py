@@ -195,7 +195,7 @@ def describe_planes(planes: Planes) -> str:
     if rank == 2:
         line = np.cross(n[0], n[int(np.argmax(np.linalg.norm(np.cross(n[0], n), axis=1)))])
         line = line * np.sign(line[int(np.argmax(np.abs(line)))])  # its larger end positive
-        along = np.round(line / np.linalg.norm(line), 2).tolist()
+        along = (np.round(line / np.linalg.norm(line), 2) + 0.0).tolist()  # no -0.0
         return (f"{k} planes of two orientations see the tool point only across the line they "
                 f"meet along ({along}): motion along it is unseen, a plane does not see motion "
                 f"within it; add a plane facing along that line; and {never}")  # fmt: skip
