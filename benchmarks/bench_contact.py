@@ -15,7 +15,8 @@ Run: ``python benchmarks/bench_contact.py [--seeds 20] [--data DIR]``.
    (two sockets 50 mm apart), the arm then fixed and each other placement's sockets
    re-identified as the mean ball centre of their poses; the figure is the mean distance of the
    ball centres from their socket's mean, for the nominal URDF, the upstream tool's calibrated
-   URDF and robcal, with robcal's analysis-and-fit time (median of 5).
+   URDF and robcal (plain LM, and the MAP fit with the default tolerances), with robcal's
+   analysis-and-fit time (median of 5).
 """
 
 from __future__ import annotations
@@ -85,27 +86,42 @@ def panda(data: Path) -> None:
         fit = calibrate_contact(problem)
         times.append(time.perf_counter() - start)
     assert fit is not None
+    prior = calibrate_contact(fixed_point_problem(nominal, q, labels, (),
+                                                  distances={("A", "B"): 50.0}, sigma=0.1),
+                              prior=1.0)  # fmt: skip
     names = sorted(p.name[len("panda_2_") : -4] for p in data.glob("panda_2_*.csv"))
     print(f"\nMUKCa Panda: {len(fit.report.chosen)} parameters identified on front_center, "
           f"RMS {fit.rms:.3f} mm per coordinate; fit {statistics.median(times) * 1e3:.0f} ms "
           f"(median of 5)")  # fmt: skip
     print("  mean distance to the socket mean (mm)")
-    print(f"  {'placement':14s} {'nominal':>8s} {'upstream':>9s} {'robcal':>7s}")
-    others: dict[str, list[float]] = {"nominal": [], "upstream": [], "robcal": []}
+    print(f"  {'placement':14s} {'nominal':>8s} {'upstream':>9s} {'robcal':>7s} {'MAP':>7s}")
+    others: dict[str, list[float]] = {"nominal": [], "upstream": [], "robcal": [], "MAP": []}
     for name in names:
         qq, ll = _placement(data, name)
         figs = {k: socket_spread(r, qq, ll) for k, r in
-                (("nominal", nominal), ("upstream", upstream), ("robcal", fit.robot))}  # fmt: skip
+                (("nominal", nominal), ("upstream", upstream), ("robcal", fit.robot),
+                 ("MAP", prior.robot))}  # fmt: skip
         if name != "front_center":
             for k, v in figs.items():
                 others[k].append(v)
         mark = "  (training)" if name == "front_center" else ""
         print(f"  {name:14s} {figs['nominal']:8.3f} {figs['upstream']:9.3f} "
-              f"{figs['robcal']:7.3f}{mark}")  # fmt: skip
+              f"{figs['robcal']:7.3f} {figs['MAP']:7.3f}{mark}")  # fmt: skip
     mean = {k: float(np.mean(v)) for k, v in others.items()}
     ratio = mean["robcal"] / mean["upstream"]
     print(f"  {'others, mean':14s} {mean['nominal']:8.3f} {mean['upstream']:9.3f} "
-          f"{mean['robcal']:7.3f}   robcal / upstream {ratio:.3f}")  # fmt: skip
+          f"{mean['robcal']:7.3f} {mean['MAP']:7.3f}   robcal / upstream {ratio:.3f}, "
+          f"MAP / upstream {mean['MAP'] / mean['upstream']:.3f}")  # fmt: skip
+    print(
+        "  (robcal: Levenberg-Marquardt on the identifiable subset; MAP: with the default "
+        "tolerance prior, as robcal calibrate fits)"
+    )
+    pairs = zip(fit.problem.free, fit.problem.free_units, fit.std, strict=True)
+    big = [(n, s) for n, u, s in pairs if u == "mm" and s > 1.0]
+    print(
+        "  barely determined lengths (LM std > 1 mm): "
+        + ", ".join(f"{n} +-{s:.1f}" for n, s in big)
+    )
     for e in fit.report.eliminated:
         print(f"  out: {e.reason}")
 

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from robcal.contact_simulation import ContactData, simulate_planes, simulate_sockets
 from robcal.estimators import levenberg_marquardt
+from robcal.estimators.map import maximum_a_posteriori
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.kinematics import tool_points
 from robcal.measurements.fixed_point import FixedPoints
@@ -174,9 +175,11 @@ class ContactFit:
     wall_s: float
 
 
-def calibrate_contact(problem: ContactProblem) -> ContactFit:
+def calibrate_contact(problem: ContactProblem, prior: float | None = None) -> ContactFit:
     """Analyse :func:`contact_candidates` (the scale held when nothing fixes it) and fit the
-    identifiable subset by Levenberg-Marquardt."""
+    identifiable subset: Levenberg-Marquardt, or with ``prior`` the maximum a posteriori fit
+    with every tolerance times ``prior`` (:func:`robcal.estimators.map.maximum_a_posteriori`,
+    what ``robcal calibrate`` does by default)."""
     start = time.perf_counter()
     candidates = contact_candidates(problem)
     held = scale_held(problem, candidates)
@@ -184,9 +187,12 @@ def calibrate_contact(problem: ContactProblem) -> ContactFit:
         candidates = [c for c in candidates if c != held[0]]
     report = analyze(problem, candidates)
     fit = problem.with_free(report.chosen)
-    est = levenberg_marquardt(fit)
+    if prior is None:
+        est = levenberg_marquardt(fit)
+    else:
+        est = maximum_a_posteriori(fit, None, np.random.default_rng(0), factor=prior)[0]
     robot = fit.split(est.full)[0]
-    rms = float(np.sqrt(np.mean(est.residuals**2)))
+    rms = float(np.sqrt(np.mean(fit.residuals(est.delta) ** 2)))
     return ContactFit(robot, fit, report, held, est.delta, np.sqrt(np.diag(est.covariance)), rms,
                       time.perf_counter() - start)  # fmt: skip
 
