@@ -182,6 +182,7 @@ def test_panda_sockets_match_the_upstream_calibration() -> None:
     assert socket_spread(nominal, qv, lv) > 7.0
     eliminated = {e.name: e.reason for e in fit.report.eliminated}
     assert "the base is never seen" in eliminated["d[1]"]
+    assert "swings the tool point about axis 7" in eliminated["theta[7]"]
 
 
 def test_contact_problem_checks_its_labels(er20: Robot) -> None:

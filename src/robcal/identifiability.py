@@ -294,9 +294,9 @@ def _explain_contact(
     n = problem.robot.n_joints
     if rec.name == f"theta[{n}]" and set(pnames) <= {"tool.x", "tool.y"}:
         return (
-            f"{rec.name} cannot be separated from {joined}: the tool point is near axis {n}, "
-            f"so turning joint {n}'s zero swings it about the axis as moving it across the "
-            "flange does"
+            f"{rec.name} cannot be separated from {joined}: turning joint {n}'s zero swings "
+            f"the tool point about axis {n}, which is the same as moving it across the flange; "
+            "only an instrument that sees the tool's orientation tells them apart"
         )
     if rec.block == "tip":
         return (
