@@ -324,6 +324,9 @@ PROBLEMS: dict[str, Callable[[], Any]] = {
     "planes": lambda: _contact_problem(*_planes()),
     "fixed points with distances": lambda: _contact_problem(*_fixed_points()),
     "fixed points": lambda: _contact_problem(*_free_points()),
+    "combined, draw-wire and planes": lambda: CombinedProblem(
+        (_readings_problem(*_point()), _contact_problem(*_planes())), (0.02, 0.01), ()
+    ),
 }
 
 

@@ -193,3 +193,30 @@ def test_contact_problem_checks_its_labels(er20: Robot) -> None:
     with pytest.raises(InputError, match=r"3 poses but 4 readings"):
         ContactProblem(er20, model, q, [0, 0, 0], (), np.zeros(4))
     assert tool_points(er20, q).shape == (3, 3)
+
+
+def test_draw_wire_and_planes_in_one_problem(er20: Robot) -> None:
+    """A mixed campaign through the Python API: the draw-wire part fixes the scale the planes
+    cannot, so no length is held; both parts validate at their noise floor."""
+    from robcal.estimators import levenberg_marquardt
+    from robcal.measurements import PointDistance, fit_anchor
+    from robcal.problems import CombinedProblem, Problem
+    from robcal.robot import mdh_names
+    from robcal.simulation import simulate_stations
+
+    wire = simulate_stations(er20, SEED_ERRORS, 120, np.random.default_rng(11))
+    touches = simulate_planes(er20, SEED_ERRORS, 120, np.random.default_rng(12))
+    start = PointDistance(tuple(fit_anchor(tool_points(er20, wire.q[:60]), wire.measured[:60])))
+    planes = plane_problem(er20, touches.q, touches.labels, ())
+    parts = (Problem(er20, start, wire.q[:60], wire.measured[:60], ()), planes.subset(range(60)))
+    both = CombinedProblem(parts, (0.0115, 0.0115), ())
+    own = [n for n in both.names if n.startswith(("anchor.", "plane["))]  # no sensor terms
+    report = analyze(both, [*mdh_names(6), "tool.x", "tool.y", "tool.z", *own])
+    assert "a[2]" in report.chosen  # the wire's readings fix the size
+    fit = both.with_free(report.chosen)
+    est = levenberg_marquardt(fit)
+    full_wire, full_planes = fit.split(est.full)[1]
+    wire_rows = parts[0].predict(full_wire, wire.q[60:]) - wire.measured[60:]
+    plane_rows = planes.with_free(()).predict(full_planes)[60:]
+    assert np.sqrt(np.mean(wire_rows**2)) <= 0.016
+    assert np.sqrt(np.mean(plane_rows**2)) <= 0.016
