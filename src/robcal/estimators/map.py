@@ -6,14 +6,22 @@ the data to its noise floor must not be trusted as if it did, or the data would 
 tolerance). The level is found by a few passes of Levenberg-Marquardt on
 :class:`~robcal.problems.prior.PriorProblem`; the requested estimator then runs once on the
 whitened problem, and the covariance is the Laplace posterior at its estimate.
+
+Readings whose residual is serially correlated along the file's row order (a smooth error the
+model lacks, along a recorded path) count as the effective number of independent readings they
+are worth (:mod:`robcal.effective`): the noise level is multiplied by ``sqrt(n / n_eff)``, so
+that 1,000 readings that agree with their neighbours weigh as the few dozen independent ones
+they carry, and cannot outvote the tolerances.
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 
+from robcal.effective import EffectiveCount, of_problem
 from robcal.estimators.base import Estimate
 from robcal.estimators.lm import levenberg_marquardt, robust_lm, robust_scale
 from robcal.problems.prior import PriorProblem, posterior_covariance
@@ -30,6 +38,15 @@ def residual_noise(problem: CalibrationProblem, delta: np.ndarray) -> float:
     return float(np.sqrt(np.sum(r**2) / max(m - n, 1)))
 
 
+class MapFit(NamedTuple):
+    """A MAP fit: the estimate, the noise level (mm) that whitened the readings, and what the
+    readings were counted as (``effective``)."""
+
+    estimate: Estimate
+    noise: float
+    effective: EffectiveCount
+
+
 def maximum_a_posteriori(
     problem: CalibrationProblem,
     estimator: object,
@@ -37,6 +54,19 @@ def maximum_a_posteriori(
     factor: float = 1.0,
     robust: bool = False,
 ) -> tuple[Estimate, float]:
+    """:func:`map_fit` without the effective count: ``(estimate, noise)``."""
+    fit = map_fit(problem, estimator, rng, factor, robust)
+    return fit.estimate, fit.noise
+
+
+def map_fit(
+    problem: CalibrationProblem,
+    estimator: object,
+    rng: np.random.Generator,
+    factor: float = 1.0,
+    robust: bool = False,
+    serial: bool = True,
+) -> MapFit:
     """A MAP estimate of ``problem``'s free parameters and the noise level used (as its
     residuals are given: mm for an unweighted problem).
 
@@ -53,27 +83,34 @@ def maximum_a_posteriori(
         Find the noise level with robust fits (:func:`robcal.estimators.lm.robust_lm`) and the
         residuals' robust scale, so that a few gross errors do not inflate it (for a robust
         estimator: with the RMS, one 300 mm reading would make every tolerance dominate).
+    serial : bool
+        Count serially correlated readings as their effective number (module docstring);
+        False counts every reading as independent.
 
     Returns
     -------
-    estimate : Estimate
-        Errors, the readings' residuals (as ``problem`` gives them), and the posterior
-        covariance; ``iterations`` counts every pass.
-    noise : float
+    MapFit
+        The estimate (errors, the readings' residuals as ``problem`` gives them, the posterior
+        covariance; ``iterations`` counts every pass), the noise level and the effective count.
     """
     stated = float(np.sqrt(problem.noise_variance))
     noise = stated
     iterations = 0
     delta = np.zeros(problem.n_free)
+    m = int(problem.n_measurements)
+    effective = EffectiveCount(m, float(m), 0.0)
     for _ in range(NOISE_PASSES):
         goal = PriorProblem(problem, noise, factor)
         fit = (robust_lm(goal) if robust else
                levenberg_marquardt(goal, x0=delta, with_covariance=False))  # fmt: skip
         iterations += fit.iterations
         delta = fit.delta
-        scale = (robust_scale(problem.residuals(delta)) if robust
+        residuals = problem.residuals(delta)
+        scale = (robust_scale(residuals) if robust
                  else residual_noise(problem, delta))  # fmt: skip
-        new = max(stated, scale)
+        if serial:
+            effective = of_problem(problem, residuals)
+        new = max(stated, scale) * effective.inflation
         settled = abs(new - noise) <= 0.05 * noise
         noise = new
         if settled:
@@ -81,12 +118,10 @@ def maximum_a_posteriori(
     wrapped = PriorProblem(problem, noise, factor)
     final = fit if estimator is None else estimator(wrapped, rng)  # type: ignore[operator]
     cov = posterior_covariance(wrapped.jacobian(final.delta))
-    return (
-        replace(
-            final,
-            residuals=problem.residuals(final.delta),
-            covariance=cov,
-            iterations=iterations + (0 if estimator is None else final.iterations),
-        ),
-        noise,
+    estimate = replace(
+        final,
+        residuals=problem.residuals(final.delta),
+        covariance=cov,
+        iterations=iterations + (0 if estimator is None else final.iterations),
     )
+    return MapFit(estimate, noise, effective)

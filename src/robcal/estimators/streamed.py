@@ -24,8 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from robcal.effective import EffectiveCount, of_problem
 from robcal.estimators.base import Estimate
-from robcal.estimators.map import NOISE_PASSES
+from robcal.estimators.map import NOISE_PASSES, MapFit
 from robcal.problems.prior import posterior_covariance
 from robcal.problems.protocols import CalibrationProblem
 from robcal.problems.streamed import Reduced, Stream
@@ -216,6 +217,16 @@ def streamed_map(
     """The maximum a posteriori fit of :func:`robcal.estimators.map.maximum_a_posteriori` with
     the default LM: the estimate (residuals in mm, the Laplace posterior covariance) and the
     noise level (mm) that whitened the readings."""
+    fit_ = streamed_map_fit(stream, start, factor)
+    return fit_.estimate, fit_.noise
+
+
+def streamed_map_fit(
+    stream: Stream, start: Point | None = None, factor: float = 1.0, serial: bool = True
+) -> MapFit:
+    """:func:`streamed_map` with the effective count of the readings
+    (:func:`robcal.estimators.map.map_fit`: serially correlated readings weigh as the
+    independent ones they are worth)."""
     t = time.perf_counter()
     passes = stream.passes
     stated = float(np.sqrt(stream.problem.noise_variance))
@@ -223,9 +234,13 @@ def streamed_map(
     noise = stated
     point = start or start_at(stream)
     ok, message = True, ""
+    m = int(stream.problem.n_measurements)
+    effective = EffectiveCount(m, float(m), 0.0)
     for _ in range(NOISE_PASSES):
         point, ok, message = fit(stream, point, noise, prior)
-        new = max(stated, residual_noise(point))
+        if serial:
+            effective = of_problem(stream.problem, point.residuals)
+        new = max(stated, residual_noise(point)) * effective.inflation
         settled = abs(new - noise) <= 0.05 * noise
         noise = new
         if settled:
@@ -234,4 +249,4 @@ def streamed_map(
     used = stream.passes - passes
     estimate = _estimate(stream, point, posterior_covariance(A), used, time.perf_counter() - t,
                          ok, message)  # fmt: skip
-    return estimate, noise
+    return MapFit(estimate, noise, effective)
