@@ -48,14 +48,17 @@ from robcal.checks import (
     steps,
     tcp_contradictions,
 )
+from robcal.effective import EffectiveCount, of_problem
 from robcal.errors import DataError, InputError
 from robcal.estimators import METHODS, Estimate, robust_lm
 from robcal.estimators.lm import levenberg_marquardt
 from robcal.estimators.map import maximum_a_posteriori, residual_noise
 from robcal.estimators.streamed import Prior, start_at
 from robcal.estimators.streamed import fit as fit_streamed
+from robcal.handout import Handout, of_calibration
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.io.dataset import Dataset
+from robcal.io.robot_file import builtin_names, load_robot
 from robcal.kinematics import tool_points
 from robcal.measurements.point_distance import (
     DistanceStations,
@@ -439,6 +442,7 @@ class Trust:
     structure: list[adq.Structure]
     outside: adq.OutsideAccuracy
     serial: float = 0.0
+    effective: EffectiveCount | None = None
 
 
 @dataclass(frozen=True)
@@ -466,6 +470,13 @@ class CalibrationResult:
     split: str
     verdict: Verdict
     warnings: list[str] = field(default_factory=list)
+    handout: Handout | None = None
+
+    @property
+    def writes_model(self) -> bool:
+        """Whether the calibrated model is written without ``--force``: the fit helped and
+        nothing the output itself calls implausible or harmful stands against it."""
+        return self.verdict.helps and (self.handout is None or self.handout.allowed)
 
 
 def reading_sigma(data: Dataset, options: CalibrationOptions) -> float:
@@ -765,7 +776,7 @@ def _calibrate(
     warnings = notes + _warnings(dataset, correlations, report, suspects, opts)
     warnings += _filter_warning(opts)
     warnings += _trust_warnings(trust, prior, validation, data, robot, spec)
-    return CalibrationResult(
+    result = CalibrationResult(
         nominal=robot,
         calibrated=calibrated_robot,
         model=fitted_model,
@@ -788,6 +799,13 @@ def _calibrate(
         verdict=verdict(validation, estimate),
         warnings=warnings,
     )
+    return replace(result, handout=of_calibration(result, builtin_robots()))
+
+
+def builtin_robots() -> dict[str, Robot]:
+    """The built-in robot models by name (what a model that moved like another robot's is
+    compared with)."""
+    return {name: load_robot(name) for name in builtin_names()}
 
 
 def _prepare(
@@ -1143,6 +1161,7 @@ def _trust(
         structure=adq.residual_structure(residuals, variables),
         outside=outside,
         serial=adq.serial_correlation(residuals[np.argsort(data.rows, kind="stable")]),
+        effective=of_problem(problem, estimate.residuals),
     )
 
 

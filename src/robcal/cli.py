@@ -601,7 +601,12 @@ def _calibrate_options(
         typer.Option(help="Accuracy of one reading, mm (default: draw-wire 0.01, tracker 0.02)."),
     ] = None,
     strict: Annotated[
-        bool, typer.Option("--strict", help="Exit 1 when an identified change is implausible.")
+        bool,
+        typer.Option(
+            "--strict",
+            help="Kept for scripts: an implausible change now always "
+            "fails (exit 1, no model without --force).",
+        ),
     ] = False,
     curve: Annotated[
         bool, typer.Option(help="Compute the prior-strength curve (5 blocked folds x 5 fits).")
@@ -793,8 +798,8 @@ def _print_campaign(result: Any, files: dict[str, Path]) -> None:
 
 
 def _finish_campaign(result: Any, force: bool, strict: bool) -> None:
-    """Exit status 1 as :func:`_finish`: the fit did not help, or (``--strict``) a change is
-    implausible."""
+    """Exit status 1 as :func:`_finish`: the fit did not help, or a change is implausible
+    (``strict`` kept for scripts)."""
     failed = False
     if not result.verdict.helps:
         written = ("written because of --force" if force else
@@ -802,9 +807,11 @@ def _finish_campaign(result: Any, force: bool, strict: bool) -> None:
         out.print(f"[red]the fit did not help: {result.verdict.reason}; the calibrated model was "
                   f"{written}; exit status 1[/red]")  # fmt: skip
         failed = True
-    if strict and result.implausible:
-        out.print(f"[red]--strict: {len(result.implausible)} implausible change(s); exit status "
-                  "1[/red]")  # fmt: skip
+    if result.implausible:
+        written = ("written because of --force" if force else
+                   "not written (--force writes it)")  # fmt: skip
+        out.print(f"[red]not handed out: {len(result.implausible)} change(s) beyond 3 "
+                  f"tolerances; the calibrated model was {written}; exit status 1[/red]")  # fmt: skip
         failed = True
     if failed:
         raise typer.Exit(1)
@@ -923,20 +930,27 @@ def _finish_batch(result: Any, strict: bool) -> None:
 
 
 def _finish(result: CalibrationResult, force: bool, strict: bool) -> None:
-    """Exit status 1, with a red line each, when the fit did not help or (``--strict``) an
-    identified change is implausible."""
+    """Exit status 1, with a red line each, when the fit did not help or the model is not
+    handed out (an implausible change, a grown validation tail), with the likely causes.
+    ``strict`` is kept for scripts: implausible changes fail without it."""
+    written = ("written because of --force" if force else
+               "not written (--force writes it)")  # fmt: skip
     failed = False
     if not result.verdict.helps:
-        written = ("written because of --force" if force else
-                   "not written (--force writes it)")  # fmt: skip
         out.print(f"[red]the fit did not help: {result.verdict.reason}; the calibrated model was "
                   f"{written}; exit status 1[/red]")  # fmt: skip
         failed = True
-    if strict and result.trust.implausible:
-        out.print(f"[red]--strict: {len(result.trust.implausible)} implausible change(s); "
-                  "exit status 1[/red]")  # fmt: skip
+    h = result.handout
+    if h is not None and not h.allowed:
+        for refusal in h.refusals:
+            _say(f"[red]not handed out: {refusal}[/red]")
         failed = True
+    if h is not None and h.causes:
+        for cause in h.causes:
+            _say(f"likely cause: {cause.sentence}")
     if failed:
+        if result.verdict.helps:
+            out.print(f"[red]the calibrated model was {written}; exit status 1[/red]")
         raise typer.Exit(1)
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -198,6 +199,7 @@ class Handout:
     allowed: bool
     refusals: list[str] = field(default_factory=list)
     causes: list[Cause] = field(default_factory=list)
+    tail: Tail | None = None
 
 
 def judge(
@@ -220,4 +222,67 @@ def judge(
                         f"against {t.max_baseline:.4g} mm for the baseline (limit "
                         f"{t.factor:g}x)")  # fmt: skip
     found = [c for c in causes if c is not None]
-    return Handout(not refusals, refusals, found)
+    return Handout(not refusals, refusals, found, tail_check)
+
+
+#: A fitted tool point farther than this (mm) from the stated one makes the stated tool suspect.
+TOOL_MOVED_MM = 5.0
+
+
+def tool_moved(stated: Sequence[float], changes: Mapping[str, float]) -> Cause | None:
+    """The identified tool point's change (``tool.x/y/z`` in ``changes``, mm) beyond
+    :data:`TOOL_MOVED_MM`: the stated tool is probably wrong."""
+    dv = np.array([changes.get(f"tool.{a}", 0.0) for a in "xyz"])
+    if float(np.linalg.norm(dv)) <= TOOL_MOVED_MM:
+        return None
+    fitted = np.asarray(stated, dtype=np.float64) + dv
+    return Cause("tool", "the stated tool point is probably wrong: fitted "
+                         f"{','.join(f'{x:.1f}' for x in fitted)} mm against the stated "
+                         f"{','.join(f'{x:g}' for x in stated)} mm; measure it, or pass the "
+                         "fitted one with --tool")  # fmt: skip
+
+
+def _in_row_order(result: Any) -> tuple[FloatArray, FloatArray] | None:
+    """The main fit's per-reading residual and reading, in the file's row order (a draw-wire
+    or tracker file; None when the readings cannot be matched to rows)."""
+    data = result.dataset
+    rows = np.asarray(result.calibration_rows)
+    where = {int(r): i for i, r in enumerate(np.asarray(data.rows))}
+    if rows.size < 5 or any(int(r) not in where for r in rows):
+        return None
+    idx = np.array([where[int(r)] for r in rows])
+    order = np.argsort(idx, kind="stable")
+    r = np.asarray(result.estimate.residuals, dtype=np.float64)
+    if data.positions is None:
+        reading = np.asarray(data.distance, dtype=np.float64)[idx]
+        return (r[order], reading[order]) if r.size == idx.size else None
+    if r.size != 3 * idx.size:
+        return None
+    pos = np.asarray(data.positions, dtype=np.float64)[idx][order]
+    res = r.reshape(-1, 3)[order]
+    k = int(np.argmax(np.ptp(pos, axis=0)))  # the component that moves most
+    return res[:, k], pos[:, k]
+
+
+def of_calibration(result: Any, robots: Mapping[str, Robot]) -> Handout:
+    """The hand-out decision for a :class:`robcal.calibration.CalibrationResult` (read through
+    its public attributes: ``nominal``, ``calibrated``, ``trust``, ``validation``,
+    ``parameters``, ``dataset``, ``calibration_rows``, ``estimate``)."""
+    v = result.validation
+    base = min((v.before, v.tool), key=lambda e: float(np.mean(np.square(e))))
+    sigma = float(result.trust.adequacy.sigma)
+    changes = {p.name: float(p.error) for p in result.parameters}
+    causes: list[Cause | None] = [
+        metres_tool(result.nominal.tool),
+        tool_moved(result.nominal.tool, changes),
+        another_robot(result.nominal, result.calibrated, result.trust.implausible, robots),
+    ]
+    ordered = _in_row_order(result)
+    if ordered is not None:
+        causes.append(latency_cause(*ordered))
+    a = result.trust.adequacy
+    if not a.explained:
+        causes.append(Cause("unmodelled", f"the geometric model does not explain these data "
+                                          f"(residual {a.ratio:.0f}x the stated accuracy): "
+                                          "something it lacks moved the parameters"))  # fmt: skip
+    return judge(result.trust.implausible, tail(v.after, base, sigma), causes)

@@ -18,6 +18,7 @@ import numpy as np
 
 from robcal import __version__
 from robcal.calibration import CalibrationResult, ParameterRow
+from robcal.effective import EffectiveCount
 from robcal.io.robot_file import robot_to_yaml
 from robcal.io.urdf import write_urdf
 from robcal.outputs import output_dir
@@ -86,6 +87,7 @@ def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
             "reason": res.verdict.reason,
             "sign_test_p": res.verdict.p,
             "share_of_poses_closer": res.verdict.better,
+            **_handout_dict(res),
         },
         "baselines": {"nominal": v.stats_before.as_dict(), "nominal_tool": v.stats_tool.as_dict()},
         "parameters": parameters_list(res.parameters),
@@ -96,6 +98,36 @@ def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
         "dropped_rows": res.dropped_rows,
         "warnings": res.warnings,
     }
+
+
+def _handout_dict(res: CalibrationResult) -> dict[str, Any]:
+    """The verdict's tail and hand-out keys: whether the model is written without --force,
+    the refusals and the likely causes (:mod:`robcal.handout`)."""
+    h = res.handout
+    if h is None:
+        return {}
+    out: dict[str, Any] = {
+        "model_written_without_force": res.writes_model,
+        "refusals": list(h.refusals),
+        "causes": [{"kind": c.kind, "sentence": c.sentence} for c in h.causes],
+    }
+    if h.tail is not None:
+        t = h.tail
+        out["tail"] = {"p95_after": t.p95_after, "p95_baseline": t.p95_baseline,
+                       "max_after": t.max_after, "max_baseline": t.max_baseline,
+                       "factor": t.factor, "fails": t.fails}  # fmt: skip
+    return out
+
+
+def _effective_dict(c: EffectiveCount | None) -> dict[str, Any]:
+    """The readings the prior weighed them as: serially correlated ones count as fewer."""
+    if c is None:
+        return {}
+    return {"readings": c.n, "effective_readings": c.n_eff, "lag1_correlation": c.rho1,
+            "effective_note": "readings whose residual is correlated along the row order "
+            "weigh as effective_readings = readings (1 - rho) / (1 + rho) independent ones "
+            "(rho the lag-1 correlation; every reading when rho is within 3 standard errors "
+            "of 0)"}  # fmt: skip
 
 
 def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
@@ -110,6 +142,7 @@ def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
         "prior": {
             "kind": res.prior.kind,
             "noise_mm": res.prior.noise,
+            **_effective_dict(t.effective),
             "curve": [
                 {
                     "tolerance_factor": f,
@@ -189,6 +222,8 @@ def headline(d: dict[str, Any]) -> str:
     )
     if not d["verdict"]["helps"]:
         text += f" The fit did not help: {d['verdict']['reason']}."
+    for refusal in d["verdict"].get("refusals", []):
+        text += f" The model is not handed out: {refusal}."
     if d["implausible"]:
         text += f" {len(d['implausible'])} identified change(s) are physically implausible."
     if not d["adequacy"]["explained"]:
@@ -435,4 +470,4 @@ def write_calibration(
 ) -> dict[str, Path]:
     """What ``robcal calibrate --out`` writes: :func:`write_outputs`, with the calibrated model
     only when the fit helped (``res.verdict.helps``) or ``force``."""
-    return write_outputs(res, out_dir, force=force, model=res.verdict.helps or force)
+    return write_outputs(res, out_dir, force=force, model=res.writes_model or force)

@@ -205,11 +205,12 @@ def write_campaign(
     res: CampaignResult, out_dir: str | Path, force: bool = False
 ) -> dict[str, Path]:
     """Write the outputs into ``out_dir``, all or nothing (:func:`robcal.outputs.output_dir`);
-    the calibrated model only when the fit helped or ``force``. Returns the final paths."""
+    the calibrated model only when the fit helped and no change is implausible, or ``force``.
+    Returns the final paths."""
     final = Path(out_dir)
     files: dict[str, Path] = {}
     with output_dir(final, force, CAMPAIGN_FILES) as out:
-        if res.verdict.helps or force:
+        if (res.verdict.helps and not res.implausible) or force:
             robot_path = out / "calibrated_robot.yaml"
             robot_path.write_text(robot_to_yaml(res.calibrated, "calibrated by robcal"),
                                   encoding="utf-8")  # fmt: skip

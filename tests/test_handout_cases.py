@@ -1,0 +1,152 @@
+"""No model that the output itself calls implausible or harmful reaches a user without --force:
+the cases a new user ran into, each simulated with a known truth, through the CLI.
+
+- a tool point typed in metres (``--tool 0,0,0.15`` for a 150 mm tool);
+- another robot's data (a UR5 file calibrated as a UR10);
+- readings logged one sample after their joints on a trajectory (a latency).
+
+Each ends with exit status 1, ``result.json`` and the report written, no
+``calibrated_robot.*``, and a sentence naming the likely cause with the fix. The same data with
+the right option hand the model out.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from robcal.cli import app
+from robcal.io import load_robot
+from robcal.kinematics import tool_points
+
+runner = CliRunner()
+ROBOT_FILES = Path(__file__).resolve().parents[1] / "src/robcal/robots"
+
+
+def _text(output: str) -> str:
+    return " ".join(output.split())
+
+
+def _simulate(folder: Path, *args: str) -> Path:
+    res = runner.invoke(app, ["simulate", "--out", str(folder), *args])
+    assert res.exit_code == 0, res.output
+    return folder / "data.csv"
+
+
+def _calibrate(data: Path, out: Path, *args: str) -> tuple[int, str, dict]:  # type: ignore[type-arg]
+    res = runner.invoke(app, ["calibrate", "--data", str(data), "--out", str(out), "--no-curve",
+                              *args])  # fmt: skip
+    doc = json.loads((out / "result.json").read_text()) if (out / "result.json").exists() else {}
+    return res.exit_code, _text(res.output), doc
+
+
+def _refused(out: Path, code: int, text: str, doc: dict) -> None:  # type: ignore[type-arg]
+    assert code == 1, text
+    assert (out / "result.json").exists() and (out / "report.html").exists()
+    assert not (out / "calibrated_robot.yaml").exists()
+    assert not (out / "calibrated_robot.urdf").exists()
+    assert doc["verdict"]["model_written_without_force"] is False
+    assert "not written (--force writes it)" in text
+
+
+@pytest.fixture(scope="module")
+def tool_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("tool")
+    text = (ROBOT_FILES / "er20_c10.yaml").read_text()
+    lines = [("tool: {x: 0, y: 0, z: 150}" if ln.startswith("tool:") else ln)
+             for ln in text.splitlines()]  # fmt: skip
+    robot = folder / "er20_tool.yaml"
+    robot.write_text("\n".join(lines) + "\n")
+    return _simulate(folder / "sim", "--robot", str(robot), "--poses", "120", "--seed", "2")
+
+
+def test_a_tool_in_metres_is_refused_with_the_fix(tool_data: Path, tmp_path: Path) -> None:
+    out = tmp_path / "metres"
+    code, text, doc = _calibrate(tool_data, out, "--robot", "er20_c10", "--tool", "0,0,0.15")
+    _refused(out, code, text, doc)
+    assert "d[6]" in doc["implausible"]
+    assert "rerun with --tool 0,0,150" in text
+    assert any(c["kind"] == "unit" for c in doc["verdict"]["causes"])
+    # The fix hands the model out.
+    good = tmp_path / "mm"
+    code, text, doc = _calibrate(tool_data, good, "--robot", "er20_c10", "--tool", "0,0,150")
+    assert code == 0, text
+    assert (good / "calibrated_robot.yaml").exists() and doc["implausible"] == []
+    # --force writes the refused model, and still exits 1.
+    forced = tmp_path / "forced"
+    code, text, _ = _calibrate(tool_data, forced, "--robot", "er20_c10", "--tool", "0,0,0.15",
+                               "--force")  # fmt: skip
+    assert code == 1 and (forced / "calibrated_robot.yaml").exists()
+    assert "written because of --force" in text
+
+
+def test_another_robots_data_are_refused_and_the_robot_named(tmp_path: Path) -> None:
+    data = _simulate(tmp_path / "ur5", "--robot", "ur5", "--poses", "120", "--seed", "1")
+    out = tmp_path / "as_ur10"
+    code, text, doc = _calibrate(data, out, "--robot", "ur10")
+    _refused(out, code, text, doc)
+    assert "is this the right --robot?" in text and "built-in ur5" in text
+    assert any(c["kind"] == "robot" for c in doc["verdict"]["causes"])
+    right = tmp_path / "as_ur5"
+    code, text, _ = _calibrate(data, right, "--robot", "ur5")
+    assert code == 0 and (right / "calibrated_robot.yaml").exists(), text
+
+
+def _late(data: Path, folder: Path) -> Path:
+    """The same trajectory with every reading one row after its joints."""
+    frame = pd.read_csv(data)
+    late = frame.copy()
+    late["distance"] = frame["distance"].shift(1)
+    late = late.iloc[1:].drop(columns=["true_distance", "unmodelled_mm"], errors="ignore")
+    path = folder / "late.csv"
+    late.to_csv(path, index=False)
+    return path
+
+
+def test_readings_one_sample_late_are_refused_and_the_latency_named(tmp_path: Path) -> None:
+    data = _simulate(tmp_path / "path", "--path", "trajectory", "--poses", "600",
+                     "--unmodelled", "0", "--errors", "paper")  # fmt: skip
+    out = tmp_path / "late"
+    code, text, doc = _calibrate(_late(data, tmp_path), out, "--robot", "er20_c10")
+    _refused(out, code, text, doc)
+    assert "a latency between the two streams" in text and "after their joints" in text
+    assert any(c["kind"] == "latency" for c in doc["verdict"]["causes"])
+    # On the same path without the shift nothing is said of a latency.
+    clean = tmp_path / "clean"
+    code, text, doc = _calibrate(data, clean, "--robot", "er20_c10")
+    assert not any(c["kind"] == "latency" for c in doc["verdict"]["causes"]), text
+
+
+def _rigid_rms(a: np.ndarray, b: np.ndarray) -> float:
+    """RMS distance between two point sets after the best rigid alignment (Kabsch)."""
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    rot = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    return float(np.sqrt(np.mean(np.sum(((a - ca) @ rot.T + cb - b) ** 2, axis=1))))
+
+
+def test_a_written_model_is_no_farther_from_the_truth_than_the_nominal(
+    tool_data: Path, tmp_path: Path
+) -> None:
+    """The other side of the rule: a model that is handed out is closer to the true robot
+    (tool points over the joint limits, after a rigid alignment) than the nominal one."""
+    out = tmp_path / "ok"
+    code, text, _ = _calibrate(tool_data, out, "--robot", "er20_c10", "--tool", "0,0,150")
+    assert code == 0, text
+    truth = load_robot(tool_data.parent / "true_robot.yaml")
+    nominal = load_robot(ROBOT_FILES / "er20_c10.yaml")
+    nominal = replace(nominal, tool=np.array([0.0, 0.0, 150.0]))
+    model = load_robot(out / "calibrated_robot.yaml")
+    rng = np.random.default_rng(0)
+    q = rng.uniform(nominal.q_min, nominal.q_max, (2000, nominal.n_joints))
+    target = tool_points(truth, q)
+    assert _rigid_rms(tool_points(model, q), target) < 0.2 * _rigid_rms(
+        tool_points(nominal, q), target
+    )
