@@ -810,8 +810,9 @@ def _finish_campaign(result: Any, force: bool, strict: bool) -> None:
     if result.implausible:
         written = ("written because of --force" if force else
                    "not written (--force writes it)")  # fmt: skip
-        out.print(f"[red]not handed out: {len(result.implausible)} change(s) beyond 3 "
-                  f"tolerances; the calibrated model was {written}; exit status 1[/red]")  # fmt: skip
+        n = len(result.implausible)
+        out.print(f"[red]not handed out: {n} change(s) beyond 3 tolerances; the calibrated "
+                  f"model was {written}; exit status 1[/red]")  # fmt: skip
         failed = True
     if failed:
         raise typer.Exit(1)
