@@ -3,9 +3,11 @@ robcal once answered with a robot that does not exist: a 1000-pose trajectory in
 region (joints 1-3 within +-12 deg, joints 4-5 within +-4 deg), the paper's Table 2 errors,
 +-0.02 mm noise and a smooth 1 mm RMS reading error the geometric model cannot represent.
 
-With the default settings (a tolerance prior) no identified error is implausible and the
-adequacy warning fires; without the prior the implausibility warning fires and ``--strict``
-exits 1; the blocked prior-strength curve shows both fits side by side; the predicted error over
+With the default settings (a tolerance prior, the 1000 serially correlated readings counted as
+the few dozen independent ones they are worth) no identified error is implausible, the
+adequacy warning fires, the fit does not beat the tool-fitted baseline and no model is written
+without ``--force``; without the prior the implausibility warning fires and it exits 1; the
+blocked prior-strength curve shows both fits side by side; the predicted error over
 the full joint limits is larger than inside the campaign. Then every new option and warning on
 well-conditioned data.
 """
@@ -54,6 +56,14 @@ def default_run(campaign: Path) -> tuple[int, str, dict]:  # type: ignore[type-a
 
 
 @pytest.fixture(scope="module")
+def forced_run(campaign: Path) -> Path:
+    """The default fit with --force, so that its model can be compared with the truth."""
+    code, text, _ = _calibrate(campaign, "forced", "--no-curve", "--force")
+    assert code == 1 and "written because of --force" in text, text
+    return campaign / "forced" / "calibrated_robot.yaml"
+
+
+@pytest.fixture(scope="module")
 def unconstrained_run(campaign: Path) -> tuple[int, str, dict]:  # type: ignore[type-arg]
     return _calibrate(campaign, "none", "--prior", "none", "--no-curve", "--strict", "--split",
                       "blocked", "--force")  # fmt: skip
@@ -70,14 +80,21 @@ def _distance_from_truth(robot: Robot, truth: Robot) -> float:
 
 
 def test_the_default_fit_stays_within_the_tolerances_and_says_the_model_misses_something(
+    campaign: Path,
     default_run: tuple[int, str, dict],  # type: ignore[type-arg]
 ) -> None:
     code, text, doc = default_run
-    # On the random split the model is a little closer on most held-out poses (2% in RMS):
-    # a success by the sign test, with the warning below that neighbours validate each other.
-    assert code == 0 and doc["verdict"]["helps"], text
-    assert 0.5 < doc["verdict"]["share_of_poses_closer"] < 0.8
-    assert doc["prior"]["kind"] == "tolerance"
+    # 1000 readings whose residual agrees with its neighbours weigh as the ~20 independent
+    # ones they carry, so the prior holds the parameters the path does not determine: the
+    # model does not beat the tool-fitted baseline on held-out poses, and it is not written.
+    assert code == 1 and not doc["verdict"]["helps"], text
+    assert doc["verdict"]["model_written_without_force"] is False
+    assert not (campaign / "default" / "calibrated_robot.yaml").exists()
+    assert "not written (--force writes it)" in text
+    prior = doc["prior"]
+    assert prior["kind"] == "tolerance" and prior["lag1_correlation"] > 0.9
+    assert prior["readings"] == 800 and prior["effective_readings"] < 40
+    assert any(c["kind"] == "unmodelled" for c in doc["verdict"]["causes"])
     assert doc["implausible"] == [] and "implausible" not in text
     for p in doc["parameters"]:
         if p["tolerance"] is not None:
@@ -108,7 +125,8 @@ def test_without_the_prior_the_changes_are_implausible_and_strict_exits_1(
     assert worst["factor"] > 50
     assert f"warning: implausible: {worst['name']} changed by" in text
     assert "no built robot is that far from its drawing" in text
-    assert "--strict:" in text and "exit status 1" in text
+    assert "not handed out:" in text and "exit status 1" in text
+    assert doc["verdict"]["model_written_without_force"] is False
 
 
 def test_a_random_split_flatters_the_unconstrained_fit_and_a_blocked_one_does_not(
@@ -132,12 +150,12 @@ def test_a_random_split_flatters_the_unconstrained_fit_and_a_blocked_one_does_no
 
 def test_the_prior_brings_the_model_far_closer_to_the_true_robot(
     campaign: Path,
-    default_run: tuple[int, str, dict],  # type: ignore[type-arg]
+    forced_run: Path,
     unconstrained_run: tuple[int, str, dict],  # type: ignore[type-arg]
 ) -> None:
     """A lower residual is not a better robot: measured against the truth."""
     truth = load_robot(campaign / "true_robot.yaml")
-    with_prior = _distance_from_truth(load_robot(campaign / "default/calibrated_robot.yaml"), truth)
+    with_prior = _distance_from_truth(load_robot(forced_run), truth)
     without = _distance_from_truth(load_robot(campaign / "none/calibrated_robot.yaml"), truth)
     assert with_prior < 1.5 and without > 20 * with_prior, (with_prior, without)
 
@@ -289,3 +307,33 @@ def test_a_fit_the_tolerances_hold_back_is_named(random_file: Path, tmp_path: Pa
     # With the tolerances as they are, none of this.
     code, text, doc = _run(random_file, tmp_path / "ok")
     assert code == 0 and doc["implausible"] == [] and "beyond any built robot" not in text
+
+
+def _rigid_rms(a: np.ndarray, b: np.ndarray) -> float:
+    """RMS distance between two point sets after the best rigid alignment (Kabsch)."""
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    rot = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    return float(np.sqrt(np.mean(np.sum(((a - ca) @ rot.T + cb - b) ** 2, axis=1))))
+
+
+def test_inside_the_campaign_the_default_model_is_closer_to_the_truth_than_the_nominal(
+    campaign: Path, forced_run: Path
+) -> None:
+    """Tool points after a rigid alignment (distances cannot see the base), 2000 random poses
+    inside the campaign's joint box: the MAP model, with the readings counted as what they are
+    worth, is closer to the true robot than the nominal one there. Over the joint limits it is
+    not (1.27 against 0.96 mm on this seed), which is why it is not handed out."""
+    import pandas as pd
+
+    from robcal.kinematics import tool_points
+
+    truth = load_robot(campaign / "true_robot.yaml")
+    nominal = load_robot("er20_c10")
+    model = load_robot(forced_run)
+    q_file = np.radians(pd.read_csv(campaign / "data.csv")[[f"j{i}" for i in range(1, 7)]])
+    rng = np.random.default_rng(5)
+    q = rng.uniform(q_file.min().to_numpy(), q_file.max().to_numpy(), (2000, 6))
+    target = tool_points(truth, q)
+    assert _rigid_rms(tool_points(model, q), target) < _rigid_rms(tool_points(nominal, q), target)
