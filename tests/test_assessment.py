@@ -270,3 +270,34 @@ def test_without_a_prior_the_values_are_arbitrary() -> None:
     )
     assert one is not None and many is not None
     assert "tolerance" not in one + many
+
+
+def _story(name: str, status: str, free: bool, std: float = 1.0) -> Determination:
+    return Determination(name, "mm", 2.0, std, std / 2.0, status, free)
+
+
+def test_one_story_per_parameter() -> None:
+    """Free parameters are free, never set by a prior; a parameter that moved beyond its
+    tolerances is never said to be set by it."""
+    found = [
+        _story("a[1]", "not_determined", False, 40.0),
+        _story("d[4]", "not_determined", False, 3.0),
+        _story("tool.x", "not_determined", True, 22.0),
+        _story("a[2]", "determined", False, 0.01),
+    ]
+    text = summary_sentence([], found, moved=["a[1]"])
+    assert text is not None
+    assert "cannot tell a[1], d[4] and tool.x apart" in text
+    assert "its tolerance (d[4]) (the prior) sets it, not the data" in text
+    assert "free (no tolerance, so no prior holds them): the data leave tool.x undetermined " \
+           "(std tool.x 22 mm)" in text  # fmt: skip
+    assert "a[1] moved beyond 3 tolerances all the same" in text
+    # No parameter named both as set by the prior and as moved.
+    prior_clause = text.split("(the prior)")[0].rsplit(";", 1)[-1]
+    assert "a[1]" not in prior_clause and "tool.x" not in prior_clause
+    # When every undetermined parameter is held by its tolerance, the sentence is unchanged.
+    held = [_story("d[4]", "not_determined", False), _story("d[6]", "not_determined", False)]
+    assert summary_sentence([], held) == (
+        "This campaign cannot tell d[4] and d[6] apart; their tolerances (the prior) set them, "
+        "not the data"
+    )

@@ -44,6 +44,7 @@ class Determination:
     std: float
     ratio: float
     status: str
+    free: bool = False  # no tolerance: no prior holds it, only the data
 
 
 def determination(records: Sequence[Parameter], std: FloatArray) -> list[Determination]:
@@ -58,7 +59,8 @@ def determination(records: Sequence[Parameter], std: FloatArray) -> list[Determi
             if ratio < WEAK_RATIO
             else "not_determined"
         )
-        out.append(Determination(r.name, r.unit, r.scale, float(s), ratio, status))
+        out.append(Determination(r.name, r.unit, r.scale, float(s), ratio, status,
+                                 r.tolerance is None))  # fmt: skip
     return out
 
 
@@ -138,20 +140,28 @@ def _join(items: Sequence[str]) -> str:
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
+def _std_text(d: Determination) -> str:
+    return f"{to_display(d.std, d.unit):.3g} {display_unit(d.unit)}"
+
+
 def summary_sentence(
     usage: Sequence[JointUse],
     found: Sequence[Determination],
     prior: bool = True,
     what: str = "campaign",
+    moved: Sequence[str] = (),
 ) -> str | None:
     """One sentence a user understands about what the campaign cannot tell, or None.
 
     E.g. "joints 4 and 5 moved only 8.0 and 7.9 deg: this campaign cannot tell alpha[4],
     theta[5] and d[6] apart; their tolerances (the prior) set them, not the data". The spans
     are each joint's range over the campaign, to 0.1 deg; ``what`` names it ("plan" for poses
-    not measured yet).
+    not measured yet). One story per parameter: a parameter without a tolerance is *free*, and
+    no prior sets it ("free: the data leave tool.x undetermined (std 22 mm)"); one named in
+    ``moved`` (beyond 3 tolerances) is said to have moved although the data do not determine
+    it, never to be set by its tolerance.
     """
-    lost = [d.name for d in found if d.status == "not_determined"]
+    lost = [d for d in found if d.status == "not_determined"]
     still = [u for u in usage if np.degrees(u.span) < BARELY_MOVED_DEG]
     if not lost and not still:
         return None
@@ -165,17 +175,41 @@ def summary_sentence(
     if not lost:
         those = "that joint" if len(still) == 1 else "those joints"
         return f"{head}: the parameters of {those} rest on few independent poses"
-    many = len(lost) > 1
-    what = (
-        f"this {what} cannot tell {_join(lost)} apart"
+    names = [d.name for d in lost]
+    many = len(names) > 1
+    text = (
+        f"this {what} cannot tell {_join(names)} apart"
         if many
-        else f"this {what} cannot determine {lost[0]}"
+        else f"this {what} cannot determine {names[0]}"
     )
-    tail = (
-        ("; their tolerances (the prior) set them, not the data" if many
-         else "; its tolerance (the prior) sets it, not the data")
-        if prior
-        else ("; without a prior their values are arbitrary" if many
-              else "; without a prior its value is arbitrary")
-    )  # fmt: skip
-    return f"{head}: {what}{tail}" if head else f"{what[0].upper()}{what[1:]}{tail}"
+    text += _who_sets(lost, prior, set(moved))
+    return f"{head}: {text}" if head else f"{text[0].upper()}{text[1:]}"
+
+
+def _who_sets(lost: Sequence[Determination], prior: bool, moved: set[str]) -> str:
+    """What sets each undetermined parameter: its tolerance, nothing (free), or nothing that
+    held it (moved beyond 3 tolerances)."""
+    held = [d.name for d in lost if not d.free and d.name not in moved]
+    free = [d for d in lost if d.free]
+    away = [d.name for d in lost if not d.free and d.name in moved]
+    parts = []
+    if held:
+        many = len(held) > 1
+        whose = "" if len(held) == len(lost) else f" ({_join(held)})"
+        parts.append(
+            (f"their tolerances{whose} (the prior) set them, not the data" if many
+             else f"its tolerance{whose} (the prior) sets it, not the data")
+            if prior
+            else ("without a prior their values are arbitrary" if many
+                  else "without a prior its value is arbitrary")
+        )  # fmt: skip
+    if free:
+        stds = ", ".join(f"{d.name} {_std_text(d)}" for d in free)
+        parts.append(f"free (no tolerance, so no prior holds them): the data leave "
+                     f"{_join([d.name for d in free])} undetermined (std {stds})")  # fmt: skip
+    if away:
+        parts.append(
+            f"{_join(away)} moved beyond 3 tolerances all the same: the prior could "
+            "not hold what the data pulled, so those values are not the robot's"
+        )
+    return "; " + "; ".join(parts)

@@ -1140,7 +1140,9 @@ def _trust(
     records = problem.space.free_records
     found = determination(records, estimate.std)
     usage = joint_usage(data.q, problem.robot)
-    sentence = summary_sentence(usage, found, prior=options.prior != "none")
+    beyond = implausible(records, estimate.delta, estimate.std)
+    sentence = summary_sentence(usage, found, prior=options.prior != "none",
+                                moved=[x.name for x in beyond])  # fmt: skip
     residuals = per_pose(problem, estimate.residuals)
     reading = data.distance if data.positions is None else np.linalg.norm(data.positions, axis=1)
     variables = {
@@ -1154,7 +1156,7 @@ def _trust(
     )  # fmt: skip
     return Trust(
         determination=found,
-        implausible=implausible(records, estimate.delta, estimate.std),
+        implausible=beyond,
         joints=usage,
         sentence=sentence,
         adequacy=adq.adequacy(estimate.residuals, float(problem.model.sigma), ADEQUACY_LIMIT),

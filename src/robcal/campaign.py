@@ -793,9 +793,10 @@ def calibrate_campaign(
     found = determination(records, estimate.std)
     q_all = np.concatenate([getattr(g.problem, "q") for g in fitting])  # noqa: B009
     usage = joint_usage(q_all, robot)
-    sentence = summary_sentence(usage, found, prior=opts.prior != "none")
-    fits = _part_fits(fitting, problem, estimate)
     bad = implausible(records, estimate.delta, estimate.std)
+    sentence = summary_sentence(usage, found, prior=opts.prior != "none",
+                                moved=[x.name for x in bad])  # fmt: skip
+    fits = _part_fits(fitting, problem, estimate)
     correlations = _correlations(estimate)
     calibrated = problem.split(estimate.full)[0]
     calibrated = replace(calibrated, name=f"{robot.name}_calibrated",
