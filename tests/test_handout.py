@@ -153,3 +153,12 @@ def test_judge_refuses_implausible_or_a_grown_tail() -> None:
     grown = base.copy()
     grown[0] = 3.0
     assert not judge([], tail(grown, base, 0.01), []).allowed
+
+
+def test_positions_refused_when_the_campaign_does_not_shrink_them() -> None:
+    from robcal.handout import POSITION_RATIO
+
+    assert judge([], None, [], positions=(14.0, 0.02)).allowed
+    h = judge([], None, [], positions=(14.0, POSITION_RATIO * 14.0 * 1.01))
+    assert not h.allowed and "improves distance predictions, not positions" in h.refusals[0]
+    assert judge([], None, [], positions=(14.0, POSITION_RATIO * 14.0 * 0.99)).allowed

@@ -541,3 +541,43 @@ def outside_accuracy(
     limits = predicted_position_std(problem, delta, covariance, sample_box(rng, q_min, q_max, n),
                                     default_loads=True)  # fmt: skip
     return OutsideAccuracy(_rms(inside), _rms(limits), inside, limits)
+
+
+# --- positions: what the campaign did to the tool point's uncertainty -------------------------
+@dataclass(frozen=True)
+class PositionGain:
+    """The predicted 1-sigma position error over the joint limits (RMS over sampled
+    configurations, mm) from the tolerances alone (``prior``) and after the campaign
+    (``posterior``), both over the free parameters that have a tolerance (the instrument's
+    frame and the tool point, which no tolerance bounds, are left out of both)."""
+
+    prior: float
+    posterior: float
+
+    @property
+    def ratio(self) -> float:
+        return self.posterior / self.prior if self.prior > 0 else float("nan")
+
+
+def position_gain(
+    problem: ProblemBase,
+    delta: ArrayLike,
+    covariance: ArrayLike,
+    q_min: ArrayLike,
+    q_max: ArrayLike,
+    n: int = 2000,
+    seed: int | np.random.Generator = 0,
+) -> PositionGain:
+    """Compare the tool point's predicted position error over the joint limits with the
+    tolerances alone against the calibrated model's posterior (module :class:`PositionGain`)."""
+    tol = problem.space.tolerances()
+    bounded = np.isfinite(tol)
+    cov = np.asarray(covariance, dtype=np.float64)
+    keep = np.outer(bounded, bounded)
+    post = np.where(keep, cov, 0.0)
+    prior = np.diag(np.where(bounded, tol, 0.0) ** 2)
+    rng = np.random.default_rng(seed)
+    q = sample_box(rng, q_min, q_max, n)
+    a = predicted_position_std(problem, delta, prior, q, default_loads=True)
+    b = predicted_position_std(problem, delta, post, q, default_loads=True)
+    return PositionGain(_rms(a), _rms(b))

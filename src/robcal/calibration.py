@@ -443,6 +443,7 @@ class Trust:
     outside: adq.OutsideAccuracy
     serial: float = 0.0
     effective: EffectiveCount | None = None
+    positions: adq.PositionGain | None = None
 
 
 @dataclass(frozen=True)
@@ -1164,6 +1165,17 @@ def _trust(
         outside=outside,
         serial=adq.serial_correlation(residuals[np.argsort(data.rows, kind="stable")]),
         effective=of_problem(problem, estimate.residuals),
+        positions=adq.position_gain(
+            problem,
+            estimate.delta,
+            estimate.covariance,
+            problem.robot.q_min,
+            problem.robot.q_max,
+            n=OUTSIDE_SAMPLES,
+            seed=options.seed,
+        )
+        if np.all(np.isfinite(estimate.covariance))
+        else None,
     )
 
 

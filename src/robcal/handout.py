@@ -206,10 +206,19 @@ def judge(
     implausible: Sequence[Implausible],
     tail_check: Tail | None,
     causes: Sequence[Cause | None],
+    positions: tuple[float, float] | None = None,
 ) -> Handout:
-    """The hand-out decision: refused when any change is implausible or the validation tail
-    grew; ``causes`` (``None`` entries dropped) explain it."""
+    """The hand-out decision: refused when any change is implausible, the validation tail
+    grew, or (``positions``: the predicted position error over the limits with the tolerances
+    alone and after the campaign, mm) the campaign did not bring the position error below
+    :data:`POSITION_RATIO` of the prior's; ``causes`` (``None`` entries dropped) explain it."""
     refusals = []
+    if positions is not None and positions[0] > 0 and positions[1] > POSITION_RATIO * positions[0]:
+        refusals.append(f"this campaign improves distance predictions, not positions: the "
+                        f"predicted position error over the joint limits is {positions[1]:.3g} "
+                        f"mm after it against {positions[0]:.3g} mm from the tolerances alone "
+                        f"(limit {POSITION_RATIO:g}x); do not compensate with this "
+                        "model")  # fmt: skip
     if implausible:
         names = ", ".join(x.name for x in implausible[:5])
         more = f" and {len(implausible) - 5} more" if len(implausible) > 5 else ""
@@ -224,6 +233,10 @@ def judge(
     found = [c for c in causes if c is not None]
     return Handout(not refusals, refusals, found, tail_check)
 
+
+#: The campaign must bring the predicted position error over the joint limits below this share
+#: of what the tolerances alone give, or it improves distance predictions, not positions.
+POSITION_RATIO = 0.8
 
 #: A fitted tool point farther than this (mm) from the stated one makes the stated tool suspect.
 TOOL_MOVED_MM = 5.0
@@ -285,4 +298,6 @@ def of_calibration(result: Any, robots: Mapping[str, Robot]) -> Handout:
         causes.append(Cause("unmodelled", f"the geometric model does not explain these data "
                                           f"(residual {a.ratio:.0f}x the stated accuracy): "
                                           "something it lacks moved the parameters"))  # fmt: skip
-    return judge(result.trust.implausible, tail(v.after, base, sigma), causes)
+    gain = getattr(result.trust, "positions", None)
+    positions = None if gain is None else (gain.prior, gain.posterior)
+    return judge(result.trust.implausible, tail(v.after, base, sigma), causes, positions)

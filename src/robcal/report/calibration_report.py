@@ -111,6 +111,17 @@ def _handout_dict(res: CalibrationResult) -> dict[str, Any]:
         "refusals": list(h.refusals),
         "causes": [{"kind": c.kind, "sentence": c.sentence} for c in h.causes],
     }
+    gain = res.trust.positions
+    if gain is not None:
+        out["positions"] = {
+            "prior_mm": gain.prior,
+            "posterior_mm": gain.posterior,
+            "ratio": gain.ratio,
+            "over": "joint limits",
+            "note": "predicted 1-sigma position error of the tool point over the joint limits "
+            "from the tolerances alone (prior) and after the campaign (posterior), over the "
+            "parameters that have a tolerance",
+        }
     if h.tail is not None:
         t = h.tail
         out["tail"] = {"p95_after": t.p95_after, "p95_baseline": t.p95_baseline,
