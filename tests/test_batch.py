@@ -26,6 +26,7 @@ from robcal.cli import app
 from robcal.fanout import Outcome
 from robcal.io import load_robot
 from robcal.io.dataset import ColumnMap
+from robcal.report.fleet_report import write_fleet
 from robcal.report.simulation_files import write_simulation
 from robcal.simulation import campaign_series, random_errors
 
@@ -196,10 +197,14 @@ def test_an_unexpected_exception_is_one_line_and_does_not_stop_the_others(
 
     monkeypatch.setattr(batch.fanout, "run", fake_run)
     res = run_batch(robot, [Path("x/a.csv"), Path("x/b.csv")], ColumnMap(),
-                    CalibrationOptions(), tmp_path / "out")  # fmt: skip
+                    CalibrationOptions(), tmp_path / "out", write=write_fleet)  # fmt: skip
     assert [(c.name, c.status) for c in res.campaigns] == [("a", "failed"), ("b", "ok")]
     assert res.campaigns[0].reason == "KilledWorker: the worker died"
     assert (tmp_path / "out" / "fleet.csv").read_text().count("\n") == 3
+    assert sorted(res.files) == ["figure", "html", "parameters", "table"]
+    bare = run_batch(robot, [Path("x/a.csv"), Path("x/b.csv")], ColumnMap(),
+                     CalibrationOptions(), tmp_path / "bare")  # fmt: skip
+    assert bare.files == {} and not (tmp_path / "bare" / "fleet.csv").exists()
 
 
 def _summary(name: str, value: float, std: float = 0.01) -> CampaignSummary:

@@ -3,7 +3,6 @@ one-line status before numba's first compile."""
 
 from __future__ import annotations
 
-import io
 import os
 import subprocess
 import sys
@@ -11,11 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rich.console import Console
 from typer.testing import CliRunner
 
 import robcal
 from robcal import cli
+from robcal.cli import demo, ui
 from robcal.io import load_robot, write_dataset
 
 SRC = str(Path(robcal.__file__).resolve().parent.parent)
@@ -77,10 +76,10 @@ def test_demo_tables_fit_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
     from robcal.study import run_seed_study
 
     res = run_seed_study(load_robot("er20_c10"), seed=0, methods=("ls", "lm"))
-    buffer = io.StringIO()
-    monkeypatch.setattr(cli, "out", Console(file=buffer, width=80, highlight=False))
-    cli._print_study(res)
-    text = buffer.getvalue()
+    monkeypatch.setattr(ui.out, "width", 80)
+    with ui.out.capture() as captured:
+        demo.print_study(res)
+    text = captured.get()
     assert_tables_fit(text)
     assert max(len(x) for x in text.splitlines()) <= 80
     assert "0.0134" in text  # LM's validation RMS, whole
@@ -134,3 +133,30 @@ def test_first_compile_is_announced_once(tmp_path: Path) -> None:
     assert second.returncode == 0 and "compiling" not in second.stderr
     robots = _robcal(["robots"], tmp_path, NUMBA_CACHE_DIR=str(tmp_path / "other"))
     assert "compiling" not in robots.stderr
+
+
+def test_station_labels_a_b_print_whole(tmp_path: Path) -> None:
+    """Stations labelled A, B, a, b: rich markup would read ``[a]`` and ``[b]`` as styles and
+    print ``anchor.x`` for both; every anchor is named in full, and no two alike."""
+    import pandas as pd
+
+    sim = tmp_path / "sim"
+    res = CliRunner().invoke(cli.app, ["simulate", "--stations", "4", "--poses", "80",
+                                       "--out", str(sim)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    table = pd.read_csv(sim / "data.csv")
+    assert sorted(set(table["station"])) == ["A", "B", "C", "D"]
+    table["station"] = table["station"].map({"A": "A", "B": "B", "C": "a", "D": "b"})
+    data = tmp_path / "labelled.csv"
+    table.to_csv(data, index=False)
+    args = ["calibrate", "--robot", "er20_c10", "--data", str(data), "--no-curve",
+            "--out", str(tmp_path / "cal")]  # fmt: skip
+    res = CliRunner().invoke(cli.app, args)
+    assert res.exit_code in (0, 1), res.output
+    subset = res.stdout.split("identified subset", 1)[1].split("condition number", 1)[0]
+    named = [n.strip() for n in subset.split(":", 1)[1].split(",") if "anchor" in n]
+    assert {"anchor[A].x", "anchor[B].x", "anchor[a].x", "anchor[b].x"} <= set(named)
+    assert len(named) == len(set(named))
+    assert "anchor.x" not in res.stdout
+    rows = [x for x in res.stdout.splitlines() if "anchor[a].z" in x or "anchor[b].z" in x]
+    assert len(rows) >= 2  # the parameter table names both

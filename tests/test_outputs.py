@@ -360,7 +360,7 @@ def test_out_at_a_file_fails_before_computing(
     f = tmp_path / "taken.txt"
     f.write_text("x")
     monkeypatch.setattr("robcal.simulation.simulate_stations", _never)
-    monkeypatch.setattr("robcal.cli._noise_study_with_progress", _never)
+    monkeypatch.setattr("robcal.cli.study.noise_study_with_progress", _never)
     for command in (["simulate"], ["study", "--seeds", "1"]):
         res = runner.invoke(app, [*command, "--out", str(f)])
         assert res.exit_code == 2, res.output
@@ -371,7 +371,7 @@ def test_study_refuses_earlier_results_before_computing(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     (tmp_path / "study.png").write_bytes(b"old")
-    monkeypatch.setattr("robcal.cli._noise_study_with_progress", _never)
+    monkeypatch.setattr("robcal.cli.study.noise_study_with_progress", _never)
     res = runner.invoke(app, ["study", "--seeds", "1", "--out", str(tmp_path)])
     assert res.exit_code == 2 and "already holds earlier robcal results (study.png)" in res.stderr
 

@@ -2,9 +2,11 @@
 
 :func:`run_batch` calibrates every file as ``robcal calibrate`` does, each in its own output
 folder, through :func:`robcal.fanout.run` (one process per core, or an existing dask cluster),
-then gathers the fleet table and the parameters that drifted between campaigns and writes them
-with :mod:`robcal.report.fleet_report`. A file that fails is listed with its one-line reason and
-never stops the others. Nothing here prints.
+then gathers the fleet table and the parameters that drifted between campaigns into a
+:class:`BatchResult`. The fleet files are written by the caller's ``write`` (``robcal batch``
+passes :func:`robcal.report.fleet_report.write_fleet`; this module imports nothing from
+``report/`` but the per-campaign writer). A file that fails is listed with its one-line reason
+and never stops the others. Nothing here prints.
 
 The drift rule (:func:`campaign_drift`): a robot parameter *drifted* in a campaign when its
 estimate there is farther than :data:`DRIFT_SIGMAS` combined standard deviations from the
@@ -18,9 +20,10 @@ part. Instrument parameters (anchors, sensor errors, a tracker's pose) are liste
 judged: they belong to each campaign's set-up, not to the robot.
 
 The whole output folder is written through :func:`robcal.outputs.output_dir`: the campaigns'
-folders and the fleet files go into a temporary folder that is moved into place when complete,
-so an interrupted batch leaves ``--out`` as it was. With ``scheduler`` (a running dask cluster)
-the workers write there too: ``--out`` and the data files must be on a file system they share.
+folders and the files ``write`` writes go into a temporary folder that is moved into place when
+complete, so an interrupted batch leaves ``--out`` as it was. With ``scheduler`` (a running dask
+cluster) the workers write there too: ``--out`` and the data files must be on a file system they
+share.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ import glob
 import itertools
 import math
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -49,6 +52,10 @@ DRIFT_SIGMAS = 3.0
 DRIFT_REFERENCES = ("median", "previous")
 #: Fewest calibrated campaigns for the median to be a reference.
 MIN_MEDIAN_CAMPAIGNS = 3
+#: The fleet files of a batch's output folder (written by
+#: :func:`robcal.report.fleet_report.write_fleet`; the campaigns' folders are named after their
+#: files). Reserved in the output folder: earlier ones are refused unless ``force``.
+FLEET_FILES: tuple[str, ...] = ("fleet.csv", "fleet_parameters.csv", "fleet.png", "fleet.html")
 #: A campaign's status: calibrated, failed (no result), or fitted but kept back (did not help).
 STATUSES = ("ok", "failed", "kept-back")
 
@@ -314,8 +321,10 @@ def run_batch(
     scheduler: str | None = None,
     progress: Callable[[int, int], None] | None = None,
     notes: Sequence[str] = (),
+    write: Callable[[BatchResult, Path], Mapping[str, Path]] | None = None,
 ) -> BatchResult:
-    """Calibrate every file into ``out_dir/<name>/`` and write the fleet files there.
+    """Calibrate every file into ``out_dir/<name>/``; the fleet's result, its files written by
+    ``write``.
 
     Parameters
     ----------
@@ -326,9 +335,9 @@ def run_batch(
     columns, options
         As for ``robcal calibrate``: the column map and the calibration options.
     out_dir : path
-        The output folder: one folder per file (:func:`folder_names`) and
-        :data:`robcal.report.fleet_report.FLEET_FILES`. Earlier results there are refused
-        unless ``force``, which also writes a model whose fit did not help (as ``calibrate``).
+        The output folder: one folder per file (:func:`folder_names`) and :data:`FLEET_FILES`.
+        Earlier results there are refused unless ``force``, which also writes a model whose fit
+        did not help (as ``calibrate``).
     reference : {"median", "previous"}
         What a campaign's parameters are compared with (:func:`campaign_drift`).
     workers, scheduler
@@ -337,13 +346,15 @@ def run_batch(
     progress : callable ``(done, total) -> None``, optional
     notes : sequence of str
         Notes to keep with the result (e.g. from :func:`find_files`).
+    write : callable ``(result, folder) -> {name: path}``, optional
+        Writes the fleet files into the (temporary) output folder before it is moved into
+        place, e.g. :func:`robcal.report.fleet_report.write_fleet`; their final paths are the
+        result's ``files``. None: only the campaigns' folders are written.
 
     Returns
     -------
     BatchResult
     """
-    from robcal.report.fleet_report import FLEET_FILES, write_fleet
-
     if reference not in DRIFT_REFERENCES:
         raise InputError(f"--drift must be {' or '.join(DRIFT_REFERENCES)}, got {reference!r}")
     if not paths:
@@ -363,6 +374,6 @@ def run_batch(
         ]  # fmt: skip
         drift = campaign_drift(campaigns, reference)
         result = BatchResult(robot.name, campaigns, drift, reference, notes=[*notes, *renamed])
-        written = write_fleet(result, tmp)
+        written = write(result, tmp) if write is not None else {}
     files = {k: final / p.relative_to(tmp) for k, p in written.items()}
     return replace(result, files=files)

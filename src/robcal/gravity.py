@@ -31,93 +31,22 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
+from robcal.masses import GRAVITY as GRAVITY  # the mass data, re-exported
+from robcal.masses import LinkMass as LinkMass
+from robcal.masses import Payload as Payload
+from robcal.masses import finite_point
+from robcal.robot import Robot
 from robcal.rotations import rpy_matrix
-
-if TYPE_CHECKING:
-    from robcal.robot import Robot
 
 FloatArray = NDArray[np.float64]
 
-#: Standard gravity in the world frame (m/s^2): along ``-z`` (a floor-mounted robot whose world
-#: frame has ``z`` up).
-GRAVITY: tuple[float, float, float] = (0.0, 0.0, -9.80665)
-
 #: Metres per millimetre: torques are N m, lengths inside robcal mm.
 _M_PER_MM = 1e-3
-
-
-def _point(values: ArrayLike, what: str) -> FloatArray:
-    arr = np.array(values, dtype=np.float64).reshape(-1)
-    if arr.shape != (3,):
-        raise InputError(f"{what} has {arr.size} values, expected 3 (x, y, z in mm)")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{what} holds a value that is not finite: {arr.tolist()}")
-    arr.setflags(write=False)
-    return arr
-
-
-def _mass(value: float, what: str) -> float:
-    try:
-        m = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a number (kg), got {value!r}") from None
-    if not math.isfinite(m) or m < 0.0:
-        raise InputError(f"{what} must be a finite mass of 0 kg or more, got {m!r}")
-    return m
-
-
-@dataclass(frozen=True, eq=False)
-class LinkMass:
-    """The mass of one link and its centre of mass.
-
-    Parameters
-    ----------
-    mass : float
-        kg, 0 or more.
-    com : array of shape (3,)
-        Centre of mass (mm) in robcal's MDH frame of the same link (frame ``i`` for the body
-        joint ``i`` turns).
-
-    Equal when mass and centre of mass are equal; hashable.
-    """
-
-    mass: float
-    com: FloatArray
-    _label: ClassVar[str] = "link"
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "mass", _mass(self.mass, f"{self._label} mass"))
-        object.__setattr__(self, "com", _point(self.com, f"{self._label} centre of mass"))
-
-    def __eq__(self, other: object) -> bool:
-        if type(other) is not type(self):
-            return NotImplemented
-        return self.mass == other.mass and bool(np.array_equal(self.com, other.com))
-
-    def __hash__(self) -> int:
-        return hash((type(self).__name__, self.mass, tuple(self.com.tolist())))
-
-
-@dataclass(frozen=True, eq=False)
-class Payload(LinkMass):
-    """A payload (tool plus workpiece) carried by the flange.
-
-    Parameters
-    ----------
-    mass : float
-        kg, 0 or more.
-    com : array of shape (3,)
-        Centre of mass (mm) in the flange frame (robcal's frame ``n``).
-    """
-
-    _label: ClassVar[str] = "payload"
 
 
 def frames(robot: Robot, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -223,7 +152,7 @@ def gravity_torques(
     n_poses, n = qa.shape
     if len(masses) not in (0, n):
         raise InputError(f"{len(masses)} link masses for a robot of {n} joints; expected {n}")
-    g = _point(gravity, "gravity")
+    g = finite_point(gravity, "gravity")
     m_pay = _per_pose_mass(payload_mass, n_poses)
     c_pay = _per_pose_com(payload_com, n_poses)
     R, o = frames(robot, qa)

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
-from robcal.gravity import GRAVITY, LinkMass, Payload
+from robcal.masses import GRAVITY, LinkMass, Payload
 from robcal.parameters import Parameter, default_tolerance, with_tolerances
 
 FloatArray = NDArray[np.float64]
@@ -40,6 +40,10 @@ BASE_NAMES = ("base.x", "base.y", "base.z", "base.rx", "base.ry", "base.rz")
 BASE_KINDS = ("length", "length", "length", "angle", "angle", "angle")
 TOOL_NAMES = ("tool.x", "tool.y", "tool.z")
 KINDS = ("alpha", "a", "theta", "d")
+
+#: The plausible range of a robot's reach (sum of |a|, |d| and |tool|), mm: the robot readers
+#: (:mod:`robcal.io.robot_file`, :mod:`robcal.io.urdf_import`) refuse a model outside it.
+REACH_MM = (20.0, 50_000.0)
 
 #: The geometric blocks, in the order of :meth:`Robot.to_vector`: field of :class:`Robot`,
 #: whether it has one entry per joint, and the kind of its entries. Hayati's ``beta`` comes last
@@ -132,7 +136,7 @@ class Robot:
     payload : Payload, optional
         The payload the flange carries (kg; centre of mass in mm, flange frame), if stated.
     gravity : tuple of 3 floats
-        Gravity in the world frame (m/s^2); default :data:`robcal.gravity.GRAVITY` (``-z``).
+        Gravity in the world frame (m/s^2); default :data:`robcal.masses.GRAVITY` (``-z``).
     mass_source : str
         Where the link masses come from.
     compliance : array of shape (n_joints,), optional

@@ -36,7 +36,7 @@ any form Python's ``float`` reads (``1e9``, ``1.0e+9``, ``-.5``; YAML 1.1 reads 
 Values outside a plausible physical range are refused, naming the field: a length beyond
 :data:`MAX_LENGTH_MM`, an MDH angle beyond 2 pi, a joint limit beyond 4 pi (in a file that says
 ``angle: rad``, such values look like degrees), and a reach (the sum of ``|a|``, ``|d|`` and
-``|tool|``) outside :data:`REACH_MM`.
+``|tool|``) outside :data:`robcal.robot.REACH_MM`.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ from robcal.errors import RobotFileError
 from robcal.gravity import GRAVITY, LinkMass, Payload
 from robcal.io import yaml_text
 from robcal.parameters import Parameter
-from robcal.robot import Robot
+from robcal.robot import REACH_MM, Robot
 
 LENGTH_UNITS = {"mm": 1.0, "m": 1000.0}
 ANGLE_UNITS = {"deg": np.pi / 180.0, "rad": 1.0}
@@ -63,8 +63,6 @@ MAX_LENGTH_MM = 20_000.0
 #: The largest plausible MDH angle (alpha, theta, beta, base rotations) and joint limit, rad.
 MAX_ANGLE_RAD = 2.0 * np.pi
 MAX_LIMIT_RAD = 4.0 * np.pi
-#: The plausible range of a robot's reach (sum of |a|, |d| and |tool|), mm.
-REACH_MM = (20.0, 50_000.0)
 
 
 def builtin_names() -> list[str]:

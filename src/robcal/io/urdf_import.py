@@ -25,9 +25,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robcal.errors import RobotFileError
-from robcal.io.robot_file import REACH_MM
 from robcal.kinematics import rpy_from_matrix, rpy_matrix
-from robcal.robot import Robot
+from robcal.robot import REACH_MM, Robot
 
 FloatArray = NDArray[np.float64]
 PARALLEL_TOL = 1e-9

@@ -16,14 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from robcal import __version__
+from robcal._version import __version__
+from robcal.batch import FLEET_FILES as FLEET_FILES  # the files write_fleet writes
 from robcal.batch import BatchResult, CampaignSummary, Move, ParameterDrift
 from robcal.report import plots
 from robcal.report.calibration_report import REPORT_STYLE, _img
 from robcal.units import display_unit, to_display
-
-#: Every file :func:`write_fleet` writes (the campaigns' folders are named after their files).
-FLEET_FILES: tuple[str, ...] = ("fleet.csv", "fleet_parameters.csv", "fleet.png", "fleet.html")
 
 #: The columns of ``fleet.csv``.
 FLEET_COLUMNS: tuple[str, ...] = (

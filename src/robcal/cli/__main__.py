@@ -1,0 +1,5 @@
+"""``python -m robcal.cli``: the ``robcal`` command."""
+
+from robcal.cli import main
+
+main()

@@ -1,0 +1,301 @@
+"""``robcal calibrate``: one measurement file (``--data``) or a campaign of several
+(``--campaign``): read, calibrate, print, write, and exit 1 when the fit did not help."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from robcal.calibration import CalibrationResult
+from robcal.calibration import calibrate as run_calibration
+from robcal.cli import options as o
+from robcal.cli.application import app
+from robcal.cli.options import CalibrateArgs, calibration_setup
+from robcal.cli.ui import esc, fail, out, print_identifiability, say, warning_line, wrote
+from robcal.errors import RobcalError
+from robcal.io.dataset import read_dataset
+from robcal.outputs import check_output_dir
+from robcal.report.calibration_report import (
+    BASELINE_ROWS,
+    CALIBRATION_FILES,
+    headline,
+    result_to_dict,
+    write_calibration,
+)
+
+_D = CalibrateArgs  # the shared options' defaults
+
+
+@app.command()
+def calibrate(
+    *,
+    data: Annotated[
+        Path | None, typer.Option(help="Measurements: .csv, .xlsx or .parquet.")
+    ] = None,
+    out_dir: Annotated[Path, typer.Option("--out", help="Folder for the outputs.")] = Path(
+        "robcal-calibration"
+    ),
+    campaign: Annotated[
+        Path | None,
+        typer.Option(help="Campaign YAML: several files and instruments (instead of --data)."),
+    ] = None,
+    robot: o.RobotOpt, method: o.MethodOpt = _D.method, config: o.ConfigOpt = _D.config,
+    joints: o.JointsOpt = _D.joints, distance: o.DistanceOpt = _D.distance,
+    station: o.StationOpt = _D.station, tcp: o.TcpOpt = _D.tcp,
+    joint_unit: o.JointUnitOpt = _D.joint_unit, length_unit: o.LengthUnitOpt = _D.length_unit,
+    position: o.PositionOpt = _D.position, decimal: o.DecimalOpt = _D.decimal,
+    holdout: o.HoldoutOpt = _D.holdout, kfold: o.KfoldOpt = _D.kfold,
+    extras: o.ExtrasOpt = _D.extras, subset: o.SubsetOpt = _D.subset,
+    drop_outliers: o.DropOutliersOpt = _D.drop_outliers, min_move: o.MinMoveOpt = _D.min_move,
+    seed: o.SplitSeedOpt = _D.seed, prior: o.PriorOpt = _D.prior,
+    tolerance: o.ToleranceOpt = _D.tolerance, split: o.SplitOpt = _D.split,
+    sigma: o.SigmaOpt = _D.sigma, strict: o.StrictOpt = _D.strict, curve: o.CurveOpt = _D.curve,
+    sheet: o.SheetOpt = _D.sheet, force: o.CalibrateForceOpt = _D.force,
+    tool: o.ToolOpt = _D.tool, payload: o.PayloadOpt = _D.payload,
+    solver: o.SolverOpt = _D.solver,
+) -> None:  # fmt: skip
+    """Calibrate a robot from a measurement file and write model, report and plots."""
+    args = CalibrateArgs.of(locals())
+    if campaign is not None or data is None:
+        _calibrate_campaign(campaign, data, out_dir, args)
+        return
+    try:
+        check_output_dir(out_dir, args.force, CALIBRATION_FILES)
+        model, cmap, options = calibration_setup(args)
+        dataset = read_dataset(data, model.n_joints, cmap)
+        with Console(stderr=True).status("calibrating") as status:
+            result = run_calibration(
+                model, dataset, options, progress=lambda stage: status.update(stage)
+            )
+            status.update("writing the report")
+            files = write_calibration(result, out_dir, force=args.force)
+    except RobcalError as exc:
+        fail(str(exc))
+        return
+    _print_calibration(result, files)
+    _finish(result, args.force, args.strict)
+
+
+def _calibrate_campaign(
+    campaign: Path | None, data: Path | None, out_dir: Path, args: CalibrateArgs
+) -> None:
+    """``robcal calibrate --campaign``: read, calibrate, print, write, exit as calibrate does."""
+    from robcal.campaign import calibrate_campaign, load_campaign
+    from robcal.report.campaign_report import CAMPAIGN_FILES, write_campaign
+
+    if campaign is None:
+        fail("give --data FILE (one measurement file) or --campaign FILE (a campaign YAML)")
+        return
+    if data is not None:
+        fail("give --campaign or --data, not both: a campaign file lists its measurement files")
+        return
+    given = [f"--{n.replace('_', '-')}" for n in o.SINGLE_FILE_OPTIONS
+             if getattr(args, n) is not None]  # fmt: skip
+    if given:
+        fail(f"{', '.join(given)}: describe one --data file; a campaign file states each part's "
+             "columns, units and sigma")  # fmt: skip
+        return
+    try:
+        check_output_dir(out_dir, args.force, CAMPAIGN_FILES)
+        model, _, options = calibration_setup(args)
+        plan = load_campaign(campaign)
+        with Console(stderr=True).status("calibrating") as status:
+            result = calibrate_campaign(model, plan, options,
+                                        progress=lambda stage: status.update(stage))  # fmt: skip
+            status.update("writing the report")
+            files = write_campaign(result, out_dir, force=args.force)
+    except RobcalError as exc:
+        fail(str(exc))
+        return
+    _print_campaign(result, files)
+    _finish_campaign(result, args.force, args.strict)
+
+
+def _print_campaign(result: Any, files: dict[str, Path]) -> None:
+    """Parts, identifiability, the per-part validation table (80 columns), verdict, warnings."""
+    from robcal.report.campaign_report import MODEL_ROWS, campaign_to_dict
+
+    d = campaign_to_dict(result)
+    n_id = sum(p["identify_rows"] for p in d["parts"])
+    say(f"[bold]{esc(result.nominal.name)}[/bold] from campaign {esc(d['campaign'])}: "
+        f"{len(d['parts'])} part(s), {n_id} rows identify; method {d['method']}, prior "
+        f"{d['prior']}")  # fmt: skip
+    for p in d["parts"]:
+        out.print(f"  {esc(p['name'])}: {p['instrument']}, sigma {p['sigma_mm']:g} mm, "
+                  f"{p['identify_rows']} identify, {p['validate_rows']} validate")  # fmt: skip
+    print_identifiability(result.report, "Identifiability")
+    table = Table(title="Validation error (mm) per part", width=80)
+    for col, justify in (("Part", "left"), ("Model", "left"), ("Max", "right"),
+                         ("Mean", "right"), ("RMS", "right")):  # fmt: skip
+        table.add_column(col, justify=justify)  # type: ignore[arg-type]
+    short = {"before": "nominal, instr. fitted", "before_tool": "+ tool point fitted",
+             "after": "calibrated"}  # fmt: skip
+    for v in d["validation"]:
+        for _, key in MODEL_ROWS:
+            name = esc(f"{v['name']} ({v['error']}, {v['n']})") if key == "before" else ""
+            table.add_row(name, short[key], *(f"{v[key][k]:.4f}" for k in ("max", "mean",
+                                                                          "rms")))  # fmt: skip
+        word = "helps" if v["verdict"]["helps"] else "[red]does not help[/red]"
+        table.add_row("", f"{word}, p = {v['verdict']['sign_test_p']:.2g}", "", "", "",
+                      end_section=True)  # fmt: skip
+    out.print(table)
+    for f in d["fit"]["adequacy"]:
+        word = "explains" if f["explained"] else "[red]does not explain[/red]"
+        out.print(f"  {esc(f['parts'])} ({f['instrument']}): residual RMS "
+                  f"{f['residual_rms']:.4g} mm = {f['ratio']:.1f}x the stated {f['sigma']:g} mm; "
+                  f"the model {word} them")  # fmt: skip
+    for w in result.warnings:
+        say(warning_line(w))
+    verdict = "helps" if result.verdict.helps else "[red]does not help[/red]"
+    out.print(f"  verdict: the calibration {verdict}")
+    say(f"  wrote {wrote(files.values())}")
+
+
+def _finish_campaign(result: Any, force: bool, strict: bool) -> None:
+    """Exit status 1 as :func:`_finish`: the fit did not help, or (``--strict``) a change is
+    implausible."""
+    _exit_1(result.verdict, force, len(result.implausible) if strict else 0)
+
+
+def _finish(result: CalibrationResult, force: bool, strict: bool) -> None:
+    """Exit status 1, with a red line each, when the fit did not help or (``--strict``) an
+    identified change is implausible."""
+    _exit_1(result.verdict, force, len(result.trust.implausible) if strict else 0)
+
+
+def _exit_1(verdict: Any, force: bool, implausible: int) -> None:
+    """The red lines and exit status 1 of a fit that did not help or (``implausible`` > 0,
+    counted under ``--strict`` only) whose changes are implausible."""
+    failed = False
+    if not verdict.helps:
+        written = ("written because of --force" if force else
+                   "not written (--force writes it)")  # fmt: skip
+        out.print(f"[red]the fit did not help: {esc(verdict.reason)}; the calibrated model was "
+                  f"{written}; exit status 1[/red]")  # fmt: skip
+        failed = True
+    if implausible:
+        out.print(f"[red]--strict: {implausible} implausible change(s); exit status "
+                  "1[/red]")  # fmt: skip
+        failed = True
+    if failed:
+        raise typer.Exit(1)
+
+
+def _print_calibration(result: CalibrationResult, files: dict[str, Path]) -> None:
+    """What ``robcal calibrate`` prints: data, identifiability, validation against both
+    baselines, the prior curve, adequacy, parameters with tolerances and what the data
+    determine, joint usage, predicted accuracy, flags."""
+    d = result_to_dict(result)
+    v = d["validation"]
+    out.print(
+        f"[bold]{esc(result.nominal.name)}[/bold] from {esc(result.dataset.path)}: "
+        f"{result.dataset.n_poses} poses ({len(result.calibration_rows)} to identify), "
+        f"method {result.options.method}, prior {result.prior.kind}"
+    )
+    print_identifiability(result.report, "Identifiability")
+    table = Table(title=f"Validation {d['measurements']} error (mm), {esc(v['kind'])}")
+    if not result.verdict.helps:
+        table.caption = "[red]the calibrated model does not beat the better baseline[/red]"
+    for col in ("", "Max", "Mean", "RMS"):
+        table.add_column(col, justify="left" if not col else "right")
+    for row_label, key in BASELINE_ROWS:
+        table.add_row(row_label, *(f"{v[key][k]:.4f}" for k in ("max", "mean", "rms")))
+    out.print(table)
+    out.print(f"  {esc(headline(d))}")
+    _print_trust(d)
+    out.print(_parameter_table(d["parameters"]))
+    out.print(_joint_table(d["joint_usage"]))
+    ps = d["predicted_std_mm"]
+    out.print(
+        f"  predicted 1-sigma position error of the calibrated model: {ps['inside']:.4g} "
+        f"mm inside the campaign's joint ranges, {ps['limits']:.4g} mm over the limits"
+    )
+    _print_flags(result)
+    out.print(f"  wrote {wrote(files.values())}")
+
+
+def _joint_table(usage: list[dict[str, Any]]) -> Table:
+    """The joint ranges the campaign used, against the limits."""
+    jtable = Table(title="Joint ranges the campaign used (deg)")
+    for col in ("Joint", "Min", "Max", "Span", "Limits", "Share"):
+        jtable.add_column(col, justify="right")
+    for u in usage:
+        jtable.add_row(str(u["joint"]), f"{u['min_deg']:.1f}", f"{u['max_deg']:.1f}",
+                       f"{u['span_deg']:.1f}",
+                       f"{u['limit_min_deg']:.0f} .. {u['limit_max_deg']:.0f}",
+                       f"{100 * u['share_of_limits']:.0f}%")  # fmt: skip
+    return jtable
+
+
+#: The parameter table's "Data" words, short, for a terminal too narrow for the long ones.
+_SHORT_STATUS = {"determined": "yes", "weakly determined": "weakly", "not determined": "no"}
+
+
+def _parameter_table(parameters: list[dict[str, Any]]) -> Table:
+    """The identified parameters (from ``result_to_dict``), fitted to the console's width:
+    numbers are never wrapped or cut; names and units fold; on a narrow terminal the "Data"
+    column says yes / weakly / no (whether the data determine the parameter)."""
+    rows = []
+    for p in parameters:
+        tol = "free" if p["tolerance"] is None else f"{p['tolerance']:.3g}"
+        small = p["unit"] not in ("mm", "deg", "1")  # 1/mm, deg/(kN m): significant digits
+        err = f"{p['error']:+.4g}" if small else f"{p['error']:+.5f}"
+        std = f"{p['std']:.3g}" if small else f"{p['std']:.5f}"
+        rows.append([p["name"], p["unit"], f"{p['nominal']:.6g}", err, std, tol,
+                     p["determined"].replace("_", " ")])  # fmt: skip
+    header = ["Parameter", "Unit", "Nominal or start", "Error", "Std", "Tolerance", "Data"]
+    widths = [max([len(r[k]) for r in rows] + [min(len(header[k]), 9)]) for k in range(7)]
+    short = sum(widths) + 3 * len(widths) + 1 > (out.width or 80)
+    if short:
+        header[5] = "Tol."
+        for r in rows:
+            r[6] = _SHORT_STATUS.get(r[6], r[6])
+    table = Table(title="Identified parameter errors")
+    for k, col in enumerate(header):
+        numeric = 2 <= k <= 5
+        table.add_column(col, justify="left" if k in (0, 6) else "right", no_wrap=numeric,
+                         overflow="fold", min_width=max(len(r[k]) for r in rows) if numeric and rows
+                         else None)  # fmt: skip
+    for r in rows:
+        table.add_row(esc(r[0]), esc(r[1]), *r[2:])
+    if short:
+        table.caption = "Data: do the data determine the parameter (yes, weakly, no)"
+    return table
+
+
+def _print_trust(d: dict[str, Any]) -> None:
+    """The prior curve and the adequacy line."""
+    curve = d["prior"]["curve"]
+    if curve:
+        cells = ", ".join(
+            ("none" if c["tolerance_factor"] is None else f"x{c['tolerance_factor']:g}")
+            + f" {c['blocked_validation_rms']:.4f}"
+            + ("" if c["converged"] else " (not converged)")
+            for c in curve
+        )
+        base = d["prior"]["curve_baseline_rms"]
+        used, total = d["prior"]["curve_poses"], d["prior"]["curve_of_poses"]
+        on = f" (on every {-(-total // used)}th pose, {used} of {total})" if used < total else ""
+        out.print(f"  blocked 5-fold validation RMS (mm, LM) with the tolerances scaled{on}: "
+                  f"{cells}; nominal with tool point fitted {base:.4f}")  # fmt: skip
+    a = d["adequacy"]
+    word = "explains" if a["explained"] else "[red]does not explain[/red]"
+    out.print(
+        f"  residual RMS {a['residual_rms']:.4g} mm = {a['ratio']:.1f}x the stated "
+        f"accuracy of one reading ({a['sigma']:g} mm): the geometric model {word} the data"
+    )
+
+
+def _print_flags(result: CalibrationResult) -> None:
+    """Correlated pairs, suspect rows (kept or left out) and warnings, one line each."""
+    for a, b, rho in result.correlations:
+        out.print(f"  [yellow]correlated:[/yellow] {esc(a)} and {esc(b)} (rho = {rho:+.3f})")
+    for s in result.outliers + result.tcp_flags:
+        kept = "left out" if s.row in result.dropped_rows else "kept"
+        out.print(f"  [yellow]suspect row {s.row}[/yellow] ({kept}): {esc(s.reason)}")
+    for w in result.warnings:
+        out.print(warning_line(w))

@@ -1,0 +1,283 @@
+"""``robcal plan``: plan a campaign before measuring, or audit a measured one. The options
+become a :class:`robcal.planning.request.PlanRequest`; what fits together is decided there."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from robcal.calibration import parse_extras
+from robcal.cli.application import app
+from robcal.cli.options import JointUnitOpt, LengthUnitOpt, LoadPayloadOpt, RobotOpt, SigmaOpt
+from robcal.cli.parse import (
+    column_map,
+    length_box,
+    parse_anchors,
+    parse_range,
+    with_tool_and_payload,
+)
+from robcal.cli.ui import esc, fail, out, say, wrote
+from robcal.errors import RobcalError
+from robcal.io import load_robot
+from robcal.outputs import check_output_dir
+from robcal.units import display_unit, to_display
+
+# The command's own options (help texts), in the order of its signature.
+_Instrument = Annotated[
+    str,
+    typer.Option(
+        help="drawwire (distances to an anchor), tracker (positions) or ballbar (distances "
+        "between pairs of poses)."
+    ),
+]
+_BarLength = Annotated[float | None, typer.Option(help="Ballbar length (mm; default 150).")]
+_Poses = Annotated[int, typer.Option(help="Poses to plan (with --audit: extra poses to add).")]
+_OutDir = Annotated[Path, typer.Option("--out", help="Folder for the plan.")]
+_Anchor = Annotated[
+    str | None,
+    typer.Option(help="Fixed anchor(s) x,y,z in mm, base frame; several: x,y,z;x,y,z."),
+]
+_AnchorRegion = Annotated[
+    str | None,
+    typer.Option(help="Box xmin,xmax,ymin,ymax,zmin,zmax (mm) in which robcal places each anchor."),
+]
+_Stations = Annotated[int, typer.Option(help="Draw-wire stations (anchors).")]
+_JointBox = Annotated[
+    str | None,
+    typer.Option(help="Joint ranges in deg, e.g. 1:-30:90,4:-4:4 (others: the limits)."),
+]
+_Workspace = Annotated[
+    str | None,
+    typer.Option(help="Box xmin,xmax,ymin,ymax,zmin,zmax (mm) for the tool point."),
+]
+_Floor = Annotated[
+    float | None, typer.Option(help="Height (mm, base frame) no joint or tool may go below.")
+]
+_Singularity = Annotated[
+    float | None,
+    typer.Option(
+        help="Minimum singularity margin (smallest singular value of the scaled "
+        "joint Jacobian; default 0.0025, 0 for none)."
+    ),
+]
+_Cable = Annotated[str | None, typer.Option(help="Draw-wire cable length range min,max (mm).")]
+_Criterion = Annotated[
+    str, typer.Option(help="D (log det, recommended), E, O1 (Borm and Menq) or I.")
+]
+_Candidates = Annotated[int, typer.Option(help="Candidate poses drawn inside the constraints.")]
+_Extras = Annotated[
+    str, typer.Option(help="Also identify: tool, offset, scale, beta (as calibrate).")
+]
+_Tolerance = Annotated[
+    str | None, typer.Option(help="Tolerances overriding the robot's (as calibrate).")
+]
+_Audit = Annotated[
+    Path | None,
+    typer.Option(help="A measured campaign to evaluate; --poses extra poses are planned."),
+]
+_Config = Annotated[Path | None, typer.Option(help="YAML column map of --audit.")]
+_Joints = Annotated[str | None, typer.Option(help="Joint columns of --audit.")]
+_Distance = Annotated[str | None, typer.Option(help="Distance column of --audit.")]
+_Station = Annotated[str | None, typer.Option(help="Station column of --audit.")]
+_Position = Annotated[str | None, typer.Option(help="Tracker position columns x,y,z of --audit.")]
+_Decimal = Annotated[str | None, typer.Option(help="Decimal mark of --audit: . or ,")]
+_Tool = Annotated[
+    str | None,
+    typer.Option(help="Tool point x,y,z in the flange frame (mm), if not the robot file's."),
+]
+_Curve = Annotated[
+    bool, typer.Option(help="Predict the accuracy against the number of poses (10-200).")
+]
+_Seed = Annotated[int, typer.Option(help="Seed of the candidate pool.")]
+_Workers = Annotated[
+    int,
+    typer.Option(
+        help="Worker processes for the curve's designs (default 1: here; a cluster's start "
+        "costs more than it saves on a small machine)."
+    ),
+]
+_Scheduler = Annotated[
+    str | None,
+    typer.Option(help="Run the curve's designs on a running dask cluster: tcp://HOST:PORT."),
+]
+_Force = Annotated[bool, typer.Option("--force", help="Replace an earlier plan in --out.")]
+
+
+@app.command()
+def plan(
+    robot: RobotOpt = "er20_c10",
+    instrument: _Instrument = "drawwire",
+    bar_length: _BarLength = None,
+    poses: _Poses = 30,
+    out_dir: _OutDir = Path("robcal-plan"),
+    anchor: _Anchor = None,
+    anchor_region: _AnchorRegion = None,
+    stations: _Stations = 1,
+    joint_box: _JointBox = None,
+    workspace: _Workspace = None,
+    floor: _Floor = None,
+    singularity: _Singularity = None,
+    cable: _Cable = None,
+    criterion: _Criterion = "D",
+    sigma: SigmaOpt = None,
+    candidates: _Candidates = 20000,
+    extras: _Extras = "",
+    tolerance: _Tolerance = None,
+    audit: _Audit = None,
+    config: _Config = None,
+    joints: _Joints = None,
+    distance: _Distance = None,
+    station: _Station = None,
+    position: _Position = None,
+    joint_unit: JointUnitOpt = None,
+    length_unit: LengthUnitOpt = None,
+    decimal: _Decimal = None,
+    tool: _Tool = None,
+    payload: LoadPayloadOpt = None,
+    curve: _Curve = True,
+    seed: _Seed = 0,
+    workers: _Workers = 1,
+    scheduler: _Scheduler = None,
+    force: _Force = False,
+) -> None:
+    """Plan a campaign before measuring: which poses, where the anchor, how many are enough."""
+    from robcal.planning.candidates import DEFAULT_SINGULARITY, Constraints, joint_box_from_text
+    from robcal.planning.request import PlanRequest, run_plan
+    from robcal.report.plan_report import PLAN_FILES, write_plan
+
+    try:
+        check_output_dir(out_dir, force, PLAN_FILES)
+        model = with_tool_and_payload(load_robot(robot), tool, payload)
+        ext = parse_extras(extras)
+        box = (joint_box_from_text(model, joint_box) if joint_box else
+               np.stack([model.q_min, model.q_max], axis=1))  # fmt: skip
+        cons = Constraints(
+            joint_box=box,
+            workspace=length_box(workspace, "--workspace"),
+            floor=floor,
+            singularity=DEFAULT_SINGULARITY if singularity is None else (singularity or None),
+            cable=parse_range(cable, "--cable"),
+        )
+        cmap = (column_map(config, joints, distance, station, None, joint_unit, length_unit,
+                           position, decimal) if audit is not None else None)  # fmt: skip
+        request = PlanRequest(
+            cons, instrument, poses, parse_anchors(anchor),
+            length_box(anchor_region, "--anchor-region"), stations, bar_length, criterion, sigma,
+            candidates, ext, tolerance or "", curve, seed, workers, scheduler, audit, cmap,
+        )  # fmt: skip
+        with Console(stderr=True).status("drawing candidates and planning") as status:
+            result = run_plan(model, request, progress=status.update)
+            status.update("writing the plan")
+            files = write_plan(result, out_dir, force=force)
+    except RobcalError as exc:
+        fail(str(exc))
+        return
+    _print_plan(result, files)
+
+
+def _print_plan(result: Any, files: dict[str, Path]) -> None:
+    """The set-up, candidates, stations, anchor search or audit, the table, the advice."""
+    s = result.setup
+    what = (
+        f"ballbar distances between pairs of poses {s.bar_length:g} mm apart"
+        if s.pairs
+        else "draw-wire distances"
+        if s.instrument == "drawwire"
+        else "laser-tracker positions"
+    )
+    out.print(f"[bold]Campaign plan[/bold] for {esc(result.robot.name)}: {what}, sigma "
+              f"{s.sigma:g} mm per reading, criterion {result.criterion}")  # fmt: skip
+    _print_pool(result)
+    if result.audit is not None:
+        _print_audit(result.audit)
+    _print_plan_table(result)
+    if result.sentence:
+        say(f"[yellow]{esc(result.sentence)}[/yellow]")
+    for w in result.warnings:
+        say(f"[yellow]warning:[/yellow] {esc(w)}")
+    if result.curve:
+        cells = "  ".join(f"{c.n_poses}: {c.planned:.3g}/{c.random:.3g}" for c in result.curve)
+        say(f"  predicted validation RMS (mm), planned/random, by poses: {cells}")  # fmt: skip
+    say("wrote " + wrote(files.values()))
+    if s.pairs:
+        say("  each row of poses.csv is a pair: measure the bar between pose a and pose b; "
+            "robcal.problems.PairProblem calibrates from the readings (Python)")  # fmt: skip
+    if s.anchors is not None:
+        say(f"  next: robcal simulate --poses-file {esc(files['poses.csv'])} checks the plan "
+            "against a known truth; then measure the poses, add a 'distance' column (mm) "
+            "and run robcal calibrate on the file (it holds 20% of the poses out to "
+            "validate: plan for them, or validate with --kfold 5)")  # fmt: skip
+
+
+def _print_pool(result: Any) -> None:
+    """The candidate pool, what is identified, the stations and the anchor search."""
+    s, pool = result.setup, result.pool
+    rej = ", ".join(f"{k} {v:,}" for k, v in pool.rejected.items() if v) or "none"
+    unit = "pairs" if s.pairs else "poses"
+    measurable = (f"; {result.n_units:,} measurable pose-station pairs" if s.anchors is not None
+                  else "")  # fmt: skip
+    out.print(f"  candidates: {pool.q.shape[0]:,} {unit} inside the constraints ({pool.drawn:,} "
+              f"poses drawn; rejected: {rej}){measurable}")  # fmt: skip
+    out.print(f"  identified: {len(result.free)} parameters; the instrument cannot see "
+              f"{len(result.eliminated)} (see plan.json)")  # fmt: skip
+    if s.anchors is not None:
+        for lab, a in zip(s.labels, s.anchors, strict=True):
+            name = f"station {esc(lab)}" if lab else "anchor"
+            out.print(f"  {name}: ({a[0]:.1f}, {a[1]:.1f}, {a[2]:.1f}) mm")
+    a = result.anchor_search
+    if a is not None:
+        out.print(f"  anchor search: {a.evaluated} placements tried in the region; criterion "
+                  f"{a.chosen_value:.4g} against {a.centre_value:.4g} at the region's centre "
+                  f"(predicted validation RMS {result.planned.validation_rms:.4g} mm against "
+                  f"{a.centre_prediction.validation_rms:.4g} mm there)")  # fmt: skip
+
+
+def _print_audit(audit: dict[str, Any]) -> None:
+    """The audited campaign's prediction and the fit of its readings."""
+    m = audit["measured"]
+    out.print(f"  audited campaign: {audit['n_measured']} poses; predicted validation "
+              f"RMS {m.validation_rms:.4g} mm, tool point {m.position_rms:.4g} mm")  # fmt: skip
+    if audit["measured_sentence"]:
+        say(f"  [yellow]{esc(audit['measured_sentence'])}[/yellow]")
+    fit = audit.get("fit")
+    if fit is not None:
+        words = fit.sentence()
+        say(f"  [red]{esc(words)}[/red]" if words else
+            f"  a fit of the measured readings leaves {fit.rms:.3g} mm RMS, "
+            f"{fit.ratio:.1f}x the stated sigma")  # fmt: skip
+
+
+def _print_plan_table(result: Any) -> None:
+    """Predicted accuracy and each parameter's std: planned and random (and measured)."""
+    n = result.q.shape[0]
+    preds = [("planned", result.planned), ("random", result.random)]
+    title = f"{n} poses: planned and random"
+    if result.audit is not None:
+        m = result.audit["n_measured"]
+        preds = [("measured", result.audit["measured"]), (f"+{n} planned", result.planned),
+                 (f"+{n} random", result.random)]  # fmt: skip
+        title = f"the {m} measured poses, and with {n} extra poses planned or random"
+    t = Table(title=title, title_justify="left")
+    t.add_column("")
+    for name, _ in preds:
+        t.add_column(name, justify="right")
+    t.add_column("tolerance", justify="right")
+    t.add_row("predicted validation RMS (mm)", *[f"{p.validation_rms:.4g}" for _, p in preds], "")
+    t.add_row("predicted tool-point error RMS (mm)", *[f"{p.position_rms:.4g}" for _, p in preds],
+              "")  # fmt: skip
+    c = result.criterion
+    t.add_row(f"criterion {c}", *[f"{p.criteria[c]:.4g}" for _, p in preds], "")
+    for i, rec in enumerate(result.records):
+        tol = "free" if rec.tolerance is None else f"{to_display(rec.tolerance, rec.unit):.3g}"
+        cells = []
+        for _, p in preds:
+            f = p.found[i]
+            mark = "" if f.status == "determined" else f" ({f.status.replace('_', ' ')})"
+            cells.append(f"{to_display(f.std, rec.unit):.3g}{mark}")
+        t.add_row(esc(f"std {rec.name} ({display_unit(rec.unit)})"), *cells, tol)
+    out.print(t)
