@@ -3,6 +3,7 @@ one-line status before numba's first compile."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -160,3 +161,24 @@ def test_station_labels_a_b_print_whole(tmp_path: Path) -> None:
     assert "anchor.x" not in res.stdout
     rows = [x for x in res.stdout.splitlines() if "anchor[a].z" in x or "anchor[b].z" in x]
     assert len(rows) >= 2  # the parameter table names both
+
+
+def test_calibrate_and_batch_share_their_calibration_options() -> None:
+    """The options declared once (robcal.cli.options) read the same in both commands: name,
+    flags, default and help."""
+    import typer.main
+
+    from robcal.cli.options import CalibrateArgs
+
+    group = typer.main.get_command(cli.app)
+    ctx = typer.Context(group)
+    shared = {f.name for f in dataclasses.fields(CalibrateArgs)}
+
+    def options(name: str) -> dict[str, tuple[object, ...]]:
+        command = group.get_command(ctx, name)  # type: ignore[attr-defined]
+        return {p.name: (tuple(p.opts), p.default, getattr(p, "help", None))
+                for p in command.params if p.name in shared}  # fmt: skip
+
+    calibrate, batch = options("calibrate"), options("batch")
+    assert set(calibrate) == shared
+    assert calibrate == batch
