@@ -219,3 +219,42 @@ def test_point_masses_are_values_and_refuse_bad_input() -> None:
         gravity_torques(robot, q, (), 1.0, np.zeros((3, 3)))
     with pytest.raises(InputError, match="robot 'er20_c10' has 2 link masses for 6 joints"):
         replace(robot, masses=lumped_masses(robot, [1.0] * 6)[:2])
+
+
+def _frames_by_matrices(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every MDH frame by 4x4 matrix products, Rot(x, alpha) Trans(x, a) Rot(y, beta)
+    Rot(z, theta + q) Trans(z, d) (the routine robcal.gravity used before it took the kernels')."""
+    import math
+
+    from robcal.rotations import rpy_matrix
+
+    n_poses, n = q.shape
+    R = np.broadcast_to(rpy_matrix(*robot.base[3:]), (n_poses, 3, 3)).copy()
+    o = np.broadcast_to(robot.base[:3], (n_poses, 3)).copy()
+    rotations, origins = np.empty((n_poses, n, 3, 3)), np.empty((n_poses, n, 3))
+    for j in range(n):
+        o += robot.a[j] * R[:, :, 0]
+        ca, sa = math.cos(robot.alpha[j]), math.sin(robot.alpha[j])
+        cb, sb = math.cos(robot.beta[j]), math.sin(robot.beta[j])
+        Rx = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
+        Ry = np.array([[cb, 0.0, sb], [0.0, 1.0, 0.0], [-sb, 0.0, cb]])
+        ang = q[:, j] + robot.theta[j]
+        c, s = np.cos(ang), np.sin(ang)
+        Rz = np.zeros((n_poses, 3, 3))
+        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
+        R = R @ (Rx @ Ry) @ Rz
+        o += robot.d[j] * R[:, :, 2]
+        rotations[:, j], origins[:, j] = R, o
+    return rotations, origins
+
+
+def test_frames_agree_with_the_matrix_products(rng: np.random.Generator) -> None:
+    """frames() runs on the kinematics kernel; every frame, not only the flange, matches an
+    independent product of the MDH matrices (perturbed geometry, Hayati beta, turned base)."""
+    for name in ("er20_c10", "ur5", "puma560"):
+        robot = perturbed(load_robot(name), rng, beta=True)
+        q = random_q(robot, rng, 40)
+        R, o = frames(robot, q)
+        R_ref, o_ref = _frames_by_matrices(robot, q)
+        np.testing.assert_allclose(R, R_ref, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(o, o_ref, rtol=0, atol=1e-9)

@@ -35,6 +35,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robcal import _kernels
 from robcal.errors import InputError
 from robcal.masses import GRAVITY as GRAVITY  # the mass data, re-exported
 from robcal.masses import LinkMass as LinkMass
@@ -64,28 +65,23 @@ def frames(robot: Robot, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
         ``world_R_i``: columns are frame ``i``'s axes in the world frame.
     origins : array of shape (n_poses, n_joints, 3)
         ``o_i`` in the world frame (mm); frame ``n``'s is the flange.
+
+    Frame ``i`` is the flange of the chain of the first ``i`` joints: the compiled forward
+    kinematics of :mod:`robcal.kinematics` gives every frame, so that gravity and kinematics
+    share one composition of the MDH transforms.
     """
-    qa = robot.check_configurations(q)
+    qa = np.ascontiguousarray(robot.check_configurations(q))
     n_poses, n = qa.shape
-    R = np.broadcast_to(rpy_matrix(*robot.base[3:]), (n_poses, 3, 3)).copy()
-    o = np.broadcast_to(robot.base[:3], (n_poses, 3)).copy()
+    R0 = rpy_matrix(*robot.base[3:])
+    t0 = np.ascontiguousarray(robot.base[:3])
     rotations = np.empty((n_poses, n, 3, 3))
     origins = np.empty((n_poses, n, 3))
-    for j in range(n):
-        o += robot.a[j] * R[:, :, 0]
-        ca, sa = math.cos(robot.alpha[j]), math.sin(robot.alpha[j])
-        cb, sb = math.cos(robot.beta[j]), math.sin(robot.beta[j])
-        Rx = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
-        Ry = np.array([[cb, 0.0, sb], [0.0, 1.0, 0.0], [-sb, 0.0, cb]])
-        R = R @ (Rx @ Ry)
-        ang = qa[:, j] + robot.theta[j]
-        c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
-        x, y = R[:, :, 0].copy(), R[:, :, 1].copy()
-        R[:, :, 0] = c * x + s * y
-        R[:, :, 1] = c * y - s * x
-        o += robot.d[j] * R[:, :, 2]
-        rotations[:, j] = R
-        origins[:, j] = o
+    T = np.empty((n_poses, 4, 4))
+    for j in range(1, n + 1):  # frame j ends the chain of the first j joints
+        _kernels.forward(robot.alpha[:j], robot.a[:j], robot.theta[:j], robot.d[:j],
+                         robot.beta[:j], R0, t0, np.ascontiguousarray(qa[:, :j]), T)  # fmt: skip
+        rotations[:, j - 1] = T[:, :3, :3]
+        origins[:, j - 1] = T[:, :3, 3]
     return rotations, origins
 
 
