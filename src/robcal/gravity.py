@@ -31,93 +31,23 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robcal import _kernels
 from robcal.errors import InputError
+from robcal.masses import GRAVITY as GRAVITY  # the mass data, re-exported
+from robcal.masses import LinkMass as LinkMass
+from robcal.masses import Payload as Payload
+from robcal.masses import finite_point
+from robcal.robot import Robot
 from robcal.rotations import rpy_matrix
-
-if TYPE_CHECKING:
-    from robcal.robot import Robot
 
 FloatArray = NDArray[np.float64]
 
-#: Standard gravity in the world frame (m/s^2): along ``-z`` (a floor-mounted robot whose world
-#: frame has ``z`` up).
-GRAVITY: tuple[float, float, float] = (0.0, 0.0, -9.80665)
-
 #: Metres per millimetre: torques are N m, lengths inside robcal mm.
 _M_PER_MM = 1e-3
-
-
-def _point(values: ArrayLike, what: str) -> FloatArray:
-    arr = np.array(values, dtype=np.float64).reshape(-1)
-    if arr.shape != (3,):
-        raise InputError(f"{what} has {arr.size} values, expected 3 (x, y, z in mm)")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{what} holds a value that is not finite: {arr.tolist()}")
-    arr.setflags(write=False)
-    return arr
-
-
-def _mass(value: float, what: str) -> float:
-    try:
-        m = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a number (kg), got {value!r}") from None
-    if not math.isfinite(m) or m < 0.0:
-        raise InputError(f"{what} must be a finite mass of 0 kg or more, got {m!r}")
-    return m
-
-
-@dataclass(frozen=True, eq=False)
-class LinkMass:
-    """The mass of one link and its centre of mass.
-
-    Parameters
-    ----------
-    mass : float
-        kg, 0 or more.
-    com : array of shape (3,)
-        Centre of mass (mm) in robcal's MDH frame of the same link (frame ``i`` for the body
-        joint ``i`` turns).
-
-    Equal when mass and centre of mass are equal; hashable.
-    """
-
-    mass: float
-    com: FloatArray
-    _label: ClassVar[str] = "link"
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "mass", _mass(self.mass, f"{self._label} mass"))
-        object.__setattr__(self, "com", _point(self.com, f"{self._label} centre of mass"))
-
-    def __eq__(self, other: object) -> bool:
-        if type(other) is not type(self):
-            return NotImplemented
-        return self.mass == other.mass and bool(np.array_equal(self.com, other.com))
-
-    def __hash__(self) -> int:
-        return hash((type(self).__name__, self.mass, tuple(self.com.tolist())))
-
-
-@dataclass(frozen=True, eq=False)
-class Payload(LinkMass):
-    """A payload (tool plus workpiece) carried by the flange.
-
-    Parameters
-    ----------
-    mass : float
-        kg, 0 or more.
-    com : array of shape (3,)
-        Centre of mass (mm) in the flange frame (robcal's frame ``n``).
-    """
-
-    _label: ClassVar[str] = "payload"
 
 
 def frames(robot: Robot, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -135,28 +65,23 @@ def frames(robot: Robot, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
         ``world_R_i``: columns are frame ``i``'s axes in the world frame.
     origins : array of shape (n_poses, n_joints, 3)
         ``o_i`` in the world frame (mm); frame ``n``'s is the flange.
+
+    Frame ``i`` is the flange of the chain of the first ``i`` joints: the compiled forward
+    kinematics of :mod:`robcal.kinematics` gives every frame, so that gravity and kinematics
+    share one composition of the MDH transforms.
     """
-    qa = robot.check_configurations(q)
+    qa = np.ascontiguousarray(robot.check_configurations(q))
     n_poses, n = qa.shape
-    R = np.broadcast_to(rpy_matrix(*robot.base[3:]), (n_poses, 3, 3)).copy()
-    o = np.broadcast_to(robot.base[:3], (n_poses, 3)).copy()
+    R0 = rpy_matrix(*robot.base[3:])
+    t0 = np.ascontiguousarray(robot.base[:3])
     rotations = np.empty((n_poses, n, 3, 3))
     origins = np.empty((n_poses, n, 3))
-    for j in range(n):
-        o += robot.a[j] * R[:, :, 0]
-        ca, sa = math.cos(robot.alpha[j]), math.sin(robot.alpha[j])
-        cb, sb = math.cos(robot.beta[j]), math.sin(robot.beta[j])
-        Rx = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
-        Ry = np.array([[cb, 0.0, sb], [0.0, 1.0, 0.0], [-sb, 0.0, cb]])
-        R = R @ (Rx @ Ry)
-        ang = qa[:, j] + robot.theta[j]
-        c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
-        x, y = R[:, :, 0].copy(), R[:, :, 1].copy()
-        R[:, :, 0] = c * x + s * y
-        R[:, :, 1] = c * y - s * x
-        o += robot.d[j] * R[:, :, 2]
-        rotations[:, j] = R
-        origins[:, j] = o
+    T = np.empty((n_poses, 4, 4))
+    for j in range(1, n + 1):  # frame j ends the chain of the first j joints
+        _kernels.forward(robot.alpha[:j], robot.a[:j], robot.theta[:j], robot.d[:j],
+                         robot.beta[:j], R0, t0, np.ascontiguousarray(qa[:, :j]), T)  # fmt: skip
+        rotations[:, j - 1] = T[:, :3, :3]
+        origins[:, j - 1] = T[:, :3, 3]
     return rotations, origins
 
 
@@ -223,7 +148,7 @@ def gravity_torques(
     n_poses, n = qa.shape
     if len(masses) not in (0, n):
         raise InputError(f"{len(masses)} link masses for a robot of {n} joints; expected {n}")
-    g = _point(gravity, "gravity")
+    g = finite_point(gravity, "gravity")
     m_pay = _per_pose_mass(payload_mass, n_poses)
     c_pay = _per_pose_com(payload_com, n_poses)
     R, o = frames(robot, qa)
