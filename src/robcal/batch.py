@@ -252,11 +252,11 @@ def calibrate_campaign(item: BatchItem) -> CampaignSummary:
     b, t, a = v.stats_before, v.stats_tool, v.stats_after
     helps, written = res.verdict.helps, res.writes_model
     refused = "; ".join(res.handout.refusals) if res.handout is not None else ""
-    reason: str | None = (res.verdict.reason if not helps else
-                          None if written else f"not handed out: {refused}")  # fmt: skip
+    why = (res.verdict.reason if not helps else
+           None if written else f"not handed out: {refused}")  # fmt: skip
     return CampaignSummary(
         item.path, item.name, "ok" if written else "kept-back",
-        reason, dataset.n_poses,
+        why, dataset.n_poses,
         b.rms, b.max, t.rms, t.max, a.rms, a.max, helps, written or item.force,
         tuple(x.name for x in res.trust.implausible), params,
     )  # fmt: skip
