@@ -232,11 +232,11 @@ def test_one_gross_error_among_good_readings_stops_the_run(
     line = _one_line_error(*_calibrate(path, tmp_path / "o"))
     assert "row 6: a gross error" in line and "--drop-outliers" in line
     # In a validation fold it would make any model look alike: every pose is screened.
-    from robcal.calibration import CalibrationOptions, _split
+    from robcal.calibration import CalibrationOptions, split_poses
     from robcal.splits import parse_split
 
     data = read_dataset(path, 6)
-    folds, _ = _split(data, CalibrationOptions(), parse_split("random"))
+    folds, _ = split_poses(data, CalibrationOptions(), parse_split("random"))
     held = int(folds[0][0])
     t2 = table.copy()
     t2.loc[held, "distance"] -= 300.0

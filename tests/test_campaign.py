@@ -227,11 +227,11 @@ def _campaign(tmp_path: Path, text: str) -> Path:
 
 
 def test_an_unknown_instrument_is_refused_with_a_suggestion(tmp_path: Path) -> None:
-    path = _campaign(tmp_path, "parts:\n  - {instrument: draw-wire, file: d.csv}\n")
+    path = _campaign(tmp_path, "parts:\n  - {instrument: drawwir, file: d.csv}\n")
     code, output = _run("--campaign", str(path), "--robot", "er20_c10", "--out",
                         str(tmp_path / "o"))  # fmt: skip
     assert code == 2
-    assert "unknown 'draw-wire'; did you mean 'drawwire'?" in output
+    assert "unknown 'drawwir'; did you mean 'drawwire'?" in output
     assert len(output.strip().splitlines()) == 1
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robcal.calibration import CalibrationOptions, _problem, calibrate
+from robcal.calibration import CalibrationOptions, build_problem, calibrate
 from robcal.estimators.lm import levenberg_marquardt
 from robcal.estimators.map import maximum_a_posteriori
 from robcal.estimators.streamed import start_at, streamed_lm, streamed_map
@@ -101,7 +101,7 @@ def test_factor_keeps_singular_values_of_an_ill_conditioned_matrix() -> None:
 @pytest.mark.parametrize("size", [7, 100, 8192])
 def test_the_chunk_size_does_not_change_the_factor(size: int) -> None:
     robot, data = _distances(600)
-    problem = _problem(robot, data, CalibrationOptions())
+    problem = build_problem(robot, data, CalibrationOptions())
     delta = np.random.default_rng(3).normal(0, 1e-4, problem.n_free)
     red, r = Stream.of(problem, size).reduce(delta)
     r_dense, J = problem.residuals_and_jacobian(delta)
@@ -119,7 +119,7 @@ def test_analysis_from_the_factor_is_the_dense_analysis(case: str) -> None:
         "positions": lambda: _positions(200),
         "three stations": lambda: _stations(300),
     }[case]()
-    problem = _problem(robot, data, CalibrationOptions(extras=("tool",)))
+    problem = build_problem(robot, data, CalibrationOptions(extras=("tool",)))
     dense = analyze(problem)
     red, _ = Stream.of(problem, 64).reduce(np.zeros(problem.n_free))
     streamed = analyze(problem, factor=(red.factor, red.m))
@@ -137,8 +137,8 @@ def test_the_narrow_wrist_is_ill_conditioned() -> None:
     """The case above is a hard one: its condition number is far above the paper's."""
     robot, data = _distances(300, box=_narrow_wrist())
     wide_robot, wide = _distances(300)
-    narrow = analyze(_problem(robot, data, CalibrationOptions()))
-    easy = analyze(_problem(wide_robot, wide, CalibrationOptions()))
+    narrow = analyze(build_problem(robot, data, CalibrationOptions()))
+    easy = analyze(build_problem(wide_robot, wide, CalibrationOptions()))
     assert narrow.condition_number > 30 * easy.condition_number
 
 
@@ -151,7 +151,7 @@ def test_streamed_fits_reach_the_dense_estimates(case: str) -> None:
         "positions": lambda: _positions(300),
         "three stations": lambda: _stations(400),
     }[case]()
-    problem = _problem(robot, data, CalibrationOptions())
+    problem = build_problem(robot, data, CalibrationOptions())
     free = problem.with_free(analyze(problem).chosen)
     rng = np.random.default_rng(0)
     dense_map, dense_noise = maximum_a_posteriori(free, None, rng)
@@ -178,7 +178,7 @@ def test_a_fit_starts_from_the_analysis_pass() -> None:
     """No work done twice: the analysis's pass at the reference is the fit's first point, so a
     converged MAP fit of the paper's scenario costs the analysis's pass plus two or three."""
     robot, data = _distances(500)
-    problem = _problem(robot, data, CalibrationOptions())
+    problem = build_problem(robot, data, CalibrationOptions())
     free = problem.with_free(analyze(problem).chosen)
     stream = Stream.of(free)
     start = start_at(stream)
@@ -219,7 +219,7 @@ def test_calibrate_streamed_matches_dense(case: str) -> None:
 
 
 def test_a_long_campaign_s_curve_runs_on_every_kth_pose(monkeypatch: pytest.MonkeyPatch) -> None:
-    import robcal.calibration as cal
+    import robcal.pipeline.curve as cal
 
     robot, data = _distances(900)
     monkeypatch.setattr(cal, "CURVE_POSES", 400)

@@ -24,7 +24,6 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from robcal.errors import InputError
-from robcal.measurements.position import Position
 from robcal.problems.base import ProblemBase
 from robcal.problems.chain import Chain
 
@@ -374,25 +373,19 @@ def _in_instrument_frame(
     """``Jf`` (n, 3, n_free) of the tool point in the robot's frame, turned into the Jacobian
     of the point in the instrument's frame (see :func:`predicted_position_std`)."""
     model = getattr(problem, "model", None)
+    parts = getattr(problem, "parts", ())
+    if model is None and parts:  # a combination is seen in its first part's frame
+        model = getattr(parts[0], "model", None)
+    if model is None or not hasattr(model, "frame_jacobians"):
+        return Jf
     free = np.asarray(problem.free_index, dtype=np.intp)
     own = {int(i) - k: col for col, i in enumerate(free) if i >= k}
-    if model is None:
-        return Jf
-    if isinstance(model, Position):
-        tracker = Position(tuple(float(v) for v in full[k : k + 6]))  # type: ignore[arg-type]
-        _, d_point, d_own = tracker.jacobians(points)
-        n = points.shape[0]
-        out: FloatArray = np.einsum("ab,nbi->nai", d_point[:3], Jf)
-        d_own3 = d_own.reshape(n, 3, 6)
-        for i, col in own.items():
-            out[:, :, col] += d_own3[:, :, i]
-        return out
-    records = problem.space.records[k:]
-    anchors = [i for i, r in enumerate(records) if r.block == "anchor"][:3]
-    out = np.array(Jf)
-    for c, i in enumerate(anchors):
-        if i in own:
-            out[:, c, own[i]] -= 1.0
+    at = model.with_vector(full[k : k + model.to_vector().size])
+    d_point, d_own = at.frame_jacobians(points)
+    out: FloatArray = np.einsum("ab,nbi->nai", d_point, Jf)
+    for i, col in own.items():
+        if i < d_own.shape[2]:  # a combination's other parts do not move this frame
+            out[:, :, col] += d_own[:, :, i]
     return out
 
 
@@ -411,7 +404,8 @@ def predicted_position_std(
     variances of x, y and z. The point is taken in the instrument's frame, because that is all
     the data can fix: for a laser tracker the point in the tracker's frame (the tracker pose's
     columns included), for draw-wire stations the point relative to the first anchor (a shift
-    of the whole robot that the anchors follow changes no reading, and no prediction either).
+    of the whole robot that the anchors follow changes no reading, and no prediction either);
+    for a combination, in its first part's instrument's frame.
     A sensor's offset or scale does not move the point.
 
     Parameters

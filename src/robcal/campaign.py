@@ -1,47 +1,7 @@
-"""Campaign files: several measurement files of one robot, each with its instrument, in one fit.
+"""Campaigns: several measurement files of one robot, each with its instrument, in one fit.
 
-A campaign file is YAML (safe, a key written twice refused; paths relative to the file)::
-
-    parts:
-      - name: grid                      # optional; default the file's stem
-        instrument: tracker-position    # drawwire | tracker-position | tracker-pose | ballbar
-        file: grid.csv                  # .csv, .xlsx or .parquet
-        columns: {joints: [joint_1, joint_2, joint_3, joint_4, joint_5, joint_6],
-                  position: [x_t, y_t, z_t], subtract: [x_dif, y_dif, z_dif]}
-        units: {joints: deg, length: mm}
-        sigma: 0.02                     # stated accuracy of one reading, mm (1 sigma)
-        use: identify                   # identify | validate | both (default both)
-        rows: "2-1001/5"                # optional: only these rows are used
-      - file: random.csv
-        instrument: tracker-position
-        columns: {...}
-        use: validate
-
-Each part's ``columns``, ``units``, ``sigma``, ``decimal`` and ``sheet`` are those of the
-single-file column map (:func:`robcal.io.dataset.load_column_map`) for ``drawwire``
-(``joints``, ``distance``, ``station``, ``tcp``) and ``tracker-position`` (``joints``,
-``position``, default ``x_mm, y_mm, z_mm``, and ``subtract``: three columns subtracted from the
-position ones, for files that record the nominal point and the deviation "nominal minus
-measured"); those of a pose column map (:func:`robcal.io.pose_file.load_pose_map`: the
-``orientation`` convention and ``sigma: {position: MM, orientation: DEG}``, both required) for
-``tracker-pose``; and for ``ballbar`` (:mod:`robcal.io.pair_file`) ``a_joints``, ``b_joints``,
-``length`` (default ``length_mm``), or ``a_pose``, ``b_pose`` with ``poses: FILE`` (a poses file;
-``pose_joints`` its joint columns).
-
-Rows are file rows as robcal numbers them (header = row 1, the first data row 2). A row list is
-comma-separated items, each ``N``, ``A-B`` (both included) or ``A-B/S`` (every S-th row from A to
-B): ``"2-201"``, ``"2-1001/5"``, ``"2-50, 60, 70-80"``. ``rows:`` keeps only those rows of the
-file (the others are counted in a note). With ``use: both``, ``identify_rows:`` names the rows
-that identify (the others validate), or ``validate_rows:`` those that validate (the others
-identify), or both (rows in neither are counted in a note); without either, the file is split as
-``calibrate`` splits one (``holdout``, ``split``, ``seed``).
-
-Parts of one instrument share its parameters: every ``tracker-position`` part is one tracker
-set-up (one ``inst.*`` pose), every ``drawwire`` part's stations are matched by label (one anchor
-per label), every ``ballbar`` part is one bar (``pair.offset``/``pair.scale`` with ``--extras
-offset,scale``). So a part can validate without identifying: its instrument is fitted on the
-other parts (a ballbar needs nothing fitted). A tracker-position and a tracker-pose part in one
-campaign would be two tracker set-ups with the same parameter names: refused.
+The campaign file's format and the reading of its parts are in :mod:`robcal.pipeline.parts`
+(``load_campaign``, ``parse_rows``, ``Campaign`` and ``Part`` are offered here too).
 
 :func:`calibrate_campaign` builds one problem per instrument (:class:`~robcal.problems.Problem`
 for draw-wire stations and tracker positions, :class:`~robcal.problems.PoseProblem`,
@@ -53,17 +13,15 @@ same two baselines and by the same sign test. No printing.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from pathlib import Path
-from typing import Any
+from functools import cached_property
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from robcal import adequacy as adq
+from robcal import instruments
 from robcal.assessment import (
     Determination,
     Implausible,
@@ -73,443 +31,76 @@ from robcal.assessment import (
     joint_usage,
     summary_sentence,
 )
-from robcal.calibration import (
-    ADEQUACY_LIMIT,
-    INSTRUMENT_SIGMA,
-    CalibrationOptions,
-    ParameterRow,
-    Validation,
-    Verdict,
-    _correlations,
-    _prepare,
-    _tool_baseline,
-    candidates,
-    identify,
-    parameter_rows,
-    per_pose,
-    start_model,
-    verdict,
-)
 from robcal.checks import check_pose_count
-from robcal.errors import DataError, InputError
+from robcal.errors import DataError
 from robcal.estimators import Estimate
+from robcal.estimators.lm import levenberg_marquardt
+from robcal.estimators.map import residual_noise
 from robcal.identifiability import IdentifiabilityReport, analyze
-from robcal.io import yaml_text
 from robcal.io.dataset import (
-    ColumnMap,
     Dataset,
-    _known_keys,
-    _suggest,
-    column_map_from_doc,
-    read_dataset,
 )
-from robcal.io.pair_file import PAIR_SIGMA, PairColumns, PairDataset, read_pair_file
-from robcal.io.pose_file import PoseColumns, PoseDataset, pose_columns_from_doc, read_pose_file
+from robcal.io.pair_file import PairDataset
+from robcal.io.pose_file import PoseDataset
 from robcal.kinematics import forward, tool_points
 from robcal.measurements.pair_distance import PairDistance
 from robcal.measurements.point_distance import DistanceStations
 from robcal.measurements.position import Position, fit_instrument
 from robcal.metrics import ErrorStats, error_stats
 from robcal.parameters import ParameterSpace, parse_tolerances, with_tolerances
+from robcal.pipeline.assess import ParameterRow, parameter_rows, with_blocks
+from robcal.pipeline.build import candidates, per_pose, pose_loads, start_model
+from robcal.pipeline.curve import PriorSummary
+from robcal.pipeline.fit import correlations_of, identify, tool_baseline
+from robcal.pipeline.options import (
+    ADEQUACY_LIMIT,
+    CURVE_FACTORS,
+    CURVE_FOLDS,
+    OUTSIDE_SAMPLES,
+    CalibrationOptions,
+    block_names,
+    joint_blocks,
+)
+from robcal.pipeline.parts import (
+    INSTRUMENTS,
+    Campaign,
+    Data,
+    Part,
+    load_campaign,
+    n_rows,
+    parse_rows,
+    read_part,
+    roles,
+    select_rows,
+)
+from robcal.pipeline.validate import Validation, Verdict, verdict
 from robcal.problems import CombinedProblem, PairProblem, PoseProblem, Problem
 from robcal.problems.base import ProblemBase
+from robcal.problems.chain import JointBlock
 from robcal.problems.poses import POSE_NAMES
+from robcal.problems.prior import PriorProblem
 from robcal.robot import Robot, parallel_betas
 from robcal.rotations import rpy_from_matrix, rpy_matrix
-from robcal.sanity import check_pair_lengths
-from robcal.splits import parse_split, split
+from robcal.splits import blocked_folds
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
-#: The instruments a campaign part may name.
-INSTRUMENTS = ("drawwire", "tracker-position", "tracker-pose", "ballbar")
-#: Top-level keys of a campaign file, and the keys of one part.
-CAMPAIGN_KEYS = ("parts", "description")
-PART_KEYS = ("name", "instrument", "file", "columns", "units", "sigma", "decimal", "sheet",
-             "orientation", "poses", "use", "rows", "identify_rows", "validate_rows")  # fmt: skip
-USES = ("identify", "validate", "both")
-PAIR_COLUMN_KEYS = ("a_joints", "b_joints", "length", "a_pose", "b_pose", "pose_joints")
+
+__all__ = [
+    "INSTRUMENTS",
+    "Campaign",
+    "CampaignResult",
+    "Part",
+    "PartFit",
+    "PartValidation",
+    "calibrate_campaign",
+    "load_campaign",
+    "parse_rows",
+]
+
 #: What each instrument's validation error is.
-ERROR_KIND = {"drawwire": "distance", "tracker-position": "position", "tracker-pose": "position",
-              "ballbar": "length"}  # fmt: skip
-#: Extras a campaign accepts (no joint blocks yet).
-CAMPAIGN_EXTRAS = ("tool", "offset", "scale", "sensor-poly", "pulley", "beta")
-
-
-@dataclass(frozen=True)
-class Part:
-    """One measurement file of a campaign.
-
-    Attributes
-    ----------
-    name : str
-    instrument : str
-        One of :data:`INSTRUMENTS`.
-    file : Path
-        Resolved against the campaign file's folder.
-    columns : ColumnMap, PoseColumns or PairColumns
-    sigma : float
-        Stated accuracy of one reading (mm; of one position coordinate for a 6D part).
-    use : {"identify", "validate", "both"}
-    rows, identify_rows, validate_rows : tuple of int, optional
-        File row numbers (header = row 1).
-    subtract : tuple of 3 str, optional
-        Columns subtracted from a tracker part's position columns.
-    """
-
-    name: str
-    instrument: str
-    file: Path
-    columns: ColumnMap | PoseColumns | PairColumns
-    sigma: float
-    use: str = "both"
-    rows: tuple[int, ...] | None = None
-    identify_rows: tuple[int, ...] | None = None
-    validate_rows: tuple[int, ...] | None = None
-    subtract: tuple[str, str, str] | None = None
-
-
-@dataclass(frozen=True)
-class Campaign:
-    """A campaign file: its path and its parts, in file order."""
-
-    path: str
-    parts: tuple[Part, ...]
-    description: str = ""
-
-
-_ITEM = re.compile(r"^(\d+)(?:\s*-\s*(\d+)(?:\s*/\s*(\d+))?)?$")
-
-
-def parse_rows(text: Any, where: str) -> tuple[int, ...]:
-    """File row numbers from a row list (``"2-201"``, ``"2-1001/5"``, ``"2, 5-9"``, or one
-    integer), sorted, each once.
-
-    Raises
-    ------
-    DataError
-        For an item that is not ``N``, ``A-B`` or ``A-B/S``, a row below 2 (row 1 is the
-        header), a range that runs backwards or a step below 1.
-    """
-    if isinstance(text, int) and not isinstance(text, bool):
-        text = str(text)
-    if not isinstance(text, str) or not text.strip():
-        raise DataError(f"{where}: expected row numbers such as \"2-201\" or \"2-1001/5\", "
-                        f"got {text!r}")  # fmt: skip
-    out: set[int] = set()
-    for item in text.split(","):
-        m = _ITEM.match(item.strip())
-        if not m:
-            raise DataError(f"{where}: {item.strip()!r} is not a row number N, a range A-B or a "
-                            "stepped range A-B/S (file rows, header = row 1)")  # fmt: skip
-        a = int(m.group(1))
-        b = int(m.group(2)) if m.group(2) else a
-        step = int(m.group(3)) if m.group(3) else 1
-        if a < 2:
-            raise DataError(f"{where}: row {a} is the header or before it; data rows start at 2")
-        if b < a or step < 1:
-            raise DataError(f"{where}: {item.strip()!r}: a range runs from its first row up to "
-                            "its last, with a step of 1 or more")  # fmt: skip
-        out.update(range(a, b + 1, step))
-    return tuple(sorted(out))
-
-
-def load_campaign(path: str | Path) -> Campaign:
-    """Read a campaign file (see the module's text for its fields).
-
-    Raises
-    ------
-    DataError
-        One line naming the file and the field: YAML that does not parse, an unknown key (with
-        a suggestion), an unknown instrument (with a suggestion), a missing file, a bad row list,
-        a part that neither identifies nor validates, or no part that validates.
-    """
-    where = str(path)
-    folder = Path(path).parent
-    try:
-        doc = yaml_text.load(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise DataError(f"{where}: cannot read the campaign file ({exc.strerror or exc})") from None
-    except yaml.YAMLError as exc:
-        raise DataError(f"{where}: not a YAML campaign file ({exc})".replace("\n", " ")) from None
-    if not isinstance(doc, dict) or not isinstance(doc.get("parts"), list) or not doc["parts"]:
-        if isinstance(doc, dict):
-            _known_keys(doc, CAMPAIGN_KEYS, where, "")
-        raise DataError(f"{where}: expected a mapping with 'parts', a list of measurement files "
-                        "(each with 'instrument' and 'file')")  # fmt: skip
-    _known_keys(doc, CAMPAIGN_KEYS, where, "")
-    parts = tuple(_part(entry, k, where, folder) for k, entry in enumerate(doc["parts"]))
-    names = [p.name for p in parts]
-    twice = sorted({n for n in names if names.count(n) > 1})
-    if twice:
-        raise DataError(f"{where}: two parts are named {twice[0]!r}; give each its own 'name'")
-    kinds = {p.instrument for p in parts}
-    if {"tracker-position", "tracker-pose"} <= kinds:
-        raise DataError(f"{where}: tracker-position and tracker-pose parts in one campaign are two "
-                        "tracker set-ups with the same parameters (inst.*); calibrate them in "
-                        "separate campaigns")  # fmt: skip
-    if all(p.use == "identify" for p in parts):
-        raise DataError(f"{where}: no part validates; give a part 'use: validate' or 'use: both' "
-                        "so that the result is checked on rows the fit did not see")  # fmt: skip
-    return Campaign(where, parts, str(doc.get("description") or ""))
-
-
-def _part(entry: Any, k: int, where: str, folder: Path) -> Part:
-    prefix = f"parts[{k}]."
-    if not isinstance(entry, dict):
-        raise DataError(f"{where}: field 'parts[{k}]' must be a mapping with 'instrument' and "
-                        "'file'")  # fmt: skip
-    _known_keys(entry, PART_KEYS, where, prefix)
-    for key in ("instrument", "file"):
-        if not entry.get(key):
-            raise DataError(f"{where}: field '{prefix}{key}' is missing")
-    instrument = str(entry["instrument"])
-    if instrument not in INSTRUMENTS:
-        hint = _suggest(instrument, INSTRUMENTS)
-        raise DataError(f"{where}: field '{prefix}instrument': unknown {instrument!r}"
-                        + (f"; did you mean {hint!r}?" if hint else "")
-                        + f" (known: {', '.join(INSTRUMENTS)})")  # fmt: skip
-    file = folder / str(entry["file"])
-    name = str(entry.get("name") or Path(str(entry["file"])).stem)
-    at = f"{where}: part {name!r}"
-    if not file.is_file():
-        raise DataError(f"{at}: {file}: no such file")
-    use = str(entry.get("use", "both"))
-    if use not in USES:
-        raise DataError(f"{where}: field '{prefix}use' must be {', '.join(USES)}, got {use!r}")
-    rows = {key: None if entry.get(key) is None else parse_rows(entry[key], f"{at}, {key}")
-            for key in ("rows", "identify_rows", "validate_rows")}  # fmt: skip
-    if use != "both" and (rows["identify_rows"] or rows["validate_rows"]):
-        raise DataError(f"{at}: identify_rows and validate_rows split a part with 'use: both', "
-                        f"not 'use: {use}'")  # fmt: skip
-    sub = {key: entry[key] for key in ("columns", "units", "sigma", "decimal", "sheet",
-                                        "orientation") if key in entry}  # fmt: skip
-    columns, sigma, subtract = _columns(instrument, sub, entry, where, prefix, folder)
-    return Part(name, instrument, file, columns, sigma, use, rows["rows"], rows["identify_rows"],
-                rows["validate_rows"], subtract)  # fmt: skip
-
-
-def _columns(
-    instrument: str,
-    sub: dict[str, Any],
-    entry: dict[str, Any],
-    where: str,
-    prefix: str,
-    folder: Path,
-) -> tuple[ColumnMap | PoseColumns | PairColumns, float, tuple[str, str, str] | None]:
-    """A part's column map, its stated sigma and its subtracted columns."""
-    if instrument != "tracker-pose" and "orientation" in sub:
-        raise DataError(f"{where}: field '{prefix}orientation' is for tracker-pose parts")
-    if instrument != "ballbar" and "poses" in entry:
-        raise DataError(f"{where}: field '{prefix}poses' is for ballbar parts")
-    if instrument == "tracker-pose":
-        pose = pose_columns_from_doc(sub, where, prefix)
-        return pose, float(pose.sigma_mm), None
-    if instrument == "ballbar":
-        return _pair_columns(sub, entry, where, prefix, folder)
-    cols = dict(sub.get("columns") or {})
-    subtract = cols.pop("subtract", None)
-    if instrument == "tracker-position":
-        cols.setdefault("position", ["x_mm", "y_mm", "z_mm"])
-        if subtract is not None and (not isinstance(subtract, list) or len(subtract) != 3):
-            raise DataError(f"{where}: field '{prefix}columns.subtract' must list three column "
-                            "names")  # fmt: skip
-    elif subtract is not None:
-        raise DataError(f"{where}: field '{prefix}columns.subtract' is for tracker-position parts")
-    elif "position" in cols:
-        raise DataError(f"{where}: field '{prefix}columns.position' is for tracker-position "
-                        "parts; this one is a drawwire part")  # fmt: skip
-    try:
-        cmap = column_map_from_doc({**sub, "columns": cols}, where, prefix)
-    except DataError as exc:
-        raise exc from None
-    kind = "position" if instrument == "tracker-position" else "distance"
-    sigma = INSTRUMENT_SIGMA[kind] if cmap.sigma is None else float(cmap.sigma)
-    sub3 = (str(subtract[0]), str(subtract[1]), str(subtract[2])) if subtract else None
-    return cmap, sigma, sub3
-
-
-def _pair_columns(
-    sub: dict[str, Any], entry: dict[str, Any], where: str, prefix: str, folder: Path
-) -> tuple[PairColumns, float, None]:
-    cols = sub.get("columns") or {}
-    units = sub.get("units") or {}
-    for name, section, known in (("columns", cols, PAIR_COLUMN_KEYS),
-                                 ("units", units, ("joints", "length"))):  # fmt: skip
-        if not isinstance(section, dict):
-            raise DataError(f"{where}: field '{prefix}{name}' must be a mapping of "
-                            f"{', '.join(known)}")  # fmt: skip
-        _known_keys(section, known, where, f"{prefix}{name}.")
-
-    def names(key: str) -> tuple[str, ...] | None:
-        value = cols.get(key)
-        if value is None:
-            return None
-        if not isinstance(value, list):
-            raise DataError(f"{where}: field '{prefix}columns.{key}' must list column names")
-        return tuple(str(v) for v in value)
-
-    sigma = sub.get("sigma")
-    if sigma is not None and (isinstance(sigma, bool) or not isinstance(sigma, int | float)):
-        raise DataError(f"{where}: field '{prefix}sigma' must be a number of mm, got {sigma!r}")
-    poses = None
-    if entry.get("poses") is not None:
-        poses = folder / str(entry["poses"])
-        if not poses.is_file():
-            raise DataError(f"{where}: field '{prefix}poses': {poses}: no such file")
-    try:
-        pc = PairColumns(
-            a_joints=names("a_joints"), b_joints=names("b_joints"),
-            length=str(cols.get("length", "length_mm")), a_pose=str(cols.get("a_pose", "a_pose")),
-            b_pose=str(cols.get("b_pose", "b_pose")), poses=poses,
-            pose_joints=names("pose_joints"), joint_unit=str(units.get("joints", "deg")),
-            length_unit=str(units.get("length", "mm")), decimal=str(sub.get("decimal", ".")),
-            sheet=None if sub.get("sheet") is None else str(sub["sheet"]),
-            sigma=None if sigma is None else float(sigma),
-        )  # fmt: skip
-    except DataError as exc:
-        raise DataError(f"{where}: {prefix.rstrip('.')}: {exc}") from None
-    return pc, PAIR_SIGMA if pc.sigma is None else float(pc.sigma), None
-
-
-# --- reading ----------------------------------------------------------------------------------
-
-
-Data = Dataset | PairDataset | PoseDataset
-
-
-def _n_rows(data: Data) -> int:
-    return data.n_pairs if isinstance(data, PairDataset) else data.n_poses
-
-
-def _select(data: Data, keep: IntArray) -> Data:
-    """Rows ``keep`` (indices) of any part's data."""
-    if isinstance(data, Dataset | PairDataset):
-        return data.select(keep)
-    return replace(data, q=data.q[keep], positions=data.positions[keep],
-                   rotations=data.rotations[keep], rows=data.rows[keep])  # fmt: skip
-
-
-def _row_indices(data: Data, rows: Sequence[int], what: str) -> IntArray:
-    """Indices of the file rows ``rows`` in ``data``; a row it lacks is an error."""
-    have = {int(r): i for i, r in enumerate(data.rows)}
-    missing = [r for r in rows if r not in have]
-    if missing:
-        span = f"rows {int(data.rows.min())}-{int(data.rows.max())}" if data.rows.size else "none"
-        raise DataError(f"{data.path}: {what} names row {missing[0]}, which holds no data "
-                        f"({len(missing)} such row(s); the file's data rows: {span})")  # fmt: skip
-    return np.array([have[r] for r in rows], dtype=np.intp)
-
-
-def _subtracted(data: Dataset, columns: tuple[str, str, str]) -> Dataset:
-    """``data`` with ``columns`` (read from its unused columns) subtracted from the positions."""
-    assert data.positions is not None
-    missing = [c for c in columns if c not in data.others]
-    if missing:
-        raise DataError(f"{data.path}: missing column(s) {', '.join(missing)} (columns.subtract); "
-                        f"the unused columns are {', '.join(data.others) or 'none'}")  # fmt: skip
-    unit = data.columns.length_unit
-    values = np.zeros((data.n_poses, 3))
-    for j, c in enumerate(columns):
-        for i, text in enumerate(data.others[c]):
-            try:
-                values[i, j] = float(text.replace(",", ".") if data.columns.decimal == "," else
-                                     text)  # fmt: skip
-            except ValueError:
-                raise DataError(f"{data.path} row {int(data.rows[i])}, column {c!r}: expected a "
-                                f"number in {unit}, got {text!r}") from None  # fmt: skip
-    factor = 1000.0 if unit == "m" else 1.0
-    others = {k: v for k, v in data.others.items() if k not in columns}
-    return replace(data, positions=data.positions - values * factor, others=others,
-                   ignored=tuple(c for c in data.ignored if c not in columns))  # fmt: skip
-
-
-def _check_limits(q: FloatArray, rows: IntArray, robot: Robot, where: str) -> None:
-    """Refuse a joint value outside the robot's limits (``rows``: each configuration's row)."""
-    bad = np.argwhere((q < robot.q_min - 1e-12) | (q > robot.q_max + 1e-12))
-    if bad.size:
-        i, j = (int(v) for v in bad[0])
-        raise DataError(f"{where} row {int(rows[i])}: joint {j + 1} at "
-                        f"{np.degrees(q[i, j]):g} deg is outside its limits "
-                        f"[{np.degrees(robot.q_min[j]):g}, {np.degrees(robot.q_max[j]):g}] deg "
-                        f"of robot {robot.name}")  # fmt: skip
-
-
-def _read(part: Part, robot: Robot, options: CalibrationOptions, notes: list[str]) -> Data:
-    """The part's file, its ``rows:`` kept, checked as ``calibrate`` checks one file."""
-    n = robot.n_joints
-    data: Data
-    if part.instrument == "ballbar":
-        assert isinstance(part.columns, PairColumns)
-        data = read_pair_file(part.file, n, part.columns)
-    elif part.instrument == "tracker-pose":
-        assert isinstance(part.columns, PoseColumns)
-        data = read_pose_file(part.file, n, part.columns)
-    else:
-        assert isinstance(part.columns, ColumnMap)
-        data = read_dataset(part.file, n, replace(part.columns, sigma=part.sigma))
-        if part.subtract:
-            data = _subtracted(data, part.subtract)
-    if part.rows is not None:
-        keep = _row_indices(data, part.rows, "rows:")
-        left = _n_rows(data) - keep.size
-        if left:
-            notes.append(f"part {part.name!r}: {left} row(s) of {part.file.name} not used "
-                         "(rows:)")  # fmt: skip
-        data = _select(data, keep)
-    if isinstance(data, Dataset):
-        data, _, _ = _prepare(data, robot, options, notes)
-        if data.ignored:
-            notes.append(f"part {part.name!r}: columns not used: {', '.join(data.ignored)}")
-    elif isinstance(data, PairDataset):
-        used = np.zeros(data.q.shape[0], dtype=bool)
-        row_of = np.zeros(data.q.shape[0], dtype=np.intp)
-        for side in (1, 0):  # a pose used by several pairs is named by its first pair's row
-            row_of[data.pairs[::-1, side]] = data.rows[::-1]
-            used[data.pairs[:, side]] = True
-        _check_limits(data.q[used], row_of[used], robot, data.path)
-        check_pair_lengths(data, robot)
-    else:
-        _check_limits(data.q, data.rows, robot, data.path)
-    return data
-
-
-def _roles(part: Part, data: Data, options: CalibrationOptions, notes: list[str]
-           ) -> tuple[IntArray, IntArray]:  # fmt: skip
-    """Indices of the part's identify and validate rows."""
-    n = _n_rows(data)
-    every = np.arange(n, dtype=np.intp)
-    none = np.zeros(0, dtype=np.intp)
-    if part.use == "identify":
-        return every, none
-    if part.use == "validate":
-        return none, every
-    ident = (None if part.identify_rows is None else
-             _row_indices(data, part.identify_rows, "identify_rows:"))  # fmt: skip
-    val = (None if part.validate_rows is None else
-           _row_indices(data, part.validate_rows, "validate_rows:"))  # fmt: skip
-    if ident is None and val is None:
-        spec = parse_split(options.split)
-        if spec.kind == "column":
-            raise InputError("--split column:NAME does not apply to campaigns; split a part with "
-                             "identify_rows or validate_rows")  # fmt: skip
-        folds, fit = split(n, spec, options.holdout, 0, options.seed, None, data.path)
-        return fit, folds[0]
-    if ident is not None and val is not None:
-        both = np.intersect1d(ident, val)
-        if both.size:
-            raise DataError(f"{data.path}: row {int(data.rows[both[0]])} is in both identify_rows "
-                            "and validate_rows")  # fmt: skip
-        left = n - ident.size - val.size
-        if left:
-            notes.append(f"part {part.name!r}: {left} row(s) in neither identify_rows nor "
-                         "validate_rows, not used")  # fmt: skip
-        return np.sort(ident), np.sort(val)
-    if ident is not None:
-        return np.sort(ident), np.setdiff1d(every, ident)
-    assert val is not None
-    return np.setdiff1d(every, val), np.sort(val)
+ERROR_KIND = {name: instruments.get(name).error for name in INSTRUMENTS}
 
 
 # --- the problems -----------------------------------------------------------------------------
@@ -526,6 +117,7 @@ class _Group:
     val: list[IntArray] = field(default_factory=list)
     problem: ProblemBase | None = None
     own: list[str] = field(default_factory=list)
+    folds: list[list[IntArray] | None] = field(default_factory=list)
 
 
 def _concat_datasets(items: list[Dataset]) -> Dataset:
@@ -572,9 +164,25 @@ def _probe_start(robot: Robot, inst: Position, data: PoseDataset) -> tuple[float
     return rpy_from_matrix(U @ D @ Vt)
 
 
-def _build(group: _Group, robot: Robot, names: list[str], options: CalibrationOptions) -> None:
-    """The group's identify problem (on its identify rows) and its own candidate names."""
-    chosen = [_select(d, i) for d, i in zip(group.data, group.ident, strict=True) if i.size]
+def _loads(items: Sequence[Data], options: CalibrationOptions) -> dict[str, FloatArray]:
+    """The per-pose loads of draw-wire or tracker datasets (:func:`pose_loads`), concatenated:
+    empty unless every one of them has the payload column."""
+    each = [pose_loads(d, options) if isinstance(d, Dataset) else {} for d in items]
+    if not each or any(not e for e in each):
+        return {}
+    return {k: np.concatenate([e[k] for e in each]) for k in each[0]}
+
+
+def _build(
+    group: _Group,
+    robot: Robot,
+    names: list[str],
+    options: CalibrationOptions,
+    blocks: Sequence[JointBlock] = (),
+) -> None:
+    """The group's identify problem (on its identify rows, with the joint ``blocks``) and its
+    own candidate names."""
+    chosen = [select_rows(d, i) for d, i in zip(group.data, group.ident, strict=True) if i.size]
     if not chosen:
         if group.instrument != "ballbar":
             what = {
@@ -594,7 +202,8 @@ def _build(group: _Group, robot: Robot, names: list[str], options: CalibrationOp
         model = start_model(robot, data, "offset" in extras, sigma)
         own = [n for n in candidates(robot, model, extras) if n not in names]
         readings = data.distance if data.positions is None else data.positions.reshape(-1)
-        group.problem = Problem(robot, model, data.q, readings, (*names, *own), data.station)
+        group.problem = Problem(robot, model, data.q, readings, (*names, *own), data.station,
+                                blocks=blocks, pose_data=_loads(chosen, options))  # fmt: skip
     elif group.instrument == "ballbar":
         pairs = [d for d in chosen if isinstance(d, PairDataset)]
         offset = np.cumsum([0] + [d.q.shape[0] for d in pairs])
@@ -602,7 +211,7 @@ def _build(group: _Group, robot: Robot, names: list[str], options: CalibrationOp
         group.problem = PairProblem(
             robot, PairDistance(sigma=sigma), np.concatenate([d.q for d in pairs]),
             np.concatenate([d.pairs + o for d, o in zip(pairs, offset, strict=False)]),
-            np.concatenate([d.length for d in pairs]), (*names, *own),
+            np.concatenate([d.length for d in pairs]), (*names, *own), blocks=blocks,
         )  # fmt: skip
     else:
         poses = [d for d in chosen if isinstance(d, PoseDataset)]
@@ -614,7 +223,8 @@ def _build(group: _Group, robot: Robot, names: list[str], options: CalibrationOp
         start = np.concatenate([inst.to_vector(), _probe_start(robot, inst, pd)])
         own = list(POSE_NAMES)
         group.problem = PoseProblem(robot, start, q, positions, rotations, poses[0].sigma_mm,
-                                    poses[0].sigma_rad, (*names, *own))  # fmt: skip
+                                    poses[0].sigma_rad, (*names, *own),
+                                    blocks=blocks)  # fmt: skip
     group.own = own
 
 
@@ -627,7 +237,7 @@ def _robot_names(robot: Robot, groups: Sequence[_Group], extras: Sequence[str]) 
         names += [r.name for r in robot.parameters() if r.block == "tool"]
     if "beta" in extras:
         names += parallel_betas(robot)
-    return names
+    return names + block_names(robot, joint_blocks(robot, extras))
 
 
 # --- validation -------------------------------------------------------------------------------
@@ -659,7 +269,12 @@ def _own_vector(group: _Group, combined: CombinedProblem, index: dict[int, int],
 
 
 def _validation_errors(
-    group: _Group, data: Data, full: FloatArray, robot: Robot
+    group: _Group,
+    data: Data,
+    full: FloatArray,
+    robot: Robot,
+    options: CalibrationOptions,
+    blocks: Sequence[JointBlock],
 ) -> tuple[FloatArray, FloatArray | None]:
     """Per-row errors of ``data`` under the group's full vector ``full`` (and, for 6D poses, the
     orientation errors in deg)."""
@@ -667,12 +282,12 @@ def _validation_errors(
     if isinstance(data, PairDataset):
         model = ref.model if isinstance(ref, PairProblem) else PairDistance()
         names = list(ref.free) if ref is not None else []
-        vp = PairProblem(robot, model, data.q, data.pairs, data.length, names)
+        vp = PairProblem(robot, model, data.q, data.pairs, data.length, names, blocks=blocks)
         return vp.raw_residuals(full, False)[0], None
     if isinstance(data, PoseDataset):
         assert isinstance(ref, PoseProblem)
         pp = PoseProblem(robot, ref.inst, data.q, data.positions, data.rotations, ref.sigma_mm,
-                         ref.sigma_rad, ref.free)  # fmt: skip
+                         ref.sigma_rad, ref.free, blocks=blocks)  # fmt: skip
         r = pp.raw_residuals(full, False)[0].reshape(-1, 6)
         return np.linalg.norm(r[:, :3], axis=1), np.degrees(np.linalg.norm(r[:, 3:], axis=1))
     assert isinstance(ref, Problem)
@@ -684,8 +299,93 @@ def _validation_errors(
     station = np.array([labels.index(data.station_labels[s]) for s in data.station],
                        dtype=np.intp)  # fmt: skip
     readings = data.distance if data.positions is None else data.positions.reshape(-1)
-    predicted = ref.predict(full, data.q, station)
+    predicted = ref.predict(full, data.q, station, pose_loads(data, options))
     return per_pose(ref, predicted - readings), None
+
+
+# --- fitting ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Combination:
+    """Every group built on its identify rows, the combined problem over the candidates, the
+    column index of each identifying instrument in it, and the joint blocks."""
+
+    built: dict[str, _Group]
+    fitting: list[_Group]
+    combined: CombinedProblem
+    index: dict[str, int]
+    blocks: tuple[JointBlock, ...]
+
+
+def _combine(robot: Robot, groups: Sequence[_Group], opts: CalibrationOptions,
+             where: str) -> _Combination:  # fmt: skip
+    """The groups' problems (each on its identify rows, a copy per call) combined, each
+    weighted by its sigma, with the ``--tolerance`` overrides applied as they are built."""
+    blocks = joint_blocks(robot, opts.extras)
+    names = _robot_names(robot, groups, opts.extras)
+    built = {g.instrument: replace(g, problem=None, own=[]) for g in groups}
+    for g in built.values():
+        _build(g, robot, names, opts, blocks)
+    fitting = [g for g in built.values() if g.problem is not None]
+    if not fitting:
+        raise DataError(f"{where}: no part identifies; give a part 'use: identify' or "
+                        "'use: both'")  # fmt: skip
+    parts = [g.problem for g in fitting if g.problem is not None]
+    free = (*names, *(n for g in fitting for n in g.own))
+    combined = CombinedProblem(parts, [None] * len(parts), free)
+    if opts.tolerance:
+        records = combined.space.records
+        combined.space = ParameterSpace(with_tolerances(records, parse_tolerances(
+            opts.tolerance, records)), combined.free)  # fmt: skip
+    index = {g.instrument: k for k, g in enumerate(fitting)}
+    return _Combination(built, fitting, combined, index, blocks)
+
+
+@dataclass(frozen=True)
+class _CampaignFit:
+    """A fit of a combination: the free set chosen, the report, the estimate, the noise level
+    the prior whitened by (None without prior)."""
+
+    combination: _Combination
+    problem: CombinedProblem
+    report: IdentifiabilityReport
+    estimate: Estimate
+    noise: float | None
+
+    @cached_property
+    def baseline(self) -> Estimate:
+        """The tool-fitted baseline on the same rows (computed once)."""
+        return tool_baseline(self.problem)
+
+
+def _fit_groups(robot: Robot, groups: Sequence[_Group], opts: CalibrationOptions,
+                where: str) -> _CampaignFit:  # fmt: skip
+    """Identify on the groups' identify rows: analysis, then the MAP (or plain) fit."""
+    c = _combine(robot, groups, opts, where)
+    report = analyze(c.combined, subset=opts.subset)
+    check_pose_count(c.combined.n_measurements, len(report.chosen), where)
+    problem = c.combined.with_free(report.chosen)
+    estimate, noise = identify(problem, opts, None if opts.prior == "none" else 1.0)
+    return _CampaignFit(c, problem, report, estimate, noise)
+
+
+def _errors(
+    c: _Combination, problem: CombinedProblem, instrument: str, held: Data,
+    fulls: Sequence[FloatArray], robot: Robot, opts: CalibrationOptions,
+) -> list[tuple[FloatArray, FloatArray | None]]:  # fmt: skip
+    """The errors of ``held`` rows of ``instrument`` under each of ``fulls`` (full vectors of
+    ``problem``, the combination ``c``'s problem with some free set)."""
+    g = c.built[instrument]
+    k = c.index.get(instrument)
+    out = []
+    for full in fulls:
+        if k is not None:
+            own = problem.split_part(full, k)
+        else:  # a ballbar that only validates: the robot's part and a perfect bar
+            own = np.concatenate([full[: problem.chain.n_parameters], PairDistance().to_vector()])
+        out.append(_validation_errors(g, held, own, robot, opts, c.blocks))
+    return out
 
 
 # --- the result -------------------------------------------------------------------------------
@@ -693,17 +393,23 @@ def _validation_errors(
 
 @dataclass(frozen=True)
 class PartFit:
-    """How one identifying instrument's readings fit: residual RMS (mm) against its sigma."""
+    """How one identifying instrument's readings fit: residual RMS (mm) against its sigma, the
+    residual's structure (smoothed trends against the joints, the reading and the row order)
+    and its lag-1 correlation in row order."""
 
     name: str
     instrument: str
     n_rows: int
     adequacy: adq.Adequacy
+    structure: list[adq.Structure] = field(default_factory=list)
+    serial: float = 0.0
 
 
 @dataclass(frozen=True)
 class CampaignResult:
-    """Everything :func:`calibrate_campaign` found."""
+    """Everything :func:`calibrate_campaign` found (``prior``: the prior and the
+    prior-strength curve; ``outside``: the predicted position error inside the campaign's
+    joint ranges and over the limits)."""
 
     campaign: Campaign
     nominal: Robot
@@ -723,6 +429,8 @@ class CampaignResult:
     options: CalibrationOptions
     verdict: Verdict
     warnings: list[str] = field(default_factory=list)
+    prior: PriorSummary | None = None
+    outside: adq.OutsideAccuracy | None = None
 
 
 def _campaign_verdict(validations: list[PartValidation]) -> Verdict:
@@ -754,11 +462,12 @@ def calibrate_campaign(
     campaign : Campaign
         From :func:`load_campaign`.
     options : CalibrationOptions, optional
-        ``method``, ``prior``, ``tolerance``, ``extras`` (of :data:`CAMPAIGN_EXTRAS`),
-        ``subset``, ``seed``, ``holdout`` and ``split`` (for parts split without row lists),
-        ``drop_outliers`` and ``min_move_mm`` (the checks of each file) as in
-        :func:`robcal.calibration.calibrate`; ``kfold``, ``--split column:`` and joint blocks are
-        refused.
+        As for :func:`robcal.calibration.calibrate`: ``method``, ``prior``, ``tolerance``,
+        ``extras`` (joint blocks such as ``compliance`` included; a draw-wire or tracker part's
+        ``payload_kg`` column gives each pose's load), ``subset``, ``seed``, ``holdout``,
+        ``kfold`` and ``split`` (``random``, ``blocked`` or, for draw-wire and tracker-position
+        parts, ``column:NAME``) for parts split without row lists, ``curve`` (the
+        prior-strength curve), ``drop_outliers`` and ``min_move_mm`` (the checks of each file).
 
     Raises
     ------
@@ -767,131 +476,239 @@ def calibrate_campaign(
     """
     opts = options or CalibrationOptions()
     say = progress or (lambda stage: None)
-    if opts.kfold > 1:
-        raise InputError("--kfold does not apply to campaigns: each part says which rows validate")
-    other = [e for e in opts.extras if e not in CAMPAIGN_EXTRAS]
-    if other:
-        raise InputError(f"--extras {','.join(other)}: not supported in campaigns yet (accepted: "
-                         f"{', '.join(CAMPAIGN_EXTRAS)})")  # fmt: skip
     notes: list[str] = []
     say("reading the campaign's files")
-    ordered, fitting, combined = _combined(robot, campaign, opts, notes)
-
-    say("analysing identifiability")
-    report = analyze(combined, subset=opts.subset)
-    check_pose_count(combined.n_measurements, len(report.chosen), campaign.path)
-    problem = combined.with_free(report.chosen)
+    groups = _read_groups(robot, campaign, opts, notes)
     say("identifying")
-    estimate, noise = identify(problem, opts, None if opts.prior == "none" else 1.0)
-    say("fitting the baselines")
-    baseline = _tool_baseline(problem)
+    fit = _fit_groups(robot, groups, opts, campaign.path)
     say("validating")
-    validations = _validate_parts(robot, ordered, fitting, problem, baseline, estimate)
-
+    validations = _validate_parts(robot, groups, fit, opts, campaign.path, say)
+    curve = None
+    if opts.curve:
+        curve = _campaign_curve(robot, groups, fit, opts, campaign.path, say)
     say("assessing the result")
+    return _assess(robot, campaign, groups, fit, validations, curve, opts, notes)
+
+
+def _assess(
+    robot: Robot, campaign: Campaign, groups: list[_Group], fit: _CampaignFit,
+    validations: list[PartValidation], prior: PriorSummary | None, opts: CalibrationOptions,
+    notes: list[str],
+) -> CampaignResult:  # fmt: skip
+    """What the campaign's result can be trusted for, and the result."""
+    problem, estimate = fit.problem, fit.estimate
     records = problem.space.free_records
     found = determination(records, estimate.std)
-    q_all = np.concatenate([getattr(g.problem, "q") for g in fitting])  # noqa: B009
+    q_all = np.concatenate([getattr(g.problem, "q") for g in fit.combination.fitting])  # noqa: B009
     usage = joint_usage(q_all, robot)
     sentence = summary_sentence(usage, found, prior=opts.prior != "none")
-    fits = _part_fits(fitting, problem, estimate)
+    fits = _part_fits(fit)
     bad = implausible(records, estimate.delta, estimate.std)
-    correlations = _correlations(estimate)
-    calibrated = problem.split(estimate.full)[0]
+    correlations = correlations_of(estimate)
+    calibrated = with_blocks(problem.split(estimate.full)[0], problem, estimate.full)
     calibrated = replace(calibrated, name=f"{robot.name}_calibrated",
                          source=f"robcal calibrate ({opts.method}) of {robot.name} from campaign "
                          f"{campaign.path}")  # fmt: skip
-    warnings = _campaign_warnings(notes, correlations, report, bad, sentence, fits, validations)
-    counts = {p.name: (int(i.size), int(v.size)) for g in ordered
+    outside = adq.outside_accuracy(problem, estimate.delta, estimate.covariance, q_all,
+                                   robot.q_min, robot.q_max, n=OUTSIDE_SAMPLES,
+                                   seed=opts.seed)  # fmt: skip
+    warnings = _campaign_warnings(notes, correlations, fit.report, bad, sentence, fits,
+                                  validations)  # fmt: skip
+    counts = {p.name: (int(i.size), int(v.size)) for g in groups
               for p, i, v in zip(g.parts, g.ident, g.val, strict=True)}  # fmt: skip
     return CampaignResult(
-        campaign=campaign, nominal=robot, calibrated=calibrated, report=report,
-        estimate=estimate, noise=noise, parameters=parameter_rows(problem, estimate, found),
+        campaign=campaign, nominal=robot, calibrated=calibrated, report=fit.report,
+        estimate=estimate, noise=fit.noise, parameters=parameter_rows(problem, estimate, found),
         correlations=correlations, determination=found, implausible=bad, joints=usage,
         sentence=sentence, fits=fits, validations=validations, counts=counts, options=opts,
-        verdict=_campaign_verdict(validations), warnings=warnings,
+        verdict=_campaign_verdict(validations), warnings=warnings, prior=prior, outside=outside,
     )  # fmt: skip
 
 
-def _combined(
+def _read_groups(
     robot: Robot, campaign: Campaign, opts: CalibrationOptions, notes: list[str]
-) -> tuple[list[_Group], list[_Group], CombinedProblem]:
-    """Every part read and split, grouped by instrument; the groups that identify; and their
-    problems combined (each weighted by its sigma) over the candidates."""
+) -> list[_Group]:
+    """Every part read, checked and split, grouped by instrument in the order first met."""
     groups: dict[str, _Group] = {}
     for part in campaign.parts:
-        data = _read(part, robot, opts, notes)
-        ident, val = _roles(part, data, opts, notes)
+        data = read_part(part, robot, opts, notes)
+        ident, val, folds = roles(part, data, opts, notes)
         g = groups.setdefault(part.instrument, _Group(part.instrument))
         g.parts.append(part)
         g.data.append(data)
         g.ident.append(ident)
         g.val.append(val)
-    ordered = list(groups.values())
-    names = _robot_names(robot, ordered, opts.extras)
-    for g in ordered:
-        _build(g, robot, names, opts)
-    fitting = [g for g in ordered if g.problem is not None]
-    if not fitting:
-        raise DataError(f"{campaign.path}: no part identifies; give a part 'use: identify' or "
-                        "'use: both'")  # fmt: skip
-    parts = [g.problem for g in fitting if g.problem is not None]
-    free = (*names, *(n for g in fitting for n in g.own))
-    combined = CombinedProblem(parts, [None] * len(parts), free)
-    if opts.tolerance:
-        records = combined.space.records
-        combined.space = ParameterSpace(with_tolerances(records, parse_tolerances(
-            opts.tolerance, records)), combined.free)  # fmt: skip
-    return ordered, fitting, combined
+        g.folds.append(folds)
+    return list(groups.values())
+
+
+def _without(g: _Group, folds: Sequence[Sequence[IntArray] | None], j: int) -> _Group:
+    """The group with fold ``j`` of each of its parts (that has ``folds``) left out of the
+    identify rows."""
+    ident = [i if f is None else np.setdiff1d(i, f[j]) for i, f in zip(g.ident, folds,
+                                                                        strict=True)]  # fmt: skip
+    return replace(g, ident=ident)
 
 
 def _validate_parts(
-    robot: Robot,
-    ordered: list[_Group],
-    fitting: list[_Group],
-    problem: CombinedProblem,
-    baseline: Estimate,
-    estimate: Estimate,
-) -> list[PartValidation]:
-    """Every part's validation rows: the nominal robot with the instruments fitted, with the
-    tool point too, and the calibrated model, judged by the sign test."""
-    index = {id(g): k for k, g in enumerate(fitting)}
-    validations = []
-    for g in ordered:
-        for part, data, val in zip(g.parts, g.data, g.val, strict=True):
+    robot: Robot, groups: list[_Group], fit: _CampaignFit, opts: CalibrationOptions, where: str,
+    say: Callable[[str], None],
+) -> list[PartValidation]:  # fmt: skip
+    """Every part's validation rows under the nominal robot with the instruments fitted, with
+    the tool point too, and the calibrated model, judged by the sign test. A cross-validated
+    part's rows are each predicted by the fit on the other folds (of every such part at once);
+    every other part's validation rows by the main fit."""
+    k = max([len(f) for g in groups for f in g.folds if f is not None], default=0)
+    fold_fits = []
+    for j in range(k):
+        say(f"validating fold {j + 1} of {k}")
+        trains = [_without(g, g.folds, j) for g in groups]
+        fold_fits.append(_fit_groups(robot, trains, opts, where))
+    out = []
+    for g in groups:
+        for part, data, val, folds in zip(g.parts, g.data, g.val, g.folds, strict=True):
             if not val.size:
                 continue
-            held = _select(data, val)
-            errs = [_validation_errors(g, held, _own_vector(g, problem, index, f), robot)
-                    for f in (problem.full(), baseline.full, estimate.full)]  # fmt: skip
-            v = Validation(f"{val.size} validation rows of part {part.name!r}", held.rows,
-                           errs[0][0], errs[2][0], errs[1][0])  # fmt: skip
-            orient = None
-            if errs[0][1] is not None:
-                o = [e[1] for e in errs]
-                orient = (error_stats(o[0]), error_stats(o[1]), error_stats(o[2]))  # type: ignore[arg-type]
-            validations.append(PartValidation(part.name, part.instrument,
-                                              ERROR_KIND[part.instrument], v,
-                                              verdict(v, estimate), orient))  # fmt: skip
-    return validations
+            runs = [(fit, val)] if folds is None else list(zip(fold_fits, folds, strict=True))
+            out.append(_part_validation(robot, part, data, runs, fit.estimate, opts))
+    return out
 
 
-def _part_fits(
-    fitting: list[_Group], problem: CombinedProblem, estimate: Estimate
-) -> list[PartFit]:
-    """How well the fit explains each identifying group's readings, against its sigma."""
+def _part_validation(
+    robot: Robot, part: Part, data: Data, runs: list[tuple[_CampaignFit, IntArray]],
+    estimate: Estimate, opts: CalibrationOptions,
+) -> PartValidation:  # fmt: skip
+    """One part's validation from (fit, rows it did not see) runs."""
+    rows, errs = [], []
+    for f, idx in runs:
+        held = select_rows(data, np.sort(idx))
+        fulls = (f.problem.full(), f.baseline.full, f.estimate.full)
+        errs.append(_errors(f.combination, f.problem, part.instrument, held, fulls, robot, opts))
+        rows.append(held.rows)
+    cat = [np.concatenate([e[m][0] for e in errs]) for m in range(3)]
+    n = int(sum(r.size for r in rows))
+    kind = f"{n} validation rows of part {part.name!r}"
+    if len(runs) > 1:
+        kind = f"{len(runs)}-fold cross-validation over the {n} rows of part {part.name!r}"
+    v = Validation(kind, np.concatenate(rows), cat[0], cat[2], cat[1])
+    orient = None
+    if errs[0][0][1] is not None:
+        o = [np.concatenate([e[m][1] for e in errs]) for m in range(3)]
+        orient = (error_stats(o[0]), error_stats(o[1]), error_stats(o[2]))
+    return PartValidation(part.name, part.instrument, ERROR_KIND[part.instrument], v,
+                          verdict(v, estimate), orient)  # fmt: skip
+
+
+def _row_variables(g: _Group, problem: ProblemBase) -> dict[str, tuple[FloatArray, str]]:
+    """What an identifying group's per-row residual is plotted against: each joint (of a
+    pair's first pose), the reading (mm; a position's or a 6D pose's distance from the
+    tracker) and the file's row order."""
+    q = np.asarray(getattr(problem, "q"))  # noqa: B009
+    if isinstance(problem, PairProblem):
+        q, reading = q[problem.pairs[:, 0]], np.asarray(problem.measured)
+    elif isinstance(problem, PoseProblem):
+        reading = np.linalg.norm(problem.positions, axis=1)
+    else:
+        assert isinstance(problem, Problem)
+        k = problem.model.n_outputs
+        reading = np.linalg.norm(np.asarray(problem.measured).reshape(-1, k), axis=1)
+    rows = np.concatenate([d.rows[i] for d, i in zip(g.data, g.ident, strict=True) if i.size])
+    out = {f"joint {j + 1}": (np.degrees(q[:, j]), "deg") for j in range(q.shape[1])}
+    out["reading"] = (reading, "mm")
+    out["row order"] = (rows.astype(np.float64), "row")
+    return out
+
+
+def _part_fits(fit: _CampaignFit) -> list[PartFit]:
+    """How well the fit explains each identifying group's readings, against its sigma, and
+    the structure left in its residual."""
     fits = []
-    for k, g in enumerate(fitting):
+    for k, g in enumerate(fit.combination.fitting):
         part_problem = g.problem
         assert part_problem is not None
-        r = part_problem.raw_residuals(problem.split_part(estimate.full, k), False)[0]
+        r = part_problem.raw_residuals(fit.problem.split_part(fit.estimate.full, k), False)[0]
         if isinstance(part_problem, PoseProblem):
             r = r.reshape(-1, 6)[:, :3].reshape(-1)
+        width = 1 if isinstance(part_problem, PairProblem) else 3
+        if isinstance(part_problem, Problem):
+            width = part_problem.model.n_outputs
+        per_row = r if width == 1 else np.linalg.norm(r.reshape(-1, width), axis=1)
+        variables = _row_variables(g, part_problem)
+        order = np.argsort(variables["row order"][0], kind="stable")
         sigma = float(part_problem.reading_sigma[0])
         fits.append(PartFit(", ".join(p.name for p, i in zip(g.parts, g.ident, strict=True)
                                       if i.size), g.instrument, int(r.size),
-                            adq.adequacy(r, sigma, ADEQUACY_LIMIT)))  # fmt: skip
+                            adq.adequacy(r, sigma, ADEQUACY_LIMIT),
+                            adq.residual_structure(per_row, variables),
+                            adq.serial_correlation(per_row[order])))  # fmt: skip
     return fits
+
+
+def _campaign_curve(
+    robot: Robot, groups: list[_Group], fit: _CampaignFit, opts: CalibrationOptions, where: str,
+    say: Callable[[str], None],
+) -> PriorSummary:  # fmt: skip
+    """The prior-strength curve of a campaign: :data:`CURVE_FOLDS` blocked folds of every
+    part's identify rows (in row order), the main fit's free set refitted by LM with the
+    tolerances scaled by each of :data:`CURVE_FACTORS`, then without a prior, each fold from
+    its last fit; the RMS (mm) of every held-out row of every part, and the tool-fitted
+    baseline's on the same folds (as :func:`robcal.calibration.calibrate`'s curve)."""
+    noise = fit.noise
+    if noise is None:
+        stated = float(np.sqrt(fit.problem.noise_variance))
+        noise = max(stated, residual_noise(fit.problem, fit.estimate.delta))
+    folds = [[_curve_folds(d, i) for d, i in zip(g.data, g.ident, strict=True)] for g in groups]
+    trains = []
+    for j in range(CURVE_FOLDS):
+        pairs = list(zip(groups, folds, strict=True))
+        c = _combine(robot, [_curve_train(g, fs, j) for g, fs in pairs], opts, where)
+        held = [(g.instrument, select_rows(g.data[m], f[j])) for g, fs in pairs
+                for m, f in enumerate(fs) if f is not None]  # fmt: skip
+        trains.append((c, c.combined.with_free(fit.problem.free), held))
+    out: list[tuple[float | None, float]] = []
+    unconverged: list[float | None] = []
+    starts = [np.zeros(fit.problem.n_free) for _ in trains]
+    for factor in (*CURVE_FACTORS, None):
+        say(f"prior-strength curve: tolerances x{factor}" if factor else
+            "prior-strength curve: no prior")  # fmt: skip
+        errors = []
+        for j, (c, train, held) in enumerate(trains):
+            goal = train if factor is None else PriorProblem(train, noise, factor)
+            est = levenberg_marquardt(goal, x0=starts[j], with_covariance=False)
+            starts[j] = est.delta
+            errors += [_errors(c, train, name, h, [est.full], robot, opts)[0][0]
+                       for name, h in held]  # fmt: skip
+            if not est.converged and factor not in unconverged:
+                unconverged.append(factor)
+        out.append((factor, _rms(errors)))
+    base = []
+    for c, train, held in trains:
+        b = tool_baseline(train)
+        base += [_errors(c, train, name, h, [b.full], robot, opts)[0][0] for name, h in held]
+    n = sum(h.rows.size for _, _, held in trains for _, h in held)
+    return PriorSummary(opts.prior, fit.noise, tuple(out), _rms(base), n, tuple(unconverged))
+
+
+def _curve_folds(data: Data, ident: IntArray) -> list[IntArray] | None:
+    """The curve's blocked folds of a part that identifies: runs of all its rows (validation
+    rows included, as a single file's curve folds every pose); None for a part too short to
+    fold or that only validates."""
+    n = n_rows(data)
+    if not ident.size or n < 2 * CURVE_FOLDS:
+        return None
+    return blocked_folds(n, CURVE_FOLDS)
+
+
+def _curve_train(g: _Group, folds: Sequence[Sequence[IntArray] | None], j: int) -> _Group:
+    """The group identifying on every row of its folded parts but their fold ``j`` (its
+    other parts as they are)."""
+    ident = [i if f is None else np.setdiff1d(np.arange(n_rows(d)), f[j])
+             for d, i, f in zip(g.data, g.ident, folds, strict=True)]  # fmt: skip
+    return replace(g, ident=ident)
+
+
+def _rms(errors: list[FloatArray]) -> float:
+    return float(np.sqrt(np.mean(np.concatenate(errors) ** 2))) if errors else float("nan")
 
 
 def _campaign_warnings(

@@ -39,11 +39,13 @@ from robcal.io.dataset import (
     _table,
     read_poses,
 )
+from robcal.measurements.pair_distance import SIGMA_MM
 
 FloatArray = NDArray[np.float64]
 
-#: Stated accuracy of one ballbar reading (mm, 1 sigma) when none is given.
-PAIR_SIGMA = 0.01
+#: Stated accuracy of one ballbar reading (mm, 1 sigma) when none is given: the registry's
+#: (:mod:`robcal.instruments.ballbar`, from :data:`robcal.measurements.pair_distance.SIGMA_MM`).
+PAIR_SIGMA = SIGMA_MM
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,10 @@ from robcal.errors import InputError
 from robcal.parameters import Parameter, block_records
 
 FloatArray = NDArray[np.float64]
+#: Default stated accuracy of one length (mm, 1 sigma): a ballbar's transducer reads to about a
+#: micrometre, but setting the bar's cups on the tool repeats to about 0.01 mm. The registry's
+#: figure (:mod:`robcal.instruments.ballbar`) and :data:`robcal.io.pair_file.PAIR_SIGMA`.
+SIGMA_MM = 0.01
 
 NAMES = ("pair.offset", "pair.scale")
 UNITS = ("mm", "1")
@@ -41,12 +45,12 @@ class PairDistance:
     scale : float
         Relative scale error of the readings.
     sigma : float
-        Stated standard deviation of one reading (mm); 0.01 mm by default.
+        Stated standard deviation of one reading (mm); :data:`SIGMA_MM` by default.
     """
 
     offset: float = 0.0
     scale: float = 0.0
-    sigma: float = 0.01
+    sigma: float = SIGMA_MM
     n_outputs = 1
     instrument = "ballbar"
     frame_note = "pair distances do not change when the whole robot moves or turns"
@@ -96,3 +100,15 @@ class PairDistance:
         g = 1.0 + self.scale
         d_own = np.column_stack([np.ones(ij.shape[0]), dist])
         return g * dist + self.offset, g * diff / dist[:, None], d_own
+
+    @staticmethod
+    def frame_jacobians(points: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """A bar has no frame of its own: the tool point as the robot's frame sees it
+        (identity, and no dependence on the bar's two terms; shape (n, 3, 2))."""
+        n = np.asarray(points).shape[0]
+        return np.eye(3), np.zeros((n, 3, 2))
+
+    @staticmethod
+    def stands_at() -> tuple[FloatArray, str]:
+        """A bar stands nowhere: no point (shape (0, 3))."""
+        return np.zeros((0, 3)), "ballbar"

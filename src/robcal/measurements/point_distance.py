@@ -179,6 +179,15 @@ def _readings_many(points: FloatArray, per: FloatArray, axis: FloatArray) -> Flo
     return np.asarray((1.0 + per[..., 4]) * L + per[..., 3] + per[..., 5] * L * L)
 
 
+def _anchor_frame(n_points: int, n_own: int) -> tuple[FloatArray, FloatArray]:
+    """A tool point relative to the first station's anchor, ``p - anchor``: d / d point (the
+    identity, 3 x 3) and d / d own (n, 3, n_own), -1 on that anchor's x, y, z."""
+    d_own = np.zeros((n_points, 3, n_own))
+    for c in range(3):
+        d_own[:, c, c] = -1.0
+    return np.eye(3), d_own
+
+
 @dataclass(frozen=True)
 class PointDistance:
     """A draw-wire sensor: the cable length from one anchor to the tool point, as read.
@@ -264,6 +273,15 @@ class PointDistance:
         a = PointDistance.from_vector(v)
         return replace(self, anchor=a.anchor, offset=a.offset, scale=a.scale, quad=a.quad,
                        radius=a.radius)  # fmt: skip
+
+    def frame_jacobians(self, points: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """How a tool point is taken into the station's frame (the point relative to the
+        anchor): d / d point (3, 3) and d / d own (n, 3, 7)."""
+        return _anchor_frame(np.asarray(points).shape[0], N_OWN)
+
+    def stands_at(self) -> tuple[FloatArray, str]:
+        """Where the anchor stands in the robot's frame (shape (1, 3), mm) and what it is."""
+        return np.asarray(self.anchor, dtype=np.float64).reshape(1, 3), "draw-wire anchor"
 
     def length(self, points: ArrayLike) -> FloatArray:
         """The geometric cable length ``L`` (mm) to tool points ``points`` (n_poses, 3)."""
@@ -415,6 +433,15 @@ class DistanceStations:
     def sigma(self) -> float:
         """Stated standard deviation of one reading (mm): the first station's."""
         return self.sensors[0].sigma
+
+    def frame_jacobians(self, points: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """The tool point relative to the first station's anchor (see
+        :meth:`PointDistance.frame_jacobians`; d / d own has every station's columns)."""
+        return _anchor_frame(np.asarray(points).shape[0], N_OWN * len(self.labels))
+
+    def stands_at(self) -> tuple[FloatArray, str]:
+        """Every station's anchor in the robot's frame (shape (k, 3), mm)."""
+        return np.array([s.anchor for s in self.sensors], dtype=np.float64), "draw-wire anchors"
 
     def parameters(self) -> list[Parameter]:
         """Every station's records, station by station (see :meth:`parameter_names`)."""

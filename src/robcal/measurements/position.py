@@ -18,6 +18,10 @@ from robcal.parameters import Parameter, block_records
 from robcal.rotations import rpy_derivatives, rpy_matrices, rpy_matrix
 
 FloatArray = NDArray[np.float64]
+#: Default stated accuracy of one coordinate (mm, 1 sigma): a laser tracker's point at a few
+#: metres, about +-(15 um + 6 um/m) maximum permissible error. The registry's figure
+#: (:mod:`robcal.instruments.tracker_position`) is this one.
+SIGMA_MM = 0.02
 
 NAMES = ("inst.x", "inst.y", "inst.z", "inst.rx", "inst.ry", "inst.rz")
 UNITS = ("mm", "mm", "mm", "rad", "rad", "rad")
@@ -33,11 +37,12 @@ class Position:
     inst : tuple of 6 floats
         Instrument-from-world transform: x, y, z (mm), rx, ry, rz (rad).
     sigma : float
-        Stated standard deviation of one coordinate (mm); 0.01 mm by default.
+        Stated standard deviation of one coordinate (mm); by default the registry's
+        (:mod:`robcal.instruments.tracker_position`).
     """
 
     inst: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    sigma: float = 0.01
+    sigma: float = SIGMA_MM
     n_outputs = 3
     instrument = "laser tracker"
     frame_note = (
@@ -102,6 +107,19 @@ class Position:
         for k in range(3):
             d_own[:, 3 + k] = (p @ dR[k].T).reshape(-1)
         return readings, d_point, d_own
+
+    def frame_jacobians(self, points: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """How a tool point (robot frame) is taken into the tracker's frame, ``R p + t``:
+        d point-in-frame / d point (3, 3) and d point-in-frame / d own (n, 3, 6)."""
+        p = np.asarray(points, dtype=np.float64)
+        _, d_point, d_own = self.jacobians(p)
+        return d_point[:3], d_own.reshape(p.shape[0], 3, 6)
+
+    def stands_at(self) -> tuple[FloatArray, str]:
+        """Where the tracker stands in the robot's frame (its origin, ``-R^T t``; shape (1, 3),
+        mm) and what it is."""
+        R = rpy_matrix(*self.inst[3:])
+        return (-(R.T @ np.asarray(self.inst[:3]))).reshape(1, 3), "laser tracker"
 
 
 def fit_instrument(points: ArrayLike, measured: ArrayLike) -> Position:

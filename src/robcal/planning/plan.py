@@ -20,15 +20,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from robcal import fanout
+from robcal import fanout, instruments
 from robcal.assessment import Determination, determination, joint_usage, summary_sentence
-from robcal.calibration import INSTRUMENT_SIGMA, candidates
 from robcal.errors import InputError, TaskError
 from robcal.identifiability import analyze
 from robcal.kinematics import tool_point_jacobian
 from robcal.measurements import DistanceStations, PointDistance, Position
 from robcal.measurements.pair_distance import PairDistance
 from robcal.parameters import Parameter, ParameterSpace, parse_tolerances, with_tolerances
+from robcal.pipeline.build import candidates, start_model
 from robcal.planning.candidates import Constraints, Pool, cable_mask, sample_pool
 from robcal.planning.design import (
     WEAK_PRIOR,
@@ -46,8 +46,11 @@ from robcal.simulation import default_anchor
 
 FloatArray = NDArray[np.float64]
 
-#: Instruments ``robcal plan`` plans for.
-INSTRUMENTS: tuple[str, ...] = ("drawwire", "tracker", "ballbar")
+#: Instruments ``robcal plan`` plans for: every registered one whose record says how its
+#: candidate rows are made (:mod:`robcal.instruments`; aliases such as ``tracker`` are read as
+#: these names).
+INSTRUMENTS: tuple[str, ...] = tuple(n for n in instruments.names()
+                                     if instruments.get(n).plannable)  # fmt: skip
 #: Default ballbar length (mm): a common bar with one extension.
 BAR_LENGTH = 150.0
 #: ``robcal calibrate``'s default hold-out share (a plan too small for it is warned about).
@@ -72,7 +75,8 @@ class Setup:
 
     Attributes
     ----------
-    instrument : {"drawwire", "tracker", "ballbar"}
+    instrument : str
+        A name of :data:`INSTRUMENTS` (the registry's, never an alias).
     sigma : float
         Stated standard deviation of one reading (mm).
     anchors : array (n_stations, 3) or None
@@ -92,25 +96,18 @@ class Setup:
     @property
     def pairs(self) -> bool:
         """Each reading joins two poses (a ballbar)."""
-        return self.instrument == "ballbar"
+        return instruments.get(self.instrument).problem == "PairProblem"
 
     def with_anchors(self, anchors: FloatArray) -> Setup:
         """The same set-up with other anchors."""
         return Setup(self.instrument, self.sigma, np.asarray(anchors, float), self.labels)
 
     def model(self) -> PointDistance | DistanceStations | Position | PairDistance:
-        """The measurement model of the set-up (anchors as planned, zero offsets)."""
-        if self.pairs:
-            return PairDistance(sigma=self.sigma)
-        if self.instrument == "tracker" or self.anchors is None:
-            return Position(sigma=self.sigma)
-        sensors = tuple(
-            PointDistance((float(a[0]), float(a[1]), float(a[2])), sigma=self.sigma)
-            for a in self.anchors
-        )
-        if len(sensors) == 1:
-            return sensors[0]
-        return DistanceStations(sensors, self.labels)
+        """The measurement model of the set-up (anchors as planned, zero offsets): the
+        registry's ``plan_model``."""
+        make = instruments.get(self.instrument).plan_model
+        assert make is not None
+        return make(self.sigma, self.anchors, self.labels)  # type: ignore[no-any-return]
 
 
 def make_setup(
@@ -124,18 +121,23 @@ def make_setup(
     """A :class:`Setup`; draw-wire anchors default to robcal's simulated stations (the
     scaled :func:`~robcal.simulation.default_anchor`, turned by 120 deg about z per station);
     a ballbar is :data:`BAR_LENGTH` long unless ``bar_length`` (mm) says otherwise."""
-    if instrument not in INSTRUMENTS:
+    try:
+        instrument = instruments.get(instrument, "--instrument").name
+    except InputError as exc:
+        hint = str(exc).partition("; ")[2].partition(" (known")[0]
         raise InputError(f"--instrument must be one of {', '.join(INSTRUMENTS)}, got "
-                         f"{instrument!r}")  # fmt: skip
+                         f"{instrument!r}" + (f"; {hint}" if hint else "")) from None  # fmt: skip
+    if instrument not in INSTRUMENTS:
+        raise InputError(f"--instrument {instrument}: not planned yet; plan one of "
+                         f"{', '.join(INSTRUMENTS)}")  # fmt: skip
     if stations < 1:
         raise InputError(f"--stations must be at least 1, got {stations}")
-    kind = "position" if instrument == "tracker" else "distance"
-    sig = INSTRUMENT_SIGMA[kind] if sigma is None else float(sigma)
+    sig = instruments.default_sigma(instrument) if sigma is None else float(sigma)
     if not sig > 0:
         raise InputError(f"--sigma must be positive (mm), got {sigma}")
     if bar_length is not None and instrument != "ballbar":
         raise InputError("--bar-length applies to --instrument ballbar only")
-    if instrument == "tracker":
+    if instrument == "tracker-position":
         return Setup(instrument, sig, None, ("",))
     if instrument == "ballbar":
         length = BAR_LENGTH if bar_length is None else float(bar_length)
@@ -358,15 +360,9 @@ def problem_at(
     """The calibration problem of ``setup`` at poses ``q`` with zero readings (its Jacobian does
     not depend on them): readings of each pose, or, for a ballbar, of each pair ``q[:, :n]``
     to ``q[:, n:]``."""
-    model = setup.model()
-    blocks = joint_blocks_for(robot, free)
-    if isinstance(model, PairDistance):
-        n, m = robot.n_joints, q.shape[0]
-        both = np.concatenate([q[:, :n], q[:, n:]])
-        pairs = np.stack([np.arange(m), m + np.arange(m)], axis=1)
-        return PairProblem(robot, model, both, pairs, np.zeros(m), tuple(free), blocks=blocks)
-    readings = np.zeros(q.shape[0] * model.n_outputs)
-    return Problem(robot, model, q, readings, tuple(free), station, blocks=blocks)
+    make = instruments.get(setup.instrument).plan_problem
+    assert make is not None
+    return make(robot, setup.model(), q, station, free, joint_blocks_for(robot, free))  # type: ignore[return-value]
 
 
 def joint_blocks_for(robot: Robot, names: Sequence[str]) -> list[JointBlock]:
@@ -639,26 +635,32 @@ def plan_campaign(
     free, eliminated = identifiable_subset(robot, setup, pool.q[idx], st, extras)
     planner = _Planner(robot, setup, constraints, pool, free, c, tolerance, rng)
     planner.eliminated = eliminated
-    search = None
-    if anchor_region is not None:
-        if setup.anchors is None:
-            raise InputError("--anchor-region applies to --instrument drawwire only")
-        region = check_region(anchor_region)
-        k = len(setup.labels)
-        chosen, evaluated = _search_anchors(planner, region, n_poses, k)
-        centre = _centre_anchors(region, k)
-        planner.set_anchors(setup.with_anchors(centre))
-        d_centre = planner.choose(n_poses)
-        p_centre = planner.predict(d_centre)
-        planner.set_anchors(setup.with_anchors(chosen))
-        search = AnchorSearch(region, region.mean(axis=1), centre, d_centre.value, 0.0,
-                              p_centre, evaluated, c)  # fmt: skip
+    search = None if anchor_region is None else _anchor_search(planner, anchor_region, n_poses)
     design = planner.choose(n_poses)
     if search is not None:
         search = AnchorSearch(search.region, search.centre, search.centre_anchors,
                               search.centre_value, design.value, search.centre_prediction,
                               search.evaluated, c)  # fmt: skip
     return _finish_plan(planner, design, search, curve, workers, scheduler)
+
+
+def _anchor_search(planner: _Planner, anchor_region: FloatArray, n_poses: int) -> AnchorSearch:
+    """Search each station's anchor in ``anchor_region``, leave the planner at the anchors
+    chosen, and say what the region's centre would have given (its design value is filled in
+    once the final design is chosen)."""
+    setup = planner.setup
+    if setup.anchors is None:
+        raise InputError("--anchor-region applies to --instrument drawwire only")
+    region = check_region(anchor_region)
+    k = len(setup.labels)
+    chosen, evaluated = _search_anchors(planner, region, n_poses, k)
+    centre = _centre_anchors(region, k)
+    planner.set_anchors(setup.with_anchors(centre))
+    d_centre = planner.choose(n_poses)
+    p_centre = planner.predict(d_centre)
+    planner.set_anchors(setup.with_anchors(chosen))
+    return AnchorSearch(region, region.mean(axis=1), centre, d_centre.value, 0.0, p_centre,
+                        evaluated, planner.criterion)  # fmt: skip
 
 
 def _finish_plan(
@@ -762,18 +764,15 @@ def setup_from_data(robot: Robot, data: Any, sigma: float | None, extras: Sequen
     """The set-up of a measured campaign (a :class:`~robcal.io.dataset.Dataset`): the anchors
     (and offsets) trilaterated from its readings with the nominal robot, as ``robcal calibrate``
     starts, or a tracker."""
-    from robcal.calibration import start_model
-
-    kind = data.kind
-    sig = INSTRUMENT_SIGMA[kind] if sigma is None else float(sigma)
+    name = "tracker-position" if data.kind == "position" else "drawwire"
+    sig = instruments.default_sigma(name) if sigma is None else float(sigma)
     if sigma is None and data.columns.sigma is not None:
         sig = float(data.columns.sigma)
     model = start_model(robot, data, "offset" in extras, sig)
-    if isinstance(model, Position):
-        return Setup("tracker", sig, None, ("",))
-    sensors = model.sensors if isinstance(model, DistanceStations) else (model,)
-    anchors = np.array([s.anchor for s in sensors], dtype=np.float64)
-    return Setup("drawwire", sig, anchors, tuple(data.station_labels))
+    if name == "tracker-position":
+        return Setup(name, sig, None, ("",))
+    anchors, _ = model.stands_at()
+    return Setup(name, sig, anchors, tuple(data.station_labels))
 
 
 #: A fit's residual beyond this many stated sigmas: the model does not explain the data (as
@@ -812,7 +811,6 @@ class MeasuredFit:
 def fit_measured(robot: Robot, data: Any, free: Sequence[str], sigma: float) -> MeasuredFit:
     """Fit the audited campaign's readings (LM, the subset ``free``, no prior) from the start
     ``robcal calibrate`` uses, and measure the residual against ``sigma``."""
-    from robcal.calibration import start_model
     from robcal.estimators.lm import levenberg_marquardt
 
     model = start_model(robot, data, any(n.endswith(".offset") for n in free), sigma)

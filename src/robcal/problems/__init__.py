@@ -3,8 +3,8 @@
 Every class here implements :class:`~robcal.problems.protocols.CalibrationProblem`, which is
 all that estimators, the identifiability analysis and the report use:
 
-- :class:`Problem`: readings of one instrument at each configuration (draw-wire distances to
-  one or several anchors, tracker positions);
+- :class:`ReadingsProblem` (also ``Problem``): readings of one instrument at each
+  configuration (draw-wire distances to one or several anchors, tracker positions);
 - :class:`PairProblem`: distances between two configurations' tool points (ballbar, ISO 9283);
 - :class:`PoseProblem`: full 6D poses from a probe on a tracker;
 - :class:`CombinedProblem`: any of these together, each weighted by its sigma.
@@ -20,7 +20,7 @@ from robcal.problems.compliance import Compliance
 from robcal.problems.pairs import PairProblem
 from robcal.problems.poses import POSE_NAMES, POSE_UNITS, PoseProblem
 from robcal.problems.protocols import CalibrationProblem, MeasurementModel, ResidualsOfRows
-from robcal.problems.readings import Problem, ResidualsMany
+from robcal.problems.readings import Problem, ReadingsProblem, ResidualsMany
 
 __all__ = [
     "POSE_NAMES",
@@ -34,6 +34,7 @@ __all__ = [
     "PoseProblem",
     "Problem",
     "ProblemBase",
+    "ReadingsProblem",
     "ResidualsMany",
     "ResidualsOfRows",
     "register_joint_block",

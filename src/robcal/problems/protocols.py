@@ -1,11 +1,11 @@
-"""The two protocols every instrument and every calibration problem implement.
+"""The protocols every instrument and every calibration problem implement.
 
 :class:`MeasurementModel` is what an instrument reads for given tool points and its own
 parameters. :class:`CalibrationProblem` is what estimators, the identifiability analysis and the
 report see: parameters, residuals, their Jacobian, batched residuals for particles. Anything that
 has these members works with every estimator; ``tests/test_conformance.py`` checks each
 implementation against central differences, a loop of single evaluations and the unit of every
-record.
+record. :class:`EstimationProblem` is the narrow part of it the estimators use.
 """
 
 from __future__ import annotations
@@ -122,3 +122,26 @@ class CalibrationProblem(Protocol):
     def raw_residuals_many(self, full: FloatArray) -> ResidualsOfRows:
         """Unweighted residuals of many full vectors (n_sets, n_total), by rows."""
         ...
+
+
+@runtime_checkable
+class EstimationProblem(Protocol):
+    """The part of :class:`CalibrationProblem` the estimators use (``robcal.estimators``): the
+    free set and its size, the parameter space (angle mask and tolerances), the noise variance,
+    residuals with their Jacobian, and batched residuals for particles. A problem that offers
+    these can be estimated by every method, even if it is no full calibration problem."""
+
+    space: ParameterSpace
+
+    @property
+    def free(self) -> tuple[str, ...]: ...
+    @property
+    def n_free(self) -> int: ...
+    @property
+    def n_measurements(self) -> int: ...
+    @property
+    def noise_variance(self) -> float: ...
+    def full(self, delta: ArrayLike | None = None) -> FloatArray: ...
+    def residuals(self, delta: ArrayLike) -> FloatArray: ...
+    def residuals_and_jacobian(self, delta: ArrayLike) -> tuple[FloatArray, FloatArray]: ...
+    def residuals_many(self, deltas: ArrayLike) -> ResidualsOfRows: ...

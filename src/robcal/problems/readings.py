@@ -39,7 +39,7 @@ def _stations(station: ArrayLike | None, n_poses: int, model: Model) -> NDArray[
     return out
 
 
-class Problem(MeasuredProblem):
+class ReadingsProblem(MeasuredProblem):
     """Readings of one instrument at a set of configurations.
 
     Parameters
@@ -101,14 +101,15 @@ class Problem(MeasuredProblem):
         """The configuration each scalar reading belongs to, shape (n_measurements,)."""
         return np.repeat(np.arange(self.n_poses), self.model.n_outputs)
 
-    def subset(self, poses: ArrayLike) -> Problem:
+    def subset(self, poses: ArrayLike) -> ReadingsProblem:
         """The same problem restricted to the configurations ``poses`` (and all their readings)."""
         idx = np.asarray(poses)
         k = self.model.n_outputs
         readings = self.measured.reshape(self.n_poses, k)[idx].reshape(-1)
         data = self.chain.with_poses(idx).pose_data
-        return Problem(self.robot, self.model, self.q[idx], readings, self.free, self.station[idx],
-                       blocks=self.chain.blocks, pose_data=data)  # fmt: skip
+        return ReadingsProblem(self.robot, self.model, self.q[idx], readings, self.free,
+                               self.station[idx], blocks=self.chain.blocks,
+                               pose_data=data)  # fmt: skip
 
     # --- parameter vectors ---------------------------------------------------------------------
     def split(self, full: ArrayLike) -> tuple[Robot, Model]:
@@ -166,10 +167,10 @@ class Problem(MeasuredProblem):
 
 
 class ResidualsMany:
-    """Residuals of many full parameter vectors of one :class:`Problem` (see
-    :meth:`Problem.residuals_many`)."""
+    """Residuals of many full parameter vectors of one :class:`ReadingsProblem` (see
+    :meth:`ReadingsProblem.residuals_many`)."""
 
-    def __init__(self, problem: Problem, full: FloatArray) -> None:
+    def __init__(self, problem: ReadingsProblem, full: FloatArray) -> None:
         k = problem.chain.n_parameters
         self._problem = problem
         self._chains = problem.chain.many(full[:, :k])
@@ -186,3 +187,7 @@ class ResidualsMany:
             predicted = predicted.reshape(predicted.shape[0], idx.size, k)
             predicted = predicted[:, np.arange(idx.size), idx % k]
         return np.asarray(predicted - p.measured[idx])
+
+
+#: The name this class had before issue 21 (it is the problem of n readings per pose).
+Problem = ReadingsProblem

@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from robcal import __version__
-from robcal.calibration import CalibrationResult, ParameterRow
+from robcal.adequacy import Structure
+from robcal.calibration import CalibrationResult, ParameterRow, PriorSummary
 from robcal.io.robot_file import robot_to_yaml
 from robcal.io.urdf import write_urdf
 from robcal.outputs import output_dir
@@ -98,6 +99,44 @@ def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
     }
 
 
+def prior_dict(prior: PriorSummary, of_poses: int) -> dict[str, Any]:
+    """The prior and its prior-strength curve (``of_poses``: the poses the curve could use)."""
+    return {
+        "kind": prior.kind,
+        "noise_mm": prior.noise,
+        "curve": [
+            {
+                "tolerance_factor": f,
+                "blocked_validation_rms": rms,
+                "converged": f not in prior.unconverged,
+            }
+            for f, rms in prior.curve
+        ],
+        "curve_baseline_rms": prior.baseline if np.isfinite(prior.baseline) else None,
+        "curve_poses": prior.poses,
+        "curve_of_poses": of_poses,
+        "curve_note": "blocked 5-fold validation RMS (mm) of LM fits with the tolerances "
+        "scaled by tolerance_factor; null: no prior; curve_baseline_rms: the nominal robot "
+        "with instruments and tool point fitted, on the same folds; curve_poses: the poses "
+        "the curve used, of curve_of_poses (every k-th pose of a longer campaign); converged "
+        "false: a fold's fit stopped before converging, so its figure depends on where the "
+        "optimizer stopped",
+    }
+
+
+def structure_list(structures: Sequence[Structure]) -> list[dict[str, Any]]:
+    """The residual's structure: per variable its correlation and smoothed-trend share."""
+    return [
+        {
+            "variable": s.name,
+            "unit": s.unit,
+            "correlation": s.correlation,
+            "trend_share": s.trend_share,
+        }
+        for s in structures
+    ]
+
+
 def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
     """The keys of what the result can be trusted for (issue-named, stable)."""
     t = res.trust
@@ -107,27 +146,7 @@ def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
             p.name: None if p.tolerance is None else to_display(p.tolerance, p.unit)
             for p in res.parameters
         },
-        "prior": {
-            "kind": res.prior.kind,
-            "noise_mm": res.prior.noise,
-            "curve": [
-                {
-                    "tolerance_factor": f,
-                    "blocked_validation_rms": rms,
-                    "converged": f not in res.prior.unconverged,
-                }
-                for f, rms in res.prior.curve
-            ],
-            "curve_baseline_rms": res.prior.baseline if np.isfinite(res.prior.baseline) else None,
-            "curve_poses": res.prior.poses,
-            "curve_of_poses": res.dataset.n_poses - len(res.dropped_rows),
-            "curve_note": "blocked 5-fold validation RMS (mm) of LM fits with the tolerances "
-            "scaled by tolerance_factor; null: no prior; curve_baseline_rms: the nominal robot "
-            "with instruments and tool point fitted, on the same folds; curve_poses: the poses "
-            "the curve used, of curve_of_poses (every k-th pose of a longer campaign); converged "
-            "false: a fold's fit stopped before converging, so its figure depends on where the "
-            "optimizer stopped",
-        },
+        "prior": prior_dict(res.prior, res.dataset.n_poses - len(res.dropped_rows)),
         "determined": {d.name: d.status for d in t.determination},
         "determination_sentence": t.sentence,
         "implausible": [x.name for x in t.implausible],
@@ -154,15 +173,7 @@ def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
             "limit": a.limit,
             "serial_correlation": t.serial,
         },
-        "residual_structure": [
-            {
-                "variable": s.name,
-                "unit": s.unit,
-                "correlation": s.correlation,
-                "trend_share": s.trend_share,
-            }
-            for s in t.structure
-        ],
+        "residual_structure": structure_list(t.structure),
         "predicted_std_mm": {"inside": t.outside.inside, "limits": t.outside.limits},
     }
 
@@ -204,17 +215,7 @@ def _img(path: Path, alt: str) -> str:
 def instrument_positions(res: CalibrationResult) -> tuple[Any, str]:
     """Where the fitted instruments stand in the robot base frame (mm, shape (k, 3)), and their
     name: every draw-wire anchor, or the laser tracker's origin."""
-    from robcal.measurements import DistanceStations, PointDistance, Position
-    from robcal.rotations import rpy_matrix
-
-    m = res.model
-    if isinstance(m, Position):  # p_inst = R p + t, so the tracker's origin is -R^T t
-        R = rpy_matrix(*m.inst[3:])
-        return (-(R.T @ np.asarray(m.inst[:3]))).reshape(1, 3), "laser tracker"
-    if isinstance(m, DistanceStations):
-        return np.array([s.anchor for s in m.sensors], dtype=np.float64), "draw-wire anchors"
-    assert isinstance(m, PointDistance)
-    return np.asarray(m.anchor, dtype=np.float64).reshape(1, 3), "draw-wire anchor"
+    return res.model.stands_at()
 
 
 def validation_points(res: CalibrationResult) -> Any:

@@ -16,7 +16,12 @@ from robcal.campaign import CampaignResult, PartValidation
 from robcal.io.robot_file import robot_to_yaml
 from robcal.io.urdf import write_urdf
 from robcal.outputs import output_dir
-from robcal.report.calibration_report import REPORT_STYLE, parameters_list
+from robcal.report.calibration_report import (
+    REPORT_STYLE,
+    parameters_list,
+    prior_dict,
+    structure_list,
+)
 
 #: Every file :func:`write_campaign` writes: a folder holding any of them holds earlier results.
 CAMPAIGN_FILES: tuple[str, ...] = (
@@ -101,10 +106,18 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
                     "sigma": f.adequacy.sigma,
                     "ratio": f.adequacy.ratio,
                     "explained": f.adequacy.explained,
+                    "serial_correlation": f.serial,
+                    "residual_structure": structure_list(f.structure),
                 }
                 for f in res.fits
             ],
         },
+        "prior_curve": None
+        if res.prior is None
+        else prior_dict(res.prior, sum(i for i, _ in res.counts.values())),
+        "predicted_std_mm": None
+        if res.outside is None
+        else {"inside": res.outside.inside, "limits": res.outside.limits},
         "validation": [part_dict(v) for v in res.validations],
         "verdict": {
             "helps": res.verdict.helps,
