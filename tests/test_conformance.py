@@ -1,5 +1,7 @@
 """One conformance suite for every measurement model, every problem class and every parameter
 block: a new instrument or block added to the lists below gets all of these checks for free.
+The checks themselves are :mod:`robcal.testing`, so a user's own model or problem is checked
+the same way.
 
 For each measurement model: readings against the Jacobians' own readings, both Jacobians against
 central differences, ``predict_many`` against a loop of ``predict``, the vector round trip and
@@ -20,14 +22,13 @@ import pytest
 
 from helpers import perturbed, random_q
 from joint_scale_block import JointScale
+from robcal import testing
 from robcal.errors import InputError
 from robcal.io import load_robot
 from robcal.kinematics import forward, tool_points
 from robcal.measurements import DistanceStations, PointDistance, Position
 from robcal.measurements.pair_distance import PairDistance, consecutive_pairs
-from robcal.parameters import KIND_UNITS, ParameterSpace
 from robcal.problems import (
-    CalibrationProblem,
     CombinedProblem,
     Compliance,
     JointBlock,
@@ -107,74 +108,30 @@ def model_case(request: pytest.FixtureRequest) -> tuple[MeasurementModel, Any, n
 
 
 def test_model_is_a_measurement_model(model_case: Any) -> None:
-    model, _, _ = model_case
-    assert isinstance(model, MeasurementModel)
-    assert model.instrument and model.frame_note and model.sigma > 0
+    testing.model_is_a_measurement_model(*model_case)
 
 
 def test_model_records_match_its_vector(model_case: Any) -> None:
-    model, _, _ = model_case
-    records = model.parameters()
-    assert [r.nominal for r in records] == pytest.approx(model.to_vector().tolist(), abs=0)
-    assert np.array_equal(model.with_vector(model.to_vector()).to_vector(), model.to_vector())
-    bumped = model.to_vector() + 0.25
-    assert np.array_equal(model.with_vector(bumped).to_vector(), bumped)
+    testing.model_records_match_its_vector(*model_case)
 
 
 def test_model_predict_equals_its_jacobians_readings(model_case: Any) -> None:
-    model, index, points = model_case
-    readings, _, _ = model.jacobians(points, index)
-    assert np.array_equal(model.predict(points, index), readings)
+    testing.model_predict_equals_its_jacobians_readings(*model_case)
 
 
 def test_model_point_jacobian_matches_central_differences(model_case: Any) -> None:
-    model, index, points = model_case
-    _, d_point, _ = model.jacobians(points, index)
-    h = 1e-4
-    for c in range(3):
-        e = np.zeros(3)
-        e[c] = h
-        if isinstance(model, PairDistance):  # d reading r / d first point of pair r
-            fd = np.empty(len(index))
-            for r, (i, _) in enumerate(np.asarray(index)):
-                plus, minus = points.copy(), points.copy()
-                plus[i] += e
-                minus[i] -= e
-                fd[r] = (model.predict(plus, index)[r] - model.predict(minus, index)[r]) / (2 * h)
-        else:
-            fd = (model.predict(points + e, index) - model.predict(points - e, index)) / (2 * h)
-        np.testing.assert_allclose(d_point[:, c], fd, rtol=1e-7, atol=1e-9)
+    testing.model_point_jacobian_matches_central_differences(*model_case)
 
 
 def test_model_own_jacobian_matches_central_differences(model_case: Any) -> None:
-    model, index, points = model_case
-    _, _, d_own = model.jacobians(points, index)
-    v = model.to_vector()
-    for k, rec in enumerate(model.parameters()):
-        h = 1e-7 if rec.kind in ("angle", "scale") else 1e-4
-        e = np.zeros(v.size)
-        e[k] = h
-        fd = (
-            model.with_vector(v + e).predict(points, index)
-            - model.with_vector(v - e).predict(points, index)
-        ) / (2 * h)
-        np.testing.assert_allclose(d_own[:, k], fd, rtol=1e-6, atol=1e-6, err_msg=rec.name)
+    testing.model_own_jacobian_matches_central_differences(*model_case)
 
 
 def test_predict_many_equals_a_loop_of_predict(model_case: Any) -> None:
-    model, index, points = model_case
+    model, _, _ = model_case
     if isinstance(model, PairDistance):
         pytest.skip("pair readings are batched by PairProblem (checked below)")
-    rng = np.random.default_rng(5)
-    sets = model.to_vector() + rng.normal(0, 1.0, (3, model.to_vector().size)) * np.where(
-        [r.kind == "length" for r in model.parameters()], 1.0, 1e-3
-    )
-    shifted = points[None] + rng.normal(0, 2.0, (3, *points.shape))
-    station = np.zeros(points.shape[0], dtype=np.intp) if index is None else index
-    batch = model.predict_many(shifted, sets, station)  # type: ignore[attr-defined]
-    pairs = zip(sets, shifted, strict=True)
-    loop = np.stack([model.with_vector(s).predict(p, index) for s, p in pairs])
-    np.testing.assert_allclose(batch, loop, rtol=1e-12, atol=1e-9)
+    testing.predict_many_equals_a_loop_of_predict(*model_case)
 
 
 # --- problems ----------------------------------------------------------------------------------
@@ -309,69 +266,27 @@ _SPREAD = {"length": 0.05, "compliance": 1e-6, "per_length": 1e-6}
 
 
 def test_problem_is_a_calibration_problem(problem: Any) -> None:
-    assert isinstance(problem, CalibrationProblem)
-    assert isinstance(problem.space, ParameterSpace)
-    assert problem.instrument and problem.frame_note
+    testing.problem_is_a_calibration_problem(problem)
 
 
 def test_every_record_has_the_unit_of_its_kind_and_a_known_block(problem: Any) -> None:
-    for rec in problem.space.records:
-        assert rec.unit == KIND_UNITS[rec.kind], rec.name
-        assert isinstance(rec.preference, int) and rec.block, rec.name
-        shown = {"angle": "deg", "compliance": "deg/(kN m)", "per_length": "1/mm"}.get(
-            rec.kind, rec.unit
-        )
-        assert rec.display_unit == shown, rec.name
-    assert list(problem.units) == [r.unit for r in problem.space.records]
-    assert np.array_equal(problem.x_ref, [r.nominal for r in problem.space.records])
+    testing.every_record_has_the_unit_of_its_kind_and_a_known_block(problem)
 
 
 def test_problem_jacobian_matches_central_differences(problem: Any) -> None:
-    rng = np.random.default_rng(7)
-    kinds = [r.kind for r in problem.space.free_records]
-    delta = np.array([rng.normal(0, _SPREAD.get(k, 1e-4)) for k in kinds])
-    J = problem.jacobian(delta)
-    assert J.shape == (problem.n_measurements, problem.n_free)
-    fd = np.empty_like(J)
-    for k, kind in enumerate(kinds):
-        e = np.zeros(problem.n_free)
-        e[k] = _step(kind)
-        fd[:, k] = (problem.residuals(delta + e) - problem.residuals(delta - e)) / (2 * e[k])
-    scale = np.maximum(np.abs(J).max(axis=0), 1e-3 * np.abs(J).max())
-    rel = np.abs(J - fd).max(axis=0) / scale
-    assert rel.max() < 1e-5, problem.free[int(np.argmax(rel))]
+    testing.problem_jacobian_matches_central_differences(problem)
 
 
 def test_residuals_and_jacobian_agree_with_the_separate_calls(problem: Any) -> None:
-    delta = np.random.default_rng(8).normal(0, 1e-5, problem.n_free)
-    r, J = problem.residuals_and_jacobian(delta)
-    assert r.shape == (problem.n_measurements,)
-    np.testing.assert_array_equal(r, problem.residuals(delta))
-    np.testing.assert_array_equal(J, problem.jacobian(delta))
+    testing.residuals_and_jacobian_agree_with_the_separate_calls(problem)
 
 
 def test_with_free_reordered_maps_the_same_errors(problem: Any) -> None:
-    rng = np.random.default_rng(9)
-    delta = rng.normal(0, 1e-5, problem.n_free)
-    order = rng.permutation(problem.n_free)
-    shuffled = problem.with_free([problem.free[i] for i in order])
-    assert shuffled.free == tuple(problem.free[i] for i in order)
-    np.testing.assert_array_equal(shuffled.full(delta[order]), problem.full(delta))
-    np.testing.assert_allclose(shuffled.residuals(delta[order]), problem.residuals(delta))
-    np.testing.assert_allclose(shuffled.jacobian(delta[order]), problem.jacobian(delta)[:, order])
-    assert problem.with_free(problem.free).free == problem.free  # the original is untouched
+    testing.with_free_reordered_maps_the_same_errors(problem)
 
 
 def test_split_round_trip(problem: Any) -> None:
-    delta = np.random.default_rng(10).normal(0, 1e-5, problem.n_free)
-    full = problem.full(delta)
-    robot, _ = problem.split(full)
-    k = robot.n_parameters
-    np.testing.assert_array_equal(robot.to_vector(), full[:k])
-    assert robot.parameter_names() == list(problem.names[:k])
-    _, blocks = problem.chain.split(full[: problem.chain.n_parameters])
-    values = [v for b in blocks for v in b.to_vector()]
-    np.testing.assert_array_equal(values, full[k : problem.chain.n_parameters])
+    testing.split_round_trip(problem)
 
 
 def test_subset_keeps_stations_blocks_and_pose_data_aligned() -> None:
@@ -404,23 +319,23 @@ def test_a_registered_joint_block_is_found_by_name() -> None:
 
 
 def test_batched_residuals_equal_a_loop_of_single_ones(problem: Any) -> None:
-    rng = np.random.default_rng(11)
-    deltas = rng.normal(0, 1e-4, (4, problem.n_free))
-    rows = rng.choice(problem.n_measurements, size=min(9, problem.n_measurements), replace=False)
-    batch = problem.residuals_many(deltas)(rows)
-    assert batch.shape == (4, rows.size)
-    loop = np.stack([problem.residuals(d)[rows] for d in deltas])
-    np.testing.assert_allclose(batch, loop, rtol=1e-10, atol=1e-9)
-    np.testing.assert_allclose(problem.residuals_many(deltas)(None), np.stack(
-        [problem.residuals(d) for d in deltas]), rtol=1e-10, atol=1e-9)  # fmt: skip
+    testing.batched_residuals_equal_a_loop_of_single_ones(problem)
 
 
 def test_noise_variance_follows_the_weighting(problem: Any) -> None:
-    sigma = problem.reading_sigma
-    assert sigma.shape == (problem.n_measurements,) and np.all(sigma > 0)
-    if problem.weighted:
-        assert problem.noise_variance == 1.0
-        raw, _ = problem.raw_residuals(problem.full(), False)
-        np.testing.assert_allclose(problem.residuals(np.zeros(problem.n_free)), raw / sigma)
-    else:
-        assert problem.noise_variance == pytest.approx(float(np.mean(sigma**2)))
+    testing.noise_variance_follows_the_weighting(problem)
+
+
+def test_the_published_checks_catch_a_wrong_jacobian() -> None:
+    """robcal.testing fails a model whose point Jacobian is off (a user's model is checked by
+    the same functions)."""
+
+    class Wrong(PointDistance):
+        def jacobians(self, points: Any, station: Any = None) -> Any:
+            r, dp, do = super().jacobians(points, station)
+            return r, 1.01 * dp, do
+
+    model, index = Wrong((1500.0, 900.0, 300.0)), None
+    with pytest.raises(AssertionError):
+        testing.check_model(model, index, tool_points(_robot(), _q()))
+    testing.check_model(PointDistance((1500.0, 900.0, 300.0)), None, tool_points(_robot(), _q()))
