@@ -3,8 +3,8 @@
 Every class here implements :class:`~robcal.problems.protocols.CalibrationProblem`, which is
 all that estimators, the identifiability analysis and the report use:
 
-- :class:`Problem`: readings of one instrument at each configuration (draw-wire distances to
-  one or several anchors, tracker positions);
+- :class:`ReadingsProblem` (also ``Problem``): readings of one instrument at each
+  configuration (draw-wire distances to one or several anchors, tracker positions);
 - :class:`PairProblem`: distances between two configurations' tool points (ballbar, ISO 9283);
 - :class:`PoseProblem`: full 6D poses from a probe on a tracker;
 - :class:`ContactProblem`: touches of planes or a ball seated in fixed sockets (joint angles
@@ -23,7 +23,7 @@ from robcal.problems.contact import ContactProblem, fixed_point_problem, plane_p
 from robcal.problems.pairs import PairProblem
 from robcal.problems.poses import POSE_NAMES, POSE_UNITS, PoseProblem
 from robcal.problems.protocols import CalibrationProblem, MeasurementModel, ResidualsOfRows
-from robcal.problems.readings import Problem, ResidualsMany
+from robcal.problems.readings import Problem, ReadingsProblem, ResidualsMany
 
 __all__ = [
     "POSE_NAMES",
@@ -38,6 +38,7 @@ __all__ = [
     "PoseProblem",
     "Problem",
     "ProblemBase",
+    "ReadingsProblem",
     "ResidualsMany",
     "ResidualsOfRows",
     "fixed_point_problem",
