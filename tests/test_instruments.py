@@ -113,3 +113,22 @@ def test_every_problem_is_an_estimation_problem(er20: Robot) -> None:
     p = station_problem(er20, (1500.0, 900.0, 300.0), 30)
     assert isinstance(p, CalibrationProblem) and isinstance(p, EstimationProblem)
     assert not isinstance(object(), EstimationProblem)
+
+
+def test_robcal_instruments_lists_the_four_with_their_one_sigma() -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from robcal import instruments
+    from robcal.cli import app
+
+    res = CliRunner().invoke(app, ["instruments", "--json"])
+    assert res.exit_code == 0, res.output
+    rows = json.loads(res.output)
+    assert [r["name"] for r in rows] == ["drawwire", "tracker-position", "tracker-pose",
+                                         "ballbar"]  # fmt: skip
+    for r in rows:
+        assert float(r["sigma_mm"]) == instruments.default_sigma(r["name"])
+    table = CliRunner().invoke(app, ["instruments"], env={"COLUMNS": "120"})
+    assert table.exit_code == 0 and "tracker-position" in table.output

@@ -3,7 +3,8 @@
 One module per command (:mod:`~robcal.cli.demo`, :mod:`~robcal.cli.identifiability`,
 :mod:`~robcal.cli.study`, :mod:`~robcal.cli.calibrate`, :mod:`~robcal.cli.batch`,
 :mod:`~robcal.cli.simulate`, :mod:`~robcal.cli.compensate`, :mod:`~robcal.cli.plan`,
-:mod:`~robcal.cli.import_bag`, :mod:`~robcal.cli.robots`), each registering itself on the one
+:mod:`~robcal.cli.import_bag`, :mod:`~robcal.cli.robots`, :mod:`~robcal.cli.instruments`),
+each registering itself on the one
 Typer application of :mod:`robcal.cli.application`; the options several commands share are
 declared once in :mod:`robcal.cli.options`, the option text parsed in :mod:`robcal.cli.parse`,
 and everything printed goes through :mod:`robcal.cli.ui`. The commands parse and print; what the
@@ -25,6 +26,7 @@ from robcal.cli import compensate as compensate
 from robcal.cli import plan as plan
 from robcal.cli import import_bag as import_bag
 from robcal.cli import robots as robots
+from robcal.cli import instruments as instruments
 
 # isort: on
 from robcal.cli.application import app as app

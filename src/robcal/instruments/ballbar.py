@@ -43,7 +43,7 @@ INSTRUMENT = Instrument(
     model="PairDistance: (1 + scale) |p_a - p_b| + offset",
     model_class=PairDistance,
     columns=(
-        Column("a_joints, b_joints", "joint columns of both poses", "deg"),
+        Column("a_joints, b_joints", "a_j1..a_jN, b_j1..b_jN", "deg"),
         Column("length", "length_mm", "mm"),
     ),
     sigma=SIGMA_MM,

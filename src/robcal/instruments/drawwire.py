@@ -47,8 +47,8 @@ INSTRUMENT = Instrument(
     "quadratic term and guide-pulley radius",
     model_class=PointDistance,
     columns=(
-        Column("joints", "joint_1..joint_n", "deg"),
-        Column("distance", "distance_mm", "mm"),
+        Column("joints", "j1..jN", "deg"),
+        Column("distance", "distance", "mm"),
         Column("station", "station", "label"),
     ),
     sigma=DEFAULT_SIGMA_MM,

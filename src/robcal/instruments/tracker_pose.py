@@ -13,7 +13,7 @@ INSTRUMENT = Instrument(
     "(probe.*), position residuals by the position sigma, orientation by the orientation sigma",
     model_class=Position,
     columns=(
-        Column("joints", "joint_1..joint_n", "deg"),
+        Column("joints", "j1..jN", "deg"),
         Column("position", "x_mm, y_mm, z_mm", "mm"),
         Column("orientation", "named convention", "deg"),
     ),

@@ -41,8 +41,8 @@ INSTRUMENT = Instrument(
     model="Position: R p + t, the tracker's pose (inst.*) identified with the robot",
     model_class=Position,
     columns=(
-        Column("joints", "joint_1..joint_n", "deg"),
-        Column("position", "x_mm, y_mm, z_mm", "mm"),
+        Column("joints", "j1..jN", "deg"),
+        Column("position", "x_mm, y_mm, z_mm (--position)", "mm"),
     ),
     sigma=SIGMA_MM,
     sigma_note="a laser tracker's point at a few metres, about +-(15 um + 6 um/m) MPE",
