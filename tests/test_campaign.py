@@ -329,3 +329,30 @@ def test_a_6d_pose_part_with_draw_wires(tmp_path: Path) -> None:
     probe_v = next(v for v in res.validations if v.name == "probe")
     assert probe_v.orientation is not None and probe_v.verdict.helps
     assert res.verdict.helps, res.verdict.reason
+
+
+def test_identify_and_validate_on_the_same_rows_is_refused(tmp_path: Path) -> None:
+    """Two parts of one file, one identifying and one validating on the same rows, would judge
+    the fit on its own training rows (it once said "helps, p = 1.3e-56")."""
+    res = CliRunner().invoke(app, ["simulate", "--poses", "60", "--seed", "4", "--out",
+                                   str(tmp_path / "sim")])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    data = tmp_path / "sim" / "data.csv"
+    same = _campaign(tmp_path, f"parts:\n  - {{name: fit, instrument: drawwire, file: {data}, "
+                               f"use: identify}}\n  - {{name: check, instrument: drawwire, "
+                               f"file: {data}, use: validate}}\n")  # fmt: skip
+    code, output = _run("--campaign", str(same), "--robot", "er20_c10", "--out",
+                        str(tmp_path / "o1"))  # fmt: skip
+    assert code == 2, output
+    text = " ".join(output.split())
+    assert "part 'check' validates on 60 row(s) of data.csv that part 'fit' identifies from" \
+           in text  # fmt: skip
+    assert "its own training rows" in text
+    # Disjoint rows of the same file are a proper hold-out.
+    text = (f"parts:\n  - {{name: fit, instrument: drawwire, file: {data}, use: identify, "
+            f"rows: 2-49}}\n  - {{name: check, instrument: drawwire, file: {data}, use: "
+            "validate, rows: 50-61}\n")  # fmt: skip
+    split = _campaign(tmp_path, text)
+    code, output = _run("--campaign", str(split), "--robot", "er20_c10", "--out",
+                        str(tmp_path / "o2"), "--no-curve")  # fmt: skip
+    assert code in (0, 1) and "training rows" not in output, output

@@ -32,7 +32,7 @@ from robcal.assessment import (
     summary_sentence,
 )
 from robcal.checks import check_pose_count
-from robcal.errors import DataError
+from robcal.errors import DataError, InputError
 from robcal.estimators import Estimate
 from robcal.estimators.lm import levenberg_marquardt
 from robcal.estimators.map import residual_noise
@@ -531,9 +531,15 @@ def _read_groups(
 ) -> list[_Group]:
     """Every part read, checked and split, grouped by instrument in the order first met."""
     groups: dict[str, _Group] = {}
+    seen: list[tuple[Part, set[int], set[int]]] = []
     for part in campaign.parts:
         data = read_part(part, robot, opts, notes)
         ident, val, folds = roles(part, data, opts, notes)
+        rows = np.asarray(data.rows)
+        mine = (set(rows[ident].tolist()), set(rows[val].tolist()))
+        for other, o_ident, o_val in seen:
+            _refuse_overlap(part, mine, other, (o_ident, o_val))
+        seen.append((part, *mine))
         g = groups.setdefault(part.instrument, _Group(part.instrument))
         g.parts.append(part)
         g.data.append(data)
@@ -541,6 +547,25 @@ def _read_groups(
         g.val.append(val)
         g.folds.append(folds)
     return list(groups.values())
+
+
+def _refuse_overlap(
+    part: Part, rows: tuple[set[int], set[int]], other: Part, other_rows: tuple[set[int], set[int]]
+) -> None:
+    """Refuse two parts of one file where one validates on rows the other identifies from: the
+    fit would be validated on its own training rows."""
+    if part.file.resolve() != other.file.resolve():
+        return
+    for (a, ident), (b, val) in (((other, other_rows[0]), (part, rows[1])),
+                                 ((part, rows[0]), (other, other_rows[1]))):  # fmt: skip
+        both = ident & val
+        if both:
+            raise InputError(
+                f"part {b.name!r} validates on {len(both)} row(s) of {part.file.name} that part "
+                f"{a.name!r} identifies from (e.g. row {min(both)}): the fit would be judged on "
+                "its own training rows; give the parts disjoint rows (identify_rows / "
+                "validate_rows, or rows:), or one part with use: both for a hold-out"
+            )
 
 
 def _without(g: _Group, folds: Sequence[Sequence[IntArray] | None], j: int) -> _Group:
