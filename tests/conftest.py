@@ -1,4 +1,11 @@
-"""Shared fixtures: built-in robots and a seeded generator."""
+"""Shared fixtures: built-in robots and a seeded generator; the ``slow``/``long`` markers.
+
+Markers (registered in pyproject.toml): ``slow`` marks an end-to-end run of a few seconds or
+more, ``long`` a run of the paper's full study (RPF and hybrid at the paper's 10,000
+iterations) or longer. ``pytest`` leaves out ``long``; ``pytest -m "not slow"`` leaves out
+both, since every ``long`` test is made ``slow`` here; ``.ci/run`` runs ``pytest`` and then
+``pytest -m long``.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +14,13 @@ import pytest
 
 from robcal.io import builtin_names, load_robot
 from robcal.robot import Robot
+
+
+@pytest.hookimpl(tryfirst=True)  # before ``-m`` selects
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.get_closest_marker("long") is not None:
+            item.add_marker(pytest.mark.slow)
 
 
 @pytest.fixture

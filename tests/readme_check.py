@@ -13,6 +13,11 @@
   number equal to what was printed when rounded to the decimals the README shows.
 - Figures stated in prose are checked by :data:`CLAIMS`: a pattern of README text with one
   group per figure, and a function computing each figure from what the blocks ran.
+- A figure that differs between machines (chaotic in round-off) is written in the README as
+  ``0.03 ± 0.01``, its spread stated where the reader sees it, and checked as within it.
+- ``python tests/readme_check.py [--no-full] [SECTION ...]`` runs the blocks (of those sections)
+  and prints every stated figure beside the computed one at full precision, with the BLAS
+  libraries that ran: the way to compare machines and BLAS kernels.
 
 :func:`check_figures` is a pure function of the README text and the blocks' results, so a test
 can change a stated figure and see that it is reported.
@@ -244,8 +249,17 @@ def decimals(shown: str) -> int:
     return len(mantissa.split(".")[1]) if "." in mantissa else 0
 
 
+#: A figure stated with its tolerance, ``0.030 ± 0.004``: what varies between machines (a
+#: result chaotic in round-off) is stated so in the README, never with a hidden tolerance.
+PLUS_MINUS = re.compile(rf"(?P<centre>{NUMBER.pattern})\s*±\s*(?P<tol>{NUMBER.pattern})")
+
+
 def same_figure(shown: str, value: float) -> bool:
-    """Whether ``value`` rounds to the figure ``shown`` at the decimals it is shown with."""
+    """Whether ``value`` rounds to the figure ``shown`` at the decimals it is shown with, or,
+    for a figure shown as ``centre ± tol``, lies within ``tol`` of ``centre``."""
+    m = PLUS_MINUS.fullmatch(shown.strip())
+    if m is not None:
+        return abs(value - float(m["centre"])) <= float(m["tol"])
     if re.search("[eE]", shown):
         return f"{value:.{decimals(shown)}e}" == f"{float(shown):.{decimals(shown)}e}"
     d = decimals(shown)
@@ -312,7 +326,7 @@ def _paper_row(key: str) -> Callable[[Run], Sequence[Value]]:
     return compute
 
 
-_F = r"([\d.]+)"
+_F = r"([\d.]+(?: ± [\d.]+)?)"  # a table cell: a figure, or a figure ± its stated spread
 _DEMO_ROWS = {
     "before (nominal)": "before",
     "LS, one linearized step": "ls",
@@ -501,3 +515,59 @@ def check_figures(text: str, run: Run, claims: Sequence[Claim] = CLAIMS) -> list
         if claim.needs is None or claim.needs.is_file():
             problems += check_claim(claim, text, run)
     return problems
+
+
+def stated_figures(text: str, run: Run, claims: Sequence[Claim]) -> list[tuple[str, str, str]]:
+    """``(claim, stated, computed)`` for every figure of ``claims`` and every number of the
+    output blocks, the computed ones at full precision: to see how figures move between
+    machines (``python tests/readme_check.py``)."""
+    rows = []
+    for result in run.results:
+        block = result.block
+        if block.expected is None or result.skipped or result.error:
+            continue
+        want, got = TOKEN.findall(block.expected), TOKEN.findall(result.output)
+        rows += [(block.where, w, g) for w, g in zip(want, got, strict=False)
+                 if NUMBER.fullmatch(w)]  # fmt: skip
+    for claim in claims:
+        m = re.search(claim.pattern, text)
+        if m is None or (claim.needs is not None and not claim.needs.is_file()):
+            continue
+        try:
+            values = claim.compute(run)
+        except KeyError:  # the section whose blocks give it was not run
+            continue
+        rows += [(claim.what, s, v if isinstance(v, str) else repr(float(v)))
+                 for s, v in zip(m.groups(), values, strict=True)]  # fmt: skip
+    return rows
+
+
+def sections(text: str, names: Sequence[str]) -> str:
+    """The ``##`` sections of ``text`` with these headings, in README order."""
+    parts = re.split(r"(?m)^(?=## )", text)
+    return "".join(p for p in parts if p[3:].split("\n", 1)[0].strip() in names)
+
+
+def main(argv: Sequence[str]) -> None:
+    """Run the README's blocks (or those of the sections named in ``argv``) and print every
+    stated figure beside its computed value, with the BLAS libraries that ran (one JSON
+    object per line); ``--no-full`` leaves out the figures of the full data sets."""
+    import tempfile
+
+    from threadpoolctl import threadpool_info
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    text = README.read_text(encoding="utf-8")
+    claims = CLAIMS if "--no-full" in argv else CLAIMS + FULL_CLAIMS
+    names = [a for a in argv if a != "--no-full"]
+    with tempfile.TemporaryDirectory() as tmp:
+        run = run_readme(sections(text, names) if names else text, Path(tmp))
+        blas = [{k: d.get(k) for k in ("filepath", "version", "architecture", "num_threads")}
+                for d in threadpool_info() if d.get("user_api") == "blas"]  # fmt: skip
+        print(json.dumps({"blas": blas}))
+        for what, shown, value in stated_figures(text, run, claims):
+            print(json.dumps({"what": what, "stated": shown, "computed": value}))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

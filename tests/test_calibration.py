@@ -92,6 +92,7 @@ def test_kfold(tmp_path: Path, er20: Robot) -> None:
     assert res.validation.stats_after.rms < 0.02
 
 
+@pytest.mark.slow
 def test_cli_writes_every_output(tmp_path: Path, er20: Robot) -> None:
     _, path = _files(tmp_path, er20)
     out = tmp_path / "out"
@@ -140,6 +141,7 @@ def test_beta_extra_adds_the_parallel_axes(tmp_path: Path, er20: Robot) -> None:
     assert res.validation.stats_after.rms < 0.02
 
 
+@pytest.mark.slow
 def test_too_small_a_move_cites_the_paper(tmp_path: Path, er20: Robot) -> None:
     sim, _ = _files(tmp_path, er20, n=60)
     q = sim.q.copy()

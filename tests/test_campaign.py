@@ -68,6 +68,7 @@ def _ur5_python_path(grid: Path, random: Path) -> float:
     return float(err.mean())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["subset", "full"])
 def test_ur5_campaign_through_the_cli_matches_the_python_path(which: str, tmp_path: Path) -> None:
     if which == "full":

@@ -10,6 +10,7 @@ from robcal.cli import app
 runner = CliRunner()
 
 
+@pytest.mark.long  # the paper's full study
 def test_demo_json_is_one_object_of_the_agreed_shape() -> None:
     result = runner.invoke(app, ["demo", "--json", "--seed", "3"])
     assert result.exit_code == 0, result.output
@@ -34,6 +35,7 @@ def demo_text() -> str:
     return result.stdout
 
 
+@pytest.mark.long  # the paper's full study
 def test_demo_text_shows_table_rank_and_seed_figures(demo_text: str) -> None:
     out = demo_text
     assert "numerical rank 19" in out
@@ -57,6 +59,7 @@ def test_bad_anchor_and_unknown_subset_exit_2() -> None:
     assert r3.exit_code == 2 and "cannot be separated" in r3.output
 
 
+@pytest.mark.slow
 def test_study_command_writes_csv_and_png(tmp_path) -> None:  # type: ignore[no-untyped-def]
     result = runner.invoke(
         app,
@@ -79,6 +82,7 @@ def test_study_rejects_unknown_names(tmp_path) -> None:  # type: ignore[no-untyp
     assert r.exit_code == 2 and "unknown ['cauchy']" in r.output
 
 
+@pytest.mark.long  # the paper's full study
 def test_demo_calls_the_paper_the_paper(demo_text: str) -> None:
     """What users read names the paper, never "the seed"; "seed" is only the random seed."""
     out = demo_text
@@ -91,6 +95,7 @@ def test_demo_calls_the_paper_the_paper(demo_text: str) -> None:
     assert "(seed 0)" in out  # the random seed keeps its name
 
 
+@pytest.mark.long  # the paper's full study
 def test_demo_subset_paper_is_an_alias_of_seed() -> None:
     docs = []
     for subset in ("paper", "seed"):

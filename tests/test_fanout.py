@@ -98,6 +98,7 @@ def test_outcomes_in_item_order_with_one_line_errors_in_process() -> None:
     assert seen == [(1, 3), (2, 3), (3, 3)]
 
 
+@pytest.mark.slow  # a real dask cluster
 def test_outcomes_in_item_order_on_a_real_cluster(cluster: str) -> None:
     seen = []
     items = [16.0, -1.0, 1.0, 0.25, -2.0, 81.0]
@@ -133,6 +134,7 @@ def _without_walls(rows: list) -> list:  # type: ignore[type-arg]
     return [replace(r, wall_s=0.0) for r in rows]
 
 
+@pytest.mark.slow  # a real dask cluster
 def test_noise_study_is_the_same_on_one_and_two_workers(er20: Robot) -> None:
     """Two seeds, two noise models, LS and LM: in this process and on an embedded cluster of
     two worker processes, every row but the wall times is identical."""
@@ -145,6 +147,7 @@ def test_noise_study_is_the_same_on_one_and_two_workers(er20: Robot) -> None:
     assert len({r.rms_true for r in here if r.method == "lm"}) == 4
 
 
+@pytest.mark.slow  # a real dask cluster
 def test_a_failed_data_set_names_its_noise_and_seed(er20: Robot, cluster: str) -> None:
     first = "noise gaussian seed 0: InputError: fitting an anchor needs at least 4 poses, got 0"
     with pytest.raises(TaskError, match=f"^2 of 2 data sets failed; the first, {first}$"):
@@ -152,6 +155,7 @@ def test_a_failed_data_set_names_its_noise_and_seed(er20: Robot, cluster: str) -
                     scheduler=cluster)  # fmt: skip
 
 
+@pytest.mark.slow  # a real dask cluster
 def test_study_command_on_a_real_cluster(cluster: str, tmp_path: Path, er20: Robot) -> None:
     """``robcal study --scheduler``: the rows it writes are the ones computed here."""
     out = tmp_path / "study"
@@ -171,6 +175,7 @@ def test_study_command_on_a_real_cluster(cluster: str, tmp_path: Path, er20: Rob
         assert float(w["rms_true"]) == pytest.approx(h.rms_true, rel=1e-9, abs=1e-12)
 
 
+@pytest.mark.slow  # a real dask cluster
 def test_a_lost_cluster_raises_with_what_finished(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -196,6 +201,7 @@ def test_a_lost_cluster_raises_with_what_finished(
             _stop(p)
 
 
+@pytest.mark.slow  # a real dask cluster
 def test_plan_curve_is_the_same_on_a_cluster(er20: Robot, cluster: str) -> None:
     """``robcal plan --scheduler``: the curve's planned designs run on the cluster, the random
     ones here, and the plan is the one computed here alone."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robcal.estimators import METHODS, Estimate, ekf_rpf, rpf
+from robcal.estimators import METHODS, Estimate, rpf
 from robcal.io import load_robot
 from robcal.kinematics import tool_points
 from robcal.measurements import PointDistance, fit_anchor
@@ -24,9 +24,29 @@ def problem() -> Problem:
                    SEED_SUBSET)  # fmt: skip
 
 
-@pytest.mark.parametrize("name", sorted(METHODS))
-def test_every_estimator_returns_a_full_estimate(name: str, problem: Problem) -> None:
-    est = METHODS[name](problem, np.random.default_rng(1))
+@pytest.fixture(scope="module")
+def estimates() -> dict[str, Estimate]:
+    """Each estimator's estimate on ``problem``, computed once when a test first asks for it
+    (the RPF and the hybrid run the paper's 10,000 iterations)."""
+    return {}
+
+
+def _estimate(name: str, problem: Problem, estimates: dict[str, Estimate]) -> Estimate:
+    if name not in estimates:
+        estimates[name] = METHODS[name](problem, np.random.default_rng(1))
+    return estimates[name]
+
+
+_LONG = {"rpf", "ekf+rpf"}  # the paper's 2000 particles and 10,000 iterations
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.long) if n in _LONG else n for n in sorted(METHODS)]
+)
+def test_every_estimator_returns_a_full_estimate(
+    name: str, problem: Problem, estimates: dict[str, Estimate]
+) -> None:
+    est = _estimate(name, problem, estimates)
     assert isinstance(est, Estimate) and est.method == name
     assert est.delta.shape == (19,) and est.covariance.shape == (19, 19)
     assert est.residuals.shape == (50,) and est.wall_s > 0
@@ -46,8 +66,9 @@ def test_every_estimator_returns_a_full_estimate(name: str, problem: Problem) ->
                                rtol=0, atol=1e-9)  # fmt: skip
 
 
-def test_hybrid_records_both_stages(problem: Problem) -> None:
-    est = ekf_rpf(problem, np.random.default_rng(2))
+@pytest.mark.long
+def test_hybrid_records_both_stages(problem: Problem, estimates: dict[str, Estimate]) -> None:
+    est = _estimate("ekf+rpf", problem, estimates)
     assert [s for s, _ in est.stages] == ["ekf", "rpf"]
     assert all(t > 0 for _, t in est.stages)
     assert est.wall_s >= sum(t for _, t in est.stages)
@@ -55,7 +76,7 @@ def test_hybrid_records_both_stages(problem: Problem) -> None:
 
 
 def test_rpf_is_reproducible_from_its_generator(problem: Problem) -> None:
-    kw = dict(max_iterations=500)
+    kw = dict(max_iterations=100, n_particles=200)
     a = rpf(problem, np.random.default_rng(3), **kw)  # type: ignore[arg-type]
     b = rpf(problem, np.random.default_rng(3), **kw)  # type: ignore[arg-type]
     c = rpf(problem, np.random.default_rng(4), **kw)  # type: ignore[arg-type]
@@ -63,6 +84,7 @@ def test_rpf_is_reproducible_from_its_generator(problem: Problem) -> None:
     assert not np.array_equal(a.delta, c.delta)
 
 
+@pytest.mark.slow
 def test_nonlinear_rpf_agrees_with_linearized(problem: Problem) -> None:
     """Started off the LM solution (by three of LM's standard errors along a random direction,
     with a prior that wide), both models of the RPF move most of the way back to it and reach the
@@ -81,6 +103,7 @@ def test_nonlinear_rpf_agrees_with_linearized(problem: Problem) -> None:
     assert abs(lin.rms_residual - non.rms_residual) < 0.003
 
 
+@pytest.mark.long
 def test_hybrid_reaches_the_seeds_own_figures() -> None:
     res = run_seed_study(load_robot("er20_c10"), seed=0, methods=("lm", "ekf+rpf"))
     hybrid = res.methods["ekf+rpf"].validation_measured
@@ -88,6 +111,7 @@ def test_hybrid_reaches_the_seeds_own_figures() -> None:
     assert hybrid.rms <= SEED_TABLE3["ekf+rpf"]["rms"]
 
 
+@pytest.mark.slow
 def test_robust_lm_shrugs_off_outliers(er20: Robot) -> None:
     """5% of readings off by +-0.5 mm: plain LM degrades several-fold, robust LM does not."""
     clean, dirty, plain = [], [], []

@@ -23,10 +23,13 @@ from robcal.io import load_robot
 from robcal.io.dataset import write_dataset
 from robcal.simulation import random_errors, simulate_stations
 
-pytestmark = pytest.mark.skipif(
-    sys.platform == "win32" or not Path("/proc/self/stat").exists(),
-    reason="needs POSIX process groups and /proc",
-)
+pytestmark = [
+    pytest.mark.skipif(
+        sys.platform == "win32" or not Path("/proc/self/stat").exists(),
+        reason="needs POSIX process groups and /proc",
+    ),
+    pytest.mark.slow,  # each starts a robcal process and interrupts it mid-run
+]
 
 #: How long a command may take to end after Ctrl-C (s); the issue asks for a second or two.
 STOP_WITHIN_S = 5.0

@@ -42,6 +42,7 @@ def readme_run(tmp_path_factory: pytest.TempPathFactory) -> Run:
 
 
 @pytest.mark.parametrize("index", range(len(BLOCKS)), ids=[b.where for b in BLOCKS])
+@pytest.mark.slow  # the README's blocks, run once (readme_run)
 def test_readme_block_runs(index: int, readme_run: Run) -> None:
     block = BLOCKS[index]
     result = next(r for r in readme_run.results if r.block.index == block.index)
@@ -51,11 +52,13 @@ def test_readme_block_runs(index: int, readme_run: Run) -> None:
     assert result.error is None, result.error
 
 
+@pytest.mark.slow  # the README's blocks, run once (readme_run)
 def test_readme_figures_are_what_the_blocks_give(readme_run: Run) -> None:
     problems = check_figures(TEXT, readme_run)
     assert not problems, "\n".join(problems)
 
 
+@pytest.mark.slow  # the README's blocks, run once (readme_run)
 def test_readme_figures_on_the_full_data_sets(readme_run: Run) -> None:
     """The figures the README states for the full UR5 and UR10 sets (``../shared/datasets``),
     where those are present; otherwise this skips and names them."""
@@ -66,6 +69,7 @@ def test_readme_figures_on_the_full_data_sets(readme_run: Run) -> None:
     assert not problems, "\n".join(problems)
 
 
+@pytest.mark.slow  # the README's blocks, run once (readme_run)
 def test_readme_output_fits_80_columns(readme_run: Run) -> None:
     """The shell blocks ran with COLUMNS=80 (plan, simulate, calibrate): every line they
     printed fits, tables included, and no table cell was cut with an ellipsis."""
@@ -89,6 +93,7 @@ def _changed(pattern: str, group: int = 1) -> tuple[str, str, str]:
     return TEXT[: m.start(group)] + new + TEXT[m.end(group) :], shown, new
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "pattern",
     [
@@ -115,6 +120,21 @@ def test_figure_comparison_at_the_printed_precision() -> None:
     assert compare_output("(1, 3, 33)", "(1, 3, 39)") != []
     assert compare_output("RMS 0.0134 mm", "RMS 0.01344 mm") == []
     assert compare_output("RMS 0.0134 mm", "RMS 0.01354 mm") != []
+    # A figure stated with its spread: within it, whatever the decimals.
+    assert same_figure("0.03 ± 0.01", 0.0232) and same_figure("0.03 ± 0.01", 0.0399)
+    assert not same_figure("0.03 ± 0.01", 0.0401) and not same_figure("0.03 ± 0.01", 0.0199)
+    assert same_figure("0.006 ± 0.002", 0.0054) and not same_figure("0.006 ± 0.002", 0.0081)
+
+
+@pytest.mark.slow  # the README's blocks, run once (readme_run)
+def test_a_figure_outside_its_stated_spread_is_reported(readme_run: Run) -> None:
+    """A table cell stated as ``x ± t`` is checked: moved outside its spread, it is reported."""
+    m = re.search(r"\n\| EKF\+RPF \| ([\d.]+) ± ([\d.]+) \|", TEXT)
+    assert m is not None, "the hybrid's max is stated with its spread"
+    far = float(m.group(1)) + 3 * float(m.group(2))
+    text = TEXT[: m.start(1)] + f"{far:g}" + TEXT[m.end(1) :]
+    problems = check_figures(text, readme_run)
+    assert len(problems) == 1 and "EKF+RPF" in problems[0], problems
 
 
 def test_every_claim_is_stated_once() -> None:

@@ -143,6 +143,7 @@ def test_ur10_series_c_and_d(which: str) -> None:
     assert d_after < d_before, (d_before, d_after)
 
 
+@pytest.mark.slow
 def test_cli_calibrates_from_a_tracker_file_with_decimal_commas(tmp_path: Path) -> None:
     """The UR10 file as recorded (';' between fields, decimal commas), through robcal calibrate."""
     from typer.testing import CliRunner

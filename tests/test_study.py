@@ -14,7 +14,9 @@ from robcal.study import StudyResult, run_seed_study
 def seed_run() -> StudyResult:
     from robcal.io import load_robot
 
-    return run_seed_study(load_robot("er20_c10"), seed=0, subset="seed")
+    # LM only: what these tests check is LM's (the full study runs in tests/test_readme.py,
+    # tests/test_cli.py and tests/test_filters_on_problems.py).
+    return run_seed_study(load_robot("er20_c10"), seed=0, subset="seed", methods=("lm",))
 
 
 def test_rank(seed_run: StudyResult) -> None:
@@ -38,7 +40,7 @@ def test_seed_subset_recovers_table2_within_4_sigma(seed_run: StudyResult) -> No
 
 
 def test_auto_subset_predicts_fresh_poses(er20: Robot) -> None:
-    res = run_seed_study(er20, seed=0, subset="auto")
+    res = run_seed_study(er20, seed=0, subset="auto", methods=("lm",))
     assert res.methods["lm"].fresh_true.n == 1000
     assert res.methods["lm"].fresh_true.rms <= 0.010
 
