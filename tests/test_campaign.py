@@ -93,14 +93,16 @@ def test_ur5_campaign_through_the_cli_matches_the_python_path(which: str, tmp_pa
                         "--out", str(tmp_path / "out"))  # fmt: skip
     assert code == 0, output
     python = _ur5_python_path(grid, random)
-    # The calibrated row of the per-part table: max, mean, RMS (4 decimals).
-    line = next(x for x in output.splitlines() if "calibrated" in x)
-    mean_printed = float(re.findall(r"\d+\.\d{4}", line)[1])
-    assert mean_printed == pytest.approx(round(python, 4), abs=1e-12), (line, python)
-    if which == "full":
-        assert f"{python:.3f}" == "0.102"  # the README's figure
     doc = json.loads((tmp_path / "out" / "result.json").read_text())
     v = doc["validation"][0]
+    # The calibrated row of the per-part table: max, mean, RMS (4 decimals), as result.json has
+    # it. (The CLI's fit is the MAP fit, the Python path plain LM: they agree to 5e-4 below, not
+    # to the rounding of the fourth decimal.)
+    line = next(x for x in output.splitlines() if "calibrated" in x)
+    mean_printed = float(re.findall(r"\d+\.\d{4}", line)[1])
+    assert mean_printed == pytest.approx(round(v["after"]["mean"], 4), abs=1e-12), line
+    if which == "full":
+        assert f"{python:.3f}" == "0.102"  # the README's figure
     assert v["name"] == "random" and v["n"] == 20
     assert abs(v["after"]["mean"] - python) < 5e-4  # MAP and plain LM agree on these data
     assert v["after"]["rms"] < 0.25 * v["before_tool"]["rms"]
