@@ -540,6 +540,7 @@ class _CalibrateArgs:
     strict: bool
     curve: bool
     sheet: str | None
+    header_row: int | None
     force: bool
     tool: str | None
     payload: str | None
@@ -607,6 +608,12 @@ def _calibrate_options(
         bool, typer.Option(help="Compute the prior-strength curve (5 blocked folds x 5 fits).")
     ] = True,
     sheet: Annotated[str | None, typer.Option(help="Sheet of an .xlsx file to read.")] = None,
+    header_row: Annotated[
+        int | None,
+        typer.Option(
+            help="Row holding the column names (default 1); title rows above it are skipped."
+        ),
+    ] = None,
     force: Annotated[
         bool,
         typer.Option(
@@ -663,7 +670,8 @@ def _calibration_setup(args: _CalibrateArgs) -> tuple[Robot, ColumnMap, Calibrat
     model = _with_tool_and_payload(load_robot(args.robot), args.tool, args.payload)
     cmap = _column_map(args.config, args.joints, args.distance, args.station, args.tcp,
                        args.joint_unit, args.length_unit, args.position, args.decimal)  # fmt: skip
-    cmap = replace(cmap, sheet=args.sheet or cmap.sheet)
+    cmap = replace(cmap, sheet=args.sheet or cmap.sheet,
+                   header_row=args.header_row or cmap.header_row)  # fmt: skip
     options = CalibrationOptions(
         method=args.method, holdout=args.holdout, kfold=args.kfold,
         extras=parse_extras(args.extras), subset=_names(args.subset) if args.subset else None,
@@ -713,7 +721,8 @@ def calibrate(
 
 #: Options of ``calibrate`` that describe one file: a campaign file states them per part.
 _SINGLE_FILE_OPTIONS = ("config", "joints", "distance", "station", "tcp", "joint_unit",
-                        "length_unit", "position", "decimal", "sheet", "sigma")  # fmt: skip
+                        "length_unit", "position", "decimal", "sheet", "sigma",
+                        "header_row")  # fmt: skip
 
 
 def _calibrate_campaign(
@@ -965,6 +974,7 @@ def _column_map(
         sigma=cmap.sigma,
         sheet=cmap.sheet,
         station_named=bool(station) or cmap.station_named,
+        header_row=cmap.header_row,
     )
     if cmap.tcp is not None and len(cmap.tcp) != 3:
         raise InputError("--tcp needs three column names x,y,z")
@@ -1416,6 +1426,9 @@ def compensate(
     ] = Path("compensated.csv"),
     match: Annotated[str, typer.Option(help="pose (default) or position.")] = "pose",
     sheet: Annotated[str | None, typer.Option(help="Sheet of an .xlsx targets file.")] = None,
+    length_unit: Annotated[
+        str, typer.Option(help="Unit of the x, y, z targets: mm (default) or m.")
+    ] = "mm",
 ) -> None:
     """Corrected joint commands that make the calibrated robot reach the nominal targets."""
     from robcal.compensation import check_same_robot, compensate_joints, compensate_positions
@@ -1432,7 +1445,8 @@ def compensate(
         check_same_robot(nominal_robot, calibrated)
         if match not in ("pose", "position"):
             raise InputError(f"--match must be pose or position, got {match!r}")
-        wanted = read_targets(targets, nominal_robot.n_joints, sheet=sheet)
+        wanted = read_targets(targets, nominal_robot.n_joints, length_unit=length_unit,
+                              sheet=sheet)  # fmt: skip
         if wanted.positions is not None:
             result = compensate_positions(nominal_robot, calibrated, wanted.positions, wanted.q,
                                           labels=wanted.rows)  # fmt: skip
@@ -1611,6 +1625,11 @@ def plan(
         rng = np.random.default_rng(seed)
         tol = tolerance or ""
         with Console(stderr=True).status("drawing candidates and planning") as status:
+
+            def drawn(accepted: int, wanted: int) -> None:
+                status.update(f"drawing candidates: {accepted:,} of {wanted:,}"
+                              if accepted < wanted else "planning")  # fmt: skip
+
             if audit is not None:
                 if anchor or anchor_region:
                     raise InputError("--audit takes the anchors from the data; drop --anchor "
@@ -1620,7 +1639,7 @@ def plan(
                 data = read_dataset(audit, model.n_joints, cmap)
                 setup = setup_from_data(model, data, sigma, ext)
                 result = audit_campaign(model, setup, data.q, data.station, cons, rng, poses,
-                                        criterion, candidates, ext, tol)  # fmt: skip
+                                        criterion, candidates, ext, tol, drawn)  # fmt: skip
                 assert result.audit is not None
                 result.audit["file"] = str(audit)
                 status.update("fitting the measured readings")
@@ -1641,6 +1660,7 @@ def plan(
                 result = plan_campaign(
                     model, setup, poses, cons, rng, criterion, candidates, region, ext, tol,
                     curve=None if not curve else PLAN_CURVE, workers=workers, scheduler=scheduler,
+                    progress=drawn,
                 )  # fmt: skip
             status.update("writing the plan")
             files = write_plan(result, out_dir, force=force)

@@ -63,7 +63,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robcal.errors import InputError
+from robcal.errors import DataError, InputError
 from robcal.kinematics import forward, tool_point_jacobian
 from robcal.problems.compliance import bent
 from robcal.robot import Robot
@@ -608,6 +608,7 @@ def compensate_positions(
     _check_pair(nominal, calibrated)
     _check_options("pose", tol_mm, max_iter, singular_threshold)
     targets = _check_targets(targets_mm)
+    check_target_scale(nominal, targets)
     stage1 = _nominal_solutions(nominal, targets, q_start, tol_mm, max_iter)
     return _correct_nominal_solutions(
         nominal, calibrated, targets, stage1, tol_mm, tol_rad, max_iter, singular_threshold,
@@ -629,6 +630,24 @@ def _check_targets(targets_mm: ArrayLike) -> FloatArray:
         row = int(np.argwhere(~np.isfinite(targets))[0, 0])
         raise InputError(f"targets_mm row {row} holds a value that is not finite")
     return targets
+
+
+#: Targets all within this share of the reach (:func:`length_scale`) of the base origin are
+#: metres read as mm.
+METRES_SHARE = 0.02
+
+
+def check_target_scale(robot: Robot, targets: FloatArray) -> None:
+    """Raise :class:`DataError` when every target (mm) lies within :data:`METRES_SHARE` of the
+    robot's reach of its base origin: inside the base, where no tool point goes, and where
+    positions written in metres land when read as mm."""
+    reach = length_scale(robot)
+    largest = float(np.max(np.linalg.norm(targets, axis=1), initial=0.0))
+    if reach > 100.0 and 0.0 < largest < METRES_SHARE * reach:
+        raise DataError(
+            f"every target lies within {largest:.4g} mm of the base origin, while {robot.name} "
+            f"reaches about {reach:.4g} mm: the positions look like metres; add --length-unit m"
+        )
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,7 @@ from robcal.errors import IdentifiabilityError
 from robcal.parameters import Parameter
 from robcal.problems.protocols import CalibrationProblem
 from robcal.robot import Robot
+from robcal.sizes import jacobian_bytes, require
 
 FloatArray = NDArray[np.float64]
 
@@ -285,6 +286,8 @@ def _scaled_columns(sub: CalibrationProblem, factor: tuple[FloatArray, int] | No
     ``factor`` gives in its place (see :func:`analyze`)."""
     n = sub.n_free
     if factor is None:
+        require(sub.n_measurements, jacobian_bytes(1, n), "", "readings",
+                fix="analyse fewer poses")  # fmt: skip
         J, rows = sub.jacobian(np.zeros(n)), None
     else:
         J, rows = factor

@@ -18,6 +18,7 @@ from robcal.errors import InputError
 from robcal.kinematics import tool_points
 from robcal.measurements.point_distance import PointDistance
 from robcal.robot import Robot
+from robcal.sizes import pose_bytes, require
 
 FloatArray = NDArray[np.float64]
 
@@ -133,6 +134,7 @@ def matched_noise(kind: str, std: float) -> NoiseModel:
 def sample_configurations(rng: np.random.Generator, ranges: FloatArray, n: int) -> FloatArray:
     """``n`` configurations uniform in ``ranges`` (n_joints, 2), rad; shape (n, n_joints)."""
     r = np.asarray(ranges, dtype=np.float64)
+    require(n, pose_bytes(r.shape[0]), "--poses", "poses")
     return np.asarray(rng.uniform(r[:, 0], r[:, 1], (n, r.shape[0])))
 
 
@@ -604,6 +606,7 @@ def smooth_path(
     """
     if n_poses < 2:
         raise InputError(f"a trajectory needs at least 2 poses, got {n_poses}")
+    require(n_poses, pose_bytes(np.size(lower)), "--poses", "poses")
     lo = np.asarray(lower, dtype=np.float64)
     hi = np.asarray(upper, dtype=np.float64)
     t = np.linspace(0.0, 1.0, n_poses)

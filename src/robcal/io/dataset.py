@@ -22,9 +22,6 @@ no readings; :func:`read_plan_anchors` reads the planned anchors from the ``plan
 
 from __future__ import annotations
 
-import csv
-import difflib
-import io
 import json
 import re
 from collections.abc import Sequence
@@ -38,13 +35,20 @@ from numpy.typing import NDArray
 
 from robcal.errors import DataError
 from robcal.io import yaml_text
+from robcal.io.tables import COMMA_DECIMAL, FORMATS, decimal_mark, read_table, row_numbers, suggest
 
 FloatArray = NDArray[np.float64]
+
+#: The readers of :mod:`robcal.io.tables` under the names the other file readers import.
+_row_numbers = row_numbers
+_suggest = suggest
 
 JOINT_PATTERNS = (r"j{}", r"q{}", r"joint_{}", r"joint{}", r"a{}")
 ANGLE_UNITS = {"deg": np.pi / 180.0, "rad": 1.0}
 LENGTH_UNITS = {"mm": 1.0, "m": 1000.0}
-FORMATS = {".csv": "csv", ".txt": "csv", ".xlsx": "xlsx", ".parquet": "parquet", ".pq": "parquet"}
+#: Columns ``robcal simulate`` writes beside the readings (the truth of a simulation): read
+#: as other columns (a split may use them) but never listed as ignored.
+TRUTH_COLUMNS = ("true_distance", "unmodelled_mm")
 
 
 @dataclass(frozen=True)
@@ -78,6 +82,9 @@ class ColumnMap:
     station_named : bool
         The station column was named (an option or a column map), so it must be in the file even
         when it is called ``"station"``.
+    header_row : int
+        The row holding the column names (as a spreadsheet numbers rows, from 1); the title rows
+        above it are not read.
     """
 
     joints: tuple[str, ...] | None = None
@@ -91,8 +98,16 @@ class ColumnMap:
     sigma: float | None = None
     sheet: str | None = None
     station_named: bool = False
+    header_row: int = 1
 
     def __post_init__(self) -> None:
+        if (
+            isinstance(self.header_row, bool)
+            or not isinstance(self.header_row, int)
+            or (self.header_row < 1)
+        ):
+            raise DataError(f"the header row must be a row number of 1 or more, got "
+                            f"{self.header_row!r}")  # fmt: skip
         if self.sigma is not None and not (np.isfinite(self.sigma) and self.sigma > 0):
             raise DataError(f"the reading sigma must be a positive number of mm, got {self.sigma}")
         if self.joint_unit not in ANGLE_UNITS:
@@ -120,6 +135,7 @@ def load_column_map(path: str | Path) -> ColumnMap:
     units: {joints: deg, length: mm}
     sigma: 0.02               # optional: accuracy of one reading, mm (1 sigma)
     sheet: Campaign 1         # optional: the sheet of an .xlsx file
+    header_row: 3             # optional: the row of the column names (title rows above it)
 
     A key robcal does not know (a typo such as ``unit:`` or ``joint:``) is an error, so that no
     setting is silently left at its default.
@@ -163,10 +179,18 @@ def column_map_from_doc(doc: Any, where: str, prefix: str = "") -> ColumnMap:
         sigma=_sigma(doc.get("sigma"), where, prefix),
         sheet=None if doc.get("sheet") is None else str(doc["sheet"]),
         station_named=bool(cols.get("station")),
+        header_row=_header_row(doc.get("header_row", 1), where, prefix),
     )
 
 
-MAP_KEYS = ("columns", "units", "decimal", "sigma", "sheet")
+def _header_row(value: Any, where: str, prefix: str = "") -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise DataError(f"{where}: field '{prefix}header_row' must be a row number of 1 or "
+                        f"more, got {value!r}")  # fmt: skip
+    return value
+
+
+MAP_KEYS = ("columns", "units", "decimal", "sigma", "sheet", "header_row")
 COLUMN_KEYS = ("joints", "distance", "station", "tcp", "position")
 UNIT_KEYS = ("joints", "length")
 
@@ -220,7 +244,8 @@ class Dataset:
     tcp : array of shape (n_poses, 3), optional
         Controller TCP positions (mm).
     ignored : tuple of str
-        Columns present in the file but not used.
+        Columns present in the file but not used (robcal's own :data:`TRUTH_COLUMNS` left
+        out: they are expected there).
     positions : array of shape (n_poses, 3), optional
         Measured tool positions in the instrument frame (mm), for a position file.
     others : dict of str to array of str
@@ -285,139 +310,6 @@ class Dataset:
         return np.asarray(inverse.reshape(-1), dtype=np.intp)
 
 
-def _read_table(path: Path, sheet: str | None = None) -> Any:
-    """The table of ``path`` as text cells (CSV) or objects (XLSX), its header checked.
-
-    Raises
-    ------
-    DataError
-        For an unknown suffix, a missing or empty file, a file that is not UTF-8, an unknown
-        sheet, several sheets holding data and no ``sheet``, or a header naming a column twice.
-    """
-    import pandas as pd
-
-    kind = FORMATS.get(path.suffix.lower())
-    if kind is None:
-        raise DataError(
-            f"{path}: unknown file type {path.suffix!r}; expected .csv, .xlsx or .parquet"
-        )
-    if not path.is_file():
-        raise DataError(f"{path}: no such file")
-    if sheet is not None and kind != "xlsx":
-        raise DataError(f"{path}: sheet {sheet!r} named, but a {kind} file has no sheets; "
-                        "--sheet is for .xlsx files")  # fmt: skip
-    if path.stat().st_size == 0:
-        raise DataError(f"{path}: the file is empty")
-    try:
-        if kind == "csv":
-            return _read_csv(path)
-        if kind == "xlsx":
-            return _read_xlsx(path, sheet)
-        table = pd.read_parquet(path)
-    except DataError:
-        raise
-    except Exception as exc:  # the reader's own message, on one line
-        raise DataError(f"{path}: cannot read the table ({exc})".replace("\n", " ")) from None
-    _check_header([str(c) for c in table.columns], str(path))
-    return table
-
-
-def _read_csv(path: Path) -> Any:
-    import pandas as pd
-
-    data = path.read_bytes()
-    try:  # utf-8-sig: a byte order mark (Excel's "CSV UTF-8") is not part of the first name
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        row = data[: exc.start].count(b"\n") + 1
-        raise DataError(f"{path} row {row}: not UTF-8 text; save the file as "
-                        "\"CSV UTF-8\"") from None  # fmt: skip
-    if not text.strip():
-        raise DataError(f"{path}: the file is empty")
-
-    def read(**kw: Any) -> Any:
-        # sep=None: pandas sniffs ',' or ';' (files with decimal commas use ';') from line 1.
-        options = {"dtype": str, "keep_default_na": False, "skipinitialspace": True} | kw
-        try:
-            return pd.read_csv(io.StringIO(text), sep=None, engine="python", **options)
-        except csv.Error:  # one column: nothing to sniff
-            return pd.read_csv(io.StringIO(text), sep=",", **options)
-
-    header = read(header=None, nrows=1)  # the names as written (pandas renames repeats)
-    _check_header([str(c) for c in header.iloc[0]] if len(header) else [], str(path))
-    # Blank lines carry no pose, but they count when a spreadsheet numbers the rows: keep
-    # each remaining row's own number (header = row 1).
-    table = read(skip_blank_lines=False)
-    empty = table.isna().to_numpy() | (table.astype(str).apply(lambda c: c.str.strip()) == "")
-    filled = ~empty.all(axis=1)
-    rows = np.flatnonzero(filled.to_numpy()) + 2
-    table = table[filled.to_numpy()].reset_index(drop=True)
-    table.attrs["rows"] = rows
-    return table
-
-
-def _read_xlsx(path: Path, sheet: str | None) -> Any:
-    import pandas as pd
-
-    with pd.ExcelFile(path) as book:
-        sheets = [str(s) for s in book.sheet_names]
-        if sheet is not None and sheet not in sheets:
-            hint = _suggest(sheet, sheets)
-            raise DataError(f"{path}: no sheet {sheet!r}; the workbook has sheets "
-                            + ", ".join(repr(s) for s in sheets)
-                            + (f"; did you mean {hint!r}?" if hint else ""))  # fmt: skip
-        raw = {
-            name: pd.read_excel(book, sheet_name=name, header=None, dtype=object)
-            for name in ([sheet] if sheet is not None else sheets)
-        }
-        full = [name for name, frame in raw.items() if frame.notna().to_numpy().any()]
-        if sheet is None and len(full) > 1:
-            raise DataError(f"{path}: {len(full)} sheets hold data ("
-                            + ", ".join(repr(s) for s in full)
-                            + "); name the one to read with --sheet NAME (or 'sheet:' in a "
-                            "column map)")  # fmt: skip
-        chosen = sheet if sheet is not None else (full[0] if full else sheets[0])
-        if not raw[chosen].notna().to_numpy().any():
-            raise DataError(f"{path}: sheet {chosen!r} is empty")
-        first = raw[chosen].iloc[0]
-        _check_header(["" if pd.isna(v) else str(v) for v in first], f"{path} sheet {chosen!r}")
-        return pd.read_excel(book, sheet_name=chosen, dtype=object)
-
-
-def _column_letter(index: int) -> str:
-    """The spreadsheet letter of column ``index`` (0 -> A, 26 -> AA)."""
-    letters = ""
-    index += 1
-    while index:
-        index, rest = divmod(index - 1, 26)
-        letters = chr(ord("A") + rest) + letters
-    return letters
-
-
-def _check_header(header: Sequence[str], where: str) -> None:
-    """Refuse a header (row 1) that names a column twice."""
-    seen: dict[str, list[int]] = {}
-    for i, name in enumerate(header):
-        if name.strip():
-            seen.setdefault(name.strip(), []).append(i)
-    for name, places in seen.items():
-        if len(places) > 1:
-            at = ", ".join(_column_letter(i) for i in places)
-            raise DataError(f"{where}: column '{name}' appears {len(places)} times in the header "
-                            f"(row 1, columns {at}); rename or remove the extra one")  # fmt: skip
-
-
-def _suggest(name: str, candidates: Sequence[str]) -> str | None:
-    """The candidate ``name`` was probably meant as: the same but for case and spacing, else a
-    close spelling."""
-    key = name.strip().lower()
-    same = [c for c in candidates if c.strip().lower() == key and c != name]
-    if same:
-        return same[0]
-    close = difflib.get_close_matches(key, [c.lower() for c in candidates], n=1, cutoff=0.8)
-    return next((c for c in candidates if close and c.lower() == close[0]), None)
-
-
 def _joint_columns(columns: Sequence[str]) -> dict[str, dict[int, list[str]]]:
     """For each naming convention with a column in ``columns``: joint number -> columns."""
     out: dict[str, dict[int, list[str]]] = {}
@@ -464,17 +356,15 @@ def _find_joints(columns: Sequence[str], n_joints: int, where: str) -> tuple[str
     return tuple(found[k][0] for k in range(1, n_joints + 1))
 
 
-def _row_numbers(table: Any) -> NDArray[np.intp]:
-    """Each table row's number in the file as a spreadsheet shows it (header = row 1; blank
-    lines of a CSV counted)."""
-    return np.asarray(table.attrs.get("rows", np.arange(2, len(table) + 2)), dtype=np.intp)
-
-
 def _numbers(table: Any, column: str, where: str, unit: str, decimal: str = ".") -> FloatArray:
     """Column ``column`` as floats; missing or non-numeric cells raise with row and column."""
     import pandas as pd
 
     raw = table[column]
+    kind = _not_numbers(raw.dtype)
+    if kind:
+        raise DataError(f"{where}, column '{column}': holds {kind} (dtype {raw.dtype}), not "
+                        f"numbers; expected a number in {unit}")  # fmt: skip
     if decimal == ",":
         raw = raw.astype(str).str.replace(",", ".", regex=False)
     values: FloatArray = pd.to_numeric(raw, errors="coerce").to_numpy(dtype=np.float64)
@@ -485,20 +375,46 @@ def _numbers(table: Any, column: str, where: str, unit: str, decimal: str = ".")
         if text == "" or text.lower() in ("nan", "na", "n/a", "none", "null"):
             raise DataError(f"{where} row {row}, column '{column}': missing value; "
                             f"expected a number in {unit}")  # fmt: skip
+        comma = (
+            "; if the file writes decimal commas, add --decimal , (or 'decimal: ,' in a column map)"
+            if decimal == "." and COMMA_DECIMAL.fullmatch(text)
+            else ""
+        )
         raise DataError(f"{where} row {row}, column '{column}': {text!r} is not a number; "
-                        f"expected a number in {unit}")  # fmt: skip
+                        f"expected a number in {unit}{comma}")  # fmt: skip
     return values
+
+
+def _not_numbers(dtype: Any) -> str | None:
+    """What a column of ``dtype`` holds when it cannot be numbers (dates, durations, true or
+    false), else None; a column of text cells is checked cell by cell instead."""
+    import pandas as pd
+
+    types = pd.api.types
+    if types.is_datetime64_any_dtype(dtype):
+        return "dates and times"
+    if types.is_timedelta64_dtype(dtype):
+        return "durations"
+    if types.is_bool_dtype(dtype):
+        return "true/false values"
+    return None
 
 
 def _table(p: Path, cmap: ColumnMap) -> tuple[Any, list[str]]:
     """The table of ``p`` and its column names, stripped (``"distance "`` is the distance
     column); a header without rows below it is refused."""
-    table = _read_table(p, cmap.sheet)
+
+    def is_header(cells: list[str]) -> bool:
+        if cmap.joints:
+            return all(j.strip() in cells for j in cmap.joints)
+        return any(len(found) > 1 for found in _joint_columns(cells).values())
+
+    table = read_table(p, cmap.sheet, cmap.header_row, is_header)
     names = [str(c).strip() for c in table.columns]
     table.columns = names
     if len(table) == 0:
-        raise DataError(f"{p}: the table has no rows: a header (row 1) and no data rows below "
-                        "it")  # fmt: skip
+        raise DataError(f"{p}: the table has no rows: a header (row {cmap.header_row}) and no "
+                        "data rows below it")  # fmt: skip
     return table, names
 
 
@@ -586,6 +502,7 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
     station_col = _station_column(names, cmap, where)
     angle = ANGLE_UNITS[cmap.joint_unit]
     length = LENGTH_UNITS[cmap.length_unit]
+    cmap = replace(cmap, decimal=decimal_mark(table, wanted, cmap.decimal))
 
     def column(name: str, unit: str) -> FloatArray:
         return _numbers(table, name, where, unit, cmap.decimal)
@@ -603,7 +520,8 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
     labels, station = _stations(table, station_col, where)
     used = {*wanted, *([station_col] if station_col else [])}
     resolved = replace(cmap, joints=tuple(joints), station=station_col)
-    ignored = tuple(c for c in names if c not in used)
+    others = [c for c in names if c not in used]
+    ignored = tuple(c for c in others if c not in TRUTH_COLUMNS)
     return Dataset(
         path=where,
         q=q,
@@ -615,7 +533,7 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
         tcp=tcp,
         ignored=ignored,
         positions=positions,
-        others={c: np.array([str(v).strip() for v in table[c]]) for c in ignored},
+        others={c: np.array([str(v).strip() for v in table[c]]) for c in others},
     )
 
 
@@ -693,7 +611,8 @@ def read_poses(path: str | Path, n_joints: int, columns: ColumnMap | None = None
     _require_columns(names, [*joints, *_named_station(cmap)], where)
     station_col = _station_column(names, cmap, where)
     angle = ANGLE_UNITS[cmap.joint_unit]
-    q = np.stack([_numbers(table, c, where, cmap.joint_unit, cmap.decimal) for c in joints], axis=1)
+    decimal = decimal_mark(table, joints, cmap.decimal)
+    q = np.stack([_numbers(table, c, where, cmap.joint_unit, decimal) for c in joints], axis=1)
     labels, station = _stations(table, station_col, where)
     used = {*joints, *([station_col] if station_col else [])}
     return Poses(
@@ -829,7 +748,7 @@ def read_targets(
     p = Path(path)
     where = str(p)
     cmap = ColumnMap(joint_unit=joint_unit, length_unit=length_unit)
-    table = _read_table(p, sheet)
+    table = read_table(p, sheet)
     names = [str(c).strip() for c in table.columns]  # "distance " is the distance column
     table.columns = names
     if len(table) == 0:
@@ -855,4 +774,4 @@ def read_targets(
     if has_xyz:
         positions = np.stack([_numbers(table, c, where, length_unit) for c in "xyz"], 1)
         positions = positions * LENGTH_UNITS[cmap.length_unit]
-    return Targets(q, positions, np.arange(2, len(table) + 2, dtype=np.intp))
+    return Targets(q, positions, _row_numbers(table))

@@ -41,6 +41,7 @@ uniform poses); a planner that will compensate its poses may want that value.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -52,6 +53,7 @@ from robcal.errors import InputError
 from robcal.gravity import frames
 from robcal.kinematics import tool_points
 from robcal.robot import Robot
+from robcal.sizes import candidate_bytes, require
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -478,6 +480,7 @@ def sample_pool(
     n: int,
     rng: np.random.Generator,
     max_draws: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Pool:
     """Draw poses uniformly in the joint box until ``n`` satisfy the constraints.
 
@@ -493,15 +496,25 @@ def sample_pool(
     max_draws : int, optional
         Most poses to draw (default ``50 n``); if they hold fewer than ``n`` acceptable poses,
         an :class:`~robcal.errors.InputError` says which constraints rejected them.
+    progress : callable, optional
+        Called with (accepted, n) after each batch of draws, for a caller to show; a Ctrl-C
+        (``KeyboardInterrupt``) between batches ends the draws.
 
     Returns
     -------
     Pool
         The first ``n`` acceptable poses of the draws, their tool points and the counts.
+
+    Raises
+    ------
+    robcal.sizes.SizeError
+        Before any draw, when ``n`` candidates and the rows a plan keeps of each
+        (:func:`robcal.sizes.candidate_bytes`) will not fit in memory.
     """
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise InputError(f"number of candidates must be a whole number of at least 1, got {n!r}")
     n = int(n)
+    require(n, candidate_bytes(robot.n_joints), "--candidates", "candidates")
     limit = 50 * n if max_draws is None else max_draws
     if isinstance(limit, bool) or not isinstance(limit, (int, np.integer)) or limit < n:
         raise InputError(f"max_draws must be a whole number of at least n = {n}, got {limit!r}")
@@ -527,6 +540,8 @@ def sample_pool(
         kept_p.append(points[ok])
         accepted += ok.size
         drawn += size
+        if progress is not None:
+            progress(accepted, n)
     rejected = {r: int(counts[REASONS.index(r)]) for r in active}
     if accepted < n:
         raise InputError(_too_few(accepted, drawn, n, rejected))

@@ -13,7 +13,7 @@ poses from the same pool, and against N, so that a user sees what planning buys.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -592,6 +592,7 @@ def plan_campaign(
     pool: Pool | None = None,
     workers: int = 1,
     scheduler: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Plan:
     """Choose ``n_poses`` poses (and the anchors, given a region) for ``robot`` and ``setup``.
 
@@ -624,12 +625,14 @@ def plan_campaign(
         Where the curve's planned designs run (:meth:`_Planner.curve`): by default here, one
         after the other; ``workers > 1`` on an embedded dask cluster, ``scheduler``
         (``"tcp://HOST:PORT"``) on a running one. The plan is the same either way.
+    progress : callable, optional
+        Called with (accepted, wanted) as the candidate pool fills (:func:`sample_pool`).
     """
     c = check_criterion(criterion)
     if n_poses < 1:
         raise InputError(f"--poses must be at least 1, got {n_poses}")
     if pool is None:
-        pool = sample_pool(robot, constraints, n_candidates, rng)
+        pool = sample_pool(robot, constraints, n_candidates, rng, progress=progress)
         if setup.pairs:
             assert setup.bar_length is not None
             pool = pair_pool(robot, constraints, pool, setup.bar_length, rng)
@@ -717,6 +720,7 @@ def audit_campaign(
     n_candidates: int = 20000,
     extras: Sequence[str] = (),
     tolerance: str = "",
+    progress: Callable[[int, int], None] | None = None,
 ) -> Plan:
     """Evaluate poses already measured (``q``, ``station``, with ``setup``'s anchors fitted to
     the readings), and plan the ``n_extra`` poses that would help most beside them.
@@ -725,7 +729,7 @@ def audit_campaign(
     campaign's own prediction (``measured``: a :class:`Prediction`) and sentence.
     """
     c = check_criterion(criterion)
-    pool = sample_pool(robot, constraints, n_candidates, rng)
+    pool = sample_pool(robot, constraints, n_candidates, rng, progress=progress)
     # what the completed campaign will identify: the measured poses and a sample of the pool
     probe = rng.choice(pool.q.shape[0], min(pool.q.shape[0], 2000), replace=False)
     st = np.arange(probe.size, dtype=np.intp) % len(setup.labels)
