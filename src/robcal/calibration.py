@@ -796,7 +796,7 @@ def _prepare(
     """The checks before any fit: units, values, impossible readings, close poses and the
     controller's TCP; the poses kept, the rows left out and the TCP contradictions."""
     check_joint_units(dataset, robot)
-    check_dataset(dataset, robot)
+    check_dataset(dataset, robot, relative="offset" in options.extras)
     pose_loads(dataset, options)  # a bad payload cell is refused before any fit
     points = tool_points(robot, dataset.q)  # the nominal tool points, once for every check
     data, dropped = _impossible(dataset, robot, options, notes, points)

@@ -22,6 +22,7 @@ from robcal.io.dataset import ANGLE_UNITS, Dataset
 from robcal.kinematics import tool_points
 from robcal.metrics import robust_scale
 from robcal.robot import Robot
+from robcal.sanity import check_handedness, check_joint_order
 
 FloatArray = NDArray[np.float64]
 
@@ -46,7 +47,7 @@ def _repeated(key: FloatArray) -> NDArray[np.bool_]:
     return np.asarray(pd.Series(h).duplicated(keep="first").to_numpy(), dtype=bool)
 
 
-def check_dataset(dataset: Dataset, robot: Robot) -> None:
+def check_dataset(dataset: Dataset, robot: Robot, relative: bool = False) -> None:
     """Raise :class:`DataError` for the first value that cannot be calibrated on.
 
     Parameters
@@ -54,6 +55,14 @@ def check_dataset(dataset: Dataset, robot: Robot) -> None:
     dataset : Dataset
     robot : Robot
         The nominal model (limits).
+    relative : bool
+        The readings' zero is identified (``--extras offset``): a draw-wire zeroed at some pose
+        reads negative lengths, and only the readings' finiteness is checked.
+
+    The checks, in order: joints within the limits, distances greater than 0 (unless
+    ``relative``), no copied rows, not every pose the same, a tracker frame that is not mirrored
+    (:func:`robcal.sanity.check_handedness`) and joint columns not in reverse order
+    (:func:`robcal.sanity.check_joint_order`).
     """
     where = dataset.path
     cols = dataset.columns
@@ -71,11 +80,12 @@ def check_dataset(dataset: Dataset, robot: Robot) -> None:
             f"{robot.q_max[j] * to_unit:g}] {unit} of robot {robot.name}"
         )
     nonpositive = np.flatnonzero(dataset.distance <= 0)  # empty for a position file
-    if nonpositive.size:
+    if nonpositive.size and not relative:
         i = int(nonpositive[0])
         raise DataError(
             f"{where} row {dataset.rows[i]}, column '{cols.distance}': distance "
-            f"{dataset.distance[i]:g} mm; a distance must be greater than 0"
+            f"{dataset.distance[i]:g} mm; a distance must be greater than 0 (a draw-wire zeroed "
+            "at some pose reads relative lengths: add --extras offset to identify its zero)"
         )
     readings = dataset.distance[:, None] if dataset.positions is None else dataset.positions
     key = np.column_stack([dataset.q, readings, dataset.station]) + 0.0  # -0.0 is 0.0
@@ -86,6 +96,13 @@ def check_dataset(dataset: Dataset, robot: Robot) -> None:
                 f"{where} row {dataset.rows[row]}: duplicates row {dataset.rows[same[0]]} (same "
                 "joints, station and reading, so a copied row, not a second reading); remove one"
             )
+    if dataset.n_poses > 1 and not np.any(np.ptp(dataset.q, axis=0)):
+        raise DataError(
+            f"{where}: all {dataset.n_poses} poses are identical (the same joint values in every "
+            "row): the robot never moved, so the readings cannot tell one parameter from another"
+        )
+    check_handedness(dataset, robot)
+    check_joint_order(dataset, robot)
 
 
 def steps(dataset: Dataset, robot: Robot, points: FloatArray | None = None) -> FloatArray:

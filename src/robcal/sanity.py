@@ -15,6 +15,9 @@ fixes it.
 - **Positions.** A tracker's frame is rigid: the measured cloud has the tool cloud's size.
 - **Joints.** All values within +-pi while the file says deg are radians; values beyond 2 pi
   while it says rad are degrees.
+- **Frames and order.** A tracker frame that only a reflection maps onto the nominal tool
+  points is left-handed (:func:`check_handedness`); joint columns that fit far better read
+  backwards are in reverse order (:func:`check_joint_order`).
 """
 
 from __future__ import annotations
@@ -22,10 +25,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from robcal.errors import DataError
+from robcal.errors import DataError, InputError
 from robcal.io.dataset import ANGLE_UNITS, Dataset
 from robcal.io.pair_file import PairDataset
 from robcal.kinematics import tool_points
+from robcal.measurements.point_distance import fit_anchor_and_offset
 from robcal.metrics import robust_scale
 from robcal.robot import Robot
 
@@ -175,4 +179,97 @@ def check_pair_lengths(data: PairDataset, robot: Robot) -> None:
             f"far longer than the nominal distances between the pairs' tool points (median "
             f"{expected:.4g} mm): the length unit looks wrong (read as {unit}; try "
             "--length-unit mm, 'units: {length: mm}' in a campaign file)"
+        )
+
+
+# --- frames and column order ----------------------------------------------------------------
+
+#: Most poses the frame and order checks use (evenly spread over the file).
+CHECK_POSES = 2000
+#: A mirrored frame or reversed joint columns must fit this many times better to be named.
+MUCH_BETTER = 10.0
+#: ... and the data as written must fit worse than this (mm, median absolute residual).
+BAD_FIT_MM = 5.0
+
+
+def _spread(n: int) -> NDArray[np.intp]:
+    """At most :data:`CHECK_POSES` indices spread evenly over ``n`` poses."""
+    return np.unique(np.linspace(0, n - 1, min(n, CHECK_POSES)).astype(np.intp))
+
+
+def _rigid_misfit(points: FloatArray, measured: FloatArray, mirror: bool) -> float:
+    """Median distance (mm) between ``measured`` and ``points`` moved by the best rotation (or,
+    with ``mirror``, the best rotation composed with a reflection) and translation."""
+    cp, cm = points.mean(axis=0), measured.mean(axis=0)
+    U, _, Vt = np.linalg.svd((measured - cm).T @ (points - cp))
+    proper = np.sign(np.linalg.det(U @ Vt))
+    D = np.diag([1.0, 1.0, -proper if mirror else proper])
+    R = U @ D @ Vt
+    return float(np.median(np.linalg.norm(measured - cm - (points - cp) @ R.T, axis=1)))
+
+
+def check_handedness(dataset: Dataset, robot: Robot) -> None:
+    """Raise when a position file's frame is left-handed (mirrored: one axis flipped, ``y ->
+    -y``): no rotation maps the nominal tool points onto the measured ones, a reflection does
+    (:data:`MUCH_BETTER` times closer)."""
+    if dataset.positions is None or dataset.n_poses < MIN_POSES:
+        return
+    idx = _spread(dataset.n_poses)
+    points = tool_points(robot, dataset.q[idx])
+    measured = dataset.positions[idx]
+    rotated = _rigid_misfit(points, measured, mirror=False)
+    mirrored = _rigid_misfit(points, measured, mirror=True)
+    if rotated > BAD_FIT_MM and mirrored * MUCH_BETTER < rotated:
+        cols = ", ".join(dataset.columns.position or ())
+        raise DataError(
+            f"{dataset.path}, columns {cols}: the measured positions are a mirror image of the "
+            f"nominal tool points (through a reflection they fit to {mirrored:.3g} mm, median; "
+            f"through any rotation to {rotated:.3g} mm): the tracker frame is left-handed; flip "
+            "the sign of one axis (e.g. y) or export the positions in a right-handed frame"
+        )
+
+
+def _distance_misfit(points: FloatArray, distance: FloatArray, station: NDArray[np.intp]) -> float:
+    """Median absolute residual (mm) of each station's best anchor and offset."""
+    res = []
+    for k in np.unique(station):
+        rows = station == k
+        if int(rows.sum()) < MIN_POSES:
+            continue
+        anchor, offset = fit_anchor_and_offset(points[rows], distance[rows])
+        res.append(np.linalg.norm(points[rows] - anchor, axis=1) + offset - distance[rows])
+    return float(np.median(np.abs(np.concatenate(res)))) if res else 0.0
+
+
+def check_joint_order(dataset: Dataset, robot: Robot) -> None:
+    """Raise when the joint columns look written in reverse order (``j6..j1``): the readings
+    fit the nominal robot :data:`MUCH_BETTER` times better with the columns reversed (anchor
+    and offset, or the tracker pose, fitted either way), and badly as written."""
+    if dataset.n_poses < 2 * MIN_POSES or robot.n_joints < 2:
+        return
+    idx = _spread(dataset.n_poses)
+    q = dataset.q[idx]
+    flipped = q[:, ::-1]
+    inside = np.all((flipped >= robot.q_min - 1e-12) & (flipped <= robot.q_max + 1e-12))
+    if not inside:
+        return
+    try:
+        if dataset.positions is not None:
+            measured = dataset.positions[idx]
+            written = _rigid_misfit(tool_points(robot, q), measured, mirror=False)
+            reversed_ = _rigid_misfit(tool_points(robot, flipped), measured, mirror=False)
+        else:
+            d, st = dataset.distance[idx], dataset.station[idx]
+            written = _distance_misfit(tool_points(robot, q), d, st)
+            reversed_ = _distance_misfit(tool_points(robot, flipped), d, st)
+    except (InputError, np.linalg.LinAlgError):  # degenerate poses: other checks name them
+        return
+    if written > BAD_FIT_MM and reversed_ * MUCH_BETTER < written:
+        cols = dataset.columns.joints or ()
+        back = ",".join(reversed(cols))
+        raise DataError(
+            f"{dataset.path}, columns {', '.join(cols)}: the joint columns look reversed: read "
+            f"in reverse order they fit the readings to {reversed_:.3g} mm (median), as written "
+            f"to {written:.3g} mm; if joint 1 is in column {cols[-1]!r}, name the columns in "
+            f"joint order with --joints {back}"
         )

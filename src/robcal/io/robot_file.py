@@ -41,6 +41,8 @@ Values outside a plausible physical range are refused, naming the field: a lengt
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Sequence
 from dataclasses import replace
 from importlib import resources
 from pathlib import Path
@@ -159,22 +161,60 @@ def _check_angle(
         )
 
 
-def parse_robot(text: str, where: str) -> Robot:
-    """Parse and validate a robot description (the YAML text of a file called ``where``)."""
+#: The fields of a robot file, and the keys of its sections.
+ROBOT_KEYS = (
+    *("name", "description", "source", "convention", "units", "joints", "mdh", "limits"),
+    *("base", "tool", "tolerance", "masses", "payload", "gravity", "compliance"),
+)
+SECTION_KEYS = {
+    "units": ("length", "angle"),
+    "mdh": (*MDH_FIELDS, "beta"),
+    "limits": ("min", "max"),
+    "base": ("x", "y", "z", "rx", "ry", "rz"),
+    "tool": ("x", "y", "z"),
+}
+
+
+def _known_keys(doc: dict[Any, Any], known: Sequence[str], where: str, prefix: str) -> None:
+    """Refuse a key robcal does not read (a typo would leave a setting at its default), with the
+    known key it was probably meant as."""
+    for key in doc:
+        k = str(key)
+        if k in known:
+            continue
+        same = [c for c in known if c.lower() == k.lower()]
+        close = same or difflib.get_close_matches(k.lower(), known, n=1, cutoff=0.6)
+        hint = f"; did you mean '{prefix}{close[0]}'?" if close else ""
+        raise RobotFileError(f"{where}: field '{prefix}{k}' is unknown{hint} (known: "
+                             f"{', '.join(known)})")  # fmt: skip
+
+
+def _check_keys(doc: dict[Any, Any], where: str) -> None:
+    """Every field of the file and of its sections is one robcal reads."""
+    _known_keys(doc, ROBOT_KEYS, where, "")
+    for section, known in SECTION_KEYS.items():
+        if isinstance(doc.get(section), dict):
+            _known_keys(doc[section], known, where, f"{section}.")
+
+
+def _document(text: str, where: str) -> dict[Any, Any]:
+    """The parsed YAML mapping of a robot file, its keys checked."""
     try:
         doc = yaml_text.load(text)
     except yaml.YAMLError as exc:
         raise RobotFileError(f"{where}: not valid YAML ({exc})".replace("\n", " ")) from None
     if not isinstance(doc, dict):
         raise RobotFileError(f"{where}: expected a mapping with fields name, units, mdh, limits")
-    name = str(_need(doc, "name", where, "name"))
+    _check_keys(doc, where)
     convention = doc.get("convention", "mdh")
     if convention != "mdh":
         raise RobotFileError(f"{where}: field 'convention' is {convention!r}; expected 'mdh'")
-    units = _need(doc, "units", where, "units")
-    mm = _unit(units, "length", LENGTH_UNITS, where)
-    rad = _unit(units, "angle", ANGLE_UNITS, where)
-    length_unit, angle_unit = str(units["length"]), str(units["angle"])
+    return doc
+
+
+def _mdh(doc: dict[Any, Any], rad: float, mm: float, where: str) -> dict[str, np.ndarray]:
+    """The ``mdh`` section in the file's units (``beta`` zeros when absent), values checked."""
+    length_unit, angle_unit = str(doc["units"]["length"]), str(doc["units"]["angle"])
     mdh = _need(doc, "mdh", where, "mdh")
     alpha = _array(_need(mdh, "alpha", where, "mdh.alpha"), None, where, "mdh.alpha")
     n = alpha.size
@@ -183,34 +223,54 @@ def parse_robot(text: str, where: str) -> Robot:
     values = {"alpha": alpha}
     for key in MDH_FIELDS[1:]:
         values[key] = _array(_need(mdh, key, where, f"mdh.{key}"), n, where, f"mdh.{key}")
-    beta = _array(mdh["beta"], n, where, "mdh.beta") if "beta" in mdh else np.zeros(n)
-    values["beta"] = beta
+    values["beta"] = _array(mdh["beta"], n, where, "mdh.beta") if "beta" in mdh else np.zeros(n)
     for key in ("alpha", "a", "theta", "d", "beta"):
         for i, v in enumerate(values[key]):
             if key in ("a", "d"):
                 _check_length(v, mm, length_unit, where, f"mdh.{key}[{i}]")
             else:
                 _check_angle(v, rad, angle_unit, where, f"mdh.{key}[{i}]", MAX_ANGLE_RAD)
+    return values
+
+
+#: In a file that says ``angle: deg``, limits whose every span is at most this (deg) are
+#: radians: no robot is calibrated on joints that turn a few degrees at most.
+RADIAN_SPAN_DEG = 2.0 * np.pi
+
+
+def _limits(doc: dict[Any, Any], n: int, rad: float, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """The joint limits (rad), checked: plausible, min below max, not radians read as deg."""
+    angle_unit = str(doc["units"]["angle"])
     limits = _need(doc, "limits", where, "limits")
-    raw_limits = {
+    raw = {
         key: _array(_need(limits, key, where, f"limits.{key}"), n, where, f"limits.{key}")
         for key in ("min", "max")
     }
-    for key, raw in raw_limits.items():
-        for i, v in enumerate(raw):
+    for key, values in raw.items():
+        for i, v in enumerate(values):
             _check_angle(v, rad, angle_unit, where, f"limits.{key}[{i}]", MAX_LIMIT_RAD)
-    q_min, q_max = raw_limits["min"] * rad, raw_limits["max"] * rad
     for j in range(n):
-        if q_min[j] > q_max[j]:
-            raise RobotFileError(
-                f"{where}: joint {j + 1} has limits.min {q_min[j] / rad:g} above "
-                f"limits.max {q_max[j] / rad:g}"
-            )
-    base_doc = doc.get("base", {}) or {}
-    tool_doc = doc.get("tool", {}) or {}
-    frames = {"base": (base_doc, ("x", "y", "z", "rx", "ry", "rz")), "tool": (tool_doc, "xyz")}
+        if raw["min"][j] > raw["max"][j]:
+            raise RobotFileError(f"{where}: joint {j + 1} has limits.min {raw['min'][j]:g} above "
+                                 f"limits.max {raw['max'][j]:g}")  # fmt: skip
+    span = raw["max"] - raw["min"]
+    if angle_unit == "deg" and 0.0 < float(np.max(span)) <= RADIAN_SPAN_DEG:
+        widest = int(np.argmax(span))
+        raise RobotFileError(
+            f"{where}: fields 'limits.min' and 'limits.max' look like radians: no joint spans "
+            f"more than {span[widest]:.4g} deg (joint {widest + 1}: {raw['min'][widest]:g} to "
+            f"{raw['max'][widest]:g}) while the file says units.angle: deg; write the limits in "
+            "degrees"
+        )
+    return raw["min"] * rad, raw["max"] * rad
+
+
+def _frames(doc: dict[Any, Any], rad: float, mm: float, where: str) -> tuple[np.ndarray, ...]:
+    """The base (x, y, z mm; rx, ry, rz rad) and tool (x, y, z mm) offsets."""
+    length_unit, angle_unit = str(doc["units"]["length"]), str(doc["units"]["angle"])
     offsets: dict[str, list[float]] = {"base": [], "tool": []}
-    for frame, (frame_doc, keys) in frames.items():
+    for frame in offsets:
+        frame_doc, keys = doc.get(frame, {}) or {}, SECTION_KEYS[frame]
         if not isinstance(frame_doc, dict):
             raise RobotFileError(f"{where}: field '{frame}' must map {', '.join(keys)} to numbers")
         for k in keys:
@@ -221,32 +281,47 @@ def parse_robot(text: str, where: str) -> Robot:
             else:
                 _check_length(v, mm, length_unit, where, f"{frame}.{k}")
                 offsets[frame].append(v * mm)
-    base, tool = np.array(offsets["base"]), np.array(offsets["tool"])
+    return np.array(offsets["base"]), np.array(offsets["tool"])
+
+
+def _check_reach(values: dict[str, np.ndarray], mm: float, tool: np.ndarray, doc: Any,
+                 where: str) -> None:  # fmt: skip
     reach = float(np.sum(np.abs(values["a"])) + np.sum(np.abs(values["d"]))) * mm
     reach += float(np.linalg.norm(tool))
     if not REACH_MM[0] <= reach <= REACH_MM[1]:
         raise RobotFileError(
             f"{where}: reach {reach:.4g} mm is implausible for a robot; check units.length "
-            f"(the file says {length_unit}; a robot reaches {REACH_MM[0]:g} mm to "
+            f"(the file says {doc['units']['length']}; a robot reaches {REACH_MM[0]:g} mm to "
             f"{REACH_MM[1] / 1000:g} m)"
         )
+
+
+def parse_robot(text: str, where: str) -> Robot:
+    """Parse and validate a robot description (the YAML text of a file called ``where``).
+
+    A field or section key robcal does not read (``tolerances:``, ``limts:``, ``tool: {Z:
+    150}``) is refused with the known key it was probably meant as, so that no setting is
+    silently left at its default."""
+    doc = _document(text, where)
+    name = str(_need(doc, "name", where, "name"))
+    units = _need(doc, "units", where, "units")
+    mm = _unit(units, "length", LENGTH_UNITS, where)
+    rad = _unit(units, "angle", ANGLE_UNITS, where)
+    values = _mdh(doc, rad, mm, where)
+    n = values["alpha"].size
+    q_min, q_max = _limits(doc, n, rad, where)
+    base, tool = _frames(doc, rad, mm, where)
+    _check_reach(values, mm, tool, doc, where)
     joint_names = doc.get("joints") or [f"j{j + 1}" for j in range(n)]
     if not isinstance(joint_names, list) or len(joint_names) != n:
         raise RobotFileError(f"{where}: field 'joints' must list {n} joint names")
     robot = Robot(
-        name=name,
-        alpha=values["alpha"] * rad,
-        a=values["a"] * mm,
-        theta=values["theta"] * rad,
-        d=values["d"] * mm,
-        q_min=q_min,
-        q_max=q_max,
-        base=base,
-        tool=tool,
-        joint_names=tuple(str(j) for j in joint_names),
-        source=str(doc.get("source", "")),
-        beta=beta * rad,
-    )
+        name=name, alpha=values["alpha"] * rad, a=values["a"] * mm,
+        theta=values["theta"] * rad, d=values["d"] * mm, q_min=q_min, q_max=q_max, base=base,
+        tool=tool, joint_names=tuple(str(j) for j in joint_names),
+        source=str(doc.get("source", "")), beta=values["beta"] * rad,
+    )  # fmt: skip
+    length_unit = str(units["length"])
     tolerances = _tolerances(doc.get("tolerance"), mm, rad, robot.parameters(), where)
     masses, mass_source = _masses(doc.get("masses"), n, mm, length_unit, where)
     payload = None if doc.get("payload") is None else _point_mass(
