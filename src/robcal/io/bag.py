@@ -225,11 +225,53 @@ class BagImport:
         return f"{head}; dropped {n_drop}: {why}"
 
 
+#: The first bytes of the files a bag may be: rosbag2's storages, and a ROS 1 bag.
+SQLITE_MAGIC = b"SQLite format 3\x00"
+MCAP_MAGIC = b"\x89MCAP"
+ROS1_MAGIC = b"#ROSBAG V"
+
+
+def _not_a_bag(path: Path) -> str | None:
+    """Why ``path`` is no rosbag2 bag, in one sentence, or None when it may be one: a ROS 1 bag,
+    an empty folder or one without bag files, a file of another kind."""
+    ros1 = ("is a ROS 1 bag; robcal reads ROS 2 bags (rosbag2): convert it with rosbags-convert "
+            f"--src {path} --dst FOLDER (from the rosbags package) and import FOLDER")  # fmt: skip
+    if path.is_dir():
+        files = [f for f in path.iterdir() if not f.name.startswith(".")]
+        if not files:
+            return ("is an empty folder; a rosbag2 bag is a folder holding metadata.yaml and "
+                    ".db3 or .mcap files")  # fmt: skip
+        if any(f.name == "metadata.yaml" for f in files):
+            return None
+        stores = [f for f in files if f.suffix in (".db3", ".mcap")]
+        if len(stores) == 1:
+            return None
+        if any(f.suffix == ".bag" for f in files):
+            old = ", ".join(f.name for f in files if f.suffix == ".bag")
+            return (f"holds ROS 1 bags ({old}) and no rosbag2 bag; robcal reads ROS 2 bags: "
+                    "convert each with rosbags-convert (from the rosbags package)")  # fmt: skip
+        return (f"holds no rosbag2 bag (no metadata.yaml, and {len(stores)} .db3/.mcap files); "
+                "give the bag's folder, or its one .db3 or .mcap file")  # fmt: skip
+    with path.open("rb") as f:
+        head = f.read(16)
+    if head.startswith(ROS1_MAGIC):
+        return ros1
+    if head.startswith(SQLITE_MAGIC) or head.startswith(MCAP_MAGIC):
+        return None
+    if not head:
+        return "is an empty file, not a bag"
+    return ("is not a bag: a rosbag2 bag is a folder with metadata.yaml, or its .db3 (SQLite) "
+            "or .mcap file, and this file is neither")  # fmt: skip
+
+
 def _open(path: Path) -> Any:
     from rosbags.rosbag2 import Reader
 
     if not path.exists():
         raise DataError(f"{path}: no such bag (a rosbag2 folder, or its .db3 or .mcap file)")
+    why = _not_a_bag(path)
+    if why is not None:
+        raise DataError(f"{path} {why}")
     try:
         reader = Reader(path)
         reader.open()
@@ -514,6 +556,18 @@ def read_bag(
                                                      stamps, where, measure)  # fmt: skip
     finally:
         reader.close()
+    return _paired(where, joints, measure, msgtype, kind, names, tj, qj, notes, tm, values, bad,
+                   out, mnotes, tolerance_ms, still_deg)  # fmt: skip
+
+
+def _paired(
+    where: str, joints: str, measure: str, msgtype: str, kind: str, names: Sequence[str],
+    tj: NDArray[np.int64], qj: FloatArray, notes: list[str], tm: NDArray[np.int64],
+    values: FloatArray, bad: NDArray[np.bool_], out: NDArray[np.bool_], mnotes: list[str],
+    tolerance_ms: float, still_deg: float,
+) -> BagImport:  # fmt: skip
+    """The measurements in time order, the unusable ones counted, the rest paired with the
+    interpolated joints (:func:`pair`)."""
     order = np.argsort(tm, kind="stable")
     if np.any(np.diff(tm) < 0):
         mnotes.append(f"{int(np.sum(np.diff(tm) < 0))} measurements were out of time order in "

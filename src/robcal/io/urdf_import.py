@@ -163,13 +163,30 @@ def _joint_limits(joint: ET.Element, kind: str | None) -> tuple[float, float]:
     return lo, hi
 
 
+def _no_mimic(joint: ET.Element, where: str) -> None:
+    """Refuse a joint of the chain that mimics another (``<mimic joint=... multiplier=...>``):
+    robcal moves and calibrates every joint on its own, so reading it as independent would
+    calibrate a robot that cannot move that way, and dropping it would lose the coupling."""
+    mimic = joint.find("mimic")
+    if mimic is None:
+        return
+    leader = mimic.get("joint", "?")
+    factor, offset = mimic.get("multiplier", "1"), mimic.get("offset", "0")
+    raise RobotFileError(
+        f"{where}: joint {joint.get('name')!r} of the chain mimics joint {leader!r} (multiplier "
+        f"{factor}, offset {offset}); robcal models every joint of a chain as driven on its own, "
+        "so it cannot calibrate a coupled one: describe the robot without the <mimic> joint "
+        "(a robot YAML file, or a URDF whose chain has only independent joints)"
+    )
+
+
 def _zero_pose(chain: list[ET.Element], where: str) -> _ZeroPose:
     """Walk ``chain`` at ``q = 0``: the revolute joints' axes, limits and names, and the tip.
 
     Raises
     ------
     RobotFileError
-        If a joint is neither fixed, revolute nor continuous, or has a zero axis.
+        If a joint is neither fixed, revolute nor continuous, has a zero axis, or mimics another.
     """
     T = np.eye(4)  # world frame of the current link at q = 0
     axes: list[FloatArray] = []
@@ -185,6 +202,7 @@ def _zero_pose(chain: list[ET.Element], where: str) -> _ZeroPose:
         if kind not in ("revolute", "continuous"):
             raise RobotFileError(f"{where}: joint {joint.get('name')!r} is {kind}; robcal "
                                  "handles revolute chains")  # fmt: skip
+        _no_mimic(joint, where)
         axes.append(_joint_axis(joint, T, where))
         points.append(T[:3, 3].copy())
         lo, hi = _joint_limits(joint, kind)
