@@ -233,9 +233,10 @@ def _mdh(doc: dict[Any, Any], rad: float, mm: float, where: str) -> dict[str, np
     return values
 
 
-#: In a file that says ``angle: deg``, limits whose every span is at most this (deg) are
-#: radians: no robot is calibrated on joints that turn a few degrees at most.
-RADIAN_SPAN_DEG = 2.0 * np.pi
+#: In a file that says ``angle: deg``, limits that all lie within +- this (deg: 2 pi, and room
+#: for its rounding, 6.2832) are radians: no robot is calibrated on joints that turn a few
+#: degrees at most.
+RADIAN_LIMIT_DEG = 6.3
 
 
 def _limits(doc: dict[Any, Any], n: int, rad: float, where: str) -> tuple[np.ndarray, np.ndarray]:
@@ -253,13 +254,13 @@ def _limits(doc: dict[Any, Any], n: int, rad: float, where: str) -> tuple[np.nda
         if raw["min"][j] > raw["max"][j]:
             raise RobotFileError(f"{where}: joint {j + 1} has limits.min {raw['min'][j]:g} above "
                                  f"limits.max {raw['max'][j]:g}")  # fmt: skip
-    span = raw["max"] - raw["min"]
-    if angle_unit == "deg" and 0.0 < float(np.max(span)) <= RADIAN_SPAN_DEG:
-        widest = int(np.argmax(span))
+    bound = np.maximum(np.abs(raw["min"]), np.abs(raw["max"]))
+    if angle_unit == "deg" and 0.0 < float(np.max(bound)) <= RADIAN_LIMIT_DEG:
+        j = int(np.argmax(bound))
         raise RobotFileError(
-            f"{where}: fields 'limits.min' and 'limits.max' look like radians: no joint spans "
-            f"more than {span[widest]:.4g} deg (joint {widest + 1}: {raw['min'][widest]:g} to "
-            f"{raw['max'][widest]:g}) while the file says units.angle: deg; write the limits in "
+            f"{where}: fields 'limits.min' and 'limits.max' look like radians: every limit lies "
+            f"within +-{RADIAN_LIMIT_DEG:g} (the widest, joint {j + 1}: {raw['min'][j]:g} to "
+            f"{raw['max'][j]:g}) while the file says units.angle: deg; write the limits in "
             "degrees"
         )
     return raw["min"] * rad, raw["max"] * rad
