@@ -78,6 +78,7 @@ def test_estimates_grow_with_the_robot_and_the_rows() -> None:
         (["simulate", "--poses", "1000000000", "--path", "trajectory"], "--poses"),
         (["identifiability", "--poses", "1000000000"], "--poses"),
         (["plan", "--candidates", "1000000000"], "--candidates"),
+        (["study", "--poses", "1000000000"], "--poses"),
     ],
 )
 def test_absurd_sizes_end_in_one_line(args: list[str], option: str, tmp_path: Path) -> None:
@@ -86,7 +87,9 @@ def test_absurd_sizes_end_in_one_line(args: list[str], option: str, tmp_path: Pa
     started = time.monotonic()
     res = runner.invoke(app, [*args, "--out", str(tmp_path / "out")] if args[0] != "identifiability"
                         else args)  # fmt: skip
-    line = _one_line_error(res.exit_code, res.output)
+    # (the study's progress bar starts before the study checks its size: the CLI's order)
+    output = "\n".join(ln for ln in res.output.splitlines() if "noise models x" not in ln)
+    line = _one_line_error(res.exit_code, output)
     assert f"{option} 1,000,000,000 needs about" in line and "fit on this machine" in line
     most = int(line.split("at most ")[1].split()[0].replace(",", ""))
     assert 1000 < most < 1_000_000_000

@@ -33,6 +33,7 @@ from robcal.simulation import (
     simulate,
     true_distances,
 )
+from robcal.sizes import jacobian_bytes, pose_bytes, require
 
 #: The seed's Table 3 (mm): validation distance error before and after compensation.
 SEED_TABLE3: dict[str, dict[str, float]] = {
@@ -232,6 +233,13 @@ def _study_job(args: tuple[Robot, str, int, int, tuple[str, ...]]) -> list[Study
     ]
 
 
+def check_size(nominal: Robot, n_identify: int, workers: int = 1) -> None:
+    """Refuse (:class:`robcal.sizes.SizeError`) a study whose data sets will not fit in memory:
+    each worker holds one, its identification poses, as many to validate and their Jacobian."""
+    per_pose = pose_bytes(nominal.n_joints) + jacobian_bytes(1, 4 * nominal.n_joints + 3)
+    require(n_identify, 2 * per_pose * max(workers, 1), "--poses", "poses")
+
+
 def noise_study(
     nominal: Robot,
     seeds: Sequence[int],
@@ -278,6 +286,7 @@ def noise_study(
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise InputError(f"unknown method(s) {unknown}; known: {', '.join(METHODS)}")
+    check_size(nominal, n_identify, workers)
     jobs = [(nominal, k, s, n_identify, tuple(methods)) for k in noise_kinds for s in seeds]
     outcomes = fanout.run(_study_job, jobs, scheduler=scheduler, workers=workers,
                           progress=progress)  # fmt: skip

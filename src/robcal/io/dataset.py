@@ -5,7 +5,12 @@ joint columns ``j1..jN`` (or ``q1..qN``, ``joint_1..joint_N``, ``joint1..jointN`
 column, an optional ``station`` column (which draw-wire station took the reading) and optional
 controller TCP columns ``tcp_x, tcp_y, tcp_z``. Units are declared, never guessed: joints in
 ``deg`` (default) or ``rad``, lengths in ``mm`` (default) or ``m``. Other columns are listed as
-ignored.
+ignored, except the truth columns ``robcal simulate`` writes (:data:`TRUTH_COLUMNS`).
+
+The cells are read by :mod:`robcal.io.tables`: a ``;``-separated CSV whose numbers are written
+with decimal commas (European Excel) is read with them; title rows above the header are skipped
+with ``header_row`` (``--header-row N``), and named when the joint columns' header is found
+below row 1. A column of dates, durations or true/false values is refused naming its dtype.
 
 Rows are reported as a spreadsheet shows them: the header is row 1, the first pose row 2.
 Every problem raises :class:`~robcal.errors.DataError` naming the file, the row and the column.
@@ -249,7 +254,8 @@ class Dataset:
     positions : array of shape (n_poses, 3), optional
         Measured tool positions in the instrument frame (mm), for a position file.
     others : dict of str to array of str
-        The ignored columns' cells as text, for splits by column (``--split column:NAME``).
+        The cells of the columns not read (the ignored ones and the truth columns) as text,
+        for splits by column (``--split column:NAME``).
     """
 
     path: str
