@@ -54,7 +54,8 @@ def calibrate(
     seed: o.SplitSeedOpt = _D.seed, prior: o.PriorOpt = _D.prior,
     tolerance: o.ToleranceOpt = _D.tolerance, split: o.SplitOpt = _D.split,
     sigma: o.SigmaOpt = _D.sigma, strict: o.StrictOpt = _D.strict, curve: o.CurveOpt = _D.curve,
-    sheet: o.SheetOpt = _D.sheet, force: o.CalibrateForceOpt = _D.force,
+    sheet: o.SheetOpt = _D.sheet, header_row: o.HeaderRowOpt = _D.header_row,
+    force: o.CalibrateForceOpt = _D.force,
     tool: o.ToolOpt = _D.tool, payload: o.PayloadOpt = _D.payload,
     solver: o.SolverOpt = _D.solver,
 ) -> None:  # fmt: skip

@@ -35,6 +35,9 @@ def compensate(
     ] = Path("compensated.csv"),
     match: Annotated[str, typer.Option(help="pose (default) or position.")] = "pose",
     sheet: Annotated[str | None, typer.Option(help="Sheet of an .xlsx targets file.")] = None,
+    length_unit: Annotated[
+        str, typer.Option(help="Unit of the x, y, z targets: mm (default) or m.")
+    ] = "mm",
 ) -> None:
     """Corrected joint commands that make the calibrated robot reach the nominal targets."""
     from robcal.compensation import check_same_robot, compensate_joints, compensate_positions
@@ -51,7 +54,8 @@ def compensate(
         check_same_robot(nominal_robot, calibrated)
         if match not in ("pose", "position"):
             raise InputError(f"--match must be pose or position, got {match!r}")
-        wanted = read_targets(targets, nominal_robot.n_joints, sheet=sheet)
+        wanted = read_targets(targets, nominal_robot.n_joints, length_unit=length_unit,
+                              sheet=sheet)  # fmt: skip
         if wanted.positions is not None:
             result = compensate_positions(nominal_robot, calibrated, wanted.positions, wanted.q,
                                           labels=wanted.rows)  # fmt: skip

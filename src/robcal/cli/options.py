@@ -104,6 +104,10 @@ CurveOpt = Annotated[
     bool, typer.Option(help="Compute the prior-strength curve (5 blocked folds x 5 fits).")
 ]
 SheetOpt = Annotated[str | None, typer.Option(help="Sheet of an .xlsx file to read.")]
+HeaderRowOpt = Annotated[
+    int | None,
+    typer.Option(help="Row holding the column names (default 1); title rows above it are skipped."),
+]
 CalibrateForceOpt = Annotated[
     bool,
     typer.Option(
@@ -161,6 +165,7 @@ class CalibrateArgs:
     strict: bool = False
     curve: bool = True
     sheet: str | None = None
+    header_row: int | None = None
     force: bool = False
     tool: str | None = None
     payload: str | None = None
@@ -174,7 +179,8 @@ class CalibrateArgs:
 
 #: Options of ``calibrate`` that describe one file: a campaign file states them per part.
 SINGLE_FILE_OPTIONS = ("config", "joints", "distance", "station", "tcp", "joint_unit",
-                       "length_unit", "position", "decimal", "sheet", "sigma")  # fmt: skip
+                       "length_unit", "position", "decimal", "sheet", "sigma",
+                       "header_row")  # fmt: skip
 
 
 def calibration_setup(args: CalibrateArgs) -> tuple[Robot, ColumnMap, CalibrationOptions]:
@@ -184,7 +190,8 @@ def calibration_setup(args: CalibrateArgs) -> tuple[Robot, ColumnMap, Calibratio
     model = with_tool_and_payload(load_robot(args.robot), args.tool, args.payload)
     cmap = column_map(args.config, args.joints, args.distance, args.station, args.tcp,
                       args.joint_unit, args.length_unit, args.position, args.decimal)  # fmt: skip
-    cmap = replace(cmap, sheet=args.sheet or cmap.sheet)
+    cmap = replace(cmap, sheet=args.sheet or cmap.sheet,
+                   header_row=args.header_row or cmap.header_row)  # fmt: skip
     options = CalibrationOptions(
         method=args.method, holdout=args.holdout, kfold=args.kfold,
         extras=parse_extras(args.extras), subset=names(args.subset) if args.subset else None,

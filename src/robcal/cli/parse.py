@@ -69,6 +69,7 @@ def column_map(
         decimal=decimal or cmap.decimal,
         sigma=cmap.sigma,
         sheet=cmap.sheet,
+        header_row=cmap.header_row,
         station_named=bool(station) or cmap.station_named,
     )
     if cmap.tcp is not None and len(cmap.tcp) != 3:

@@ -27,7 +27,7 @@ from robcal.outputs import check_output_dir
 from robcal.report.study_report import STUDY_FILES, label, study_verdict, write_study
 from robcal.robot import Robot
 from robcal.simulation import NOISE_KINDS
-from robcal.study import ALL_METHODS, StudyRow, SummaryRow, noise_study, summarize
+from robcal.study import ALL_METHODS, StudyRow, SummaryRow, check_size, noise_study, summarize
 
 
 @app.command()
@@ -73,6 +73,7 @@ def study(
         return
     n_workers = workers if workers > 0 else (os.cpu_count() or 1)
     try:
+        check_size(robot, poses, n_workers)  # before the progress bar: one line
         rows = noise_study_with_progress(robot, seeds, kinds, names, poses, n_workers, scheduler)
         csv_path, png = write_study(rows, out_dir, force=force)
     except RobcalError as exc:

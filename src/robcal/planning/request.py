@@ -112,7 +112,8 @@ def run_plan(
     robot: Robot, request: PlanRequest, progress: Callable[[str], None] | None = None
 ) -> Plan:
     """The plan ``request`` asks for, for ``robot`` (its tool point and payload included);
-    ``progress`` is told each stage ("fitting the measured readings")."""
+    ``progress`` is told each stage ("drawing candidates: 2,000 of 20,000", "planning",
+    "fitting the measured readings")."""
     from robcal.planning.plan import (
         audit_campaign,
         fit_measured,
@@ -124,13 +125,20 @@ def run_plan(
     request.check()
     rng = np.random.default_rng(request.seed)
     r = request
+
+    def drawn(accepted: int, wanted: int) -> None:
+        if progress is not None:
+            progress(f"drawing candidates: {accepted:,} of {wanted:,}" if accepted < wanted
+                     else "planning")  # fmt: skip
+
     if r.audit is not None:
         from robcal.io.dataset import read_dataset
 
         data = read_dataset(r.audit, robot.n_joints, r.columns or ColumnMap())
         setup = setup_from_data(robot, data, r.sigma, r.extras)
         result = audit_campaign(robot, setup, data.q, data.station, r.constraints, rng, r.poses,
-                                r.criterion, r.candidates, r.extras, r.tolerance)  # fmt: skip
+                                r.criterion, r.candidates, r.extras, r.tolerance,
+                                drawn)  # fmt: skip
         assert result.audit is not None
         result.audit["file"] = str(r.audit)
         if progress is not None:
@@ -142,5 +150,5 @@ def run_plan(
     return plan_campaign(
         robot, setup, r.poses, r.constraints, rng, r.criterion, r.candidates, r.anchor_region,
         r.extras, r.tolerance, curve=CURVE_POSES if r.curve else None, workers=r.workers,
-        scheduler=r.scheduler,
+        scheduler=r.scheduler, progress=drawn,
     )  # fmt: skip
