@@ -34,7 +34,7 @@ from robcal.contact_study import calibrate_contact, run_contact_study, socket_sp
 from robcal.io import load_robot, robot_from_urdf
 from robcal.problems import fixed_point_problem
 
-DATA = Path(__file__).resolve().parents[3] / "shared" / "datasets" / "mukca_panda_2"
+DATA = Path(__file__).resolve().parents[2] / "shared" / "datasets" / "mukca_panda_2"
 
 
 def simulated(seeds: int) -> bool:
