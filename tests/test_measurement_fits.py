@@ -229,7 +229,10 @@ def test_fit_instrument_shapes_and_near_lines(rng: np.random.Generator) -> None:
     direction = np.array([1.0, np.sqrt(2.0), np.pi]) / 4.0
     line = np.array([100.0, -50.0, 20.0]) + np.outer(np.linspace(-400.0, 400.0, 7), direction)
     with pytest.raises(
-        InputError, match=r"^the points lie on one line: the instrument's rotation is ambiguous$"
+        InputError,
+        match=r"^the points lie on one line: the instrument's rotation about it is "
+        r"not fixed by positions; measure at least three poses off that line, or record "
+        r"orientations too \(a 6D probe: instrument tracker-pose\)$",
     ):
         fit_instrument(line, line + 5.0)
 

@@ -162,3 +162,28 @@ def test_orientation_makes_more_identifiable_and_fits(
     ekf_est = METHODS["ekf"](chosen, np.random.default_rng(0))
     assert ekf_est.rms_residual < 0.05 * float(np.sqrt(np.mean(chosen.residuals(
         np.zeros(chosen.n_free)) ** 2)))  # fmt: skip
+
+
+def test_points_on_one_line_take_the_rotation_from_orientations() -> None:
+    """A tracker path along a straight line leaves the rotation about it free: positions alone
+    are refused with what would fix it, a 6D probe's orientations fix it."""
+    from scipy.spatial.transform import Rotation
+
+    from robcal.errors import InputError
+    from robcal.measurements import fit_instrument
+    from robcal.rotations import rpy_matrix
+
+    rng = np.random.default_rng(3)
+    points = np.outer(np.linspace(-300, 300, 40), [0.6, 0.0, 0.8]) + np.array([800.0, 100.0, 500.0])
+    truth = (150.0, -2000.0, 30.0, 0.02, -0.01, 0.6)
+    R = rpy_matrix(*truth[3:])
+    measured = points @ R.T + np.array(truth[:3])
+    with pytest.raises(InputError, match=r"lie on one line.*record orientations too"):
+        fit_instrument(points, measured)
+    flange = Rotation.random(40, random_state=4).as_matrix()
+    seen = np.einsum("ij,njk->nik", R, flange)
+    seen = seen @ Rotation.from_rotvec(rng.normal(0, 1e-4, (40, 3))).as_matrix()  # probe noise
+    fitted = fit_instrument(points, measured, (flange, seen))
+    got = np.array(fitted.to_vector())
+    assert np.allclose(got[:3], truth[:3], atol=0.5)
+    assert np.allclose(got[3:], truth[3:], atol=1e-3)

@@ -219,7 +219,8 @@ def _build(
         positions = np.concatenate([d.positions for d in poses])
         rotations = np.concatenate([d.rotations for d in poses])
         pd = replace(poses[0], q=q, positions=positions, rotations=rotations)
-        inst = fit_instrument(tool_points(robot, q), positions)
+        flange = forward(robot, q)[:, :3, :3]
+        inst = fit_instrument(tool_points(robot, q), positions, (flange, rotations))
         start = np.concatenate([inst.to_vector(), _probe_start(robot, inst, pd)])
         own = list(POSE_NAMES)
         group.problem = PoseProblem(robot, start, q, positions, rotations, poses[0].sigma_mm,

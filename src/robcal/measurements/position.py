@@ -122,13 +122,20 @@ class Position:
         return (-(R.T @ np.asarray(self.inst[:3]))).reshape(1, 3), "laser tracker"
 
 
-def fit_instrument(points: ArrayLike, measured: ArrayLike) -> Position:
+def fit_instrument(
+    points: ArrayLike,
+    measured: ArrayLike,
+    orientations: tuple[ArrayLike, ArrayLike] | None = None,
+) -> Position:
     """The rigid instrument-from-world transform that best maps ``points`` onto ``measured``.
 
     Least squares over rotations and translations (Kabsch: SVD of the centred cross-covariance,
     with the sign fix that keeps a proper rotation). ``points`` are tool points of the nominal
-    model (n, 3), ``measured`` the instrument's readings of them (n, 3), both in mm; needs three
-    points not on one line.
+    model (n, 3), ``measured`` the instrument's readings of them (n, 3), both in mm. Points on
+    one line leave the rotation about that line free: then ``orientations`` (the nominal flange
+    rotations (n, 3, 3) and the measured ones in the instrument's frame, e.g. a 6D probe's) fix
+    it, as the rotation nearest to the mean of ``measured_k @ flange_k.T``; without them it is
+    an error that says what would fix it.
     """
     from robcal.rotations import rpy_from_matrix
 
@@ -140,7 +147,19 @@ def fit_instrument(points: ArrayLike, measured: ArrayLike) -> Position:
     cp, cm = P.mean(axis=0), M.mean(axis=0)
     U, s, Vt = np.linalg.svd((M - cm).T @ (P - cp))
     if s[1] <= 1e-9 * s[0]:
-        raise InputError("the points lie on one line: the instrument's rotation is ambiguous")
+        if orientations is None:
+            raise InputError(
+                "the points lie on one line: the instrument's rotation about it is not fixed by "
+                "positions; measure at least three poses off that line, or record orientations "
+                "too (a 6D probe: instrument tracker-pose)"
+            )
+        flange = np.asarray(orientations[0], dtype=np.float64)
+        seen = np.asarray(orientations[1], dtype=np.float64)
+        Um, _, Vm = np.linalg.svd(np.einsum("nij,nkj->ik", seen, flange))
+        R = Um @ np.diag([1.0, 1.0, np.sign(np.linalg.det(Um @ Vm))]) @ Vm
+        t = cm - R @ cp
+        rx, ry, rz = rpy_from_matrix(R)
+        return Position((float(t[0]), float(t[1]), float(t[2]), rx, ry, rz))
     D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
     R = U @ D @ Vt
     t = cm - R @ cp
