@@ -109,6 +109,31 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
         ["test_compensation.py", "test_compensation_limits.py"],
         "",
     ),
+    "sanity": (
+        ["robcal/sanity.py"],
+        ["test_sanity_limits.py", "test_pair_file.py"],
+        "",
+    ),
+    "splits": (["robcal/splits.py"], ["test_splits.py", "test_kfold_out_of_sample.py"], ""),
+    "compliance": (
+        ["robcal/problems/compliance.py"],
+        [
+            "test_joint_blocks_independent.py",
+            "test_compliance.py",
+            "test_compliance_compensation.py",
+        ],
+        "",
+    ),
+    "io/pair_file": (
+        ["robcal/io/pair_file.py"],
+        ["test_pair_file.py", "test_read_paths_units.py"],
+        "",
+    ),
+    "io/pose_file": (
+        ["robcal/io/pose_file.py"],
+        ["test_pose_file.py", "test_read_paths_units.py"],
+        "",
+    ),
 }
 
 #: Mutants judged equivalent: (removed line, added line) patterns of a one-line change that cannot

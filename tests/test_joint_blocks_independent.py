@@ -1,0 +1,216 @@
+"""Joint blocks against formulas written here, not against themselves.
+
+The reference is a plain modified-DH forward kinematics (the frame recursion of
+:mod:`robcal.gravity`'s notes, coded again below, checked against :func:`robcal.kinematics.forward`)
+and gravity torques as central differences of the potential energy ``V = -sum m g . r``
+(``tau = -dV/dq``), so that a compliant joint bent the wrong way, a torque of the wrong sign or a
+deflection applied to the wrong joint shows here whatever robcal's own code says. Compensation is
+checked against the *true* compliant robot: the commanded joints, bent until the spring balances
+gravity (the fixed point ``q_eff = q + c tau(q_eff)``, not robcal's first-order formula), must reach
+the nominal targets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import pytest
+
+import joint_scale_block  # noqa: F401  (registers the test-only transmission block)
+from robcal.compensation import compensate_joints
+from robcal.gravity import Payload, lumped_masses
+from robcal.io import load_robot
+from robcal.kinematics import forward, tool_points
+from robcal.problems.chain import JOINT_BLOCKS, Chain, joint_block
+from robcal.problems.compliance import PAYLOAD_COM_MM, PAYLOAD_KG, Compliance, bent
+from robcal.robot import Robot
+from robcal.rotations import rpy_matrix
+from robcal.simulation import SEED_ERRORS, SEED_JOINT_RANGES_DEG
+
+LINK_KG = (60.0, 80.0, 45.0, 25.0, 8.0, 2.0)
+PAYLOAD = Payload(20.0, [10.0, -5.0, 100.0])
+#: Compliance on joints 2, 3 and 5 (rad/(N m)): deflections of a few mrad.
+C = np.array([0.0, 3e-6, 2e-6, 0.0, 4e-6, 0.0])
+
+
+def _frames(robot: Robot, q: np.ndarray) -> list[np.ndarray]:
+    """World-from-frame-i transforms (n_poses, 4, 4) for i = 1..n: the MDH recursion
+    ``Rx(alpha[i-1]) Tx(a[i-1]) Ry(beta[i-1]) Rz(theta[i] + q[i]) Tz(d[i])``, base first."""
+    n_poses = q.shape[0]
+    T = np.tile(np.eye(4), (n_poses, 1, 1))
+    T[:, :3, :3] = rpy_matrix(*robot.base[3:])
+    T[:, :3, 3] = robot.base[:3]
+    out = []
+    for j in range(robot.n_joints):
+        ca, sa = np.cos(robot.alpha[j]), np.sin(robot.alpha[j])
+        cb, sb = np.cos(robot.beta[j]), np.sin(robot.beta[j])
+        fixed = np.array([[1, 0, 0, robot.a[j]], [0, ca, -sa, 0], [0, sa, ca, 0], [0, 0, 0, 1.0]])
+        fixed = fixed @ np.array([[cb, 0, sb, 0], [0, 1, 0, 0], [-sb, 0, cb, 0], [0, 0, 0, 1.0]])
+        ang = robot.theta[j] + q[:, j]
+        turn = np.zeros((n_poses, 4, 4))
+        turn[:, 0, 0], turn[:, 0, 1] = np.cos(ang), -np.sin(ang)
+        turn[:, 1, 0], turn[:, 1, 1] = np.sin(ang), np.cos(ang)
+        turn[:, 2, 2] = turn[:, 3, 3] = 1.0
+        turn[:, 2, 3] = robot.d[j]
+        T = T @ fixed @ turn
+        out.append(T)
+    return out
+
+
+def _tool(robot: Robot, q: np.ndarray) -> np.ndarray:
+    flange = _frames(robot, q)[-1]
+    return np.asarray(flange[:, :3, :3] @ robot.tool + flange[:, :3, 3])
+
+
+def _potential(robot: Robot, q: np.ndarray, payload_kg: Any = None, com: Any = None) -> np.ndarray:
+    """``V = -sum_k m_k g . r_k`` (J) of the links and the payload at ``q`` (r in metres)."""
+    frames = _frames(robot, q)
+    g = np.asarray(robot.gravity)
+    V = np.zeros(q.shape[0])
+    for link, T in zip(robot.masses, frames, strict=True):
+        r = T[:, :3, :3] @ link.com + T[:, :3, 3]
+        V -= link.mass * (r @ g) * 1e-3
+    pay = robot.payload
+    mass = (pay.mass if pay else 0.0) if payload_kg is None else np.asarray(payload_kg)
+    c = (pay.com if pay else np.zeros(3)) if com is None else np.asarray(com)
+    flange = frames[-1]
+    r = np.einsum("pij,pj->pi", flange[:, :3, :3], np.broadcast_to(c, (q.shape[0], 3)))
+    V -= mass * ((r + flange[:, :3, 3]) @ g) * 1e-3
+    return V
+
+
+def _torques(robot: Robot, q: np.ndarray, payload_kg: Any = None, com: Any = None) -> np.ndarray:
+    """``tau_j = -dV/dq_j`` by central differences (N m)."""
+    h = 1e-6
+    tau = np.empty_like(q)
+    for j in range(q.shape[1]):
+        e = np.zeros(q.shape[1])
+        e[j] = h
+        up = _potential(robot, q + e, payload_kg, com)
+        down = _potential(robot, q - e, payload_kg, com)
+        tau[:, j] = -(up - down) / (2 * h)
+    return tau
+
+
+def _compliant() -> tuple[Robot, Robot, np.ndarray]:
+    er20 = load_robot("er20_c10")
+    nominal = replace(er20, masses=lumped_masses(er20, LINK_KG), payload=PAYLOAD)
+    true = replace(nominal.with_errors(SEED_ERRORS), compliance=C)
+    box = np.radians(np.array(SEED_JOINT_RANGES_DEG, dtype=np.float64))
+    q = np.random.default_rng(5).uniform(box[:, 0] * 0.8, box[:, 1] * 0.8, (20, 6))
+    return nominal, true, q
+
+
+def _spring(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """The true compliant robot's joints at command ``q``: ``q_eff = q + c tau(q_eff)``, iterated
+    to the fixed point with this file's torques."""
+    q_eff = q.copy()
+    for _ in range(30):
+        q_eff, before = q + robot.compliance * _torques(robot, q_eff), q_eff
+        if np.abs(q_eff - before).max() < 1e-14:
+            break
+    return q_eff
+
+
+def test_the_reference_kinematics_is_robcals() -> None:
+    """The reference above is the model robcal computes (so the checks below test the blocks,
+    not a different convention)."""
+    _, true, q = _compliant()
+    flange = forward(true, q)
+    np.testing.assert_allclose(_frames(true, q)[-1], flange, atol=1e-9)
+    np.testing.assert_allclose(_tool(true, q), tool_points(true, q), atol=1e-9)
+
+
+def test_compliance_deflection_is_c_times_minus_the_potentials_derivative() -> None:
+    nominal, _, q = _compliant()
+    tau = _torques(nominal, q)
+    assert np.abs(tau[:, 1]).max() > 500.0  # hundreds of N m on the shoulder
+    dq, d = Compliance(C, nominal).deflection(nominal, q, {})
+    np.testing.assert_allclose(dq, C * tau, atol=1e-9 * np.abs(C * tau).max())
+    for j in range(6):
+        np.testing.assert_allclose(d[:, j, j], tau[:, j], rtol=1e-6, atol=1e-6)
+    assert np.count_nonzero(d - d * np.eye(6)) == 0  # diagonal: joint j bends by its own c_j
+    many = Compliance.zero(nominal).deflection_many(nominal, q, np.stack([C, 2 * C]), {})
+    np.testing.assert_allclose(many, [C * tau, 2 * C * tau], atol=1e-9)
+
+
+def test_per_pose_payloads_bend_as_their_own_weight_says() -> None:
+    nominal, _, q = _compliant()
+    kg = np.linspace(0.0, 35.0, q.shape[0])
+    com = np.random.default_rng(1).normal(0.0, 80.0, (q.shape[0], 3))
+    tau = _torques(nominal, q, kg, com)
+    data = {PAYLOAD_KG: kg, PAYLOAD_COM_MM: com}
+    dq, _ = Compliance(C, nominal).deflection(nominal, q, data)
+    np.testing.assert_allclose(dq, C * tau, atol=1e-9 * np.abs(C * tau).max())
+
+
+def test_bent_is_the_commanded_angle_plus_c_times_the_gravity_torque() -> None:
+    _, true, q = _compliant()
+    expected = q + C * _torques(true, q)
+    np.testing.assert_allclose(bent(true, q), expected, atol=1e-12)
+    assert np.abs(expected - q).max() > 1e-3  # rad: the check is not about round-off
+
+
+def test_gravity_bends_the_robot_downhill() -> None:
+    """A spring yields to the load: the bent configuration has less potential energy than the
+    commanded one, at every pose (a sign error raises it)."""
+    _, true, q = _compliant()
+    drop = _potential(true, q) - _potential(true, bent(true, q))
+    assert np.all(drop > 0)
+    # first order: the energy released is tau . dq = sum c tau^2
+    tau = _torques(true, q)
+    np.testing.assert_allclose(drop, np.sum(C * tau**2, axis=1), rtol=0.05)
+
+
+def test_compensation_makes_the_true_compliant_robot_reach_the_nominal_targets() -> None:
+    nominal, true, q = _compliant()
+    comp = compensate_joints(nominal, true, q, match="position")
+    ok = comp.ok
+    assert ok.sum() >= 16
+    wanted = _tool(nominal, q[ok])
+    cmd = comp.q[ok]
+    # the robot bent to first order, with this file's torques: reached to the solver's tolerance
+    first = np.linalg.norm(_tool(true, cmd + C * _torques(true, cmd)) - wanted, axis=1)
+    assert first.max() < 1e-4
+    # ignoring the compliance misses by the deflection
+    rigid = compensate_joints(nominal, replace(true, compliance=np.zeros(6)), q[ok],
+                              match="position")  # fmt: skip
+    missed = np.linalg.norm(_tool(true, _spring(true, rigid.q)) - wanted, axis=1)
+    assert np.median(missed) > 1.0
+    # the true spring (the fixed point) differs from first order by c dtau/dq of the deflection,
+    # well under 5% of it (c_j |dtau_j/dq_j| is below 0.01 here)
+    err = np.linalg.norm(_tool(true, _spring(true, cmd)) - wanted, axis=1)
+    assert np.all(err < 0.05 * missed)
+
+
+#: Each registered joint block's deflection, by a formula written here: ``(block with values v,
+#: robot, q, pose data) -> dq``. A new block registers a formula here too.
+INDEPENDENT = {
+    "compliance": lambda v, robot, q, data: v * _torques(robot, q, data.get(PAYLOAD_KG)),
+    "joint-scale": lambda v, robot, q, data: v * q * data.get("gain", np.ones(len(q)))[:, None],
+}
+
+
+def test_every_registered_block_has_an_independent_formula() -> None:
+    assert set(JOINT_BLOCKS) == set(INDEPENDENT)
+
+
+@pytest.mark.parametrize("name", sorted(INDEPENDENT))
+def test_a_chain_with_each_block_is_the_robot_at_the_deflected_joints(name: str) -> None:
+    nominal, _, q = _compliant()
+    rng = np.random.default_rng(8)
+    values = {"compliance": C, "joint-scale": np.array([1e-3, -2e-3, 3e-3, 0.0, 1e-3, -1e-3])}
+    data = ({PAYLOAD_KG: rng.uniform(0.0, 30.0, len(q))} if name == "compliance" else
+            {"gain": rng.uniform(0.5, 1.5, len(q))})  # fmt: skip
+    block = joint_block(name, nominal).with_vector(values[name])
+    chain = Chain(nominal, (block,), data)
+    x = np.concatenate([nominal.to_vector(), values[name]])
+    expected = _tool(nominal, q + INDEPENDENT[name](values[name], nominal, q, data))
+    np.testing.assert_allclose(chain.points(x, q), expected, atol=1e-7)
+    moved = np.linalg.norm(expected - _tool(nominal, q), axis=1)
+    assert moved.max() > 1.0  # mm: the blocks visibly move the tool
+    # the many-sets path agrees with the single one
+    many = chain.many(np.stack([x, x])).tool_points(q, np.arange(len(q)))
+    np.testing.assert_allclose(many[1], expected, atol=1e-7)
