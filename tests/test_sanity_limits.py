@@ -117,6 +117,12 @@ def test_a_position_exactly_a_diameter_plus_slack_away_is_possible(robot: Robot)
     assert impossible_readings(_data(6, positions=pos), robot, points).size == 0
     pos[4, 1] = np.nextafter(bound, UP)
     assert impossible_readings(_data(6, positions=pos), robot, points).tolist() == [4]
+    # about the median position, axis by axis, wherever the instrument's frame puts it
+    shifted = np.tile([1024.0, -2048.0, 512.0], (6, 1))
+    shifted[4, 1] += bound
+    assert impossible_readings(_data(6, positions=shifted), robot, points).size == 0
+    shifted[4, 1] = np.nextafter(shifted[4, 1], UP)
+    assert impossible_readings(_data(6, positions=shifted), robot, points).tolist() == [4]
 
 
 def test_impossible_readings_are_judged_per_station(robot: Robot) -> None:
@@ -133,6 +139,16 @@ def test_impossible_readings_are_judged_per_station(robot: Robot) -> None:
     d[5] = np.nextafter(d[5], UP)
     assert impossible_readings(_data(12, d, station=station, labels=("A", "B")), robot,
                                points).tolist() == [5, 11]  # fmt: skip
+    # a station too small to judge does not stop the judging of the next one
+    pts = np.concatenate([_cloud(100.0)[: MIN_POSES - 1], _cloud(100.0)])
+    d = np.zeros(MIN_POSES - 1 + 6)
+    d[-1] = 1e6
+    station = np.repeat(np.arange(2, dtype=np.intp), [MIN_POSES - 1, 6])
+    found = impossible_readings(_data(len(d), d, station=station, labels=("A", "B")), robot, pts)
+    assert found.tolist() == [len(d) - 1]
+    # nothing judged: an empty index array, usable as an index
+    none = impossible_readings(_data(MIN_POSES - 1, np.zeros(MIN_POSES - 1)), robot, pts[:4])
+    assert none.dtype == np.intp and none.size == 0
     # a station of MIN_POSES - 1 poses is skipped, one of MIN_POSES is judged
     for n, flagged in ((MIN_POSES - 1, []), (MIN_POSES, [MIN_POSES - 1])):
         pts = _cloud(100.0)[:n]
@@ -221,6 +237,12 @@ def test_a_station_needs_min_poses_to_be_judged(robot: Robot) -> None:
 
 def test_stations_are_judged_separately_and_named(robot: Robot) -> None:
     none = np.zeros(0, dtype=np.intp)
+    # a station too small to judge does not stop the judging of the next one
+    pts = np.concatenate([_cloud(100.0)[: MIN_POSES - 1], _cloud(100.0)])
+    d = np.concatenate([np.zeros(MIN_POSES - 1), np.arange(6) * 1e6])
+    station = np.repeat(np.arange(2, dtype=np.intp), [MIN_POSES - 1, 6])
+    with pytest.raises(DataError, match="station 'B' vary by"):
+        check_reading_scale(_data(len(d), d, station=station, labels=("A", "B")), robot, none, pts)
     points = np.concatenate([_cloud(100.0), _cloud(100.0)])
     mad = _mad_for(TOO_LARGE * 100.0 + SLACK_MM)
     d = np.concatenate([_spread_readings(mad), _spread_readings(np.nextafter(mad, UP))])
@@ -274,9 +296,21 @@ def test_a_position_file_in_metres_gets_the_metres_advice(robot: Robot) -> None:
     with pytest.raises(DataError, match=r"read as m; check the column holds metres"):
         check_reading_scale(_data(6, positions=_cloud(100.0 * TOO_SMALL), length_unit="m"),
                             robot, none, _cloud(100.0))  # fmt: skip
-    # too few positions are not judged
+    # too few positions are not judged, MIN_POSES are
     few = _data(MIN_POSES - 1, positions=_cloud(1e6)[: MIN_POSES - 1])
     check_reading_scale(few, robot, none, _cloud(100.0)[: MIN_POSES - 1])
+    enough = _data(MIN_POSES, positions=_cloud(1e6)[:MIN_POSES])
+    with pytest.raises(DataError, match="rigid"):
+        check_reading_scale(enough, robot, none, _cloud(100.0)[:MIN_POSES])
+
+
+def test_a_tool_that_does_not_move_is_not_judged(robot: Robot) -> None:
+    """Every pose with the same nominal tool point: no spread to compare with (and no division
+    by it)."""
+    none = np.zeros(0, dtype=np.intp)
+    still = np.zeros((6, 3))
+    check_reading_scale(_data(6, positions=_cloud(100.0)), robot, none, still)
+    check_reading_scale(_data(6, np.zeros(6)), robot, none, still)
 
 
 def test_the_spread_check_computes_the_nominal_points_itself(robot: Robot) -> None:
@@ -316,6 +350,13 @@ def test_degrees_that_never_leave_a_full_turn_look_like_radians(robot: Robot) ->
             check_joint_units(_one_joint(robot, _written(value, "deg"), "deg"), robot)
     check_joint_units(_one_joint(robot, _written(np.nextafter(limit, UP), "deg"), "deg"), robot)
     check_joint_units(_one_joint(robot, 0.0, "deg"), robot)  # all zero: nothing to judge
+    with pytest.raises(DataError) as err:
+        check_joint_units(_one_joint(robot, _written(3.0, "deg"), "deg"), robot)
+    assert str(err.value) == (
+        "d.csv, columns j1, j2, j3, j4, j5, j6: every joint value lies within +-6.2832 (largest "
+        "3) although they are read as deg: they look like radians; add --joint-unit rad (if "
+        "they really are degrees, this campaign barely moves the robot)"
+    )
     # negative values count by their size
     with pytest.raises(DataError, match="look like radians"):
         check_joint_units(_one_joint(robot, -_written(limit, "deg"), "deg"), robot)
@@ -335,10 +376,13 @@ def test_radians_beyond_a_full_turn_look_like_degrees(robot: Robot) -> None:
 def test_the_radians_suspicion_needs_a_robot_that_can_turn_more_than_60_deg(
     robot: Robot,
 ) -> None:
-    """(60 deg is hit to a part in 1e12: degrees() skips most floats near 60.)"""
+    """No float reads exactly 60 deg through np.degrees (it jumps from 59.99999999999999 to
+    60.00000000000001), so the limit is tested at the two floats either side of it."""
+    below = float(np.radians(60.0))
+    above = float(np.nextafter(below, UP))
+    assert np.degrees(below) < 60.0 < np.degrees(above)
     small = _one_joint(robot, _written(3.0, "deg"), "deg")  # 3 deg at most
-    for reach, refused in ((60.0 * (1 - 1e-12), False), (60.0 * (1 + 1e-12), True)):
-        lim = float(np.radians(reach))
+    for lim, refused in ((below, False), (above, True)):
         narrow = replace(robot, q_min=np.full(6, -lim), q_max=np.full(6, lim * 0.5))
         if refused:
             with pytest.raises(DataError, match="look like radians"):
@@ -422,6 +466,9 @@ def test_the_metres_check_needs_pairs_more_than_5_mm_apart(robot: Robot) -> None
                 check_pair_lengths(data, robot)
         else:
             check_pair_lengths(data, robot)
+    q, _ = _pairs(robot, 300.0, n=1)
+    with pytest.raises(DataError, match="far shorter"):
+        check_pair_lengths(_pair_data(q, 0.3, n=1), robot)  # one pair is judged
     empty = PairDataset("bar.csv", np.zeros((0, 6)), np.zeros((0, 2), dtype=np.intp),
                         np.zeros(0), np.zeros(0, dtype=np.intp), PairColumns())  # fmt: skip
     check_pair_lengths(empty, robot)

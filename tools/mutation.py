@@ -146,11 +146,15 @@ EQUIVALENT_RULES: list[tuple[str, str, str]] = [
         "float64 in, float64 out: every caller passes float64 arrays or lists of floats",
     ),
     (
-        r"dtype=np\.intp",
+        r"^(?!.*np\.(zeros|ones|empty|full)\().*dtype=np\.intp",
         r"(dtype=None|, \))",
         "numpy's default integer is int64, which is intp on the 64-bit platforms robcal supports",
     ),
-    (r"dtype=np\.int64", r"(dtype=None|, \))", "numpy's default integer is int64"),
+    (
+        r"^(?!.*np\.(zeros|ones|empty|full)\().*dtype=np\.int64",
+        r"(dtype=None|, \))",
+        "numpy's default integer is int64",
+    ),
     (
         r"np\.array\(\[.*dtype=bool",
         r"(dtype=None|, \))",
@@ -253,6 +257,27 @@ EQUIVALENT: dict[str, str] = {
         for k in (7, 9, 12, 18, 19, 20)
     },
     "robcal.estimators.lm.x_linearized_step__mutmut_3": "residuals_and_jacobian(None) is at zeros",
+    "robcal.sanity.x_check_joint_units__mutmut_36": (
+        "no float reads exactly 60 deg through np.degrees (59.99999999999999 is followed by "
+        "60.00000000000001; tested), so > 60 and >= 60 agree on every input"
+    ),
+    "robcal.sanity.x_check_reading_scale__mutmut_6": "None stored in a bool array is False",
+    "robcal.sanity.x_check_reading_scale__mutmut_9": (
+        "select() of every pose is the same data; the shortcut only saves a copy"
+    ),
+    **{
+        f"robcal.sanity.x_check_reading_scale__mutmut_{k}": (
+            "the ratio is read only when tool > 50 mm, where it is seen / tool either way"
+        )
+        for k in (52, 53)
+    },
+    **{
+        f"robcal.sanity.x_check_reading_scale__mutmut_{k}": (
+            "the message's advice is chosen only for a refused ratio, <= 0.02 or >= 50: "
+            "ratio > 1, >= 1 and > 2 pick the same"
+        )
+        for k in (65, 66)
+    },
     "robcal.estimators.base.x_least_squares_covariance__mutmut_11": (
         "m > n here: full and reduced SVD give the same s and Vt"
     ),
