@@ -214,3 +214,55 @@ def test_a_chain_with_each_block_is_the_robot_at_the_deflected_joints(name: str)
     # the many-sets path agrees with the single one
     many = chain.many(np.stack([x, x])).tool_points(q, np.arange(len(q)))
     np.testing.assert_allclose(many[1], expected, atol=1e-7)
+
+
+def _wall_mounted() -> tuple[Robot, np.ndarray]:
+    """The compliant ER20 on a wall (gravity along world -x), link masses and no payload."""
+    er20 = load_robot("er20_c10")
+    robot = replace(er20, masses=lumped_masses(er20, LINK_KG), payload=None,
+                    gravity=(-9.80665, 0.0, 0.0), compliance=C)  # fmt: skip
+    _, _, q = _compliant()
+    return robot, q
+
+
+def test_bent_and_the_block_use_the_robots_own_gravity_masses_and_no_payload() -> None:
+    robot, q = _wall_mounted()
+    tau = _torques(robot, q)
+    assert np.abs(tau[:, 0]).max() > 100.0  # on a wall joint 1 carries the arm's weight
+    np.testing.assert_allclose(bent(robot, q), q + C * tau, atol=1e-12)
+    dq, _ = Compliance(C, robot).deflection(robot, q, {})
+    np.testing.assert_allclose(dq, C * tau, atol=1e-12)
+
+
+def test_a_block_keeps_its_masses_and_payload_through_new_values() -> None:
+    nominal, _, q = _compliant()
+    er20 = load_robot("er20_c10")  # no masses, no payload of its own
+    block = Compliance(np.zeros(6), er20, masses=nominal.masses, payload=PAYLOAD)
+    moved = block.with_vector(C)
+    assert moved.masses == nominal.masses and moved.payload == PAYLOAD
+    dq, _ = moved.deflection(er20, q, {})
+    np.testing.assert_allclose(dq, C * _torques(nominal, q), atol=1e-12)
+    records = moved.parameters(er20)
+    assert [r.name for r in records] == [f"c[{j}]" for j in range(1, 7)]
+    assert [r.nominal for r in records] == C.tolist()
+    assert {(r.kind, r.block) for r in records} == {("compliance", "compliance")}
+    assert [r.joint for r in records] == list(range(1, 7))
+
+
+def test_bad_compliances_and_payloads_are_refused_in_words() -> None:
+    from robcal.errors import InputError
+
+    nominal, _, q = _compliant()
+    with pytest.raises(InputError) as err:
+        Compliance([0, 0, np.nan, 0, 0, 0], nominal)
+    assert str(err.value) == "compliance holds a value that is not finite"
+    block = Compliance(C, nominal)
+    n = len(q)
+    with pytest.raises(InputError) as err:
+        block.deflection(nominal, q, {PAYLOAD_KG: np.r_[np.zeros(n - 1), np.inf]})
+    assert str(err.value) == "pose data 'payload_kg' holds a value that is not finite"
+    # the first negative pose is named, after poses of 0 kg and under 1 kg
+    kg = np.r_[0.0, 0.5, 3.0, -2.0, np.zeros(n - 4)]
+    with pytest.raises(InputError) as err:
+        block.deflection(nominal, q, {PAYLOAD_KG: kg})
+    assert str(err.value) == "pose data 'payload_kg' of pose 3 is -2 kg; expected 0 or more"

@@ -257,6 +257,12 @@ EQUIVALENT: dict[str, str] = {
         for k in (7, 9, 12, 18, 19, 20)
     },
     "robcal.estimators.lm.x_linearized_step__mutmut_3": "residuals_and_jacobian(None) is at zeros",
+    **{
+        f"robcal.problems.compliance.xǁComplianceǁtorques__mutmut_{k}": (
+            "_column never reads its n argument (the shape says it all)"
+        )
+        for k in (20, 30)
+    },
     "robcal.sanity.x_check_joint_units__mutmut_36": (
         "no float reads exactly 60 deg through np.degrees (59.99999999999999 is followed by "
         "60.00000000000001; tested), so > 60 and >= 60 agree on every input"
