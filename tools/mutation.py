@@ -127,12 +127,12 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     "io/pair_file": (
         ["robcal/io/pair_file.py"],
         ["test_pair_file.py", "test_read_paths_units.py"],
-        "",
+        "not campaign",
     ),
     "io/pose_file": (
         ["robcal/io/pose_file.py"],
         ["test_pose_file.py", "test_read_paths_units.py"],
-        "",
+        "not campaign",
     ),
 }
 
