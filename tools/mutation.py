@@ -126,7 +126,7 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
     "io/pair_file": (
         ["robcal/io/pair_file.py"],
-        ["test_pair_file.py", "test_read_paths_units.py"],
+        ["test_pair_file.py", "test_pair_file_poses.py", "test_read_paths_units.py"],
         "not campaign",
     ),
     "io/pose_file": (
