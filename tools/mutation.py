@@ -114,7 +114,11 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
         ["test_sanity_limits.py", "test_pair_file.py"],
         "",
     ),
-    "splits": (["robcal/splits.py"], ["test_splits.py", "test_kfold_out_of_sample.py"], ""),
+    "splits": (
+        ["robcal/splits.py"],
+        ["test_splits.py", "test_splits_limits.py", "test_kfold_out_of_sample.py"],
+        "",
+    ),
     "compliance": (
         ["robcal/problems/compliance.py"],
         [
@@ -263,6 +267,7 @@ EQUIVALENT: dict[str, str] = {
         )
         for k in (20, 30)
     },
+    "robcal.splits.x_split__mutmut_82": "replace=None is falsy: the same draw as replace=False",
     "robcal.sanity.x_check_joint_units__mutmut_36": (
         "no float reads exactly 60 deg through np.degrees (59.99999999999999 is followed by "
         "60.00000000000001; tested), so > 60 and >= 60 agree on every input"
