@@ -134,3 +134,66 @@ def test_inline_joint_columns_by_name_and_count(tmp_path: Path) -> None:
                               "(qa0, qa1, qa2, qa3, qa4) but the robot has 6 joints")  # fmt: skip
     with pytest.raises(DataError, match="6 joint columns named for pose b"):
         read_pair_file(tmp_path / "bar.csv", 5, PairColumns(a_joints=a[:5], b_joints=b))
+
+
+def _inline(path: Path) -> Path:
+    t = pd.DataFrame({**{f"a_j{k + 1}": Q[:2, k] for k in range(6)},
+                      **{f"b_j{k + 1}": Q[2:, k] for k in range(6)},
+                      "length_mm": [150.0, 151.0]})  # fmt: skip
+    t.to_csv(path, index=False)
+    return path
+
+
+def test_inline_cells_and_columns_are_named_with_their_unit(tmp_path: Path) -> None:
+    bad = pd.read_csv(_inline(tmp_path / "bar.csv"))
+    bad["a_j2"] = bad["a_j2"].astype(object)
+    bad.loc[1, "a_j2"] = "x"
+    bad.to_csv(tmp_path / "bad.csv", index=False)
+    with pytest.raises(DataError) as err:
+        read_pair_file(tmp_path / "bad.csv", 6)
+    assert str(err.value) == (f"{tmp_path / 'bad.csv'} row 3, column 'a_j2': 'x' is not a number; "
+                              "expected a number in deg")  # fmt: skip
+    with pytest.raises(DataError, match="expected a number in rad"):
+        read_pair_file(tmp_path / "bad.csv", 6, PairColumns(joint_unit="rad"))
+    bad = pd.read_csv(tmp_path / "bar.csv")
+    bad["length_mm"] = ["150", "long"]
+    bad.to_csv(tmp_path / "len.csv", index=False)
+    with pytest.raises(DataError, match=r"len\.csv row 3, column 'length_mm': 'long' is not a "
+                                        "number; expected a number in m$"):  # fmt: skip
+        read_pair_file(tmp_path / "len.csv", 6, PairColumns(length_unit="m"))
+    with pytest.raises(DataError) as err:
+        read_pair_file(tmp_path / "bar.csv", 6, PairColumns(length="bar"))
+    assert str(err.value).startswith(f"{tmp_path / 'bar.csv'}: missing column(s) bar; the file")
+
+
+def test_a_sheet_of_a_workbook(tmp_path: Path) -> None:
+    t = pd.read_csv(_inline(tmp_path / "bar.csv"))
+    with pd.ExcelWriter(tmp_path / "bar.xlsx") as xl:
+        pd.DataFrame({"note": ["not pairs"]}).to_excel(xl, sheet_name="notes", index=False)
+        t.to_excel(xl, sheet_name="pairs", index=False)
+    data = read_pair_file(tmp_path / "bar.xlsx", 6, PairColumns(sheet="pairs"))
+    np.testing.assert_allclose(np.degrees(data.q), Q)
+    with pytest.raises(DataError):
+        read_pair_file(tmp_path / "bar.xlsx", 6)  # two sheets hold data: which one?
+
+
+@pytest.mark.parametrize(
+    ("kw", "word"),
+    [({"joint_unit": "grad"}, "joint unit"), ({"length_unit": "cm"}, "length unit"),
+     ({"decimal": ";"}, "decimal"), ({"sigma": -1.0}, "sigma")],
+)  # fmt: skip
+def test_pair_columns_refuse_a_bad_unit_decimal_or_sigma(kw: dict[str, Any], word: str) -> None:
+    with pytest.raises(DataError, match=word):
+        PairColumns(**kw)
+
+
+def test_select_keeps_the_chosen_pairs_and_only_their_poses(tmp_path: Path) -> None:
+    poses = _poses(tmp_path / "poses.csv", [7, 8, 9, 10])
+    bar = _bar(tmp_path / "bar.csv", [7, 8, 10], [9, 10, 8], [150.0, 151.0, 152.0])
+    data = _read(tmp_path, bar, poses)
+    two = data.select(np.array([1, 2]))
+    assert two.length.tolist() == [151.0, 152.0] and two.rows.tolist() == [3, 4]
+    assert two.pairs.dtype == np.intp and two.pairs.tolist() == [[0, 1], [1, 0]]
+    np.testing.assert_allclose(np.degrees(two.q), Q[[1, 3]])
+    one = data.select(np.array([True, False, False]))
+    assert one.n_pairs == 1 and one.length.tolist() == [150.0] and one.q.shape == (2, 6)

@@ -267,6 +267,16 @@ EQUIVALENT: dict[str, str] = {
         )
         for k in (20, 30)
     },
+    **{
+        f"robcal.io.pair_file.x__by_pose_number__mutmut_{k}": (
+            "number_col is only tested against None; its text is never read"
+        )
+        for k in (16, 17)
+    },
+    "robcal.io.pair_file.x__by_pose_number__mutmut_46": "astype(None) is astype(float64)",
+    "robcal.io.pair_file.x_read_pair_file__mutmut_10": (
+        "the table reader never reads the map's decimal (the columns are parsed with cols.decimal)"
+    ),
     "robcal.splits.x_split__mutmut_82": "replace=None is falsy: the same draw as replace=False",
     "robcal.sanity.x_check_joint_units__mutmut_36": (
         "no float reads exactly 60 deg through np.degrees (59.99999999999999 is followed by "
