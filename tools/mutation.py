@@ -135,7 +135,7 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
     "io/pose_file": (
         ["robcal/io/pose_file.py"],
-        ["test_pose_file.py", "test_read_paths_units.py"],
+        ["test_pose_file.py", "test_pose_map_fields.py", "test_read_paths_units.py"],
         "not campaign",
     ),
 }
