@@ -197,3 +197,12 @@ def test_select_keeps_the_chosen_pairs_and_only_their_poses(tmp_path: Path) -> N
     np.testing.assert_allclose(np.degrees(two.q), Q[[1, 3]])
     one = data.select(np.array([True, False, False]))
     assert one.n_pairs == 1 and one.length.tolist() == [150.0] and one.q.shape == (2, 6)
+
+
+def test_a_pair_file_by_pose_number_without_its_columns_is_named(tmp_path: Path) -> None:
+    poses = _poses(tmp_path / "poses.csv", [7, 8, 9, 10])
+    bar = tmp_path / "bar.csv"
+    pd.DataFrame({"a_pose": [7], "b": [8], "length": [150.0]}).to_csv(bar, index=False)
+    with pytest.raises(DataError) as err:
+        _read(tmp_path, bar, poses)
+    assert str(err.value).startswith(f"{bar}: missing column(s) b_pose; the file has a_pose, b")
