@@ -109,6 +109,35 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
         ["test_compensation.py", "test_compensation_limits.py"],
         "",
     ),
+    "sanity": (
+        ["robcal/sanity.py"],
+        ["test_sanity_limits.py", "test_pair_file.py"],
+        "",
+    ),
+    "splits": (
+        ["robcal/splits.py"],
+        ["test_splits.py", "test_splits_limits.py", "test_kfold_out_of_sample.py"],
+        "",
+    ),
+    "compliance": (
+        ["robcal/problems/compliance.py"],
+        [
+            "test_joint_blocks_independent.py",
+            "test_compliance.py",
+            "test_compliance_compensation.py",
+        ],
+        "",
+    ),
+    "io/pair_file": (
+        ["robcal/io/pair_file.py"],
+        ["test_pair_file.py", "test_pair_file_poses.py", "test_read_paths_units.py"],
+        "not campaign",
+    ),
+    "io/pose_file": (
+        ["robcal/io/pose_file.py"],
+        ["test_pose_file.py", "test_pose_map_fields.py", "test_read_paths_units.py"],
+        "not campaign",
+    ),
 }
 
 #: Mutants judged equivalent: (removed line, added line) patterns of a one-line change that cannot
@@ -121,11 +150,15 @@ EQUIVALENT_RULES: list[tuple[str, str, str]] = [
         "float64 in, float64 out: every caller passes float64 arrays or lists of floats",
     ),
     (
-        r"dtype=np\.intp",
+        r"^(?!.*np\.(zeros|ones|empty|full)\().*dtype=np\.intp",
         r"(dtype=None|, \))",
         "numpy's default integer is int64, which is intp on the 64-bit platforms robcal supports",
     ),
-    (r"dtype=np\.int64", r"(dtype=None|, \))", "numpy's default integer is int64"),
+    (
+        r"^(?!.*np\.(zeros|ones|empty|full)\().*dtype=np\.int64",
+        r"(dtype=None|, \))",
+        "numpy's default integer is int64",
+    ),
     (
         r"np\.array\(\[.*dtype=bool",
         r"(dtype=None|, \))",
@@ -228,6 +261,44 @@ EQUIVALENT: dict[str, str] = {
         for k in (7, 9, 12, 18, 19, 20)
     },
     "robcal.estimators.lm.x_linearized_step__mutmut_3": "residuals_and_jacobian(None) is at zeros",
+    **{
+        f"robcal.problems.compliance.xǁComplianceǁtorques__mutmut_{k}": (
+            "_column never reads its n argument (the shape says it all)"
+        )
+        for k in (20, 30)
+    },
+    **{
+        f"robcal.io.pair_file.x__by_pose_number__mutmut_{k}": (
+            "number_col is only tested against None; its text is never read"
+        )
+        for k in (16, 17)
+    },
+    "robcal.io.pair_file.x__by_pose_number__mutmut_46": "astype(None) is astype(float64)",
+    "robcal.io.pair_file.x_read_pair_file__mutmut_10": (
+        "the table reader never reads the map's decimal (the columns are parsed with cols.decimal)"
+    ),
+    "robcal.splits.x_split__mutmut_82": "replace=None is falsy: the same draw as replace=False",
+    "robcal.sanity.x_check_joint_units__mutmut_36": (
+        "no float reads exactly 60 deg through np.degrees (59.99999999999999 is followed by "
+        "60.00000000000001; tested), so > 60 and >= 60 agree on every input"
+    ),
+    "robcal.sanity.x_check_reading_scale__mutmut_6": "None stored in a bool array is False",
+    "robcal.sanity.x_check_reading_scale__mutmut_9": (
+        "select() of every pose is the same data; the shortcut only saves a copy"
+    ),
+    **{
+        f"robcal.sanity.x_check_reading_scale__mutmut_{k}": (
+            "the ratio is read only when tool > 50 mm, where it is seen / tool either way"
+        )
+        for k in (52, 53)
+    },
+    **{
+        f"robcal.sanity.x_check_reading_scale__mutmut_{k}": (
+            "the message's advice is chosen only for a refused ratio, <= 0.02 or >= 50: "
+            "ratio > 1, >= 1 and > 2 pick the same"
+        )
+        for k in (65, 66)
+    },
     "robcal.estimators.base.x_least_squares_covariance__mutmut_11": (
         "m > n here: full and reduced SVD give the same s and Vt"
     ),
@@ -255,6 +326,21 @@ STATUS = {
 }
 
 
+#: Appended to the scratch copy of tests/conftest.py: compile (and cache) the kernels every
+#: command uses before the first test, so that a CLI test's one-line output is not preceded by
+#: the first run's "compiling robcal's kernels" notice (mutmut's copy starts with no cache).
+WARM_KERNELS = """
+
+def pytest_sessionstart(session):  # added by tools/mutation.py
+    from robcal.io import load_robot
+    from robcal.kinematics import tool_point_jacobian, tool_points
+
+    robot = load_robot("er20_c10")
+    tool_points(robot, [[0.0] * 6])
+    tool_point_jacobian(robot, [[0.0] * 6])
+"""
+
+
 def workspace(root: Path, module: str, scratch: Path) -> Path:
     """A fresh copy of ``root``'s src/ and tests/ with a [mutmut] section for ``module``."""
     globs, tests, keyword = MODULES[module]
@@ -265,6 +351,8 @@ def workspace(root: Path, module: str, scratch: Path) -> Path:
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.nbi", "*.nbc")
     shutil.copytree(root / "src", work / "src", ignore=ignore)
     shutil.copytree(root / "tests", work / "tests", ignore=ignore)
+    with (work / "tests" / "conftest.py").open("a") as conftest:
+        conftest.write(WARM_KERNELS)
     test_paths = [f"tests/{t}" for t in tests if (root / "tests" / t).exists()]
     args = ["-x", "-q", "-p", "no:cacheprovider", "-p", "no:randomly"]
     if keyword:
