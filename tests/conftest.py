@@ -16,6 +16,17 @@ from robcal.io import builtin_names, load_robot
 from robcal.robot import Robot
 
 
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Compile (and cache) the kernels every command uses before the first test, so that on a
+    fresh machine (an empty numba cache) a CLI test's one-line output is not preceded by the
+    first run's "compiling robcal's kernels" notice, whichever test file runs first."""
+    from robcal.kinematics import tool_point_jacobian, tool_points
+
+    robot = load_robot("er20_c10")
+    tool_points(robot, [[0.0] * 6])
+    tool_point_jacobian(robot, [[0.0] * 6])
+
+
 @pytest.hookimpl(tryfirst=True)  # before ``-m`` selects
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:

@@ -326,21 +326,6 @@ STATUS = {
 }
 
 
-#: Appended to the scratch copy of tests/conftest.py: compile (and cache) the kernels every
-#: command uses before the first test, so that a CLI test's one-line output is not preceded by
-#: the first run's "compiling robcal's kernels" notice (mutmut's copy starts with no cache).
-WARM_KERNELS = """
-
-def pytest_sessionstart(session):  # added by tools/mutation.py
-    from robcal.io import load_robot
-    from robcal.kinematics import tool_point_jacobian, tool_points
-
-    robot = load_robot("er20_c10")
-    tool_points(robot, [[0.0] * 6])
-    tool_point_jacobian(robot, [[0.0] * 6])
-"""
-
-
 def workspace(root: Path, module: str, scratch: Path) -> Path:
     """A fresh copy of ``root``'s src/ and tests/ with a [mutmut] section for ``module``."""
     globs, tests, keyword = MODULES[module]
@@ -351,8 +336,6 @@ def workspace(root: Path, module: str, scratch: Path) -> Path:
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.nbi", "*.nbc")
     shutil.copytree(root / "src", work / "src", ignore=ignore)
     shutil.copytree(root / "tests", work / "tests", ignore=ignore)
-    with (work / "tests" / "conftest.py").open("a") as conftest:
-        conftest.write(WARM_KERNELS)
     test_paths = [f"tests/{t}" for t in tests if (root / "tests" / t).exists()]
     args = ["-x", "-q", "-p", "no:cacheprovider", "-p", "no:randomly"]
     if keyword:

@@ -272,15 +272,16 @@ def pose_columns_from_doc(doc: Any, where: str, prefix: str = "") -> PoseColumns
         return tuple(str(v) for v in value)
 
     position = names("position", 3)
+    joints, orientation = names("joints", None), names("orientation", None)  # named once
     try:
         return PoseColumns(
             convention=str(doc["orientation"]),
             sigma_mm=float(sigma["position"]),
             sigma_deg=float(sigma["orientation"]),
-            joints=names("joints", None),
+            joints=joints,
             position=(position[0], position[1], position[2]) if position else
             ("x_mm", "y_mm", "z_mm"),
-            orientation=names("orientation", None),
+            orientation=orientation,
             joint_unit=str(units.get("joints", "deg")),
             length_unit=str(units.get("length", "mm")),
             decimal=str(doc.get("decimal", ".")),
