@@ -94,6 +94,7 @@ def test_the_default_fit_stays_within_the_tolerances_and_says_the_model_misses_s
     prior = doc["prior"]
     assert prior["kind"] == "tolerance" and prior["lag1_correlation"] > 0.9
     assert prior["readings"] == 800 and prior["effective_readings"] < 40
+    assert f"readings: 800, worth about {prior['effective_readings']:.0f} independent" in text
     assert any(c["kind"] == "unmodelled" for c in doc["verdict"]["causes"])
     assert doc["implausible"] == [] and "implausible" not in text
     for p in doc["parameters"]:

@@ -294,6 +294,14 @@ def _print_trust(d: dict[str, Any]) -> None:
         on = f" (on every {-(-total // used)}th pose, {used} of {total})" if used < total else ""
         out.print(f"  blocked 5-fold validation RMS (mm, LM) with the tolerances scaled{on}: "
                   f"{cells}; nominal with tool point fitted {base:.4f}")  # fmt: skip
+    prior = d["prior"]
+    if (
+        prior.get("effective_readings") is not None
+        and prior["effective_readings"] < prior["readings"]
+    ):
+        say(f"  readings: {prior['readings']}, worth about {prior['effective_readings']:.0f} "
+            f"independent ones (their residual's lag-1 correlation along the rows is "
+            f"{prior['lag1_correlation']:.2f}): the prior weighed them as such")  # fmt: skip
     a = d["adequacy"]
     word = "explains" if a["explained"] else "[red]does not explain[/red]"
     out.print(
