@@ -473,6 +473,35 @@ def _station_readings(
     return true
 
 
+def _checked_poses(
+    nominal: Robot,
+    q: FloatArray,
+    station: ArrayLike,
+    anchors: Sequence[tuple[float, float, float]],
+    offsets: Sequence[float] | None,
+    labels: Sequence[str] | None,
+) -> tuple[FloatArray, NDArray[np.intp], tuple[str, ...]]:
+    """:func:`simulate_at_poses`'s inputs checked: the poses, each pose's station index and
+    the stations' labels."""
+    q = np.asarray(q, dtype=np.float64)
+    index = np.asarray(station).reshape(-1)
+    n = q.shape[0] if q.ndim == 2 else 0
+    if q.ndim != 2 or q.shape[1] != nominal.n_joints or n == 0:
+        raise InputError(f"q must have shape (n_poses >= 1, {nominal.n_joints}), got {q.shape}")
+    if index.shape != (n,) or not np.issubdtype(index.dtype, np.integer):
+        raise InputError(f"station must hold {n} integer station indices, got {index.shape}")
+    if not anchors or index.min() < 0 or index.max() >= len(anchors):
+        raise InputError(f"station indices must lie in 0..{len(anchors) - 1} (one anchor per "
+                         f"station), got {index.min()}..{index.max()}")  # fmt: skip
+    names = tuple(labels) if labels is not None else station_labels(len(anchors))
+    if len(names) != len(anchors):
+        raise InputError(f"{len(anchors)} anchors need {len(anchors)} labels, got {len(names)}")
+    if offsets is not None and len(offsets) != len(anchors):
+        raise InputError(f"{len(anchors)} anchors need {len(anchors)} offsets, got "
+                         f"{len(offsets)}")  # fmt: skip
+    return q, index.astype(np.intp), names
+
+
 def simulate_at_poses(
     nominal: Robot,
     errors: dict[str, float],
@@ -528,25 +557,10 @@ def simulate_at_poses(
         ``q`` and ``station`` as given; ``true`` the true stations' noise-free readings
         (geometric distances plus the sensor errors), ``measured`` with the noise.
     """
-    q = np.asarray(q, dtype=np.float64)
-    index = np.asarray(station).reshape(-1)
-    n = q.shape[0] if q.ndim == 2 else 0
-    if q.ndim != 2 or q.shape[1] != nominal.n_joints or n == 0:
-        raise InputError(f"q must have shape (n_poses >= 1, {nominal.n_joints}), got {q.shape}")
-    if index.shape != (n,) or not np.issubdtype(index.dtype, np.integer):
-        raise InputError(f"station must hold {n} integer station indices, got {index.shape}")
-    if not anchors or index.min() < 0 or index.max() >= len(anchors):
-        raise InputError(f"station indices must lie in 0..{len(anchors) - 1} (one anchor per "
-                         f"station), got {index.min()}..{index.max()}")  # fmt: skip
-    names = tuple(labels) if labels is not None else station_labels(len(anchors))
-    if len(names) != len(anchors):
-        raise InputError(f"{len(anchors)} anchors need {len(anchors)} labels, got {len(names)}")
-    if offsets is not None and len(offsets) != len(anchors):
-        raise InputError(f"{len(anchors)} anchors need {len(anchors)} offsets, got "
-                         f"{len(offsets)}")  # fmt: skip
+    q, index, names = _checked_poses(nominal, q, station, anchors, offsets, labels)
+    n = q.shape[0]
     true_robot = nominal.with_errors(errors)
     sensors = _sensors(anchors, offsets, pulley, quad)
-    index = index.astype(np.intp)
     true = _station_readings(true_robot, sensors, _bent(nominal, q, loading), index)
     measured = true + (noise or NoiseModel("uniform", 0.02)).sample(rng, n)
     return SyntheticStations(
