@@ -80,3 +80,12 @@ mdh:
   d: [300, 0]
 limits: {min: [-90, -90], max: [90, 90]}
 """
+
+
+def rigid_rms(a: np.ndarray, b: np.ndarray) -> float:
+    """RMS distance between two point sets after the best rigid alignment (Kabsch)."""
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    rot = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    return float(np.sqrt(np.mean(np.sum(((a - ca) @ rot.T + cb - b) ** 2, axis=1))))

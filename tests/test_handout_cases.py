@@ -21,6 +21,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from helpers import rigid_rms
 from robcal.cli import app
 from robcal.io import load_robot
 from robcal.kinematics import tool_points
@@ -123,15 +124,6 @@ def test_readings_one_sample_late_are_refused_and_the_latency_named(tmp_path: Pa
     assert not any(c["kind"] == "latency" for c in doc["verdict"]["causes"]), text
 
 
-def _rigid_rms(a: np.ndarray, b: np.ndarray) -> float:
-    """RMS distance between two point sets after the best rigid alignment (Kabsch)."""
-    ca, cb = a.mean(axis=0), b.mean(axis=0)
-    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
-    d = np.sign(np.linalg.det(vt.T @ u.T))
-    rot = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
-    return float(np.sqrt(np.mean(np.sum(((a - ca) @ rot.T + cb - b) ** 2, axis=1))))
-
-
 def test_a_written_model_is_no_farther_from_the_truth_than_the_nominal(
     tool_data: Path, tmp_path: Path
 ) -> None:
@@ -147,6 +139,6 @@ def test_a_written_model_is_no_farther_from_the_truth_than_the_nominal(
     rng = np.random.default_rng(0)
     q = rng.uniform(nominal.q_min, nominal.q_max, (2000, nominal.n_joints))
     target = tool_points(truth, q)
-    assert _rigid_rms(tool_points(model, q), target) < 0.2 * _rigid_rms(
+    assert rigid_rms(tool_points(model, q), target) < 0.2 * rigid_rms(
         tool_points(nominal, q), target
     )

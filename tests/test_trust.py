@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from helpers import rigid_rms
 from robcal.cli import app
 from robcal.io import load_robot
 from robcal.robot import Robot
@@ -310,15 +311,6 @@ def test_a_fit_the_tolerances_hold_back_is_named(random_file: Path, tmp_path: Pa
     assert code == 0 and doc["implausible"] == [] and "beyond any built robot" not in text
 
 
-def _rigid_rms(a: np.ndarray, b: np.ndarray) -> float:
-    """RMS distance between two point sets after the best rigid alignment (Kabsch)."""
-    ca, cb = a.mean(axis=0), b.mean(axis=0)
-    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
-    d = np.sign(np.linalg.det(vt.T @ u.T))
-    rot = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
-    return float(np.sqrt(np.mean(np.sum(((a - ca) @ rot.T + cb - b) ** 2, axis=1))))
-
-
 def test_inside_the_campaign_the_default_model_is_closer_to_the_truth_than_the_nominal(
     campaign: Path, forced_run: Path
 ) -> None:
@@ -337,4 +329,4 @@ def test_inside_the_campaign_the_default_model_is_closer_to_the_truth_than_the_n
     rng = np.random.default_rng(5)
     q = rng.uniform(q_file.min().to_numpy(), q_file.max().to_numpy(), (2000, 6))
     target = tool_points(truth, q)
-    assert _rigid_rms(tool_points(model, q), target) < _rigid_rms(tool_points(nominal, q), target)
+    assert rigid_rms(tool_points(model, q), target) < rigid_rms(tool_points(nominal, q), target)
