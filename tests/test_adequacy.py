@@ -184,6 +184,7 @@ def test_zero_covariance_gives_zero_error(campaign: Problem) -> None:
     np.testing.assert_array_equal(std, np.zeros(20))
 
 
+@pytest.mark.slow
 def test_propagation_matches_finite_differences_and_monte_carlo(campaign: Problem) -> None:
     rng = np.random.default_rng(6)
     delta = rng.normal(0, 1e-3, campaign.n_free)
@@ -324,6 +325,7 @@ def _is_png(path: Path) -> bool:
     return path.stat().st_size > 1000 and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_plots_write_pngs(tmp_path: Path, er20: Robot) -> None:
     rng = np.random.default_rng(13)
     q = random_q(er20, rng, 120)

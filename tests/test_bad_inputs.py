@@ -52,6 +52,7 @@ def _write(table: pd.DataFrame, path: Path) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_metres_read_as_mm(table: pd.DataFrame, tmp_path: Path) -> None:
     t = table.copy()
     t["distance"] /= 1000.0
@@ -71,6 +72,7 @@ def test_mm_read_as_metres(table: pd.DataFrame, tmp_path: Path) -> None:
     assert "cannot vary more than the point moves" in line and "--length-unit mm" in line
 
 
+@pytest.mark.slow
 def test_radians_read_as_degrees_and_the_reverse(table: pd.DataFrame, tmp_path: Path) -> None:
     t = table.copy()
     joints = [f"j{k}" for k in range(1, 7)]
@@ -86,6 +88,7 @@ def test_radians_read_as_degrees_and_the_reverse(table: pd.DataFrame, tmp_path: 
     assert "more than a full turn" in line and "--joint-unit deg" in line
 
 
+@pytest.mark.slow
 def test_one_absurd_reading_is_named_before_any_fit(table: pd.DataFrame, tmp_path: Path) -> None:
     t = table.copy()
     t.loc[7, "distance"] = 1e12  # file row 9
@@ -160,6 +163,7 @@ def test_compensate_refuses_a_model_of_another_robot(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.output
 
 
+@pytest.mark.slow
 def test_a_fit_that_does_not_help_is_not_a_success(table: pd.DataFrame, tmp_path: Path) -> None:
     """--method rpf alone on a normal file (the issue: 0.589 -> 0.815 mm, "-38% less", exit 0):
     now the table and the summary say so, exit 1, and no model without --force."""
@@ -220,6 +224,7 @@ def test_kfold_one_is_refused_not_a_silent_hold_out(
     assert f"--kfold must be 0 (a hold-out) or at least 2 folds, got {k}" in line
 
 
+@pytest.mark.slow
 def test_one_gross_error_among_good_readings_stops_the_run(
     table: pd.DataFrame, tmp_path: Path
 ) -> None:

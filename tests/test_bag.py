@@ -162,6 +162,7 @@ def test_interpolation_while_moving_is_exact_on_a_linear_segment() -> None:
     assert pair(t, q, np.array([t[-1] + 1]), 5.0).dropped == {"after the last joint state": 1}
 
 
+@pytest.mark.slow
 def test_a_bag_round_trips_to_the_same_calibration_as_the_csv_it_came_from(
     campaign: dict[str, Any],
 ) -> None:

@@ -70,6 +70,7 @@ def _rows(out: Path) -> dict[str, dict[str, str]]:
         return {row["folder"]: row for row in csv.DictReader(f)}
 
 
+@pytest.mark.slow
 def test_good_files_calibrate_and_broken_ones_are_listed_with_their_reasons(
     fleet: tuple[int, str, Path],
 ) -> None:
@@ -137,6 +138,7 @@ def test_earlier_results_are_refused_without_force(
     assert r.exit_code == 2 and "already holds earlier robcal results" in r.output
 
 
+@pytest.mark.slow
 def test_all_calibrated_exits_0_and_stems_that_collide_get_their_folder_named(
     campaigns: Path,
 ) -> None:

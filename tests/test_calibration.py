@@ -42,6 +42,7 @@ def test_calibration_reaches_the_noise_floor(tmp_path: Path, er20: Robot) -> Non
     assert np.sqrt(np.mean((pair(res.calibrated) - pair(sim.true_robot)) ** 2)) < 0.03
 
 
+@pytest.mark.slow
 def test_two_stations_with_offsets(tmp_path: Path, er20: Robot) -> None:
     _, path = _files(tmp_path, er20, n=200, stations=2, offset=-123.0)
     data = read_dataset(path, 6)
@@ -54,6 +55,7 @@ def test_two_stations_with_offsets(tmp_path: Path, er20: Robot) -> None:
     assert worse.validation.stats_after.rms > 2 * res.validation.stats_after.rms
 
 
+@pytest.mark.slow
 def test_outliers_are_listed_and_dropped_only_on_request(tmp_path: Path, er20: Robot) -> None:
     sim, _ = _files(tmp_path, er20)
     measured = sim.measured.copy()
@@ -70,6 +72,7 @@ def test_outliers_are_listed_and_dropped_only_on_request(tmp_path: Path, er20: R
     assert clean.estimate.rms_residual < 0.5 * res.estimate.rms_residual
 
 
+@pytest.mark.slow
 def test_tcp_columns_check_the_nominal_model(tmp_path: Path, er20: Robot) -> None:
     sim, _ = _files(tmp_path, er20)
     tcp = tool_points(er20, sim.q)
@@ -84,6 +87,7 @@ def test_tcp_columns_check_the_nominal_model(tmp_path: Path, er20: Robot) -> Non
     assert "4.000 mm" in res.tcp_flags[0].reason
 
 
+@pytest.mark.slow
 def test_kfold(tmp_path: Path, er20: Robot) -> None:
     _, path = _files(tmp_path, er20)
     res = calibrate(er20, read_dataset(path, 6), CalibrationOptions(kfold=5))
@@ -134,6 +138,7 @@ def test_bad_options_exit_2(bad: list[str], tmp_path: Path, er20: Robot) -> None
     assert res.exit_code == 2 and res.output.startswith("robcal: error:")
 
 
+@pytest.mark.slow
 def test_beta_extra_adds_the_parallel_axes(tmp_path: Path, er20: Robot) -> None:
     _, path = _files(tmp_path, er20)
     res = calibrate(er20, read_dataset(path, 6), CalibrationOptions(extras=("beta",)))

@@ -189,6 +189,7 @@ def _mixed(tmp_path: Path, seed: int = 3) -> tuple[Path, Robot, dict[str, float]
     return tmp_path / "campaign.yaml", nominal, truth
 
 
+@pytest.mark.slow
 def test_a_mixed_campaign_recovers_the_truth(tmp_path: Path) -> None:
     path, nominal, truth = _mixed(tmp_path)
     res = calibrate_campaign(nominal, load_campaign(path), CalibrationOptions())
@@ -208,6 +209,7 @@ def test_a_mixed_campaign_recovers_the_truth(tmp_path: Path) -> None:
     assert res.counts == {"wires": (60, 20), "bar": (45, 15), "tracker": (30, 10)}
 
 
+@pytest.mark.slow
 def test_the_mixed_campaign_through_the_cli(tmp_path: Path) -> None:
     path, _, _ = _mixed(tmp_path)
     code, output = _run("--campaign", str(path), "--robot", "er20_c10", "--tool", "0,0,100",
@@ -292,6 +294,7 @@ def test_row_lists() -> None:
             parse_rows(bad, "x")
 
 
+@pytest.mark.slow
 def test_a_6d_pose_part_with_draw_wires(tmp_path: Path) -> None:
     """tracker-pose: the orientation convention and both sigmas from the campaign entry."""
     from scipy.spatial.transform import Rotation

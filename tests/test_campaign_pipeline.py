@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
 from robcal.calibration import CalibrationOptions
@@ -30,6 +31,7 @@ def _simulated(tmp: Path, poses: int = 150) -> Path:
     return out / "data.csv"
 
 
+@pytest.mark.slow
 def test_a_drawwire_campaign_takes_kfold_compliance_and_a_payload(tmp_path: Path) -> None:
     data = _simulated(tmp_path)
     (tmp_path / "c.yaml").write_text(f"parts:\n  - {{name: wires, instrument: drawwire, "
@@ -62,6 +64,7 @@ def test_a_drawwire_campaign_takes_kfold_compliance_and_a_payload(tmp_path: Path
     assert 0 < ps["inside"] <= ps["limits"]
 
 
+@pytest.mark.slow
 def test_a_mixed_campaign_gets_every_diagnosis_per_part(tmp_path: Path) -> None:
     path, nominal, _ = _mixed(tmp_path)
     res = calibrate_campaign(nominal, load_campaign(path), CalibrationOptions())
@@ -77,6 +80,7 @@ def test_a_mixed_campaign_gets_every_diagnosis_per_part(tmp_path: Path) -> None:
     assert res.outside is not None and 0 < res.outside.inside <= res.outside.limits
 
 
+@pytest.mark.slow
 def test_a_mixed_campaign_cross_validates_every_part(tmp_path: Path) -> None:
     path, nominal, _ = _mixed(tmp_path)
     text = path.read_text()
@@ -97,6 +101,7 @@ def test_a_mixed_campaign_cross_validates_every_part(tmp_path: Path) -> None:
         assert np.unique(v.validation.rows).size == v.validation.rows.size
 
 
+@pytest.mark.slow
 def test_a_one_part_campaign_is_the_file_through_data(tmp_path: Path) -> None:
     """The same figures: parameters, their std, the validation of the calibrated and nominal
     models and the predicted accuracy to 1e-9 mm. The tool-fitted baseline and the

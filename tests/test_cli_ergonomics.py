@@ -42,6 +42,7 @@ def assert_tables_fit(text: str, width: int = 80) -> None:
     assert not any("…" in line for line in lines), "a cell was cut with an ellipsis"
 
 
+@pytest.mark.slow
 def test_version_names_the_dependencies(tmp_path: Path) -> None:
     res = _robcal(["--version"], tmp_path)
     assert res.returncode == 0, res.stderr
@@ -52,6 +53,7 @@ def test_version_names_the_dependencies(tmp_path: Path) -> None:
     assert len(res.stdout.splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_columns_is_honoured_when_piped(tmp_path: Path) -> None:
     """Every line of identifiability's output fits COLUMNS, the reasons wrapped with a hanging
     indent."""
@@ -66,6 +68,7 @@ def test_columns_is_honoured_when_piped(tmp_path: Path) -> None:
     assert max(len(x) for x in res.stdout.splitlines()) > 80
 
 
+@pytest.mark.slow
 def test_robots_fit_80_columns(tmp_path: Path) -> None:
     res = _robcal(["robots"], tmp_path, COLUMNS="80")
     assert res.returncode == 0, res.stderr
@@ -86,6 +89,7 @@ def test_demo_tables_fit_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
     assert "0.0134" in text  # LM's validation RMS, whole
 
 
+@pytest.mark.slow
 def test_help_names_urdf_wherever_a_robot_is_taken() -> None:
     runner = CliRunner()
     for command in ("calibrate", "identifiability", "simulate", "plan"):
@@ -121,6 +125,7 @@ def test_compensate_numbers_targets_as_the_file_numbers_rows(tmp_path: Path) -> 
     assert "refused: target 3: " in res.output
 
 
+@pytest.mark.slow
 def test_first_compile_is_announced_once(tmp_path: Path) -> None:
     """With an empty numba cache the run says it compiles, on stderr only; then it is quiet."""
     cache = tmp_path / "numba-cache"
@@ -136,6 +141,7 @@ def test_first_compile_is_announced_once(tmp_path: Path) -> None:
     assert "compiling" not in robots.stderr
 
 
+@pytest.mark.slow
 def test_station_labels_a_b_print_whole(tmp_path: Path) -> None:
     """Stations labelled A, B, a, b: rich markup would read ``[a]`` and ``[b]`` as styles and
     print ``anchor.x`` for both; every anchor is named in full, and no two alike."""

@@ -45,6 +45,7 @@ def _one_line_error(res: Result, *fragments: str) -> None:
         assert f in err, err
 
 
+@pytest.mark.slow
 def test_plan_writes_poses_plan_and_plots(plan_dir: Path) -> None:
     assert sorted(p.name for p in plan_dir.iterdir()) == sorted(
         ["poses.csv", "plan.json", "rms_vs_poses.png", "plan_3d.png"]
@@ -78,6 +79,7 @@ def test_plan_writes_poses_plan_and_plots(plan_dir: Path) -> None:
     assert doc["criterion"] == "D" and doc["sigma_mm"] == pytest.approx(0.01)
 
 
+@pytest.mark.slow
 def test_plan_round_trip_through_simulate_and_calibrate(plan_dir: Path, tmp_path: Path) -> None:
     sim = tmp_path / "sim"
     res = runner.invoke(app, ["simulate", "--poses-file", str(plan_dir / "poses.csv"),
@@ -109,6 +111,7 @@ def test_poses_file_with_a_distance_column_is_a_dataset(plan_dir: Path, tmp_path
     assert data.kind == "distance"
 
 
+@pytest.mark.slow
 def test_no_curve_writes_no_curve_plot_and_force_replaces(plan_dir: Path, tmp_path: Path) -> None:
     out = tmp_path / "p"
     shutil.copytree(plan_dir, out)
@@ -124,6 +127,7 @@ def test_no_curve_writes_no_curve_plot_and_force_replaces(plan_dir: Path, tmp_pa
     assert doc["n_poses"] == 12 and doc["curve"] == []
 
 
+@pytest.mark.slow
 def test_plan_with_stations_cable_and_joint_box(tmp_path: Path) -> None:
     out = tmp_path / "p"
     res = _plan(out, "--poses", "16", "--no-curve", "--stations", "2", "--cable", "1200,2300",
@@ -138,6 +142,7 @@ def test_plan_with_stations_cable_and_joint_box(tmp_path: Path) -> None:
     assert doc["constraints"]["cable_mm"] == [1200.0, 2300.0]
 
 
+@pytest.mark.slow
 def test_audit_of_a_simulated_campaign(tmp_path: Path) -> None:
     sim = tmp_path / "sim"
     res = runner.invoke(app, ["simulate", "--poses", "25", "--errors", "paper", "--out", str(sim),

@@ -122,6 +122,7 @@ def test_estimators_run_unchanged_on_combined_problems(name: str, er20: Robot) -
     assert est.rms_residual < 0.1 * start
 
 
+@pytest.mark.slow
 def test_the_hybrid_runs_on_combined_problems(er20: Robot) -> None:
     """The hybrid runs unchanged on a combined problem and improves on the start. (Its RPF,
     started from the EKF's covariance, meets readings of 0.002 mm: the first update can leave one

@@ -264,6 +264,7 @@ def test_the_result_is_read_only(er20: Robot) -> None:
         comp.q[0, 0] = 1.0
 
 
+@pytest.mark.slow
 def test_calibrate_then_compensate_end_to_end(tmp_path, er20: Robot) -> None:  # type: ignore[no-untyped-def]
     """The issue's target: a model calibrated from simulated distances compensates 100 random
     programs so that the TRUE robot lands within 0.02 mm RMS of the nominal targets."""

@@ -48,6 +48,7 @@ def test_simulate_writes_the_load_and_the_truth(tmp_path: Path) -> None:
     np.testing.assert_allclose(truth["compliance_rad_per_Nm"], [0, 2e-6, 4e-6, 0, 0, 0])
 
 
+@pytest.mark.slow
 def test_compliance_is_recovered_and_the_plain_fit_is_left_above_the_noise(
     tmp_path: Path,
 ) -> None:
@@ -63,6 +64,7 @@ def test_compliance_is_recovered_and_the_plain_fit_is_left_above_the_noise(
     assert "payload_kg" not in " ".join(comp.get("warnings", []))  # the column was used
 
 
+@pytest.mark.slow
 def test_two_payloads_from_the_payload_column(tmp_path: Path) -> None:
     data = _simulate(tmp_path, "--payload", "20,0,0,100", "--second-payload", "0") / "data.csv"
     comp = _calibrate(tmp_path, data, "comp", "--extras", "compliance", "--payload", "20,0,0,100")
@@ -118,6 +120,7 @@ def test_identifiability_says_why_compliance_is_out() -> None:
     assert "c[2]" in text.split("identified subset")[1].split("eliminated")[0]
 
 
+@pytest.mark.slow
 def test_plan_takes_compliance_as_any_block(tmp_path: Path) -> None:
     out = tmp_path / "plan"
     res = RUN.invoke(app, ["plan", "--extras", "compliance", "--payload", "20,0,0,100",

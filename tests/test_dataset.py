@@ -127,6 +127,7 @@ def test_too_few_poses_says_how_many(tmp_path: Path, er20: Robot) -> None:
     assert "18 distances for 19 identifiable parameters; at least 20 are needed" in text
 
 
+@pytest.mark.slow
 def test_poses_too_close(tmp_path: Path, er20: Robot) -> None:
     path = _write(tmp_path, er20)
     lines = path.read_text().splitlines()
@@ -162,6 +163,7 @@ def test_read_errors_are_data_errors(tmp_path: Path, er20: Robot) -> None:
         read_dataset(path, 6, ColumnMap(joint_unit="grad"))
 
 
+@pytest.mark.slow
 def test_column_map_file(tmp_path: Path, er20: Robot) -> None:
     from robcal.io import load_column_map
 

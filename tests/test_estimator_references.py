@@ -205,6 +205,7 @@ def _robust_runs(er20: Robot, n_sets: int = 20):  # type: ignore[no-untyped-def]
     return np.array(ratios), np.array(z_plain), np.array(z_robust)
 
 
+@pytest.mark.slow
 def test_robust_lm_standard_deviations_are_lms_within_a_factor(er20: Robot) -> None:
     """Clean Gaussian noise: robust LM's std is LM's within a factor of 1.5 either way (the
     Cauchy loss at 95% efficiency changes it by a few per cent; a covariance without the
@@ -215,6 +216,7 @@ def test_robust_lm_standard_deviations_are_lms_within_a_factor(er20: Robot) -> N
     assert 0.8 < np.std(z_plain) < 1.25  # plain LM's own scatter matches its std
 
 
+@pytest.mark.slow
 def test_robust_lm_errors_scatter_as_its_std_says(er20: Robot) -> None:
     """Over repeated clean data sets, (estimate - truth) / std has unit spread, as for LM."""
     _, _, z_robust = _robust_runs(er20, 15)

@@ -117,6 +117,7 @@ def test_one_line_keeps_the_type_and_the_first_line() -> None:
     assert fanout.one_line(RuntimeError()) == "RuntimeError"
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_a_robcal_error(monkeypatch: pytest.MonkeyPatch) -> None:
     import socket
 

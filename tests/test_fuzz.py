@@ -559,6 +559,7 @@ def problems(verdict: str, res: Result, models: list[str], out: Path) -> list[st
     return found
 
 
+@pytest.mark.slow
 @settings(
     max_examples=EXAMPLES,
     deadline=None,

@@ -67,6 +67,7 @@ def tool_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return _simulate(folder / "sim", "--robot", str(robot), "--poses", "120", "--seed", "2")
 
 
+@pytest.mark.slow
 def test_a_tool_in_metres_is_refused_with_the_fix(tool_data: Path, tmp_path: Path) -> None:
     out = tmp_path / "metres"
     code, text, doc = _calibrate(tool_data, out, "--robot", "er20_c10", "--tool", "0,0,0.15")
@@ -87,6 +88,7 @@ def test_a_tool_in_metres_is_refused_with_the_fix(tool_data: Path, tmp_path: Pat
     assert "written because of --force" in text
 
 
+@pytest.mark.slow
 def test_another_robots_data_are_refused_and_the_robot_named(tmp_path: Path) -> None:
     data = _simulate(tmp_path / "ur5", "--robot", "ur5", "--poses", "120", "--seed", "1")
     out = tmp_path / "as_ur10"
@@ -110,6 +112,7 @@ def _late(data: Path, folder: Path) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_readings_one_sample_late_are_refused_and_the_latency_named(tmp_path: Path) -> None:
     data = _simulate(tmp_path / "path", "--path", "trajectory", "--poses", "600",
                      "--unmodelled", "0", "--errors", "paper")  # fmt: skip
@@ -124,6 +127,7 @@ def test_readings_one_sample_late_are_refused_and_the_latency_named(tmp_path: Pa
     assert not any(c["kind"] == "latency" for c in doc["verdict"]["causes"]), text
 
 
+@pytest.mark.slow
 def test_a_written_model_is_no_farther_from_the_truth_than_the_nominal(
     tool_data: Path, tmp_path: Path
 ) -> None:

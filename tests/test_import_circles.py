@@ -19,6 +19,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import pytest
+
 import robcal
 
 SRC = Path(robcal.__file__).parent
@@ -102,6 +104,7 @@ def circles(edges: dict[str, set[str]]) -> list[list[str]]:
     return found
 
 
+@pytest.mark.slow
 def test_no_import_circle_in_robcal() -> None:
     edges = import_graph(SRC)
     assert len(edges) > 80  # the whole package was read

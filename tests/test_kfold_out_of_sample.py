@@ -18,6 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from robcal.calibration import CalibrationOptions, calibrate
 from robcal.io import read_dataset, write_dataset
@@ -30,6 +31,7 @@ ERROR_MM = 2.0
 KFOLD = 5
 
 
+@pytest.mark.slow
 def test_each_pose_is_validated_by_a_fit_that_never_saw_it(tmp_path: Path, er20: Robot) -> None:
     rng = np.random.default_rng(1)
     sim = simulate_stations(er20, random_errors(er20, rng), N_POSES, rng)

@@ -82,6 +82,7 @@ def _plan(tmp_path: Path, out: str, *args: str) -> tuple[int, str, dict]:  # typ
     return res.exit_code, res.output, doc
 
 
+@pytest.mark.slow
 def test_plan_audit_options_over_the_column_map(tmp_path: Path) -> None:
     _file(tmp_path)
     code, output, doc = _plan(tmp_path, "p1", "--config", str(tmp_path / "map.yaml"), *RIGHT,
@@ -106,6 +107,7 @@ def _calibrate(tmp_path: Path, out: str, *args: str) -> tuple[int, str, dict]:  
     return res.exit_code, res.output, doc
 
 
+@pytest.mark.slow
 def test_calibrate_options_over_the_column_map(tmp_path: Path) -> None:
     _file(tmp_path)
     code, output, doc = _calibrate(tmp_path, "c1", "--config", str(tmp_path / "map.yaml"),
@@ -117,6 +119,7 @@ def test_calibrate_options_over_the_column_map(tmp_path: Path) -> None:
     assert code == 2 and "robcal: error:" in output
 
 
+@pytest.mark.slow
 def test_calibrate_sigma_option_over_column_map_over_default(tmp_path: Path) -> None:
     """(Through the Python API: the CLI passes --sigma as ``CalibrationOptions.sigma``, above.)"""
     path = _file(tmp_path)

@@ -389,6 +389,7 @@ def test_simulate_on_a_full_disk_says_so_in_one_line_and_writes_nothing(
     assert not out.exists() and _leftovers(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_each_writer_names_all_its_files_as_markers(tmp_path: Path) -> None:
     """A folder holding any file a command writes is refused: the marker lists must be whole."""
 
@@ -419,6 +420,7 @@ def _calibrated(tmp_path: Path, write: Callable[..., dict[str, Path]]) -> dict[s
     return write(result, tmp_path / "cal")
 
 
+@pytest.mark.slow
 def test_calibration_outputs_are_refused_over_earlier_ones_unless_forced(tmp_path: Path) -> None:
     cal = tmp_path / "cal"
     cal.mkdir()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from robcal.cli import app
@@ -28,6 +29,7 @@ def _audit(tmp: Path, data: Path) -> tuple[str, dict]:  # type: ignore[type-arg]
     return res.output, json.loads((out / "plan.json").read_text())["audit"]["measured_fit"]
 
 
+@pytest.mark.slow
 def test_a_campaign_the_model_explains(tmp_path: Path) -> None:
     output, fit = _audit(tmp_path, _simulate(tmp_path))
     assert fit["model_explains_data"] is True and fit["sentence"] is None
@@ -35,6 +37,7 @@ def test_a_campaign_the_model_explains(tmp_path: Path) -> None:
     assert "does not explain" not in output
 
 
+@pytest.mark.slow
 def test_a_campaign_with_an_unmodelled_error(tmp_path: Path) -> None:
     data = _simulate(tmp_path, "--path", "trajectory", "--unmodelled", "1.0")
     output, fit = _audit(tmp_path, data)

@@ -95,6 +95,7 @@ def test_the_predicted_validation_rms_is_what_simulation_gives(robot: Robot, pla
     assert pooled == pytest.approx(plan.planned.validation_rms, rel=0.3)
 
 
+@pytest.mark.slow
 def test_cli_writes_one_row_per_pair(tmp_path) -> None:  # type: ignore[no-untyped-def]
     import pandas as pd
 

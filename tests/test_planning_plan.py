@@ -170,6 +170,7 @@ def test_constrained_wrist_is_named_before_measuring(robot: Robot, plan30: Plan)
     assert not [f.name for f in full.planned.found if f.status == "not_determined"]
 
 
+@pytest.mark.slow
 def test_anchor_search_inside_a_region(robot: Robot) -> None:
     region = np.array([[1000.0, 2000.0], [0.0, 1500.0], [-200.0, 800.0]])
     p = _plan(robot, 20, 5, anchor_region=region, n_candidates=1500)
@@ -184,6 +185,7 @@ def test_anchor_search_inside_a_region(robot: Robot) -> None:
     assert not np.allclose(a, s.centre)  # the search moved (so the comparison is not trivial)
 
 
+@pytest.mark.slow
 def test_anchor_search_with_several_stations(robot: Robot) -> None:
     region = np.array([[1000.0, 2000.0], [0.0, 1500.0], [-200.0, 800.0]])
     setup = make_setup(robot, "drawwire", stations=2)

@@ -72,6 +72,7 @@ def test_lm_identifies_robot_tool_and_tracker(er20: Robot, rng: np.random.Genera
     np.testing.assert_allclose(predicted, Position(INST).predict(tool_points(true, q)), atol=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(METHODS))
 def test_every_estimator_runs_on_the_position_model(name: str, er20: Robot) -> None:
     """The estimators of the EKF/RPF issue, unchanged, on tracker positions."""

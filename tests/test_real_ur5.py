@@ -34,6 +34,7 @@ def test_the_subset_carries_its_licence() -> None:
     assert "Paul Jacobi" in (SUBSET / "LICENSE.txt").read_text()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("label", "grid", "random"), SOURCES, ids=["subset", "full"])
 def test_ur5_distance_only_calibration(
     label: str, grid: Path, random: Path, tmp_path: Path

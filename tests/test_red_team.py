@@ -151,6 +151,7 @@ def test_limits_in_radians_are_blamed_on_the_robot_file(tmp_path: Path) -> None:
 # --- a relative draw-wire -----------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_negative_readings_need_an_identified_offset(table: pd.DataFrame, tmp_path: Path) -> None:
     t = table.copy()
     t["distance"] -= 2000.0  # zeroed near the middle of the campaign: some readings negative

@@ -43,6 +43,7 @@ def test_subsample_is_even_and_capped() -> None:
     assert plots.sample_note(1_000_000) == " (20,000 of 1,000,000 poses shown, evenly spaced)"
 
 
+@pytest.mark.slow
 def test_a_million_points_plot_as_a_subsample(tmp_path: Path) -> None:
     rng = np.random.default_rng(0)
     n = 1_000_000
@@ -55,6 +56,7 @@ def test_a_million_points_plot_as_a_subsample(tmp_path: Path) -> None:
     plots.error_per_pose(rows, rng.normal(0, 1, n), rng.normal(0, 0.1, n), tmp_path / "e.png")
 
 
+@pytest.mark.slow
 def test_the_report_has_the_3d_view_with_the_anchors(
     report: tuple[CalibrationResult, Path],
 ) -> None:
@@ -79,6 +81,7 @@ window.addEventListener("load", () => {
 </script></body>"""
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(CHROMIUM is None, reason="no chromium on this machine (Debian: apt-get "
                     "install chromium; .ci/run installs it where apt is available)")  # fmt: skip
 def test_the_report_renders_in_headless_chromium(

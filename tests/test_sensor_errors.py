@@ -386,6 +386,7 @@ def _row(doc: dict[str, Any], name: str) -> tuple[float, float]:
     return float(row["error"]), float(row["std"])
 
 
+@pytest.mark.slow
 def test_simulate_and_calibrate_recover_the_pulley_and_the_quadratic_term(tmp_path: Path) -> None:
     sim = tmp_path / "sim"
     res = RUN.invoke(app, ["simulate", "--errors", "paper", "--poses", "200", "--pulley",
@@ -425,6 +426,7 @@ def test_calibrate_refuses_another_degree(tmp_path: Path) -> None:
     assert "degree 2 only" in " ".join(res.output.split())
 
 
+@pytest.mark.slow
 def test_the_hidden_sensor_terms_are_explained_in_words() -> None:
     """The reasons a user reads for the two cases above."""
     er20 = load_robot("er20_c10")

@@ -97,6 +97,7 @@ def test_absurd_sizes_end_in_one_line(args: list[str], option: str, tmp_path: Pa
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_the_pool_reports_progress_and_the_size_check_comes_first() -> None:
     robot = load_robot("er20_c10")
     cons = default_constraints(robot)
@@ -113,6 +114,7 @@ def test_the_pool_reports_progress_and_the_size_check_comes_first() -> None:
                         progress=lambda a, n: pytest.fail("drew first"))  # fmt: skip
 
 
+@pytest.mark.slow
 def test_a_ctrl_c_in_the_pool_propagates() -> None:
     robot = load_robot("er20_c10")
     calls = []
@@ -127,6 +129,7 @@ def test_a_ctrl_c_in_the_pool_propagates() -> None:
     assert calls and calls[0] < 500_000
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(sys.platform == "win32", reason="needs POSIX process groups")
 def test_ctrl_c_during_a_long_plan_exits_130(tmp_path: Path) -> None:
     code = "from robcal._entry import main; main()"

@@ -189,6 +189,7 @@ def test_a_fit_starts_from_the_analysis_pass() -> None:
     assert estimate.iterations == stream.passes - 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["paper", "narrow wrist", "positions"])
 def test_calibrate_streamed_matches_dense(case: str) -> None:
     robot, data = {
@@ -218,6 +219,7 @@ def test_calibrate_streamed_matches_dense(case: str) -> None:
     assert streamed.prior.poses == dense.prior.poses == data.n_poses
 
 
+@pytest.mark.slow
 def test_a_long_campaign_s_curve_runs_on_every_kth_pose(monkeypatch: pytest.MonkeyPatch) -> None:
     import robcal.pipeline.curve as cal
 

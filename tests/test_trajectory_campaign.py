@@ -128,6 +128,7 @@ def test_the_cable_error_depends_on_direction_only_and_not_linearly(
     assert np.all(cable_direction_error(points, anchor, 0.0) == 0.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_a_geometric_fit_cannot_absorb_the_unmodelled_error(robot: Robot, seed: int) -> None:
     campaign = trajectory_campaign(robot, dict(SEED_ERRORS), np.random.default_rng(seed))

@@ -80,6 +80,7 @@ def _distance_from_truth(robot: Robot, truth: Robot) -> float:
     return float(np.sqrt(np.mean(np.square(gaps))))
 
 
+@pytest.mark.slow
 def test_the_default_fit_stays_within_the_tolerances_and_says_the_model_misses_something(
     campaign: Path,
     default_run: tuple[int, str, dict],  # type: ignore[type-arg]
@@ -117,6 +118,7 @@ def test_the_default_fit_stays_within_the_tolerances_and_says_the_model_misses_s
     assert names == [*(f"joint {j}" for j in range(1, 7)), "reading", "row order"]
 
 
+@pytest.mark.slow
 def test_without_the_prior_the_changes_are_implausible_and_strict_exits_1(
     unconstrained_run: tuple[int, str, dict],  # type: ignore[type-arg]
 ) -> None:
@@ -131,6 +133,7 @@ def test_without_the_prior_the_changes_are_implausible_and_strict_exits_1(
     assert doc["verdict"]["model_written_without_force"] is False
 
 
+@pytest.mark.slow
 def test_a_random_split_flatters_the_unconstrained_fit_and_a_blocked_one_does_not(
     campaign: Path,
     unconstrained_run: tuple[int, str, dict],  # type: ignore[type-arg]
@@ -150,6 +153,7 @@ def test_a_random_split_flatters_the_unconstrained_fit_and_a_blocked_one_does_no
     assert "a random split validates each pose against its neighbours" in text
 
 
+@pytest.mark.slow
 def test_the_prior_brings_the_model_far_closer_to_the_true_robot(
     campaign: Path,
     forced_run: Path,
@@ -217,6 +221,7 @@ def _run(data: Path, out: Path, *extra: str) -> tuple[int, str, dict]:  # type: 
     return res.exit_code, _text(res.output), doc
 
 
+@pytest.mark.slow
 def test_well_conditioned_data_are_determined_explained_and_plausible(
     random_file: Path, tmp_path: Path
 ) -> None:
@@ -235,6 +240,7 @@ def test_well_conditioned_data_are_determined_explained_and_plausible(
     )
 
 
+@pytest.mark.slow
 def test_tolerance_option_sets_the_rows_and_rejects_typos(
     random_file: Path, tmp_path: Path
 ) -> None:
@@ -259,6 +265,7 @@ def test_prior_split_and_sigma_options_are_checked(random_file: Path, tmp_path: 
         assert code == 2 and words in text, (args, text)
 
 
+@pytest.mark.slow
 def test_sigma_sets_the_adequacy_judgement(random_file: Path, tmp_path: Path) -> None:
     """The same residual (about 0.011 mm) is explained at 0.01 mm and not at 0.002 mm."""
     code, text, doc = _run(random_file, tmp_path / "a", "--sigma", "0.002")
@@ -273,6 +280,7 @@ def test_sigma_sets_the_adequacy_judgement(random_file: Path, tmp_path: Path) ->
     assert code == 0 and doc["adequacy"]["sigma"] == 0.05 and doc["adequacy"]["explained"]
 
 
+@pytest.mark.slow
 def test_blocked_and_column_splits_hold_out_whole_runs(random_file: Path, tmp_path: Path) -> None:
     code, _, doc = _run(random_file, tmp_path / "a", "--split", "blocked")
     assert code == 0 and doc["split"].startswith("hold-out of 30 poses, 20%, blocked")
@@ -290,6 +298,7 @@ def test_blocked_and_column_splits_hold_out_whole_runs(random_file: Path, tmp_pa
     assert doc["split"] == "5-fold cross-validation, by run"
 
 
+@pytest.mark.slow
 def test_a_fit_the_tolerances_hold_back_is_named(random_file: Path, tmp_path: Path) -> None:
     """Tolerances far tighter than the robot's true errors (the paper's Table 2, up to 1 mm and
     0.06 deg): the prior holds the fit back, the curve shows the unconstrained fit far better,

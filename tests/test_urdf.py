@@ -209,6 +209,7 @@ def test_not_a_robot() -> None:
 # --- rpy extraction ---------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_rpy_round_trip_random(rng: np.random.Generator) -> None:
     for _ in range(2000):
         angles = rng.uniform([-np.pi, -np.pi / 2, -np.pi], [np.pi, np.pi / 2, np.pi])
