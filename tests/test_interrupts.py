@@ -103,6 +103,14 @@ def _interrupt_and_check(proc: subprocess.Popen[str], twice: bool = False) -> st
     return stderr
 
 
+def _maps_numpy(pid: int) -> bool:
+    """Whether process ``pid`` has numpy's compiled core mapped (it is importing numpy)."""
+    try:
+        return "_multiarray_umath" in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
 def _leftovers(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.iterdir() if "robcal-" in p.name)
 
@@ -173,7 +181,12 @@ def test_ctrl_c_while_robcal_is_still_loading(tmp_path: Path) -> None:
     with status 130 and one line, no traceback."""
     proc = _start(["demo"], tmp_path)
     try:
-        time.sleep(0.15)  # the interpreter is up, robcal.cli is still importing
+        # Not a fixed sleep: on a slow or busy machine the interpreter may not even have reached
+        # robcal._entry after 0.15 s, and a Ctrl-C before robcal's first line is Python's own.
+        # numpy's extension mapped into the process means robcal.cli is importing, which
+        # robcal._entry.main starts only after its handler is in place.
+        loading = _wait_for(lambda: _maps_numpy(proc.pid), 30.0)
+        assert loading, "numpy was never loaded"
         stderr = _interrupt_and_check(proc)
         assert stderr.strip() == "robcal: interrupted", stderr
     finally:
