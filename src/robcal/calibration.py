@@ -367,7 +367,7 @@ def _calibrate(
         verdict=verdict(validation, estimate),
         warnings=warnings,
     )
-    return replace(result, handout=of_calibration(result, builtin_robots()))
+    return replace(result, handout=of_calibration(result, builtin_robots))
 
 
 def _renamed(calibrated: Robot, nominal: Robot, path: str, method: str) -> Robot:

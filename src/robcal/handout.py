@@ -17,7 +17,7 @@ Pure functions of arrays and records; nothing here prints or writes.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -277,18 +277,21 @@ def _in_row_order(result: Any) -> tuple[FloatArray, FloatArray] | None:
     return res[:, k], pos[:, k]
 
 
-def of_calibration(result: Any, robots: Mapping[str, Robot]) -> Handout:
+def of_calibration(result: Any, robots: Callable[[], Mapping[str, Robot]]) -> Handout:
     """The hand-out decision for a :class:`robcal.calibration.CalibrationResult` (read through
     its public attributes: ``nominal``, ``calibrated``, ``trust``, ``validation``,
-    ``parameters``, ``dataset``, ``calibration_rows``, ``estimate``)."""
+    ``parameters``, ``dataset``, ``calibration_rows``, ``estimate``). ``robots`` gives the
+    robots to compare with; it is called only when two or more link lengths moved."""
     v = result.validation
     base = min((v.before, v.tool), key=lambda e: float(np.mean(np.square(e))))
     sigma = float(result.trust.adequacy.sigma)
     changes = {p.name: float(p.error) for p in result.parameters}
+    moved = moved_links(result.nominal, result.trust.implausible)
+    others = robots() if len(moved) >= 2 else {}
     causes: list[Cause | None] = [
         metres_tool(result.nominal.tool),
         tool_moved(result.nominal.tool, changes),
-        another_robot(result.nominal, result.calibrated, result.trust.implausible, robots),
+        another_robot(result.nominal, result.calibrated, result.trust.implausible, others),
     ]
     ordered = _in_row_order(result)
     if ordered is not None:

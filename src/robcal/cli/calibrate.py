@@ -78,7 +78,7 @@ def calibrate(
         fail(str(exc))
         return
     _print_calibration(result, files)
-    _finish(result, args.force, args.strict)
+    _finish(result, args.force)
 
 
 def _calibrate_campaign(
@@ -113,7 +113,7 @@ def _calibrate_campaign(
         fail(str(exc))
         return
     _print_campaign(result, files)
-    _finish_campaign(result, args.force, args.strict)
+    _finish_campaign(result, args.force)
 
 
 def _print_campaign(result: Any, files: dict[str, Path]) -> None:
@@ -156,20 +156,19 @@ def _print_campaign(result: Any, files: dict[str, Path]) -> None:
     say(f"  wrote {wrote(files.values())}")
 
 
-def _finish_campaign(result: Any, force: bool, strict: bool) -> None:
+def _finish_campaign(result: Any, force: bool) -> None:
     """Exit status 1 as :func:`_finish`: the fit did not help, or a change is implausible
-    (``strict`` is kept for scripts: implausible changes fail without it)."""
+    (``--strict`` is kept for scripts, with no effect: implausible changes fail without it)."""
     n = len(result.implausible)
     refusals = [f"{n} change(s) beyond 3 tolerances: no built robot is that far from its "
                 "drawing"] if n else []  # fmt: skip
     _exit_1(result.verdict, force, refusals, [])
 
 
-def _finish(result: CalibrationResult, force: bool, strict: bool) -> None:
+def _finish(result: CalibrationResult, force: bool) -> None:
     """Exit status 1, with a red line each, when the fit did not help or the model is not
     handed out (an implausible change, a grown validation tail, positions the campaign does
-    not improve), with the likely causes (:mod:`robcal.handout`). ``strict`` is kept for
-    scripts: implausible changes fail without it."""
+    not improve), with the likely causes (:mod:`robcal.handout`)."""
     h = result.handout
     refusals = [] if h is None or h.allowed else list(h.refusals)
     causes = [] if h is None else [c.sentence for c in h.causes]
