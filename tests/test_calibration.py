@@ -176,3 +176,16 @@ def test_parse_extras() -> None:
     assert set(EXTRAS) == {"tool", "offset", "scale", "sensor-poly", "pulley", "beta"}
     with pytest.raises(InputError, match="unknown 'scales'; expected tool, offset, scale, sensor"):
         parse_extras("offset,scales")
+
+
+def test_stated_tolerances_reach_the_fit_and_its_rows(tmp_path: Path, er20: Robot) -> None:
+    """``--tolerance`` is applied when the problem is built: the rows carry it, and a tight
+    tolerance holds its parameter near nominal where the default lets the data move it."""
+    _, path = _files(tmp_path, er20)
+    data = read_dataset(path, 6)
+    free = calibrate(er20, data)
+    tight = calibrate(er20, data, CalibrationOptions(tolerance="a[2]=0.0001"))
+    row = {p.name: p for p in tight.parameters}["a[2]"]
+    before = {p.name: p for p in free.parameters}["a[2]"]
+    assert row.tolerance == pytest.approx(1e-4) and before.tolerance != pytest.approx(1e-4)
+    assert abs(row.error) < 3e-4 < abs(before.error)

@@ -362,3 +362,17 @@ def test_identify_and_validate_on_the_same_rows_is_refused(tmp_path: Path) -> No
     code, output = _run("--campaign", str(split), "--robot", "er20_c10", "--out",
                         str(tmp_path / "o2"), "--no-curve")  # fmt: skip
     assert code in (0, 1) and "training rows" not in output, output
+
+
+@pytest.mark.slow
+def test_a_campaigns_stated_tolerances_reach_its_combined_fit(tmp_path: Path) -> None:
+    """``--tolerance`` on a campaign is applied to the combined problem as it is built: an
+    anchor's and a link's stated tolerances appear on their rows, and the tight link stays
+    within a few of its tolerances of nominal."""
+    path, nominal, _ = _mixed(tmp_path)
+    opts = CalibrationOptions(tolerance="a[2]=0.0001,anchor=3")
+    res = calibrate_campaign(nominal, load_campaign(path), opts)
+    rows = {p.name: p for p in res.parameters}
+    assert rows["a[2]"].tolerance == pytest.approx(1e-4)
+    assert rows["anchor[A].x"].tolerance == pytest.approx(3.0)
+    assert abs(rows["a[2]"].error) < 3e-4

@@ -242,6 +242,20 @@ def test_audit_extra_poses_raise_the_criterion_and_beat_random_extras(
     assert np.all(a.q >= box[:, 0]) and np.all(a.q <= box[:, 1])
 
 
+def test_stated_tolerances_scale_the_planners_rows(audited: Plan) -> None:
+    """The planner's rows are built with ``--tolerance`` applied: a tighter tolerance scales
+    its column by it; ``free`` removes the tolerance."""
+    a = audited
+    name = next(n for n in a.free if n.startswith("a["))
+    plain = Rows(a.robot, a.setup, a.free)
+    tight = Rows(a.robot, a.setup, a.free, tolerance=f"{name}=0.01")
+    k = a.free.index(name)
+    tol = {r.name: r.tolerance for r in plain.records}[name]
+    assert tight.scale[k] == pytest.approx(0.01) and plain.scale[k] == pytest.approx(tol)
+    freed = Rows(a.robot, a.setup, a.free, tolerance=f"{name}=free")
+    assert {r.name: r.tolerance for r in freed.records}[name] is None
+
+
 def test_audit_identifies_what_the_completed_campaign_identifies(audited: Plan) -> None:
     assert audited.free == SEED_SUBSET
 

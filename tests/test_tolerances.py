@@ -168,6 +168,26 @@ def test_keys_of_a_problems_own_records_are_accepted() -> None:
     )
 
 
+def test_a_problem_takes_tolerances_when_built_and_keeps_the_original(er20: Robot) -> None:
+    """``with_tolerances`` gives a new problem whose records carry the stated tolerances (an
+    anchor's too), in mm and deg; the problem it came from keeps its own."""
+    from robcal.measurements.point_distance import PointDistance
+    from robcal.problems import Problem
+
+    q = np.zeros((3, er20.n_joints))
+    model = PointDistance(np.array([1000.0, 0.0, 0.0]))
+    problem = Problem(er20, model, q, np.full(3, 900.0), ("a[2]", "anchor.x"))
+    stated = problem.with_tolerances("a[2]=0.25,anchor=7,alpha=free")
+    tol = {r.name: r.tolerance for r in stated.space.records}
+    before = {r.name: r.tolerance for r in problem.space.records}
+    assert tol["a[2]"] == 0.25 and tol["anchor.x"] == 7.0 and tol["alpha[1]"] is None
+    assert before["a[2]"] != 0.25 and before["alpha[1]"] is not None
+    assert stated.free == problem.free
+    assert problem.with_tolerances("") is problem
+    with pytest.raises(InputError, match=r"unknown 'tool\.w'"):
+        problem.with_tolerances("tool.w=1")
+
+
 @pytest.mark.parametrize(
     ("text", "message"),
     [("foo=1", r"unknown 'foo'; expected a parameter name or one of .*alpha"),

@@ -47,7 +47,6 @@ from robcal.measurements.pair_distance import PairDistance
 from robcal.measurements.point_distance import DistanceStations
 from robcal.measurements.position import Position, fit_instrument
 from robcal.metrics import ErrorStats, error_stats
-from robcal.parameters import ParameterSpace, parse_tolerances, with_tolerances
 from robcal.pipeline.assess import ParameterRow, parameter_rows, with_blocks
 from robcal.pipeline.build import candidates, per_pose, pose_loads, start_model
 from robcal.pipeline.curve import PriorSummary
@@ -334,11 +333,7 @@ def _combine(robot: Robot, groups: Sequence[_Group], opts: CalibrationOptions,
                         "'use: both'")  # fmt: skip
     parts = [g.problem for g in fitting if g.problem is not None]
     free = (*names, *(n for g in fitting for n in g.own))
-    combined = CombinedProblem(parts, [None] * len(parts), free)
-    if opts.tolerance:
-        records = combined.space.records
-        combined.space = ParameterSpace(with_tolerances(records, parse_tolerances(
-            opts.tolerance, records)), combined.free)  # fmt: skip
+    combined = CombinedProblem(parts, [None] * len(parts), free).with_tolerances(opts.tolerance)
     index = {g.instrument: k for k, g in enumerate(fitting)}
     return _Combination(built, fitting, combined, index, blocks)
 

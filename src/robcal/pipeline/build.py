@@ -20,7 +20,6 @@ from robcal.measurements.point_distance import (
     fit_anchor_and_offset,
 )
 from robcal.measurements.position import Position, fit_instrument
-from robcal.parameters import ParameterSpace, parse_tolerances, with_tolerances
 from robcal.pipeline.options import (
     INSTRUMENT_SIGMA,
     SENSOR_EXTRAS,
@@ -133,11 +132,8 @@ def build_problem(robot: Robot, data: Dataset, options: CalibrationOptions) -> P
     free = (*candidates(robot, model, options.extras), *block_names(robot, blocks))
     problem = Problem(robot, model, data.q, readings, free, data.station, blocks=blocks,
                       pose_data=pose_loads(data, options))  # fmt: skip
-    if options.tolerance:
-        records = problem.space.records
-        stated = parse_tolerances(options.tolerance, records)
-        problem.space = ParameterSpace(with_tolerances(records, stated), problem.free)
-    return problem
+    stated: Problem = problem.with_tolerances(options.tolerance)
+    return stated
 
 
 def structural_rank(problem: Problem, seed: int = 0) -> int:

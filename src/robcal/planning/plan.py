@@ -27,7 +27,7 @@ from robcal.identifiability import analyze
 from robcal.kinematics import tool_point_jacobian
 from robcal.measurements import DistanceStations, PointDistance, Position
 from robcal.measurements.pair_distance import PairDistance
-from robcal.parameters import Parameter, ParameterSpace, parse_tolerances, with_tolerances
+from robcal.parameters import Parameter, ParameterSpace
 from robcal.pipeline.build import candidates, start_model
 from robcal.planning.candidates import Constraints, Pool, cable_mask, sample_pool
 from robcal.planning.design import (
@@ -197,10 +197,7 @@ class Rows:
         self.free = tuple(free)
         width = 2 * robot.n_joints if setup.pairs else robot.n_joints
         probe = self._problem(np.zeros((1, width)), np.zeros(1, dtype=np.intp))
-        records = list(probe.space.records)
-        if tolerance:
-            records = with_tolerances(records, parse_tolerances(tolerance, records))
-        self.space = ParameterSpace(records, self.free)
+        self.space = ParameterSpace(probe.with_tolerances(tolerance).space.records, self.free)
         rec = self.space.free_records
         self.records = rec
         self.scale = np.array([r.scale for r in rec])

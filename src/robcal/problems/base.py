@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robcal.parameters import ParameterSpace, SpaceView
+from robcal.parameters import ParameterSpace, SpaceView, parse_tolerances, with_tolerances
 from robcal.problems.chain import Chain, JointBlock, PoseData
 from robcal.problems.protocols import ResidualsOfRows
 from robcal.robot import Robot
@@ -125,6 +125,25 @@ class ProblemBase(SpaceView):
         """The same problem with another free set (names checked against the records)."""
         new = copy.copy(self)
         new.space = self.space.with_free(tuple(free))
+        return new
+
+    def with_tolerances(self, text: str) -> Any:
+        """The same problem with ``--tolerance`` text applied over its records' tolerances
+        (:func:`robcal.parameters.parse_tolerances`: keys are parameter names, blocks or kinds
+        of this problem, values in mm, deg or 1, ``free`` removes one); ``""`` changes nothing.
+
+        Raises
+        ------
+        InputError
+            An entry that is not ``key=value``, a key this problem has no parameter for, or a
+            value that is not a positive number.
+        """
+        if not text:
+            return self
+        records = self.space.records
+        new = copy.copy(self)
+        stated = parse_tolerances(text, records)
+        new.space = ParameterSpace(with_tolerances(records, stated), self.space.free)
         return new
 
 

@@ -53,7 +53,8 @@ def _triangle(A: FloatArray) -> FloatArray:
     qr, _, _, info = lapack.dgeqrf(F, overwrite_a=1)
     if info != 0:
         raise ValueError(f"LAPACK dgeqrf failed (info {info})")
-    return np.triu(qr[: min(A.shape[0], A.shape[1])])
+    out: FloatArray = np.triu(qr[: min(A.shape[0], A.shape[1])])
+    return out
 
 
 @dataclass(frozen=True)
