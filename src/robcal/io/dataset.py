@@ -40,7 +40,15 @@ from numpy.typing import NDArray
 
 from robcal.errors import DataError
 from robcal.io import yaml_text
-from robcal.io.tables import COMMA_DECIMAL, FORMATS, decimal_mark, read_table, row_numbers, suggest
+from robcal.io.tables import (
+    FORMATS,
+    decimal_mark,
+    numbers,
+    read_table,
+    require_columns,
+    row_numbers,
+    suggest,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -154,14 +162,14 @@ def column_map_from_doc(doc: Any, where: str, prefix: str = "") -> ColumnMap:
     ``where`` and ``prefix`` (e.g. ``"parts[0]."``) name it in messages."""
     if not isinstance(doc, dict):
         raise DataError(f"{where}: expected a mapping with 'columns' and 'units'")
-    _known_keys(doc, MAP_KEYS, where, prefix)
+    known_keys(doc, MAP_KEYS, where, prefix)
     cols = doc.get("columns", {}) or {}
     units = doc.get("units", {}) or {}
     for name, section, known in (("columns", cols, COLUMN_KEYS), ("units", units, UNIT_KEYS)):
         if not isinstance(section, dict):
             raise DataError(f"{where}: field '{prefix}{name}' must be a mapping of "
                             f"{', '.join(known)}")  # fmt: skip
-        _known_keys(section, known, where, f"{prefix}{name}.")
+        known_keys(section, known, where, f"{prefix}{name}.")
     joints = cols.get("joints")
     tcp = cols.get("tcp")
     if tcp is not None and (not isinstance(tcp, list) or len(tcp) != 3):
@@ -209,7 +217,10 @@ def read_map(path: str | Path) -> Any:
         raise DataError(f"{path}: cannot read the column map ({exc})".replace("\n", " ")) from None
 
 
-def _known_keys(doc: dict[Any, Any], known: Sequence[str], where: str, prefix: str) -> None:
+def known_keys(doc: dict[Any, Any], known: Sequence[str], where: str, prefix: str) -> None:
+    """Refuse the first key of ``doc`` not in ``known`` with a :class:`DataError` naming it
+    (``where``, ``prefix`` + key) and the closest known key; the column map, pose map and
+    campaign readers share it."""
     for key in doc:
         if str(key) not in known:
             hint = _suggest(str(key), known)
@@ -362,51 +373,7 @@ def _find_joints(columns: Sequence[str], n_joints: int, where: str) -> tuple[str
     return tuple(found[k][0] for k in range(1, n_joints + 1))
 
 
-def _numbers(table: Any, column: str, where: str, unit: str, decimal: str = ".") -> FloatArray:
-    """Column ``column`` as floats; missing or non-numeric cells raise with row and column."""
-    import pandas as pd
-
-    raw = table[column]
-    kind = _not_numbers(raw.dtype)
-    if kind:
-        raise DataError(f"{where}, column '{column}': holds {kind} (dtype {raw.dtype}), not "
-                        f"numbers; expected a number in {unit}")  # fmt: skip
-    if decimal == ",":
-        raw = raw.astype(str).str.replace(",", ".", regex=False)
-    values: FloatArray = pd.to_numeric(raw, errors="coerce").to_numpy(dtype=np.float64)
-    for i in np.flatnonzero(~np.isfinite(values)):
-        cell = raw.iloc[i]
-        text = "" if cell is None else str(cell).strip()
-        row = int(_row_numbers(table)[i])
-        if text == "" or text.lower() in ("nan", "na", "n/a", "none", "null"):
-            raise DataError(f"{where} row {row}, column '{column}': missing value; "
-                            f"expected a number in {unit}")  # fmt: skip
-        comma = (
-            "; if the file writes decimal commas, add --decimal , (or 'decimal: ,' in a column map)"
-            if decimal == "." and COMMA_DECIMAL.fullmatch(text)
-            else ""
-        )
-        raise DataError(f"{where} row {row}, column '{column}': {text!r} is not a number; "
-                        f"expected a number in {unit}{comma}")  # fmt: skip
-    return values
-
-
-def _not_numbers(dtype: Any) -> str | None:
-    """What a column of ``dtype`` holds when it cannot be numbers (dates, durations, true or
-    false), else None; a column of text cells is checked cell by cell instead."""
-    import pandas as pd
-
-    types = pd.api.types
-    if types.is_datetime64_any_dtype(dtype):
-        return "dates and times"
-    if types.is_timedelta64_dtype(dtype):
-        return "durations"
-    if types.is_bool_dtype(dtype):
-        return "true/false values"
-    return None
-
-
-def _table(p: Path, cmap: ColumnMap) -> tuple[Any, list[str]]:
+def table_of(p: Path, cmap: ColumnMap) -> tuple[Any, list[str]]:
     """The table of ``p`` and its column names, stripped (``"distance "`` is the distance
     column); a header without rows below it is refused."""
 
@@ -424,7 +391,7 @@ def _table(p: Path, cmap: ColumnMap) -> tuple[Any, list[str]]:
     return table, names
 
 
-def _joint_names(
+def joint_names(
     names: Sequence[str], n_joints: int, cmap: ColumnMap, where: str
 ) -> tuple[str, ...]:
     """The joint columns: named by ``cmap`` or found by the naming convention."""
@@ -438,18 +405,6 @@ def _joint_names(
 def _named_station(cmap: ColumnMap) -> list[str]:
     """The station column, if it must be in the file."""
     return [cmap.station] if cmap.station is not None and cmap.station_required else []
-
-
-def _require_columns(names: Sequence[str], wanted: Sequence[str], where: str) -> None:
-    """Refuse a file without one of the ``wanted`` columns, suggesting a near name."""
-    missing = [c for c in dict.fromkeys(wanted) if c not in names]
-    if missing:
-        hints = [(c, _suggest(c, names)) for c in missing]
-        meant = ", ".join(f"{h!r}" + (f" for {c!r}" if len(missing) > 1 else "")
-                          for c, h in hints if h)  # fmt: skip
-        raise DataError(f"{where}: missing column(s) {', '.join(missing)}; "
-                        f"the file has {', '.join(names)}"
-                        + (f"; did you mean {meant}?" if meant else ""))  # fmt: skip
 
 
 def _station_column(names: Sequence[str], cmap: ColumnMap, where: str) -> str | None:
@@ -500,18 +455,18 @@ def read_dataset(path: str | Path, n_joints: int, columns: ColumnMap | None = No
     cmap = columns or ColumnMap()
     p = Path(path)
     where = str(p)
-    table, names = _table(p, cmap)
-    joints = _joint_names(names, n_joints, cmap, where)
+    table, names = table_of(p, cmap)
+    joints = joint_names(names, n_joints, cmap, where)
     readings = list(cmap.position) if cmap.position else [cmap.distance]
     wanted = [*joints, *readings, *(cmap.tcp or ())]
-    _require_columns(names, [*wanted, *_named_station(cmap)], where)
+    require_columns(names, [*wanted, *_named_station(cmap)], where)
     station_col = _station_column(names, cmap, where)
     angle = ANGLE_UNITS[cmap.joint_unit]
     length = LENGTH_UNITS[cmap.length_unit]
     cmap = replace(cmap, decimal=decimal_mark(table, wanted, cmap.decimal))
 
     def column(name: str, unit: str) -> FloatArray:
-        return _numbers(table, name, where, unit, cmap.decimal)
+        return numbers(table, name, where, unit, cmap.decimal)
 
     q = np.stack([column(c, cmap.joint_unit) for c in joints], axis=1) * angle
     positions = None
@@ -612,13 +567,13 @@ def read_poses(path: str | Path, n_joints: int, columns: ColumnMap | None = None
     cmap = columns or ColumnMap()
     p = Path(path)
     where = str(p)
-    table, names = _table(p, cmap)
-    joints = _joint_names(names, n_joints, cmap, where)
-    _require_columns(names, [*joints, *_named_station(cmap)], where)
+    table, names = table_of(p, cmap)
+    joints = joint_names(names, n_joints, cmap, where)
+    require_columns(names, [*joints, *_named_station(cmap)], where)
     station_col = _station_column(names, cmap, where)
     angle = ANGLE_UNITS[cmap.joint_unit]
     decimal = decimal_mark(table, joints, cmap.decimal)
-    q = np.stack([_numbers(table, c, where, cmap.joint_unit, decimal) for c in joints], axis=1)
+    q = np.stack([numbers(table, c, where, cmap.joint_unit, decimal) for c in joints], axis=1)
     labels, station = _stations(table, station_col, where)
     used = {*joints, *([station_col] if station_col else [])}
     return Poses(
@@ -774,10 +729,10 @@ def read_targets(
         joints = ()
     q = None
     if joints:
-        q = np.stack([_numbers(table, c, where, joint_unit) for c in joints], 1)
+        q = np.stack([numbers(table, c, where, joint_unit) for c in joints], 1)
         q = q * ANGLE_UNITS[cmap.joint_unit]
     positions = None
     if has_xyz:
-        positions = np.stack([_numbers(table, c, where, length_unit) for c in "xyz"], 1)
+        positions = np.stack([numbers(table, c, where, length_unit) for c in "xyz"], 1)
         positions = positions * LENGTH_UNITS[cmap.length_unit]
     return Targets(q, positions, _row_numbers(table))

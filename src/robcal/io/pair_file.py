@@ -29,16 +29,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robcal.errors import DataError
-from robcal.io.dataset import (
-    ANGLE_UNITS,
-    LENGTH_UNITS,
-    ColumnMap,
-    _numbers,
-    _require_columns,
-    _row_numbers,
-    _table,
-    read_poses,
-)
+from robcal.io.dataset import ANGLE_UNITS, LENGTH_UNITS, ColumnMap, read_poses, table_of
+from robcal.io.tables import numbers as column_numbers
+from robcal.io.tables import require_columns, row_numbers
 from robcal.measurements.pair_distance import SIGMA_MM
 
 FloatArray = NDArray[np.float64]
@@ -158,15 +151,15 @@ def read_pair_file(
     p = Path(path)
     where = str(p)
     cmap = ColumnMap(decimal=cols.decimal, sheet=cols.sheet)
-    table, names = _table(p, cmap)
-    rows = _row_numbers(table)
+    table, names = table_of(p, cmap)
+    rows = row_numbers(table)
 
     def column(name: str, unit: str) -> FloatArray:
-        return _numbers(table, name, where, unit, cols.decimal)
+        return column_numbers(table, name, where, unit, cols.decimal)
 
     if cols.poses is not None:
         used = [cols.a_pose, cols.b_pose, cols.length]
-        _require_columns(names, used, where)
+        require_columns(names, used, where)
         q, pairs = _by_pose_number(table, cols, n_joints, where, rows)
     else:
         a = cols.a_joints or tuple(f"a_j{k + 1}" for k in range(n_joints))
@@ -177,7 +170,7 @@ def read_pair_file(
                                 f"({', '.join(given)}) but the robot has {n_joints} "
                                 "joints")  # fmt: skip
         used = [*a, *b, cols.length]
-        _require_columns(names, used, where)
+        require_columns(names, used, where)
         angle = ANGLE_UNITS[cols.joint_unit]
         qa = np.stack([column(c, cols.joint_unit) for c in a], axis=1) * angle
         qb = np.stack([column(c, cols.joint_unit) for c in b], axis=1) * angle
@@ -215,8 +208,8 @@ def _by_pose_number(
                                                        joint_unit=cols.joint_unit))  # fmt: skip
     number_col = "pose" if "pose" in poses.ignored else None
     if number_col is not None:
-        ptable, _ = _table(Path(cols.poses), ColumnMap())
-        numbers = _numbers(ptable, "pose", str(cols.poses), "a pose number")
+        ptable, _ = table_of(Path(cols.poses), ColumnMap())
+        numbers = column_numbers(ptable, "pose", str(cols.poses), "a pose number")
         kind = "'pose' column"
     else:
         numbers = poses.rows.astype(np.float64)
@@ -227,7 +220,7 @@ def _by_pose_number(
                         "to poses by it")  # fmt: skip
     out = np.zeros((len(rows), 2), dtype=np.intp)
     for k, name in enumerate((cols.a_pose, cols.b_pose)):
-        values = _numbers(table, name, where, "a pose number", cols.decimal)
+        values = column_numbers(table, name, where, "a pose number", cols.decimal)
         for i, v in enumerate(values):
             if float(v) not in index:
                 raise DataError(f"{where} row {int(rows[i])}, column {name!r}: pose {v:g} is not "

@@ -29,14 +29,12 @@ from robcal.io.dataset import (
     ANGLE_UNITS,
     LENGTH_UNITS,
     ColumnMap,
-    _joint_names,
-    _known_keys,
-    _numbers,
-    _require_columns,
-    _row_numbers,
-    _table,
+    joint_names,
+    known_keys,
     read_map,
+    table_of,
 )
+from robcal.io.tables import numbers, require_columns, row_numbers
 from robcal.orientation import Convention, parse_convention, to_matrix
 
 FloatArray = NDArray[np.float64]
@@ -178,20 +176,20 @@ def read_pose_file(path: str | Path, n_joints: int, columns: PoseColumns) -> Pos
     cmap = ColumnMap(joints=columns.joints, joint_unit=columns.joint_unit,
                      length_unit=columns.length_unit, decimal=columns.decimal,
                      sheet=columns.sheet)  # fmt: skip
-    table, names = _table(p, cmap)
-    joints = _joint_names(names, n_joints, cmap, where)
+    table, names = table_of(p, cmap)
+    joints = joint_names(names, n_joints, cmap, where)
     orient = columns.orientation_columns
     wanted = [*joints, *columns.position, *orient]
-    _require_columns(names, wanted, where)
+    require_columns(names, wanted, where)
     conv = columns.parsed
 
     def column(name: str, unit: str) -> FloatArray:
-        return _numbers(table, name, where, unit, columns.decimal)
+        return numbers(table, name, where, unit, columns.decimal)
 
     q = np.stack([column(c, columns.joint_unit) for c in joints], 1)
     positions = np.stack([column(c, columns.length_unit) for c in columns.position], 1)
     values = np.stack([column(c, conv.unit) for c in orient], 1)
-    rows = _row_numbers(table)
+    rows = row_numbers(table)
     rotations = to_matrix(values, conv, where=where, rows=rows)
     used = set(wanted)
     return PoseDataset(
@@ -243,7 +241,7 @@ def pose_columns_from_doc(doc: Any, where: str, prefix: str = "") -> PoseColumns
     ``where`` and ``prefix`` (e.g. ``"parts[0]."``) name it in messages."""
     if not isinstance(doc, dict):
         raise DataError(f"{where}: expected a mapping with 'columns', 'orientation' and 'sigma'")
-    _known_keys(doc, POSE_MAP_KEYS, where, prefix)
+    known_keys(doc, POSE_MAP_KEYS, where, prefix)
     sections: dict[str, dict[Any, Any]] = {}
     for name, known in (("columns", POSE_COLUMN_KEYS), ("units", POSE_UNIT_KEYS),
                         ("sigma", POSE_SIGMA_KEYS)):  # fmt: skip
@@ -251,7 +249,7 @@ def pose_columns_from_doc(doc: Any, where: str, prefix: str = "") -> PoseColumns
         if not isinstance(section, dict):
             raise DataError(f"{where}: field '{prefix}{name}' must be a mapping of "
                             f"{', '.join(known)}")  # fmt: skip
-        _known_keys(section, known, where, f"{prefix}{name}.")
+        known_keys(section, known, where, f"{prefix}{name}.")
         sections[name] = section
     cols, units, sigma = sections["columns"], sections["units"], sections["sigma"]
     if "orientation" not in doc:

@@ -173,7 +173,7 @@ SECTION_KEYS = {
 }
 
 
-def _known_keys(doc: dict[Any, Any], known: Sequence[str], where: str, prefix: str) -> None:
+def known_keys(doc: dict[Any, Any], known: Sequence[str], where: str, prefix: str) -> None:
     """Refuse a key robcal does not read (a typo would leave a setting at its default), with the
     known key it was probably meant as."""
     for key in doc:
@@ -189,10 +189,10 @@ def _known_keys(doc: dict[Any, Any], known: Sequence[str], where: str, prefix: s
 
 def _check_keys(doc: dict[Any, Any], where: str) -> None:
     """Every field of the file and of its sections is one robcal reads."""
-    _known_keys(doc, ROBOT_KEYS, where, "")
+    known_keys(doc, ROBOT_KEYS, where, "")
     for section, known in SECTION_KEYS.items():
         if isinstance(doc.get(section), dict):
-            _known_keys(doc[section], known, where, f"{section}.")
+            known_keys(doc[section], known, where, f"{section}.")
 
 
 def _document(text: str, where: str) -> dict[Any, Any]:

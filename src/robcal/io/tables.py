@@ -23,6 +23,8 @@ from numpy.typing import NDArray
 
 from robcal.errors import DataError
 
+FloatArray = NDArray[np.float64]
+
 FORMATS = {".csv": "csv", ".txt": "csv", ".xlsx": "xlsx", ".parquet": "parquet", ".pq": "parquet"}
 
 
@@ -255,3 +257,59 @@ def decimal_mark(table: Any, columns: Sequence[str], decimal: str) -> str:
     commas = sum(1 for v in cells if COMMA_DECIMAL.fullmatch(v))
     points = sum(1 for v in cells if "." in v)
     return "," if commas and not points else decimal
+
+
+def numbers(table: Any, column: str, where: str, unit: str, decimal: str = ".") -> FloatArray:
+    """Column ``column`` as floats; missing or non-numeric cells raise with row and column."""
+    import pandas as pd
+
+    raw = table[column]
+    kind = _not_numbers(raw.dtype)
+    if kind:
+        raise DataError(f"{where}, column '{column}': holds {kind} (dtype {raw.dtype}), not "
+                        f"numbers; expected a number in {unit}")  # fmt: skip
+    if decimal == ",":
+        raw = raw.astype(str).str.replace(",", ".", regex=False)
+    values: FloatArray = pd.to_numeric(raw, errors="coerce").to_numpy(dtype=np.float64)
+    for i in np.flatnonzero(~np.isfinite(values)):
+        cell = raw.iloc[i]
+        text = "" if cell is None else str(cell).strip()
+        row = int(row_numbers(table)[i])
+        if text == "" or text.lower() in ("nan", "na", "n/a", "none", "null"):
+            raise DataError(f"{where} row {row}, column '{column}': missing value; "
+                            f"expected a number in {unit}")  # fmt: skip
+        comma = (
+            "; if the file writes decimal commas, add --decimal , (or 'decimal: ,' in a column map)"
+            if decimal == "." and COMMA_DECIMAL.fullmatch(text)
+            else ""
+        )
+        raise DataError(f"{where} row {row}, column '{column}': {text!r} is not a number; "
+                        f"expected a number in {unit}{comma}")  # fmt: skip
+    return values
+
+
+def _not_numbers(dtype: Any) -> str | None:
+    """What a column of ``dtype`` holds when it cannot be numbers (dates, durations, true or
+    false), else None; a column of text cells is checked cell by cell instead."""
+    import pandas as pd
+
+    types = pd.api.types
+    if types.is_datetime64_any_dtype(dtype):
+        return "dates and times"
+    if types.is_timedelta64_dtype(dtype):
+        return "durations"
+    if types.is_bool_dtype(dtype):
+        return "true/false values"
+    return None
+
+
+def require_columns(names: Sequence[str], wanted: Sequence[str], where: str) -> None:
+    """Refuse a file without one of the ``wanted`` columns, suggesting a near name."""
+    missing = [c for c in dict.fromkeys(wanted) if c not in names]
+    if missing:
+        hints = [(c, suggest(c, names)) for c in missing]
+        meant = ", ".join(f"{h!r}" + (f" for {c!r}" if len(missing) > 1 else "")
+                          for c, h in hints if h)  # fmt: skip
+        raise DataError(f"{where}: missing column(s) {', '.join(missing)}; "
+                        f"the file has {', '.join(names)}"
+                        + (f"; did you mean {meant}?" if meant else ""))  # fmt: skip

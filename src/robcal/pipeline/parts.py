@@ -71,8 +71,8 @@ from robcal.io import yaml_text
 from robcal.io.dataset import (
     ColumnMap,
     Dataset,
-    _known_keys,
     column_map_from_doc,
+    known_keys,
     read_dataset,
 )
 from robcal.io.pair_file import PairColumns, PairDataset, read_pair_file
@@ -195,10 +195,10 @@ def load_campaign(path: str | Path) -> Campaign:
         raise DataError(f"{where}: not a YAML campaign file ({exc})".replace("\n", " ")) from None
     if not isinstance(doc, dict) or not isinstance(doc.get("parts"), list) or not doc["parts"]:
         if isinstance(doc, dict):
-            _known_keys(doc, CAMPAIGN_KEYS, where, "")
+            known_keys(doc, CAMPAIGN_KEYS, where, "")
         raise DataError(f"{where}: expected a mapping with 'parts', a list of measurement files "
                         "(each with 'instrument' and 'file')")  # fmt: skip
-    _known_keys(doc, CAMPAIGN_KEYS, where, "")
+    known_keys(doc, CAMPAIGN_KEYS, where, "")
     parts = tuple(_part(entry, k, where, folder) for k, entry in enumerate(doc["parts"]))
     names = [p.name for p in parts]
     twice = sorted({n for n in names if names.count(n) > 1})
@@ -220,7 +220,7 @@ def _part(entry: Any, k: int, where: str, folder: Path) -> Part:
     if not isinstance(entry, dict):
         raise DataError(f"{where}: field 'parts[{k}]' must be a mapping with 'instrument' and "
                         "'file'")  # fmt: skip
-    _known_keys(entry, PART_KEYS, where, prefix)
+    known_keys(entry, PART_KEYS, where, prefix)
     for key in ("instrument", "file"):
         if not entry.get(key):
             raise DataError(f"{where}: field '{prefix}{key}' is missing")
@@ -297,7 +297,7 @@ def _pair_columns(
         if not isinstance(section, dict):
             raise DataError(f"{where}: field '{prefix}{name}' must be a mapping of "
                             f"{', '.join(known)}")  # fmt: skip
-        _known_keys(section, known, where, f"{prefix}{name}.")
+        known_keys(section, known, where, f"{prefix}{name}.")
 
     def names(key: str) -> tuple[str, ...] | None:
         value = cols.get(key)

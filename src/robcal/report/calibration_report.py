@@ -255,7 +255,7 @@ def headline(d: dict[str, Any]) -> str:
     return text
 
 
-def _img(path: Path, alt: str) -> str:
+def img_tag(path: Path, alt: str) -> str:
     data = base64.b64encode(path.read_bytes()).decode("ascii")
     return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
 
@@ -367,7 +367,7 @@ def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
     corr = "".join(f"<li>{e(c['a'])} and {e(c['b'])}: rho = {c['rho']:+.3f}</li>"
                    for c in d["correlations"]) or "<li>none</li>"  # fmt: skip
     warn = "".join(f"<li>{e(w)}</li>" for w in d["warnings"]) or "<li>none</li>"
-    figs = "".join(f'<figure id="{e(p.stem)}">{_img(p, k)}<figcaption>{e(k)}</figcaption>'
+    figs = "".join(f'<figure id="{e(p.stem)}">{img_tag(p, k)}<figcaption>{e(k)}</figcaption>'
                    "</figure>" for k, p in figures.items())  # fmt: skip
     dropped = ", ".join(str(r) for r in d["dropped_rows"]) or "none"
     return f"""<!DOCTYPE html>

@@ -20,7 +20,7 @@ from robcal._version import __version__
 from robcal.batch import FLEET_FILES as FLEET_FILES  # the files write_fleet writes
 from robcal.batch import BatchResult, CampaignSummary, Move, ParameterDrift
 from robcal.report import plots
-from robcal.report.calibration_report import REPORT_STYLE, _img
+from robcal.report.calibration_report import REPORT_STYLE, img_tag
 from robcal.units import display_unit, to_display
 
 #: The columns of ``fleet.csv``.
@@ -186,7 +186,7 @@ failed; {n_drift} parameter move(s) beyond the drift rule.</p>
 <h2>Validation RMS per campaign</h2>
 <p>Validation on poses each fit did not use (mm): the nominal robot with the instruments fitted,
 with the tool point fitted too (the baseline of the verdict), and the calibrated model.</p>
-<figure>{_img(figure, "validation RMS per campaign")}</figure>
+<figure>{img_tag(figure, "validation RMS per campaign")}</figure>
 <h2>Fleet table</h2>{_fleet_table(result, out)}
 <h2>Failed or kept back</h2><ul>{failed_list}</ul>
 <h2>Parameters that drifted between campaigns</h2>
