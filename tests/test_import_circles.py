@@ -130,3 +130,37 @@ def test_the_analysis_finds_the_circles_it_is_meant_to(tmp_path: Path) -> None:
     edges = import_graph(pkg)
     assert edges["pkg.sub.d"] == {"pkg.c"} and edges["pkg.e"] == {"pkg.a"}
     assert circles(edges) == [["pkg.a", "pkg.b"], ["pkg.c", "pkg.sub.d"]]
+
+
+def private_imports(root: Path) -> list[str]:
+    """Every ``from robcal.X import _name`` of a module other than X itself: a private name
+    (one leading underscore, not a dunder) used across modules. Importing a private *module*
+    (``from robcal import _kernels``) is allowed: the module is private to the package."""
+    modules = _modules(root)
+    found = []
+    for name, path in modules.items():
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if not isinstance(node, ast.ImportFrom) or not (node.module or "").startswith("robcal"):
+                continue
+            for alias in node.names:
+                private = alias.name.startswith("_") and not alias.name.startswith("__")
+                submodule = f"{node.module}.{alias.name}" in modules
+                if private and not submodule and node.module != name:
+                    found.append(f"{name}: from {node.module} import {alias.name}")
+    return found
+
+
+def test_no_private_name_is_imported_across_modules() -> None:
+    """A helper two modules share is public in the module that owns it (docs/DESIGN.md)."""
+    assert private_imports(SRC) == []
+
+
+def test_the_private_import_finder_finds_one(tmp_path: Path) -> None:
+    pkg = tmp_path / "robcal"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "_kernels.py").write_text("")
+    (pkg / "a.py").write_text("def _helper():\n    pass\n")
+    (pkg / "b.py").write_text("from robcal.a import _helper\nfrom robcal import _kernels\n")
+    assert private_imports(pkg) == ["robcal.b: from robcal.a import _helper"]
