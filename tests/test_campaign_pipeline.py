@@ -17,6 +17,7 @@ from typer.testing import CliRunner
 from robcal.calibration import CalibrationOptions
 from robcal.campaign import calibrate_campaign, load_campaign
 from robcal.cli import app
+from robcal.report.campaign_report import campaign_html, campaign_to_dict
 from test_campaign import _mixed
 
 RUN = CliRunner()
@@ -78,6 +79,18 @@ def test_a_mixed_campaign_gets_every_diagnosis_per_part(tmp_path: Path) -> None:
     assert all(np.isfinite(rms) for _, rms in res.prior.curve)
     assert res.prior.baseline > dict(res.prior.curve)[1.0]  # the fit beats the tool-only one
     assert res.outside is not None and 0 < res.outside.inside <= res.outside.limits
+    # result.json and the report state them; the noise level as the factor it is, in mm per part
+    doc = campaign_to_dict(res)
+    assert doc["noise_factor"] == res.noise and doc["prior_curve"]["noise_factor"] == res.noise
+    assert "noise_mm" not in doc["prior_curve"]
+    sigmas = {p["name"]: (p["sigma_mm"], p["noise_mm"]) for p in doc["parts"]}
+    assert res.noise is not None and res.noise > 0
+    for name, (sigma, noise) in sigmas.items():
+        assert noise == pytest.approx(res.noise * sigma), name
+    page = campaign_html(res)
+    assert "<h2>Prior strength</h2>" in page and "<h2>Accuracy outside the data</h2>" in page
+    assert page.count("<td>bar</td><td>joint 1</td>") == 1  # the structure, part by part
+    assert "Not computed for campaigns (yet): the prior-strength curve" not in page
 
 
 @pytest.mark.slow

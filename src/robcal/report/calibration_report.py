@@ -293,15 +293,7 @@ def _trust_sections(d: dict[str, Any]) -> tuple[str, str, str, str, str]:
           f"{u['limit_min_deg']:.0f} .. {u['limit_max_deg']:.0f}",
           f"{100 * u['share_of_limits']:.0f}%"] for u in d["joint_usage"]],
     )  # fmt: skip
-    curve_rows = [["none" if c["tolerance_factor"] is None else f"x{c['tolerance_factor']:g}",
-                   f"{c['blocked_validation_rms']:.4f}"
-                   + ("" if c["converged"] else " (a fold's fit did not converge)")]
-                  for c in d["prior"]["curve"]]  # fmt: skip
-    if d["prior"]["curve_baseline_rms"] is not None:
-        curve_rows.append(
-            ["(nominal, tool point fitted)", f"{d['prior']['curve_baseline_rms']:.4f}"]
-        )
-    curve = _table(["Tolerances", "Blocked validation RMS (mm)"], curve_rows)
+    curve = curve_table(d["prior"])
     a = d["adequacy"]
     adequacy = (
         f"Residual RMS {a['residual_rms']:.4g} mm, {a['ratio']:.1f}x the stated accuracy of one "
@@ -314,13 +306,27 @@ def _trust_sections(d: dict[str, Any]) -> tuple[str, str, str, str, str]:
         [[s["variable"], f"{s['correlation']:+.2f}", f"{100 * s['trend_share']:.0f}%"]
          for s in d["residual_structure"]],
     )  # fmt: skip
-    ps = d["predicted_std_mm"]
-    predicted = (
+    return joints, curve, adequacy, structure, predicted_sentence(d["predicted_std_mm"])
+
+
+def curve_table(prior: dict[str, Any]) -> str:
+    """The prior-strength curve of :func:`prior_dict` as an HTML table."""
+    rows = [["none" if c["tolerance_factor"] is None else f"x{c['tolerance_factor']:g}",
+             f"{c['blocked_validation_rms']:.4f}"
+             + ("" if c["converged"] else " (a fold's fit did not converge)")]
+            for c in prior["curve"]]  # fmt: skip
+    if prior["curve_baseline_rms"] is not None:
+        rows.append(["(nominal, tool point fitted)", f"{prior['curve_baseline_rms']:.4f}"])
+    return _table(["Tolerances", "Blocked validation RMS (mm)"], rows)
+
+
+def predicted_sentence(ps: dict[str, float]) -> str:
+    """The predicted accuracy inside the campaign's joint ranges and over the limits."""
+    return (
         f"Predicted 1-sigma position error of the calibrated model (from the posterior "
         f"covariance): {ps['inside']:.4g} mm inside the campaign's joint ranges, "
         f"{ps['limits']:.4g} mm over the full joint limits."
     )
-    return joints, curve, adequacy, structure, predicted
 
 
 #: The style sheet of robcal's HTML reports.

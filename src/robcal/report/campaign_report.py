@@ -18,7 +18,9 @@ from robcal.io.urdf import write_urdf
 from robcal.outputs import output_dir
 from robcal.report.calibration_report import (
     REPORT_STYLE,
+    curve_table,
     parameters_list,
+    predicted_sentence,
     prior_dict,
     structure_list,
 )
@@ -71,7 +73,9 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
         "robot": res.nominal.name,
         "method": res.options.method,
         "prior": res.options.prior,
-        "noise": res.noise,
+        "noise_factor": res.noise,
+        "noise_note": "the prior's noise level as a factor on each part's stated sigma (each "
+        "part's noise_mm); null without a prior",
         "units": "each parameter in the unit its row states (lengths mm, angles deg, scales 1); "
         "rows as numbered in each data file (header = 1)",
         "parts": [
@@ -81,6 +85,7 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
                 "file": str(p.file),
                 "use": p.use,
                 "sigma_mm": p.sigma,
+                "noise_mm": None if res.noise is None else res.noise * p.sigma,
                 "identify_rows": res.counts[p.name][0],
                 "validate_rows": res.counts[p.name][1],
             }
@@ -112,9 +117,7 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
                 for f in res.fits
             ],
         },
-        "prior_curve": None
-        if res.prior is None
-        else prior_dict(res.prior, sum(i for i, _ in res.counts.values())),
+        "prior_curve": None if res.prior is None else _campaign_prior(res),
         "predicted_std_mm": None
         if res.outside is None
         else {"inside": res.outside.inside, "limits": res.outside.limits},
@@ -136,6 +139,14 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
     }
 
 
+def _campaign_prior(res: CampaignResult) -> dict[str, Any]:
+    """:func:`prior_dict` with the campaign's noise level stated as the factor it is."""
+    assert res.prior is not None
+    out = prior_dict(res.prior, sum(i for i, _ in res.counts.values()))
+    out["noise_factor"] = out.pop("noise_mm")
+    return out
+
+
 def headline(d: dict[str, Any]) -> str:
     """The verdict in one sentence."""
     if d["verdict"]["helps"]:
@@ -153,6 +164,25 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
     body = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>"
                    for row in rows)  # fmt: skip
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _trust_html(d: dict[str, Any]) -> str:
+    """The prior-strength curve, each fit's residual structure and the predicted accuracy."""
+    e = html.escape
+    out = []
+    if d["prior_curve"] is not None:
+        out.append("<h2>Prior strength</h2><p>Blocked 5-fold validation RMS with the "
+                   "tolerances scaled.</p>" + curve_table(d["prior_curve"]))  # fmt: skip
+    structure = _table(
+        ["Identifying parts", "Residual against", "Correlation", "Share explained by the trend"],
+        [[a["parts"], s["variable"], f"{s['correlation']:+.2f}", f"{100 * s['trend_share']:.0f}%"]
+         for a in d["fit"]["adequacy"] for s in a["residual_structure"]],
+    )  # fmt: skip
+    out.append(f"<h2>Residual structure</h2>{structure}")
+    if d["predicted_std_mm"] is not None:
+        out.append("<h2>Accuracy outside the data</h2>"
+                   f"<p>{e(predicted_sentence(d['predicted_std_mm']))}</p>")  # fmt: skip
+    return "\n".join(out)
 
 
 def campaign_html(res: CampaignResult) -> str:
@@ -206,10 +236,10 @@ condition number of the identified subset {idf["condition_number"]:.1f}. Left ou
 <h2>What the data determine</h2>
 <p>{e(d["determination_sentence"] or "Every identified parameter is determined by the data.")}</p>
 <h2>Identified parameters</h2>{params}
+{_trust_html(d)}
 <h2>Warnings</h2><ul>{warn}</ul>
-<p>Not computed for campaigns (yet): the prior-strength curve, outlier screening, the residual
-structure and the predicted accuracy outside the data; a single file through
-<code>robcal calibrate --data</code> has them.</p>
+<p>Not computed for campaigns (yet): outlier screening and the gross-error stop, and the
+plots; a single file through <code>robcal calibrate --data</code> has them.</p>
 </body></html>
 """
 
