@@ -27,6 +27,7 @@ from robcal.kinematics import tool_points
 from robcal.measurements import Position, fit_instrument
 from robcal.measurements.point_distance import PointDistance
 from robcal.problems import Problem
+from robcal.report.campaign_report import campaign_to_dict
 from robcal.robot import Robot, mdh_names
 from robcal.simulation import SEED_ERRORS
 
@@ -376,3 +377,44 @@ def test_a_campaigns_stated_tolerances_reach_its_combined_fit(tmp_path: Path) ->
     assert rows["a[2]"].tolerance == pytest.approx(1e-4)
     assert rows["anchor[A].x"].tolerance == pytest.approx(3.0)
     assert abs(rows["a[2]"].error) < 3e-4
+
+
+def _spoil(path: Path, column: str, row: int, by: float) -> None:
+    """Add ``by`` to ``column`` of file row ``row`` (header = row 1)."""
+    table = pd.read_csv(path)
+    table.loc[row - 2, column] += by
+    table.to_csv(path, index=False, float_format="%.10g")
+
+
+@pytest.mark.slow
+def test_a_campaigns_gross_error_stops_it_naming_the_part_and_row(tmp_path: Path) -> None:
+    """A reading 50 mm off in one part stops the campaign as it stops one file: one line with
+    the file, the row and the part; --drop-outliers leaves it out and says so."""
+    path, nominal, _ = _mixed(tmp_path)
+    _spoil(tmp_path / "bar.csv", "length_mm", 12, 50.0)
+    with pytest.raises(DataError, match=r"bar\.csv row 12 \(part 'bar'\): a gross error"):
+        calibrate_campaign(nominal, load_campaign(path), CalibrationOptions(curve=False))
+    res = calibrate_campaign(nominal, load_campaign(path),
+                             CalibrationOptions(curve=False, drop_outliers=True))  # fmt: skip
+    assert ("bar", 12) in [(o.part, o.suspect.row) for o in res.outliers]
+    assert any("part 'bar': 1 suspected outlier(s) left out (rows 12)" in w for w in res.warnings)
+    assert res.counts["bar"] == (44, 15) and res.verdict.helps, res.verdict.reason
+
+
+@pytest.mark.slow
+def test_a_campaigns_suspects_are_named_by_part_and_kept_unless_asked(tmp_path: Path) -> None:
+    """A reading 0.3 mm off (30 sigma: a suspect, not a gross error) in the draw-wire part is
+    listed with its part and row and kept, with a warning."""
+    path, nominal, _ = _mixed(tmp_path)
+    clean = calibrate_campaign(nominal, load_campaign(path), CalibrationOptions(curve=False))
+    _spoil(tmp_path / "wire.csv", "distance", 20, 0.3)
+    res = calibrate_campaign(nominal, load_campaign(path), CalibrationOptions(curve=False))
+    found = [(o.part, o.suspect.row) for o in res.outliers]
+    assert ("wires", 20) not in [(o.part, o.suspect.row) for o in clean.outliers]
+    assert ("wires", 20) in found and len(found) == len(clean.outliers) + 1
+    assert any(f"{len(found)} suspected outlier(s) kept" in w for w in res.warnings)
+    assert res.counts["wires"] == (60, 20)
+    doc = campaign_to_dict(res)
+    assert {"part": "wires", "row": 20} in [
+        {"part": o["part"], "row": o["row"]} for o in doc["suspected_outliers"]
+    ]

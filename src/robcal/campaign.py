@@ -31,10 +31,10 @@ from robcal.assessment import (
     joint_usage,
     summary_sentence,
 )
-from robcal.checks import check_pose_count
+from robcal.checks import Suspect, check_pose_count, robust_outliers
 from robcal.errors import DataError, InputError
 from robcal.estimators import Estimate
-from robcal.estimators.lm import levenberg_marquardt
+from robcal.estimators.lm import levenberg_marquardt, robust_lm
 from robcal.estimators.map import residual_noise
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.io.dataset import (
@@ -46,7 +46,7 @@ from robcal.kinematics import forward, tool_points
 from robcal.measurements.pair_distance import PairDistance
 from robcal.measurements.point_distance import DistanceStations
 from robcal.measurements.position import Position, fit_instrument
-from robcal.metrics import ErrorStats, error_stats
+from robcal.metrics import ErrorStats, error_stats, robust_scale
 from robcal.pipeline.assess import ParameterRow, parameter_rows, with_blocks
 from robcal.pipeline.build import candidates, per_pose, pose_loads, start_model
 from robcal.pipeline.curve import PriorSummary
@@ -55,6 +55,7 @@ from robcal.pipeline.options import (
     ADEQUACY_LIMIT,
     CURVE_FACTORS,
     CURVE_FOLDS,
+    GROSS_Z,
     OUTSIDE_SAMPLES,
     CalibrationOptions,
     block_names,
@@ -427,6 +428,7 @@ class CampaignResult:
     warnings: list[str] = field(default_factory=list)
     prior: PriorSummary | None = None
     outside: adq.OutsideAccuracy | None = None
+    outliers: list[PartSuspect] = field(default_factory=list)
 
 
 def _campaign_verdict(validations: list[PartValidation]) -> Verdict:
@@ -477,13 +479,124 @@ def calibrate_campaign(
     groups = _read_groups(robot, campaign, opts, notes)
     say("identifying")
     fit = _fit_groups(robot, groups, opts, campaign.path)
+    outliers = _screen(robot, groups, fit, opts)
+    if outliers and opts.drop_outliers:
+        groups = _without_outliers(groups, outliers, notes)
+        say("identifying without the outliers")
+        fit = _fit_groups(robot, groups, opts, campaign.path)
     say("validating")
     validations = _validate_parts(robot, groups, fit, opts, campaign.path, say)
     curve = None
     if opts.curve:
         curve = _campaign_curve(robot, groups, fit, opts, campaign.path, say)
     say("assessing the result")
-    return _assess(robot, campaign, groups, fit, validations, curve, opts, notes)
+    result = _assess(robot, campaign, groups, fit, validations, curve, opts, notes)
+    if outliers and not opts.drop_outliers:
+        result.warnings.append(f"{len(outliers)} suspected outlier(s) kept; rerun with "
+                               "--drop-outliers to leave them out")  # fmt: skip
+    return replace(result, outliers=outliers)
+
+
+# --- screening: suspects and gross errors, by part and file row ------------------------------
+
+
+@dataclass(frozen=True)
+class PartSuspect:
+    """A reading of part ``part`` (file row ``suspect.row``) that a robust fit puts far off."""
+
+    part: str
+    suspect: Suspect
+
+
+def _pose_errors(problem: ProblemBase, raw: FloatArray) -> FloatArray:
+    """One error per pose (mm) of a part problem's raw residuals: a distance's own, a
+    position's length, a 6D pose's position length."""
+    if isinstance(problem, PoseProblem):
+        lengths: FloatArray = np.linalg.norm(raw.reshape(-1, 6)[:, :3], axis=1)
+        return lengths
+    if isinstance(problem, Problem):
+        return per_pose(problem, raw)
+    return raw
+
+
+def _screen(
+    robot: Robot, groups: list[_Group], fit: _CampaignFit, opts: CalibrationOptions
+) -> list[PartSuspect]:
+    """Suspects among every part's identify rows under a robust fit of the combination (the
+    estimate itself for ``lm_robust``), each part judged by its own robust scale; a reading
+    :data:`GROSS_Z` robust sigma and 20 stated sigma off, identify or validation row, stops
+    the run unless ``--drop-outliers`` or ``--method lm_robust`` (as for one file)."""
+    screening = fit.estimate if opts.method == "lm_robust" else robust_lm(fit.problem)
+    full = screening.full
+    c, out = fit.combination, []
+    for g in groups:
+        k = c.index.get(g.instrument)
+        if k is None:
+            continue
+        own = fit.problem.split_part(full, k)
+        part_problem = c.built[g.instrument].problem
+        assert part_problem is not None
+        errors = _pose_errors(part_problem, part_problem.raw_residuals(own, False)[0])
+        start = 0
+        for part, data, ident, val in zip(g.parts, g.data, g.ident, g.val, strict=True):
+            mine = errors[start : start + ident.size]
+            start += ident.size
+            rows = np.asarray(data.rows)[ident]
+            out += [PartSuspect(part.name, s) for s in robust_outliers(mine, rows)]
+            if opts.drop_outliers or opts.method == "lm_robust" or not mine.size:
+                continue
+            held = select_rows(data, val)
+            other = _errors(c, fit.problem, g.instrument, held, [full], robot, opts)[0][0]
+            _refuse_gross(part, mine, np.concatenate([mine, other]),
+                          np.concatenate([rows, held.rows]))  # fmt: skip
+    return out
+
+
+def _refuse_gross(part: Part, fitted: FloatArray, every: FloatArray, rows: IntArray) -> None:
+    """Stop on a row of ``part`` whose error ``every`` is :data:`GROSS_Z` robust sigma (of the
+    ``fitted`` rows) and 20 stated sigma off."""
+    scale = robust_scale(fitted)
+    if scale <= 0:
+        return
+    score = np.abs(every - np.median(fitted)) / scale
+    gross = np.flatnonzero((score > GROSS_Z) & (np.abs(every) > 20 * part.sigma))
+    if gross.size:
+        i = int(gross[0])
+        shown = ", ".join(str(int(r)) for r in rows[gross][:10]) + (", ..." if gross.size > 10
+                                                                     else "")  # fmt: skip
+        raise DataError(
+            f"{part.file} row {int(rows[i])} (part {part.name!r}): a gross error: a robust fit "
+            f"misses this reading by {every[i]:+.4g} mm, {score[i]:.0f} robust sigma (scale "
+            f"{scale:.4g} mm); a least-squares fit would spread it over the robot "
+            f"({gross.size} such row(s): {shown}); correct it, leave it out with "
+            "--drop-outliers, or fit with --method lm_robust"
+        )
+
+
+def _without_outliers(
+    groups: list[_Group], outliers: list[PartSuspect], notes: list[str]
+) -> list[_Group]:
+    """The groups with each suspect's row taken out of its part's identify, validation and
+    fold rows (counted in a note)."""
+    bad: dict[str, set[int]] = {}
+    for o in outliers:
+        bad.setdefault(o.part, set()).add(o.suspect.row)
+    out = []
+    for g in groups:
+        h = replace(g, ident=list(g.ident), val=list(g.val), folds=list(g.folds))
+        for k, (part, data) in enumerate(zip(g.parts, g.data, strict=True)):
+            rows = bad.get(part.name)
+            if not rows:
+                continue
+            keep = ~np.isin(np.asarray(data.rows), sorted(rows))
+            h.ident[k] = g.ident[k][keep[g.ident[k]]]
+            h.val[k] = g.val[k][keep[g.val[k]]]
+            folds = g.folds[k]
+            h.folds[k] = None if folds is None else [f[keep[f]] for f in folds]
+            notes.append(f"part {part.name!r}: {len(rows)} suspected outlier(s) left out "
+                         f"(rows {', '.join(str(r) for r in sorted(rows))})")  # fmt: skip
+        out.append(h)
+    return out
 
 
 def _assess(

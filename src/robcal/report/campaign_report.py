@@ -129,6 +129,9 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
             "share_closer": res.verdict.better,
         },
         "parameters": parameters_list(res.parameters),
+        "suspected_outliers": [
+            {"part": o.part, "row": o.suspect.row, "reason": o.suspect.reason} for o in res.outliers
+        ],
         "implausible": [x.name for x in res.implausible],
         "implausible_details": [
             {"name": x.name, "factor": x.factor, "sentence": x.sentence} for x in res.implausible
@@ -179,6 +182,10 @@ def _trust_html(d: dict[str, Any]) -> str:
          for a in d["fit"]["adequacy"] for s in a["residual_structure"]],
     )  # fmt: skip
     out.append(f"<h2>Residual structure</h2>{structure}")
+    if d["suspected_outliers"]:
+        items = "".join(f"<li>part {e(o['part'])}, row {o['row']}: {e(o['reason'])}</li>"
+                        for o in d["suspected_outliers"])  # fmt: skip
+        out.append(f"<h2>Suspected outliers</h2><ul>{items}</ul>")
     if d["predicted_std_mm"] is not None:
         out.append("<h2>Accuracy outside the data</h2>"
                    f"<p>{e(predicted_sentence(d['predicted_std_mm']))}</p>")  # fmt: skip
@@ -238,8 +245,8 @@ condition number of the identified subset {idf["condition_number"]:.1f}. Left ou
 <h2>Identified parameters</h2>{params}
 {_trust_html(d)}
 <h2>Warnings</h2><ul>{warn}</ul>
-<p>Not computed for campaigns (yet): outlier screening and the gross-error stop, and the
-plots; a single file through <code>robcal calibrate --data</code> has them.</p>
+<p>Not drawn for campaigns (yet): the plots; a single file through
+<code>robcal calibrate --data</code> has them.</p>
 </body></html>
 """
 
