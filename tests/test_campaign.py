@@ -220,6 +220,16 @@ def test_the_mixed_campaign_through_the_cli(tmp_path: Path) -> None:
     doc = json.loads((tmp_path / "out" / "result.json").read_text())
     assert [v["name"] for v in doc["validation"]] == ["wires", "bar", "tracker"]
     assert (tmp_path / "out" / "calibrated_robot.urdf").is_file()
+    # the plots: each validating part's two, the singular values, each instrument's residual
+    # structure, the predicted accuracy; all embedded in the one report file
+    pngs = sorted(p.name for p in (tmp_path / "out").glob("*.png"))
+    parts = ("wires", "bar", "tracker")
+    assert pngs == sorted([f"validation_{n}.png" for n in parts]
+                          + [f"error_per_row_{n}.png" for n in parts]
+                          + [f"residual_structure_{n}.png" for n in parts]
+                          + ["singular_values.png", "predicted_error.png"])  # fmt: skip
+    page = (tmp_path / "out" / "report.html").read_text()
+    assert page.count('src="data:image/png;base64,') == len(pngs)
 
 
 # --- errors ---------------------------------------------------------------------------------
@@ -399,6 +409,12 @@ def test_a_campaigns_gross_error_stops_it_naming_the_part_and_row(tmp_path: Path
     assert ("bar", 12) in [(o.part, o.suspect.row) for o in res.outliers]
     assert any("part 'bar': 1 suspected outlier(s) left out (rows 12)" in w for w in res.warnings)
     assert res.counts["bar"] == (44, 15) and res.verdict.helps, res.verdict.reason
+    # a validation row is checked too: it would make every model look alike
+    (tmp_path / "v").mkdir()
+    path, nominal, _ = _mixed(tmp_path / "v")
+    _spoil(tmp_path / "v" / "tracker.csv", "x_mm", 35, 50.0)
+    with pytest.raises(DataError, match=r"tracker\.csv row 35 \(part 'tracker'\): a gross"):
+        calibrate_campaign(nominal, load_campaign(path), CalibrationOptions(curve=False))
 
 
 @pytest.mark.slow

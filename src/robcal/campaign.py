@@ -542,19 +542,22 @@ def _screen(
             mine = errors[start : start + ident.size]
             start += ident.size
             rows = np.asarray(data.rows)[ident]
-            out += [PartSuspect(part.name, s) for s in robust_outliers(mine, rows)]
-            if opts.drop_outliers or opts.method == "lm_robust" or not mine.size:
+            if mine.size:
+                out += [PartSuspect(part.name, s) for s in robust_outliers(mine, rows)]
+            if opts.drop_outliers or opts.method == "lm_robust":
                 continue
             held = select_rows(data, val)
             other = _errors(c, fit.problem, g.instrument, held, [full], robot, opts)[0][0]
-            _refuse_gross(part, mine, np.concatenate([mine, other]),
+            # judged by the scale of every identify row of this instrument (a part that only
+            # validates has none of its own)
+            _refuse_gross(part, errors, np.concatenate([mine, other]),
                           np.concatenate([rows, held.rows]))  # fmt: skip
     return out
 
 
 def _refuse_gross(part: Part, fitted: FloatArray, every: FloatArray, rows: IntArray) -> None:
     """Stop on a row of ``part`` whose error ``every`` is :data:`GROSS_Z` robust sigma (of the
-    ``fitted`` rows) and 20 stated sigma off."""
+    ``fitted`` rows) and 20 stated sigma off (``rows``: the file rows of ``every``)."""
     scale = robust_scale(fitted)
     if scale <= 0:
         return

@@ -6,19 +6,22 @@ from __future__ import annotations
 import datetime as dt
 import html
 import json
+import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from robcal import __version__
-from robcal.campaign import CampaignResult, PartValidation
+from robcal.campaign import ERROR_KIND, CampaignResult, PartValidation
 from robcal.io.robot_file import robot_to_yaml
 from robcal.io.urdf import write_urdf
 from robcal.outputs import output_dir
+from robcal.report import plots
 from robcal.report.calibration_report import (
     REPORT_STYLE,
     curve_table,
+    img_tag,
     parameters_list,
     predicted_sentence,
     prior_dict,
@@ -169,6 +172,15 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
+def _figures_html(figures: dict[str, Path]) -> str:
+    if not figures:
+        return ""
+    e = html.escape
+    body = "".join(f"<figure>{img_tag(p, k)}<figcaption>{e(k)}</figcaption></figure>"
+                   for k, p in figures.items())  # fmt: skip
+    return f"<h2>Figures</h2>{body}"
+
+
 def _trust_html(d: dict[str, Any]) -> str:
     """The prior-strength curve, each fit's residual structure and the predicted accuracy."""
     e = html.escape
@@ -192,8 +204,8 @@ def _trust_html(d: dict[str, Any]) -> str:
     return "\n".join(out)
 
 
-def campaign_html(res: CampaignResult) -> str:
-    """The self-contained HTML report (no figures)."""
+def campaign_html(res: CampaignResult, figures: dict[str, Path] | None = None) -> str:
+    """The self-contained HTML report, with ``figures`` (caption -> PNG) embedded."""
     d = campaign_to_dict(res)
     e = html.escape
     when = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
@@ -245,10 +257,48 @@ condition number of the identified subset {idf["condition_number"]:.1f}. Left ou
 <h2>Identified parameters</h2>{params}
 {_trust_html(d)}
 <h2>Warnings</h2><ul>{warn}</ul>
-<p>Not drawn for campaigns (yet): the plots; a single file through
-<code>robcal calibrate --data</code> has them.</p>
+{_figures_html(figures or {})}
 </body></html>
 """
+
+
+def _slug(name: str) -> str:
+    """A part's name as a file-name piece (letters, digits, ``-`` and ``_`` kept)."""
+    return re.sub(r"[^A-Za-z0-9_-]+", "_", name).strip("_") or "part"
+
+
+def campaign_figures(res: CampaignResult, out: Path) -> dict[str, Path]:
+    """The campaign's plots in ``out``, by caption: each validating part's error histograms
+    and errors per row, the singular values, each identifying instrument's residual
+    structure, and the predicted position error inside the campaign and over the limits."""
+    figures: dict[str, Path] = {}
+    for pv in res.validations:
+        v, kind, name = pv.validation, pv.kind, _slug(pv.name)
+        quantity = "position" if kind == "position" else "distance"
+        caption = f"Part {pv.name}: validation {kind} errors before and after"
+        path = out / f"validation_{name}.png"
+        figures[caption] = plots.validation_histograms(v.before, v.after, path, quantity)
+        caption = f"Part {pv.name}: validation error per row{plots.sample_note(v.rows.size)}"
+        path = out / f"error_per_row_{name}.png"
+        figures[caption] = plots.error_per_pose(v.rows, v.before, v.after, path, kind)
+    r = res.report
+    path = out / "singular_values.png"
+    figures["Singular values of the scaled Jacobian"] = plots.singular_values(
+        r.singular_values, r.rank, r.rtol, path
+    )
+    for f in res.fits:
+        caption = (
+            f"Residual structure of the {f.name} fit: its residual against each joint, the "
+            "reading and the row order"
+        )
+        path = out / f"residual_structure_{_slug(f.name)}.png"
+        figures[caption] = plots.residual_structure(f.structure, path, ERROR_KIND[f.instrument])
+    if res.outside is not None:
+        caption = "Predicted 1-sigma position error inside the campaign and over the joint limits"
+        o = res.outside
+        path = out / "predicted_error.png"
+        figures[caption] = plots.predicted_error(o.inside_per_pose, o.limits_per_pose, path)
+    return figures
 
 
 def write_campaign(
@@ -266,12 +316,14 @@ def write_campaign(
                                   encoding="utf-8")  # fmt: skip
             files["robot"] = robot_path
             files["urdf"] = write_urdf(res.calibrated, out / "calibrated_robot.urdf")
+        figures = campaign_figures(res, out)
+        files.update({f"figure{i}": f for i, f in enumerate(figures.values())})
         doc = campaign_to_dict(res)
         result_path = out / "result.json"
         result_path.write_text(json.dumps(doc, indent=2, default=_json), encoding="utf-8")
         files["result"] = result_path
         report_path = out / "report.html"
-        report_path.write_text(campaign_html(res), encoding="utf-8")
+        report_path.write_text(campaign_html(res, figures), encoding="utf-8")
         files["report"] = report_path
     return {k: final / p.name for k, p in files.items()}
 
