@@ -139,6 +139,8 @@ def _concat_datasets(items: list[Dataset]) -> Dataset:
         columns=first.columns,
         positions=None if first.positions is None else
         np.concatenate([d.positions for d in items if d.positions is not None]),
+        derived={k: np.concatenate([d.derived[k] for d in items]) for k in first.derived
+                 if all(k in d.derived for d in items)},
     )  # fmt: skip
 
 

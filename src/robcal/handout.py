@@ -187,8 +187,9 @@ def latency_cause(residual: ArrayLike, reading: ArrayLike) -> Cause | None:
     return Cause("latency", f"the residual follows the readings' row-to-row change "
                             f"(correlation {corr:.2f}): the readings look about {abs(lag):.2g} "
                             f"row(s) {late} their joints, a latency between the two streams; "
-                            "shift one column against the other, or record both on one "
-                            "clock")  # fmt: skip
+                            "--extras latency fits it (in samples, or in seconds with a "
+                            "time_s column), or shift one column against the other, or "
+                            "record both on one clock")  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,8 @@ KIND_UNITS = {
     "scale": "1",
     "compliance": "rad/(N m)",
     "per_length": "1/mm",
+    "time": "s",
+    "samples": "samples",
 }
 
 #: Preference of each block when a subset is chosen (lower is kept first): instrument
@@ -93,6 +95,8 @@ REFERENCE_SCALES: dict[str, float] = {
     "scale": 1e-3,
     "compliance": 1e-5,
     "per_length": 1e-5,
+    "time": 1e-3,
+    "samples": 0.1,
 }
 
 
@@ -104,7 +108,7 @@ class Parameter:
     ----------
     name : str
         Stable name, e.g. ``"alpha[2]"``, ``"tool.z"``, ``"anchor[A].x"``.
-    kind : {"length", "angle", "scale", "compliance"}
+    kind : {"length", "angle", "scale", "compliance", "per_length", "time", "samples"}
         Sets the internal unit (:data:`KIND_UNITS`).
     block : str
         The group it belongs to and that explains it: ``alpha``, ``a``, ``theta``, ``d``,

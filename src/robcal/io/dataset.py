@@ -256,6 +256,10 @@ class Dataset:
     others : dict of str to array of str
         The cells of the columns not read (the ignored ones and the truth columns) as text,
         for splits by column (``--split column:NAME``).
+    derived : dict of str to array
+        Per-pose quantities computed from the whole file in row order before any pose is
+        left out (a joint block's ``row_data``: joint velocities, motion directions), each
+        with the poses along its first axis; carried by :meth:`select`.
     """
 
     path: str
@@ -269,6 +273,7 @@ class Dataset:
     ignored: tuple[str, ...] = field(default=())
     positions: FloatArray | None = None
     others: dict[str, NDArray[np.str_]] = field(default_factory=dict)
+    derived: dict[str, FloatArray] = field(default_factory=dict)
 
     @property
     def n_poses(self) -> int:
@@ -294,6 +299,7 @@ class Dataset:
             self.ignored,
             None if self.positions is None else self.positions[keep],
             {k: v[keep] for k, v in self.others.items()},
+            {k: v[keep] for k, v in self.derived.items()},
         )
 
     def groups(self, column: str) -> NDArray[np.intp]:

@@ -97,11 +97,13 @@ def candidates(robot: Robot, model: Model | Position, extras: Sequence[str]) -> 
 
 
 def pose_loads(data: Dataset, options: CalibrationOptions) -> dict[str, FloatArray]:
-    """The per-pose data of the joint blocks: the payload's mass at each pose (kg) from
-    ``options.payload_column``, when compliance is identified and the file has that column."""
+    """The per-pose data of the joint blocks: what they derived from the whole file's row order
+    (``data.derived``, :func:`robcal.pipeline.prepare.with_row_data`) and the payload's mass at
+    each pose (kg) from ``options.payload_column``, when compliance is identified and the file
+    has that column."""
     col = options.payload_column
     if "compliance" not in options.extras or col not in data.others:
-        return {}
+        return dict(data.derived)
     from robcal.problems.compliance import PAYLOAD_KG
 
     text = data.others[col]
@@ -115,7 +117,7 @@ def pose_loads(data: Dataset, options: CalibrationOptions) -> dict[str, FloatArr
         bad = int(np.flatnonzero(~np.isfinite(kg) | (kg < 0))[0])
         raise DataError(f"{data.path} row {int(data.rows[bad])}, column {col!r}: a payload must "
                         f"be a mass of 0 kg or more, got {text[bad]!r}")  # fmt: skip
-    return {PAYLOAD_KG: kg}
+    return {**data.derived, PAYLOAD_KG: kg}
 
 
 def is_number(text: str) -> bool:
@@ -129,10 +131,12 @@ def is_number(text: str) -> bool:
 def build_problem(robot: Robot, data: Dataset, options: CalibrationOptions) -> Problem:
     model = start_model(robot, data, "offset" in options.extras, reading_sigma(data, options))
     readings = data.distance if data.positions is None else data.positions.reshape(-1)
-    blocks = joint_blocks(robot, options.extras)
+    loads = pose_loads(data, options)
+    blocks = tuple(b.for_pose_data(loads) if hasattr(b, "for_pose_data") else b
+                   for b in joint_blocks(robot, options.extras))  # fmt: skip
     free = (*candidates(robot, model, options.extras), *block_names(robot, blocks))
     problem = Problem(robot, model, data.q, readings, free, data.station, blocks=blocks,
-                      pose_data=pose_loads(data, options))  # fmt: skip
+                      pose_data=loads)  # fmt: skip
     if options.tolerance:
         records = problem.space.records
         stated = parse_tolerances(options.tolerance, records)

@@ -96,7 +96,7 @@ def known_extras() -> tuple[str, ...]:
 
 
 def joint_blocks(robot: Robot, extras: Sequence[str]) -> tuple[JointBlock, ...]:
-    return tuple(joint_block(e, robot) for e in extras if e in JOINT_BLOCKS)
+    return tuple(joint_block(e, robot) for e in extras if e.partition(":")[0] in JOINT_BLOCKS)
 
 
 def block_names(robot: Robot, blocks: Sequence[JointBlock]) -> list[str]:
@@ -107,6 +107,8 @@ def parse_extras(text: str) -> tuple[str, ...]:
     """The extra candidates named in ``text`` (comma-separated), each once, in the order given.
 
     ``sensor-poly:2`` is read as ``sensor-poly`` (the quadratic term); another degree is refused.
+    ``harmonics:K`` is kept as given (``K`` harmonics per joint, checked here), ``harmonics:2``
+    as ``harmonics``.
 
     Raises
     ------
@@ -123,10 +125,17 @@ def parse_extras(text: str) -> tuple[str, ...]:
                     "the L**2 term); the linear term is --extras scale, the zero --extras offset"
                 )
             given[k] = head
+        if head == "harmonics" and sep:
+            from robcal.problems.harmonics import DEFAULT_ORDER, parse_order
+
+            order = parse_order(degree)
+            given[k] = head if order == DEFAULT_ORDER else f"{head}:{order}"
+    if len({g for g in given if g.startswith("harmonics")}) > 1:
+        raise InputError("--extras: name harmonics once (harmonics or harmonics:K)")
     names = tuple(dict.fromkeys(given))
     known = known_extras()
     for name in names:
-        if name not in known:
+        if name.partition(":")[0] not in known:
             raise InputError(f"--extras: unknown {name!r}; expected {', '.join(known)}")
     return names
 
@@ -209,7 +218,7 @@ class CalibrationOptions:
             raise InputError(f"--min-move must be 0 or more mm, got {self.min_move_mm}")
         if self.method not in METHODS:
             raise InputError(f"unknown method {self.method!r}; known: {', '.join(METHODS)}")
-        bad = [e for e in self.extras if e not in known_extras()]
+        bad = [e for e in self.extras if e.partition(":")[0] not in known_extras()]
         if bad:
             raise InputError(
                 f"unknown extra candidate(s) {bad}; expected {', '.join(known_extras())}"

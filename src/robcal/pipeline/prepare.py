@@ -3,6 +3,8 @@ controller's TCP) and the validation split of the poses kept."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -22,10 +24,12 @@ from robcal.measurements.point_distance import (
     PointDistance,
 )
 from robcal.pipeline.build import (
+    is_number,
     pose_loads,
 )
 from robcal.pipeline.options import (
     CalibrationOptions,
+    joint_blocks,
 )
 from robcal.robot import Robot
 from robcal.sanity import check_joint_units, check_reading_scale, impossible_readings
@@ -43,6 +47,7 @@ def prepare(
     controller's TCP; the poses kept, the rows left out and the TCP contradictions."""
     check_joint_units(dataset, robot)
     check_dataset(dataset, robot, relative="offset" in options.extras)
+    dataset = with_row_data(dataset, robot, options, notes)
     pose_loads(dataset, options)  # a bad payload cell is refused before any fit
     points = tool_points(robot, dataset.q)  # the nominal tool points, once for every check
     data, dropped = impossible(dataset, robot, options, notes, points)
@@ -54,6 +59,40 @@ def prepare(
         dropped += sorted(flagged)
         data = data.select(~np.isin(data.rows, list(flagged)))
     return data, dropped, tcp_flags
+
+
+def with_row_data(
+    dataset: Dataset, robot: Robot, options: CalibrationOptions, notes: list[str]
+) -> Dataset:
+    """``dataset`` with what its joint blocks derive from the whole file in row order (their
+    ``row_data``: joint velocities for a latency, motion directions for backlash) in
+    ``derived``, before any pose is left out or split off; the blocks' words on what these rows
+    cannot show (their ``words``) join ``notes``."""
+    blocks = joint_blocks(robot, options.extras)
+    derived = dict(dataset.derived)
+    deriving = [b for b in blocks if hasattr(b, "row_data")]
+    time = time_column(dataset) if deriving else None
+    for b in deriving:
+        derived.update(b.row_data(dataset.q, time, dataset.path))
+    for b in blocks:
+        if hasattr(b, "words"):
+            notes.extend(b.words(robot, dataset.q, derived))
+    return replace(dataset, derived=derived) if deriving else dataset
+
+
+def time_column(dataset: Dataset) -> FloatArray | None:
+    """The file's ``time_s`` column (s), or None without one."""
+    from robcal.problems.latency import TIME_COLUMN
+
+    text = dataset.others.get(TIME_COLUMN)
+    if text is None:
+        return None
+    try:
+        return np.array([float(v) for v in text], dtype=np.float64)
+    except ValueError:
+        bad = next(i for i, v in enumerate(text) if not is_number(v))
+        raise DataError(f"{dataset.path} row {int(dataset.rows[bad])}, column {TIME_COLUMN!r}: "
+                        f"expected a time in s, got {text[bad]!r}") from None  # fmt: skip
 
 
 def impossible(

@@ -12,14 +12,19 @@ all that estimators, the identifiability analysis and the report use:
 - :class:`CombinedProblem`: any of these together, each weighted by its sigma.
 
 Importing the package registers the joint blocks that ship with robcal (``compliance``:
-:class:`~robcal.problems.compliance.Compliance`).
+:class:`~robcal.problems.compliance.Compliance`; ``latency``, ``harmonics`` and ``backlash``:
+:mod:`~robcal.problems.latency`, :mod:`~robcal.problems.harmonics`,
+:mod:`~robcal.problems.backlash`).
 """
 
+from robcal.problems.backlash import Backlash
 from robcal.problems.base import ProblemBase
 from robcal.problems.chain import JointBlock, register_joint_block
 from robcal.problems.combined import CombinedProblem
 from robcal.problems.compliance import Compliance
 from robcal.problems.contact import ContactProblem, fixed_point_problem, plane_problem
+from robcal.problems.harmonics import Harmonics
+from robcal.problems.latency import Latency
 from robcal.problems.pairs import PairProblem
 from robcal.problems.poses import POSE_NAMES, POSE_UNITS, PoseProblem
 from robcal.problems.protocols import CalibrationProblem, MeasurementModel, ResidualsOfRows
@@ -28,11 +33,14 @@ from robcal.problems.readings import Problem, ReadingsProblem, ResidualsMany
 __all__ = [
     "POSE_NAMES",
     "POSE_UNITS",
+    "Backlash",
     "CalibrationProblem",
     "CombinedProblem",
     "Compliance",
     "ContactProblem",
+    "Harmonics",
     "JointBlock",
+    "Latency",
     "MeasurementModel",
     "PairProblem",
     "PoseProblem",

@@ -61,21 +61,23 @@ class JointBlock(Protocol):
         ...
 
 
-#: Joint blocks by name: a factory giving the block with zero values for a robot.
-JOINT_BLOCKS: dict[str, Callable[[Robot], JointBlock]] = {}
+#: Joint blocks by name: a factory giving the block with zero values for a robot (and, for a
+#: block that takes one, the text after a colon: ``harmonics:3``).
+JOINT_BLOCKS: dict[str, Callable[..., JointBlock]] = {}
 
 
-def register_joint_block(name: str, factory: Callable[[Robot], JointBlock]) -> None:
+def register_joint_block(name: str, factory: Callable[..., JointBlock]) -> None:
     """Make a joint block available by ``name`` (one line per block)."""
     JOINT_BLOCKS[name] = factory
 
 
 def joint_block(name: str, robot: Robot) -> JointBlock:
-    """The registered block ``name`` for ``robot``, with zero values."""
-    if name not in JOINT_BLOCKS:
+    """The registered block ``name`` (or ``name:ARGUMENT``) for ``robot``, with zero values."""
+    head, sep, arg = name.partition(":")
+    if head not in JOINT_BLOCKS:
         known = ", ".join(JOINT_BLOCKS) or "none registered"
         raise InputError(f"unknown joint block {name!r}; known: {known}")
-    return JOINT_BLOCKS[name](robot)
+    return JOINT_BLOCKS[head](robot, arg) if sep else JOINT_BLOCKS[head](robot)
 
 
 def _rows(data: PoseData, idx: NDArray[np.intp]) -> dict[str, NDArray[Any]]:
