@@ -29,10 +29,13 @@ from robcal.kinematics import forward, tool_points
 from robcal.measurements import DistanceStations, FixedPoints, Planes, PointDistance, Position
 from robcal.measurements.pair_distance import PairDistance, consecutive_pairs
 from robcal.problems import (
+    Backlash,
     CombinedProblem,
     Compliance,
     ContactProblem,
+    Harmonics,
     JointBlock,
+    Latency,
     MeasurementModel,
     PairProblem,
     PoseProblem,
@@ -226,6 +229,36 @@ def _compliance_ur5_masses() -> PoseProblem:
     return PoseProblem(robot, p.inst, q, positions, rotations, 0.01, 1e-4, (), blocks=block)
 
 
+def _row_order_block(block: Any, time_s: Any = None) -> Problem:
+    """Draw-wire readings with a block whose pose data come from the rows' order."""
+    robot, q = _robot(), _q()
+    model, _ = _point()
+    data = type(block).row_data(q, time_s)
+    if hasattr(block, "for_pose_data"):
+        block = block.for_pose_data(data).with_vector(block.to_vector())
+    measured = model.predict(tool_points(robot, q)) + 0.3
+    return Problem(robot, model, q, measured, (), blocks=(block,), pose_data=data)
+
+
+def _poses_with(block: Any) -> PoseProblem:
+    p = _pose_problem()
+    return PoseProblem(p.robot, p.inst, p.q, p.positions, p.rotations, 0.01, 1e-4, (),
+                       blocks=(block,))  # fmt: skip
+
+
+_SHIPPED_BLOCKS: dict[str, Callable[[], Any]] = {
+    "latency, samples": lambda: _row_order_block(Latency(0.05)),
+    "latency, seconds": lambda: _row_order_block(
+        Latency(0.04), 0.8 * np.arange(N_POSES) + 0.1 * np.sin(np.arange(N_POSES))
+    ),
+    "harmonics, K=2": lambda: _readings_problem(
+        *_point(), blocks=(Harmonics(np.linspace(-1e-3, 2e-3, 24), 2),)
+    ),
+    "harmonics, K=3, 6D poses": lambda: _poses_with(Harmonics(np.linspace(1e-3, -1e-3, 36), 3)),
+    "backlash, directions per pose": lambda: _row_order_block(Backlash(np.linspace(1e-3, 3e-3, 6))),
+}
+
+
 def _pairs_with_joint_block() -> CombinedProblem:
     """A joint block shared by two instruments."""
     block = (JointScale(np.linspace(1e-3, -1e-3, 6)),)
@@ -278,6 +311,7 @@ PROBLEMS: dict[str, Callable[[], Any]] = {
     "joint block, 6D poses": _poses_with_joint_block,
     "compliance, payload per pose": _compliance_with_payloads,
     "compliance, UR5 link masses": _compliance_ur5_masses,
+    **_SHIPPED_BLOCKS,
     "planes": lambda: _contact_problem(*_planes()),
     "fixed points with distances": lambda: _contact_problem(*_fixed_points()),
     "fixed points": lambda: _contact_problem(*_free_points()),

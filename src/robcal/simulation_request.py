@@ -20,7 +20,7 @@ the poses file, chooses the stations' anchors (:func:`poses_file_stations`: ``an
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from robcal import simulation
 from robcal.errors import DataError, InputError
 from robcal.gravity import Payload
+from robcal.joint_error_simulation import JointErrors, with_joint_errors
 from robcal.robot import Robot
 from robcal.simulation import Loading, NoiseModel, SyntheticStations
 
@@ -78,6 +79,9 @@ class SimulationRequest:
         Every other pose carries this payload mass instead (kg).
     pulley_mm, sensor_quad : float
         Every true station's guide-pulley radius (mm) and quadratic reading term (1/mm).
+    joint_errors : JointErrors
+        A latency (samples of row order), joint transmission errors and backlash
+        (:mod:`robcal.joint_error_simulation`).
     """
 
     poses: int = DEFAULT_POSES
@@ -95,6 +99,7 @@ class SimulationRequest:
     second_payload_kg: float | None = None
     pulley_mm: float = 0.0
     sensor_quad: float = 0.0
+    joint_errors: JointErrors = field(default_factory=JointErrors)
 
     def check(self) -> None:
         """Refuse options that do not fit together, before anything is read or drawn."""
@@ -119,6 +124,10 @@ class SimulationRequest:
              f"--sensor-quad must be a number (1/mm), got {self.sensor_quad:g}"),
             (path == "trajectory" and self._loads(),
              "--compliance and --payload apply to --path random or --poses-file"),
+            (path == "random" and not file and self.joint_errors.latency != 0.0,
+             "--latency needs a continuous row order: --path trajectory or --poses-file"),
+            (not math.isfinite(self.joint_errors.latency),
+             "--latency must be a number of samples"),
         )  # fmt: skip
         for refused, message in refusals:
             if refused:
@@ -216,6 +225,7 @@ def simulate_request(nominal: Robot, request: SimulationRequest) -> Simulation:
             offsets=(request.offset_mm,) * request.stations, loading=loading, **sensors,
         )  # fmt: skip
         what = f"{request.poses} poses, {request.stations} station(s)"
+    sim = with_joint_errors(sim, nominal, request.joint_errors, loading)
     what += _errors_text(request, loading)
     return Simulation(sim, errs, what, notes, station_column)
 
@@ -230,6 +240,13 @@ def _errors_text(request: SimulationRequest, loading: Loading | None) -> str:
         what += (", compliance "
                  + ", ".join(f"c[{j + 1}] {v:g}" for j, v in enumerate(loading.compliance) if v)
                  + " rad/(N m)")  # fmt: skip
+    joint = request.joint_errors
+    if joint.latency:
+        what += f", readings {joint.latency:g} sample(s) late"
+    if joint.harmonics:
+        what += f", {len(joint.harmonics)} transmission-error harmonic(s)"
+    if joint.backlash is not None:
+        what += ", backlash " + ", ".join(f"{np.degrees(b):g}" for b in joint.backlash) + " deg"
     return what
 
 

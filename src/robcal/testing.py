@@ -149,9 +149,12 @@ def every_record_has_the_unit_of_its_kind_and_a_known_block(problem: Any) -> Non
     for rec in problem.space.records:
         _require(rec.unit == KIND_UNITS[rec.kind], f"{rec.name}: unit {rec.unit}")
         _require(isinstance(rec.preference, int) and bool(rec.block), f"{rec.name}: block")
-        shown = {"angle": "deg", "compliance": "deg/(kN m)", "per_length": "1/mm"}.get(
-            rec.kind, rec.unit
-        )
+        shown = {
+            "angle": "deg",
+            "compliance": "deg/(kN m)",
+            "per_length": "1/mm",
+            "time": "ms",
+        }.get(rec.kind, rec.unit)
         _require(rec.display_unit == shown, f"{rec.name}: display unit {rec.display_unit}")
     _require(list(problem.units) == [r.unit for r in problem.space.records], "units")
     np.testing.assert_array_equal(problem.x_ref, [r.nominal for r in problem.space.records])

@@ -15,6 +15,7 @@ from robcal.cli.parse import parse_compliance, parse_payload, parse_xyz
 from robcal.cli.ui import esc, fail, out, say
 from robcal.errors import InputError, RobcalError
 from robcal.io import load_robot
+from robcal.joint_error_simulation import JointErrors, parse_backlash, parse_harmonics
 from robcal.outputs import check_output_dir
 from robcal.report.simulation_files import SIMULATION_FILES
 from robcal.simulation_request import DEFAULT_POSES, SimulationRequest, simulate_request
@@ -92,6 +93,27 @@ _SensorQuad = Annotated[
         "(--extras sensor-poly fits it).",
     ),
 ]
+_Latency = Annotated[
+    float,
+    typer.Option(
+        help="Readings late by this many samples of row order (--path trajectory or "
+        "--poses-file; the file has no time_s column): --extras latency fits it."
+    ),
+]
+_Harmonics = Annotated[
+    str | None,
+    typer.Option(
+        help="Joint transmission errors JOINT:K:AMPLITUDE_DEG[:PHASE_DEG],...: joint J turns "
+        "by AMPLITUDE sin(K q + PHASE), e.g. 2:1:0.01,3:2:0.005:90 (--extras harmonics)."
+    ),
+]
+_Backlash = Annotated[
+    str | None,
+    typer.Option(
+        help="Backlash (play) DEG of every joint, or DEG,DEG,... one per joint: the joint "
+        "turns by -play/2 times the sign of its last motion in row order (--extras backlash)."
+    ),
+]
 _Force = Annotated[bool, typer.Option("--force", help="Replace earlier simulation files in --out.")]
 
 
@@ -115,6 +137,9 @@ def simulate(
     second_payload: _SecondPayload = None,
     pulley: _Pulley = 0.0,
     sensor_quad: _SensorQuad = 0.0,
+    latency: _Latency = 0.0,
+    harmonics: _Harmonics = None,
+    backlash: _Backlash = None,
     force: _Force = False,
 ) -> None:
     """Write a synthetic measurement file with the true robot beside it, to test any data path."""
@@ -131,6 +156,8 @@ def simulate(
             anchor=parse_xyz(anchor), compliance=parse_compliance(compliance, nominal.n_joints),
             payload=parse_payload(payload), second_payload_kg=second_payload, pulley_mm=pulley,
             sensor_quad=sensor_quad,
+            joint_errors=JointErrors(latency, parse_harmonics(harmonics, nominal.n_joints),
+                                     parse_backlash(backlash, nominal.n_joints)),
         )  # fmt: skip
         sim = simulate_request(nominal, request)
         data_path, robot_path, truth_path = write_simulation(
