@@ -10,11 +10,11 @@ much, so the geometry sees::
 ``s_ij`` is the direction of the joint's last motion in the file's row order, carried forward
 while the joint is still (a change below :data:`STILL_RAD`); the rows before the joint's first
 motion take that motion's direction, and a joint that never moves has ``s = 0`` (no effect).
-``b_j > 0`` is the usual play (the output behind the motion); the mean of the two sides is the
-joint offset ``theta[j]``. The directions are computed on the whole file before any pose is
-left out (:func:`row_data`) and ride in the pose data as ``"joint_direction"`` (n_poses,
-n_joints); without them (configurations other than the file's own) the block adds nothing:
-the model then predicts the middle of the play.
+Tolerance :data:`TOLERANCE` (0.1 deg). ``b_j > 0`` is the usual play (the output behind the
+motion); the mean of the two sides is the joint offset ``theta[j]``. The directions are
+computed on the whole file before any pose is left out (:func:`row_data`) and ride in the pose
+data as ``"joint_direction"`` (n_poses, n_joints); without them (configurations other than the
+file's own) the block adds nothing: the model then predicts the middle of the play.
 
 A joint that never reverses in the rows has one direction throughout: its backlash is a
 constant offset there, the same as ``theta[j]``, and the data cannot see it
@@ -35,6 +35,9 @@ from robcal.robot import Robot
 
 FloatArray = NDArray[np.float64]
 
+#: How large a joint's play can plausibly be (rad): 0.1 deg, 6 arc minutes, a worn reducer
+#: (a new precision reducer specifies about 1 arc minute). The prior of a calibration.
+TOLERANCE = float(np.radians(0.1))
 #: Pose-data key: the direction of each joint's last motion at each pose (-1, 0 or +1).
 DIRECTION = "joint_direction"
 #: A joint whose angle changes by less than this from one row to the next is still (rad):
@@ -103,12 +106,12 @@ class Backlash:
 
     # --- records and values -------------------------------------------------------------------
     def parameters(self, robot: Robot) -> list[Parameter]:
-        """``backlash[1] .. backlash[n]``: kind ``angle``, block ``backlash``, joint ``j``, no
-        tolerance (the play of a gear is not on the drawing)."""
+        """``backlash[1] .. backlash[n]``: kind ``angle``, block ``backlash``, joint ``j``,
+        tolerance :data:`TOLERANCE`."""
         if self.values.size != robot.n_joints:
             raise InputError(f"backlash has {self.values.size} values; robot {robot.name!r} "
                              f"has {robot.n_joints} joints")  # fmt: skip
-        return [Parameter(f"backlash[{j + 1}]", "angle", "backlash", j + 1, float(v))
+        return [Parameter(f"backlash[{j + 1}]", "angle", "backlash", j + 1, float(v), TOLERANCE)
                 for j, v in enumerate(self.values)]  # fmt: skip
 
     def to_vector(self) -> FloatArray:

@@ -7,14 +7,18 @@ An eccentric gear or encoder turns joint ``j`` by an error that repeats every tu
     dq_j = sum_k  s_jk sin(k q_j) + c_jk cos(k q_j),     k = 1 .. K
 
 with records ``harm[j].sin{k}`` and ``harm[j].cos{k}`` (kind ``angle``: rad, shown in deg;
-block ``harmonics``), ``K = 2`` by default (``--extras harmonics:K`` for another). The block is
-linear in its values and independent of the geometry.
+block ``harmonics``; tolerance :data:`TOLERANCE`, 0.05 deg), ``K = 2`` by default
+(``--extras harmonics:K`` for another). The block is linear in its values and independent of
+the geometry.
 
 What the geometry shares with it: ``cos(k q_j)`` over a range much smaller than its period is
 close to a constant, the joint offset ``theta[j]``, and ``sin(k q_j)`` close to a slope; over a
 range of a quarter period or less the two are hard to tell from the offset (and each other),
 and the identifiability analysis keeps ``theta[j]`` (it comes first in
-:data:`robcal.parameters.PREFERENCE`) and leaves out what it cannot separate.
+:data:`robcal.parameters.PREFERENCE`) and leaves out what it cannot separate. Over a wider
+range ``cos(q_j)`` is not degenerate with ``theta[j]`` but strongly correlated with it (|rho|
+about 0.99 on random poses of the ER20-C10): both are kept, and the tolerance's prior holds
+the harmonic where the data leave the split between them open.
 :meth:`Harmonics.words` names the joints whose range in the rows is that small. A joint that
 does not move the measured point (the flange joint of a tool on its axis) gives no columns.
 """
@@ -35,6 +39,10 @@ FloatArray = NDArray[np.float64]
 DEFAULT_ORDER = 2
 #: The most harmonics per joint ``harmonics:K`` accepts.
 MAX_ORDER = 8
+#: How large a harmonic can plausibly be (rad): 0.05 deg, 3 arc minutes, a few times a
+#: precision reducer's specified transmission error (about 1 arc minute peak to peak). The
+#: prior of a calibration, and the scale the determination is judged against.
+TOLERANCE = float(np.radians(0.05))
 
 
 def parse_order(text: str | int) -> int:
@@ -80,13 +88,14 @@ class Harmonics:
     # --- records and values -------------------------------------------------------------------
     def parameters(self, robot: Robot) -> list[Parameter]:
         """``harm[j].sin{k}``, ``harm[j].cos{k}`` per joint and harmonic: kind ``angle``, block
-        ``harmonics``, joint ``j``, no tolerance (not on the drawing, as a compliance)."""
+        ``harmonics``, joint ``j``, tolerance :data:`TOLERANCE`."""
         if self.values.size != robot.n_joints * 2 * self.order:
             raise InputError(f"harmonics have {self.values.size} values; robot {robot.name!r} "
                              f"needs {robot.n_joints * 2 * self.order}")  # fmt: skip
         names = [f"harm[{j + 1}].{f}{k}" for j in range(robot.n_joints)
                  for k in range(1, self.order + 1) for f in ("sin", "cos")]  # fmt: skip
-        return [Parameter(n, "angle", "harmonics", int(i) // (2 * self.order) + 1, float(v))
+        return [Parameter(n, "angle", "harmonics", int(i) // (2 * self.order) + 1, float(v),
+                          TOLERANCE)
                 for i, (n, v) in enumerate(zip(names, self.values, strict=True))]  # fmt: skip
 
     def to_vector(self) -> FloatArray:
