@@ -190,7 +190,51 @@ def test_compensation_makes_the_true_compliant_robot_reach_the_nominal_targets()
 INDEPENDENT = {
     "compliance": lambda v, robot, q, data: v * _torques(robot, q, data.get(PAYLOAD_KG)),
     "joint-scale": lambda v, robot, q, data: v * q * data.get("gain", np.ones(len(q)))[:, None],
+    # the joints tau rows earlier, to second order: q(t - tau) = q - tau q' + tau**2 q'' / 2
+    "latency": lambda v, robot, q, data: (
+        -v[0] * data["joint_velocity"] + v[0] ** 2 / 2 * data["joint_acceleration"]
+    ),
+    "harmonics": lambda v, robot, q, data: _harmonics(v, q),
+    # half the play against the last motion: -b/2 after moving up, +b/2 after moving down
+    "backlash": lambda v, robot, q, data: -v / 2 * data["joint_direction"],
 }
+
+
+def _harmonics(v: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """sum_k s_jk sin(k q_j) + c_jk cos(k q_j), two harmonics, values per joint s1 c1 s2 c2."""
+    out = np.zeros_like(q)
+    for j in range(q.shape[1]):
+        s1, c1, s2, c2 = v[4 * j : 4 * j + 4]
+        out[:, j] = s1 * np.sin(q[:, j]) + c1 * np.cos(q[:, j])
+        out[:, j] += s2 * np.sin(2 * q[:, j]) + c2 * np.cos(2 * q[:, j])
+    return out
+
+
+def _last_motion(q: np.ndarray) -> np.ndarray:
+    """The sign of each joint's last row-to-row change; the first row the first change's."""
+    s = np.sign(np.diff(q, axis=0, prepend=q[:1] - (q[1:2] - q[:1])))
+    return s
+
+
+#: Values of each block in the test below, and its pose data.
+VALUES = {
+    "compliance": C,
+    "joint-scale": np.array([1e-3, -2e-3, 3e-3, 0.0, 1e-3, -1e-3]),
+    "latency": np.array([0.3]),
+    "harmonics": np.linspace(-2e-3, 3e-3, 24),
+    "backlash": np.radians([0.05, 0.1, 0.08, 0.0, 0.1, 0.02]),
+}
+
+
+def _pose_data(name: str, q: np.ndarray, rng: np.random.Generator) -> dict[str, Any]:
+    if name == "compliance":
+        return {PAYLOAD_KG: rng.uniform(0.0, 30.0, len(q))}
+    if name == "latency":  # derivatives by plain differences (any per-pose values would do)
+        v = np.gradient(q, axis=0)
+        return {"joint_velocity": v, "joint_acceleration": np.gradient(v, axis=0)}
+    if name == "backlash":
+        return {"joint_direction": _last_motion(q)}
+    return {"gain": rng.uniform(0.5, 1.5, len(q))}
 
 
 def test_every_registered_block_has_an_independent_formula() -> None:
@@ -201,9 +245,8 @@ def test_every_registered_block_has_an_independent_formula() -> None:
 def test_a_chain_with_each_block_is_the_robot_at_the_deflected_joints(name: str) -> None:
     nominal, _, q = _compliant()
     rng = np.random.default_rng(8)
-    values = {"compliance": C, "joint-scale": np.array([1e-3, -2e-3, 3e-3, 0.0, 1e-3, -1e-3])}
-    data = ({PAYLOAD_KG: rng.uniform(0.0, 30.0, len(q))} if name == "compliance" else
-            {"gain": rng.uniform(0.5, 1.5, len(q))})  # fmt: skip
+    values = VALUES
+    data = _pose_data(name, q, rng)
     block = joint_block(name, nominal).with_vector(values[name])
     chain = Chain(nominal, (block,), data)
     x = np.concatenate([nominal.to_vector(), values[name]])
@@ -214,6 +257,22 @@ def test_a_chain_with_each_block_is_the_robot_at_the_deflected_joints(name: str)
     # the many-sets path agrees with the single one
     many = chain.many(np.stack([x, x])).tool_points(q, np.arange(len(q)))
     np.testing.assert_allclose(many[1], expected, atol=1e-7)
+
+
+def test_a_one_sample_latency_puts_the_tool_where_the_previous_row_had_it() -> None:
+    """On a smooth path, the chain with ``latency = 1`` (velocities from robcal's own row
+    derivatives) gives each row the tool point this file's MDH frames give at the row before."""
+    from robcal.problems.latency import row_data
+
+    nominal = load_robot("er20_c10").with_errors(SEED_ERRORS)
+    i = np.arange(300, dtype=float)[:, None]
+    q = 0.5 * np.sin(0.02 * np.linspace(0.5, 1.5, 6) * i + np.arange(6))
+    chain = Chain(nominal, (joint_block("latency", nominal).with_vector([1.0]),), row_data(q))
+    x = np.concatenate([nominal.to_vector(), [1.0]])
+    late = chain.points(x, q)[3:-3]
+    before = _tool(nominal, q)[2:-4]
+    assert np.abs(late - before).max() < 1e-3  # mm, against steps of about 10 mm
+    assert np.linalg.norm(np.diff(_tool(nominal, q), axis=0), axis=1).mean() > 5.0
 
 
 def _wall_mounted() -> tuple[Robot, np.ndarray]:

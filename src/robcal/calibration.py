@@ -208,7 +208,7 @@ def station_candidates(robot: Robot, extras: Sequence[str]) -> list[str]:
             names += PointDistance.term_names(SENSOR_EXTRAS[extra])
         elif extra == "beta":
             names += parallel_betas(robot)
-        elif extra in JOINT_BLOCKS:
+        elif extra.partition(":")[0] in JOINT_BLOCKS:
             names += block_names(robot, joint_blocks(robot, [extra]))
         else:
             known = ", ".join(known_extras())
