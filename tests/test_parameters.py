@@ -30,7 +30,10 @@ def test_units_follow_the_kind_and_angles_show_in_degrees() -> None:
     assert to_display(2e-6, "rad/(N m)") == pytest.approx(np.degrees(2e-6) * 1000.0)
     assert to_display(3.5, "mm") == 3.5 and display_factor("1") == 1.0
     assert display_unit("furlong") == "furlong" and to_display(2.0, "furlong") == 2.0
-    assert set(KIND_UNITS) == {"length", "angle", "scale", "compliance", "per_length"}
+    assert set(KIND_UNITS) == {"length", "angle", "scale", "compliance", "per_length", "time",
+                               "samples"}  # fmt: skip
+    assert display_unit("s") == "ms" and to_display(0.004, "s") == pytest.approx(4.0)
+    assert display_unit("samples") == "samples" and to_display(1.5, "samples") == 1.5
     assert display_unit("1/mm") == "1/mm" and to_display(2e-6, "1/mm") == 2e-6
 
 
