@@ -152,6 +152,7 @@ def test_transmission_errors_are_recovered(tmp_path: Path) -> None:
     rest = {n: 0.0 for n in got.value if n.startswith("harm[") and n not in truth}
     assert all(abs(v) < 3 for v in _z(got, rest).values()), _z(got, rest)
     assert got.validation_rms < 1.3 * FLOOR_MM, got.validation_rms
+    assert any("not in the calibrated robot file" in w for w in got.result.warnings)
 
 
 @pytest.mark.long

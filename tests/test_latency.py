@@ -167,6 +167,7 @@ def test_the_latency_in_seconds_with_a_time_column(tmp_path: Path) -> None:
     i = res.estimate.names.index("latency")
     tau, std = res.estimate.delta[i], res.estimate.std[i]
     assert abs(tau - 0.004) < 3 * std and std < 4e-5, (tau, std)
+    assert not [w for w in res.warnings if "columns not used" in w and "time_s" in w]
     assert got.result.dataset.n_poses == len(frame)
 
 

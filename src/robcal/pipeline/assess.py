@@ -159,10 +159,15 @@ def data_warnings(
     """Sentences on what the user should know: unused columns, correlated pairs, weak
     directions and kept suspects."""
     warnings: list[str] = []
-    unused = [c for c in dataset.ignored
-              if not (c == options.payload_column and "compliance" in options.extras)]  # fmt: skip
+    used = {options.payload_column: "compliance", "time_s": "latency"}
+    unused = [c for c in dataset.ignored if used.get(c) not in options.extras]
     if unused:
         warnings.append(f"columns not used: {', '.join(unused)}")
+    drives = [e for e in options.extras if e.partition(":")[0] in ("harmonics", "backlash")]
+    if drives:
+        warnings.append(f"--extras {','.join(drives)}: the identified values are in the report "
+                        "and result.json, not in the calibrated robot file: compensation does "
+                        "not use them yet")  # fmt: skip
     if correlations:
         warnings.append(
             f"{len(correlations)} parameter pair(s) correlated beyond |rho| > "
