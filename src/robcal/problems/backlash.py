@@ -165,9 +165,10 @@ class Backlash:
                        "in the rows, so their backlash has no effect here")  # fmt: skip
         if one_way:
             names = ", ".join(f"backlash[{j}]" for j in one_way)
+            acts, them = ("acts", "it") if len(one_way) == 1 else ("act", "them")
             out.append(f"--extras backlash: joint(s) {', '.join(map(str, one_way))} never "
-                       f"reverse in row order, so {names} act as a constant joint offset "
-                       "(theta) and the data cannot see them; approach the poses from both "
+                       f"reverse in row order, so {names} {acts} as a constant joint offset "
+                       f"(theta) and the data cannot see {them}; approach the poses from both "
                        "sides to measure the play")  # fmt: skip
         return out
 

@@ -47,17 +47,39 @@ WINDOW = 5
 DEGREE = 3
 
 
-def _derivatives(x: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """First and second derivative of ``x`` (rows along axis 0) per row of row order."""
-    from scipy.signal import savgol_filter
+def _weights(at: float) -> tuple[FloatArray, FloatArray]:
+    """Weights of :data:`WINDOW` consecutive rows (offsets -2 .. 2) giving the first and second
+    derivative at offset ``at`` of their least-squares polynomial of degree :data:`DEGREE`."""
+    t = np.arange(WINDOW, dtype=np.float64) - WINDOW // 2
+    fit = np.linalg.pinv(np.vander(t, DEGREE + 1, increasing=True))  # coefficients from rows
+    powers = np.arange(DEGREE + 1, dtype=np.float64)
+    d1 = powers * at ** np.maximum(powers - 1, 0)
+    d2 = powers * (powers - 1) * at ** np.maximum(powers - 2, 0)
+    return d1 @ fit, d2 @ fit
 
-    if x.shape[0] >= WINDOW:
-        return (savgol_filter(x, WINDOW, DEGREE, deriv=1, axis=0),
-                savgol_filter(x, WINDOW, DEGREE, deriv=2, axis=0))  # fmt: skip
-    if x.shape[0] < 2:
-        return np.zeros_like(x), np.zeros_like(x)
-    v = np.gradient(x, axis=0)
-    return v, (np.gradient(v, axis=0) if x.shape[0] > 2 else np.zeros_like(x))
+
+def _derivatives(x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """First and second derivative of ``x`` (rows along axis 0) per row of row order: the
+    Savitzky-Golay filter (a cubic over 5 rows, centred; the first and last two rows from
+    the first and last window's cubic)."""
+    n = x.shape[0]
+    if n < WINDOW:
+        if n < 2:
+            return np.zeros_like(x), np.zeros_like(x)
+        v = np.gradient(x, axis=0)
+        return v, (np.gradient(v, axis=0) if n > 2 else np.zeros_like(x))
+    h = WINDOW // 2
+    v, a = np.empty_like(x), np.empty_like(x)
+    w1, w2 = _weights(0.0)
+    windows = np.stack([x[k : n - WINDOW + 1 + k] for k in range(WINDOW)])  # (5, n - 4, ...)
+    v[h : n - h] = np.tensordot(w1, windows, axes=1)
+    a[h : n - h] = np.tensordot(w2, windows, axes=1)
+    for row, start, at in ((0, 0, -2.0), (1, 0, -1.0), (n - 2, n - WINDOW, 1.0),
+                           (n - 1, n - WINDOW, 2.0)):  # fmt: skip
+        e1, e2 = _weights(at)
+        v[row] = np.tensordot(e1, x[start : start + WINDOW], axes=1)
+        a[row] = np.tensordot(e2, x[start : start + WINDOW], axes=1)
+    return v, a
 
 
 def row_data(q: ArrayLike, time_s: ArrayLike | None = None, where: str = "") -> dict[str, Any]:
