@@ -57,28 +57,77 @@ def calibrate(
     sheet: o.SheetOpt = _D.sheet, header_row: o.HeaderRowOpt = _D.header_row,
     force: o.CalibrateForceOpt = _D.force,
     tool: o.ToolOpt = _D.tool, payload: o.PayloadOpt = _D.payload,
-    solver: o.SolverOpt = _D.solver,
+    solver: o.SolverOpt = _D.solver, explain: o.ExplainOpt = False,
 ) -> None:  # fmt: skip
     """Calibrate a robot from a measurement file and write model, report and plots."""
     args = CalibrateArgs.of(locals())
     if campaign is not None or data is None:
+        if explain:
+            fail("--explain takes one --data file; a --campaign is not explained yet (explain "
+                 "each file with --data)")  # fmt: skip
         _calibrate_campaign(campaign, data, out_dir, args)
         return
+    explained = None
     try:
         check_output_dir(out_dir, args.force, CALIBRATION_FILES)
         model, cmap, options = calibration_setup(args)
         dataset = read_dataset(data, model.n_joints, cmap)
         with Console(stderr=True).status("calibrating") as status:
-            result = run_calibration(
-                model, dataset, options, progress=lambda stage: status.update(stage)
-            )
+            if explain:
+                from robcal.explain import explain as run_explain
+
+                explained = run_explain(model, dataset, options, status.update)
+                result = explained.base
+                extra = {"explain": explained.as_list(), "explain_base": explained.summary()}
+            else:
+                result = run_calibration(model, dataset, options, progress=status.update)
+                extra = None
             status.update("writing the report")
-            files = write_calibration(result, out_dir, force=args.force)
+            files = write_calibration(result, out_dir, force=args.force, extra=extra)
     except RobcalError as exc:
         fail(str(exc))
         return
     _print_calibration(result, files)
+    if explained is not None:
+        _print_explanation(explained, data)
     _finish(result, args.force)
+
+
+def _print_explanation(explained: Any, data: Path) -> None:
+    """``--explain``'s ranked table, the verdict and the command line that adds the best."""
+    ex = explained
+    table = Table(title=f"What the model may lack: each candidate added alone, blocked "
+                        f"{ex.folds}-fold validation (mm)")  # fmt: skip
+    for col, justify in (("Candidate", "left"), ("Parameters added", "right"),
+                         ("Blocked validation RMS", "right"), ("Change", "right"),
+                         ("BIC change", "right"), ("Verdict", "left")):  # fmt: skip
+        table.add_column(col, justify=justify)  # type: ignore[arg-type]
+    table.add_row("base" + (f" ({esc(','.join(ex.base.options.extras))})"
+                            if ex.base.options.extras else ""),
+                  "", f"{ex.base_rms:.4f}", "", "", "", end_section=True)  # fmt: skip
+    for e in ex.entries:
+        if e.blocked_validation_rms is None:
+            table.add_row(esc(e.name), "", "", "", "", esc(e.verdict))
+            continue
+        word = "[green]helps[/green]" if e.helps else esc(e.verdict)
+        table.add_row(esc(e.name), str(e.n_parameters), f"{e.blocked_validation_rms:.4f}",
+                      f"{100 * e.change:+.1f}%", f"{e.criterion:+.1f}", word)  # fmt: skip
+    out.print(table)
+    s = ex.summary()
+    out.print(f"  helps: {esc(s['helps_when'])}")
+    if not ex.found:
+        out.print("  explain: nothing found: no candidate added alone helps; the written "
+                  "model is the base calibration")  # fmt: skip
+        return
+    best = ex.winners[0]
+    out.print(f"  explain: {esc(best.name)} explains most; the written model is the base "
+              f"calibration; add it with {esc(best.option)}: robcal calibrate --data "
+              f"{esc(str(data))} {esc(best.option)} and the other options as before")  # fmt: skip
+    others = [e.name for e in ex.winners[1:]]
+    if others:
+        out.print(f"  also helped alone: {esc(', '.join(others))}; rerun with "
+                  f"{esc(best.option)} --explain to see whether they add anything to "
+                  "it")  # fmt: skip
 
 
 def _calibrate_campaign(

@@ -134,6 +134,16 @@ SolverOpt = Annotated[
     ),
 ]
 
+ExplainOpt = Annotated[
+    bool,
+    typer.Option(
+        "--explain",
+        help="Also rank what the model may lack (latency, compliance, harmonics, backlash, "
+        "the sensor's quadratic term and pulley), each added alone, by blocked 5-fold "
+        "validation and BIC; the written model is the base calibration's.",
+    ),
+]
+
 
 @dataclass(frozen=True)
 class CalibrateArgs:

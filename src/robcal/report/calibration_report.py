@@ -423,12 +423,17 @@ CALIBRATION_FILES: tuple[str, ...] = (
 
 
 def write_outputs(
-    res: CalibrationResult, out_dir: str | Path, force: bool = False, model: bool = True
+    res: CalibrationResult,
+    out_dir: str | Path,
+    force: bool = False,
+    model: bool = True,
+    extra: dict[str, Any] | None = None,
 ) -> dict[str, Path]:
     """Write every output into ``out_dir``, all or nothing; returns their final paths by name.
 
     ``model`` False leaves out the calibrated model (YAML and URDF) and writes only what
     explains the result (a fit that did not help is not handed out without ``--force``).
+    ``extra``: keys added to ``result.json`` (``--explain``'s ranking).
 
     The files are written into a temporary folder beside (or inside) ``out_dir`` and moved into
     place when complete (:func:`robcal.outputs.output_dir`): a failure, a full disk or Ctrl-C
@@ -477,7 +482,8 @@ def write_outputs(
         }  # fmt: skip
         files.update({f"figure{i}": p for i, p in enumerate(figures.values())})
         result_path = out / "result.json"
-        result_path.write_text(json.dumps(result_to_dict(res), indent=2), encoding="utf-8")
+        doc = {**result_to_dict(res), **(extra or {})}
+        result_path.write_text(json.dumps(doc, indent=2), encoding="utf-8")
         files["result"] = result_path
         report_path = out / "report.html"
         report_path.write_text(report_html(res, figures), encoding="utf-8")
@@ -486,8 +492,13 @@ def write_outputs(
 
 
 def write_calibration(
-    res: CalibrationResult, out_dir: str | Path, force: bool = False
+    res: CalibrationResult,
+    out_dir: str | Path,
+    force: bool = False,
+    extra: dict[str, Any] | None = None,
 ) -> dict[str, Path]:
     """What ``robcal calibrate --out`` writes: :func:`write_outputs`, with the calibrated model
-    only when the fit helped (``res.verdict.helps``) or ``force``."""
-    return write_outputs(res, out_dir, force=force, model=res.writes_model or force)
+    only when the fit helped (``res.verdict.helps``) or ``force``; ``extra`` joins
+    ``result.json``."""
+    return write_outputs(res, out_dir, force=force, model=res.writes_model or force,
+                         extra=extra)  # fmt: skip
