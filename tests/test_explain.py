@@ -145,3 +145,18 @@ def test_explain_over_seeds(tmp_path: Path) -> None:
                 assert not got.found, (seed, got.entries)
             else:
                 assert got.winners and got.winners[0].extras == (campaign,), (seed, got.entries)
+
+
+@pytest.mark.slow
+def test_warm_started_folds_give_the_cold_fits_figures(tmp_path: Path) -> None:
+    """The streamed path's fold fits start from the fit on every pose; the dense path fits each
+    fold from the nominal with fit_data: the same blocked validation RMS and BIC."""
+    data = read_dataset(_simulate(tmp_path / "s", "harmonics", seed=3), 6)
+    few = (CANDIDATES[2], CANDIDATES[3])  # harmonics, backlash
+    warm = explain(ER20, data, CalibrationOptions(curve=False), candidates=few)
+    cold = explain(ER20, data, CalibrationOptions(curve=False, solver="dense"), candidates=few)
+    assert warm.base_rms == pytest.approx(cold.base_rms, rel=1e-4)
+    for w, c in zip(warm.entries, cold.entries, strict=True):
+        assert w.name == c.name and w.verdict == c.verdict
+        assert w.blocked_validation_rms == pytest.approx(c.blocked_validation_rms, rel=1e-4)
+        assert w.criterion == pytest.approx(c.criterion, abs=0.5)

@@ -20,7 +20,9 @@ test at :data:`robcal.calibration.HELPS_P`: beyond noise), and its BIC is at lea
 :data:`BIC_MARGIN` below the base's. Every fit goes through the calibration pipeline's own
 stages (:mod:`robcal.pipeline`): the checks once (the shared first pass, with every candidate's
 row data derived from the whole file before any fold is cut), then one fit on every pose and one
-per fold for each candidate. Prints nothing.
+per fold for each candidate; with the streamed solver the fold fits start from the fit on every
+pose (iterated to convergence, on its free set, prior and noise level, as the prior-strength
+curve's folds). Prints nothing.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ from robcal.calibration import HELPS_P, CalibrationOptions, CalibrationResult, c
 from robcal.errors import RobcalError
 from robcal.io.dataset import Dataset
 from robcal.pipeline.build import predict_other
-from robcal.pipeline.fit import fit_data
+from robcal.pipeline.fit import Fit, fit_data
 from robcal.pipeline.options import PAYLOAD_COLUMN
 from robcal.pipeline.prepare import prepare, with_row_data
 from robcal.robot import Robot
@@ -293,10 +295,31 @@ def _score(
     errors = []
     for fold in folds:
         train = np.setdiff1d(np.arange(data.n_poses), fold)
-        fit = fit_data(robot, data.select(train), options)
-        errors.append(predict_other(fit.problem, fit.estimate.full, data.select(fold), options))
+        if whole.streamed is None:
+            fit = fit_data(robot, data.select(train), options)
+            full = fit.estimate.full
+        else:
+            full = _warm_fold(whole, train, options)
+        errors.append(predict_other(whole.problem, full, data.select(fold), options))
     e = np.concatenate(errors)
     return _Score(float(np.sqrt(np.mean(e**2))), e, bic, p)
+
+
+def _warm_fold(whole: Fit, train: NDArray[np.intp], options: CalibrationOptions) -> FloatArray:
+    """The full parameter vector fitted to the poses ``train`` of a streamed fit's problem:
+    streamed LM iterated to convergence from the fit on every pose (a warm start, as the
+    prior-strength curve's folds), on the same free set, prior and noise level."""
+    from robcal.estimators.streamed import Prior, start_at
+    from robcal.estimators.streamed import fit as fit_streamed
+    from robcal.problems.streamed import Stream
+
+    problem = whole.problem
+    stream = Stream.of(problem.subset(train))
+    no_prior = whole.noise is None or options.prior == "none"
+    prior = None if no_prior else Prior.of(problem, 1.0)
+    point, _, _ = fit_streamed(stream, start_at(stream, whole.estimate.delta),
+                               1.0 if whole.noise is None else whole.noise, prior)  # fmt: skip
+    return np.asarray(problem.full(point.delta), dtype=np.float64)
 
 
 def _entry(
