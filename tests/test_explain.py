@@ -135,9 +135,9 @@ def test_explain_finds_nothing_on_a_clean_campaign(tmp_path: Path) -> None:
 
 @pytest.mark.long
 def test_explain_over_seeds(tmp_path: Path) -> None:
-    """Seeds 2 to 4 of each campaign, through the library: the true cause first and helping,
+    """Seeds 2 to 6 of each campaign, through the library: the true cause first and helping,
     nothing on the clean ones."""
-    for seed in range(2, 5):
+    for seed in range(2, 7):
         for campaign in CAMPAIGNS:
             data = _simulate(tmp_path / f"{campaign}{seed}", campaign, seed)
             got = explain(ER20, read_dataset(data, 6), CalibrationOptions(curve=False))
