@@ -40,6 +40,7 @@ from robcal.measurements.point_distance import (
     PointDistance,
 )
 from robcal.measurements.position import Position
+from robcal.measurements.segmented import SegmentedDistance, SegmentedPosition
 from robcal.pipeline.assess import (
     ParameterRow,
     Trust,
@@ -108,6 +109,7 @@ from robcal.pipeline.prepare import (
     thin,
     without_rows,
 )
+from robcal.pipeline.segment import segment
 from robcal.pipeline.validate import (
     Validation,
     Verdict,
@@ -118,6 +120,7 @@ from robcal.problems import Problem
 from robcal.problems.chain import JOINT_BLOCKS
 from robcal.problems.streamed import one_thread
 from robcal.robot import Robot, mdh_names, parallel_betas
+from robcal.segments import Segmentation
 from robcal.simulation import sample_configurations
 from robcal.splits import parse_split
 
@@ -245,7 +248,7 @@ class CalibrationResult:
 
     nominal: Robot
     calibrated: Robot
-    model: PointDistance | DistanceStations | Position
+    model: PointDistance | DistanceStations | Position | SegmentedDistance | SegmentedPosition
     report: IdentifiabilityReport
     estimate: Estimate
     parameters: list[ParameterRow]
@@ -265,6 +268,7 @@ class CalibrationResult:
     verdict: Verdict
     warnings: list[str] = field(default_factory=list)
     handout: Handout | None = None
+    segments: Segmentation | None = None
 
     @property
     def writes_model(self) -> bool:
@@ -319,6 +323,7 @@ def _calibrate(
 
     say("identifying")
     fit = fit_data(robot, data.select(fit_rows), opts)
+    data, fit, runs = segment(robot, data, fit_rows, fit, opts, say)
     screening = screen(fit, opts.method)
     refuse_gross(fit.problem, screening, data, dataset.path, opts)
     suspects = suspects_of(fit.problem, screening, data.rows[fit_rows])
@@ -366,6 +371,7 @@ def _calibrate(
         split=validation.kind,
         verdict=verdict(validation, estimate),
         warnings=warnings,
+        segments=runs,
     )
     return replace(result, handout=of_calibration(result, builtin_robots()))
 

@@ -10,7 +10,8 @@ follow the joints' motion. Each of these fits the data, so the validation RMS al
   (95th percentile or maximum) that grew beyond :data:`TAIL_FACTOR` times the baseline's;
 - **causes**, in words with the fix: a stated tool that looks like metres, link lengths that
   moved like another robot's (naming the built-in robot the model is closest to), readings that
-  follow the joints' motion (a latency), a model that does not explain the data.
+  follow the joints' motion (a latency), a residual that steps between runs (a re-zeroed or
+  moved instrument, :mod:`robcal.segments`), a model that does not explain the data.
 
 Pure functions of arrays and records; nothing here prints or writes.
 """
@@ -26,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from robcal.assessment import Implausible
 from robcal.robot import Robot
+from robcal.segments import steps_sentence
 
 FloatArray = NDArray[np.float64]
 
@@ -83,7 +85,7 @@ def tail(after: ArrayLike, baseline: ArrayLike, sigma: float) -> Tail:
 @dataclass(frozen=True)
 class Cause:
     """A likely cause of a refused or doubtful model: ``kind`` (``unit``, ``robot``,
-    ``latency``, ``unmodelled``) and a sentence that ends with the fix."""
+    ``latency``, ``segments``, ``unmodelled``) and a sentence that ends with the fix."""
 
     kind: str
     sentence: str
@@ -293,6 +295,10 @@ def of_calibration(result: Any, robots: Mapping[str, Robot]) -> Handout:
     ordered = _in_row_order(result)
     if ordered is not None:
         causes.append(latency_cause(*ordered))
+    runs = getattr(result, "segments", None)
+    steps = None if runs is None else steps_sentence(runs)
+    if steps is not None:
+        causes.append(Cause("segments", steps))
     a = result.trust.adequacy
     if not a.explained:
         causes.append(Cause("unmodelled", f"the geometric model does not explain these data "

@@ -50,10 +50,12 @@ KIND_UNITS = {
 #: separate it. The contact instruments' own parameters (a plane's tilts and offset, a fixed
 #: point's position) come first, as an anchor does: they absorb every motion of the whole
 #: robot. A probe ball's radius comes last: it shifts every touch alike, as the plane offsets
-#: do, so they keep the effect. Blocks not listed come last, in their order in the problem.
+#: do, so they keep the effect. A run's step (``segment``: a re-zeroed sensor's new zero) ranks
+#: as a sensor term. Blocks not listed come last, in their order in the problem.
 PREFERENCE = {
     "anchor": 0,
     "sensor": 1,
+    "segment": 1,
     "instrument": 2,
     "tool": 3,
     "alpha": 4,

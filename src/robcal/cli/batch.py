@@ -67,7 +67,7 @@ def batch(
     sheet: o.SheetOpt = _D.sheet, header_row: o.HeaderRowOpt = _D.header_row,
     force: o.CalibrateForceOpt = _D.force,
     tool: o.ToolOpt = _D.tool, payload: o.PayloadOpt = _D.payload,
-    solver: o.SolverOpt = _D.solver,
+    solver: o.SolverOpt = _D.solver, segments: o.SegmentsOpt = _D.segments,
 ) -> None:  # fmt: skip
     """Calibrate many campaigns (a fleet, or one robot over weeks): one folder per file, the fleet
     table, the parameters that drifted."""

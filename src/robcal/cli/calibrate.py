@@ -57,7 +57,7 @@ def calibrate(
     sheet: o.SheetOpt = _D.sheet, header_row: o.HeaderRowOpt = _D.header_row,
     force: o.CalibrateForceOpt = _D.force,
     tool: o.ToolOpt = _D.tool, payload: o.PayloadOpt = _D.payload,
-    solver: o.SolverOpt = _D.solver,
+    solver: o.SolverOpt = _D.solver, segments: o.SegmentsOpt = _D.segments,
 ) -> None:  # fmt: skip
     """Calibrate a robot from a measurement file and write model, report and plots."""
     args = CalibrateArgs.of(locals())
@@ -219,6 +219,7 @@ def _print_calibration(result: CalibrationResult, files: dict[str, Path]) -> Non
     out.print(table)
     out.print(f"  {esc(headline(d))}")
     _print_trust(d)
+    _print_segments(d["segments"])
     out.print(_parameter_table(d["parameters"]))
     out.print(_joint_table(d["joint_usage"]))
     ps = d["predicted_std_mm"]
@@ -308,6 +309,17 @@ def _print_trust(d: dict[str, Any]) -> None:
         f"  residual RMS {a['residual_rms']:.4g} mm = {a['ratio']:.1f}x the stated "
         f"accuracy of one reading ({a['sigma']:g} mm): the geometric model {word} the data"
     )
+
+
+def _print_segments(runs: dict[str, Any] | None) -> None:
+    """The runs fitted on their own (``--segments``): where each starts and its step."""
+    if not runs or not runs["applied"]:
+        return
+    steps = ", ".join(f"row {r} ({s:+.4g} mm)" for r, s in zip(runs["rows"], runs["steps_mm"],
+                                                              strict=True))  # fmt: skip
+    how = "found" if runs["method"] == "auto" else "given"
+    out.print(f"  runs ({how}): a new run starts at {steps}, the readings' change at each; "
+              "each run has its own reading offset or tracker pose")  # fmt: skip
 
 
 def _print_flags(result: CalibrationResult) -> None:

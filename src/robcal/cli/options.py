@@ -133,6 +133,14 @@ SolverOpt = Annotated[
         "time, for any length of campaign; dense: the whole Jacobian at once."
     ),
 ]
+SegmentsOpt = Annotated[
+    str,
+    typer.Option(
+        help="auto: find where the residual steps in row order (or time_s) and give each later "
+        "run its own reading offset (draw-wire) or tracker pose; or a comma list of file rows "
+        "(header = row 1) where a new run starts, e.g. 71,141."
+    ),
+]
 
 
 @dataclass(frozen=True)
@@ -170,6 +178,7 @@ class CalibrateArgs:
     tool: str | None = None
     payload: str | None = None
     solver: str = "streamed"
+    segments: str = ""
 
     @classmethod
     def of(cls, values: dict[str, Any]) -> CalibrateArgs:
@@ -197,6 +206,6 @@ def calibration_setup(args: CalibrateArgs) -> tuple[Robot, ColumnMap, Calibratio
         extras=parse_extras(args.extras), subset=names(args.subset) if args.subset else None,
         drop_outliers=args.drop_outliers, seed=args.seed, min_move_mm=args.min_move,
         prior=args.prior, tolerance=args.tolerance or "", split=args.split, sigma=args.sigma,
-        curve=args.curve, solver=args.solver,
+        curve=args.curve, solver=args.solver, segments=args.segments,
     )  # fmt: skip
     return model, cmap, options

@@ -256,6 +256,11 @@ class Dataset:
     others : dict of str to array of str
         The cells of the columns not read (the ignored ones and the truth columns) as text,
         for splits by column (``--split column:NAME``).
+    segment : array of shape (n_poses,), optional
+        Index into ``segment_labels`` of each pose's run (``--segments``,
+        :mod:`robcal.segments`): each run gets its own reading offset or instrument pose.
+    segment_labels : tuple of str
+        ``""`` for the first run, then the file row where each later run starts.
     """
 
     path: str
@@ -269,6 +274,8 @@ class Dataset:
     ignored: tuple[str, ...] = field(default=())
     positions: FloatArray | None = None
     others: dict[str, NDArray[np.str_]] = field(default_factory=dict)
+    segment: NDArray[np.intp] | None = None
+    segment_labels: tuple[str, ...] = ()
 
     @property
     def n_poses(self) -> int:
@@ -294,6 +301,8 @@ class Dataset:
             self.ignored,
             None if self.positions is None else self.positions[keep],
             {k: v[keep] for k, v in self.others.items()},
+            None if self.segment is None else self.segment[keep],
+            self.segment_labels,
         )
 
     def groups(self, column: str) -> NDArray[np.intp]:

@@ -20,6 +20,13 @@ from robcal.measurements.point_distance import (
     fit_anchor_and_offset,
 )
 from robcal.measurements.position import Position, fit_instrument
+from robcal.measurements.segmented import (
+    SegmentedDistance,
+    SegmentedPosition,
+    combined_index,
+    start_distance,
+    start_position,
+)
 from robcal.parameters import ParameterSpace, parse_tolerances, with_tolerances
 from robcal.pipeline.options import (
     INSTRUMENT_SIGMA,
@@ -33,7 +40,7 @@ from robcal.robot import Robot, parallel_betas
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
-Model = PointDistance | DistanceStations
+Model = PointDistance | DistanceStations | SegmentedDistance
 
 
 def reading_sigma(data: Dataset, options: CalibrationOptions) -> float:
@@ -48,17 +55,22 @@ def reading_sigma(data: Dataset, options: CalibrationOptions) -> float:
 
 def start_model(
     robot: Robot, data: Dataset, with_offset: bool, sigma: float | None = None
-) -> Model | Position:
+) -> Model | Position | SegmentedPosition:
     """Anchors (and offsets) that best fit the readings with the nominal robot, per station; for
     a position file, the tracker pose that best maps the nominal tool points onto the readings.
-    Each model states ``sigma`` (default :data:`INSTRUMENT_SIGMA`)."""
+    Each model states ``sigma`` (default :data:`INSTRUMENT_SIGMA`). With runs
+    (:attr:`Dataset.segment`), each later run's step or tracker pose as well
+    (:mod:`robcal.measurements.segmented`)."""
     sig = INSTRUMENT_SIGMA[data.kind] if sigma is None else sigma
     points = tool_points(robot, data.q)
     if data.positions is not None:
         if len(data.station_labels) > 1:
             raise DataError(f"{data.path}: positions from several instruments in one file are not "
                             "supported; calibrate from one tracker set-up at a time")  # fmt: skip
-        return replace(fit_instrument(points, data.positions), sigma=sig)
+        tracker = replace(fit_instrument(points, data.positions), sigma=sig)
+        if data.segment is None:
+            return tracker
+        return start_position(tracker, points, data.positions, data.segment, data.segment_labels)
     sensors = []
     for k, label in enumerate(data.station_labels):
         rows = data.station == k
@@ -72,12 +84,27 @@ def start_model(
         else:
             anchor, offset = fit_anchor(points[rows], data.distance[rows]), 0.0
         sensors.append(PointDistance((anchor[0], anchor[1], anchor[2]), offset=offset, sigma=sig))
-    if len(sensors) == 1 and data.station_labels == ("",):
-        return sensors[0]
-    return DistanceStations(tuple(sensors), data.station_labels)
+    stations: PointDistance | DistanceStations = (
+        sensors[0] if len(sensors) == 1 and data.station_labels == ("",)
+        else DistanceStations(tuple(sensors), data.station_labels)
+    )  # fmt: skip
+    if data.segment is None:
+        return stations
+    return start_distance(stations, points, data.distance, data.station, data.segment,
+                          data.segment_labels, with_offset)  # fmt: skip
 
 
-def candidates(robot: Robot, model: Model | Position, extras: Sequence[str]) -> list[str]:
+def station_index(data: Dataset) -> NDArray[np.intp]:
+    """Each pose's index into its model's stations: the station, or with runs the (station,
+    run) pair (:func:`robcal.measurements.segmented.combined_index`)."""
+    if data.segment is None:
+        return data.station
+    return combined_index(data.station, data.segment, len(data.segment_labels))
+
+
+def candidates(
+    robot: Robot, model: Model | Position | SegmentedPosition, extras: Sequence[str]
+) -> list[str]:
     """MDH parameters, every anchor (or the tracker pose and the tool point), and the extras.
 
     The anchors are chosen by block (``anchor``); the sensor terms by the model's own layout
@@ -89,10 +116,11 @@ def candidates(robot: Robot, model: Model | Position, extras: Sequence[str]) -> 
     names = [r.name for r in robot.parameters() if r.block in ("alpha", "a", "theta", "d")]
     tool = [r.name for r in robot.parameters() if r.block == "tool"]
     betas = parallel_betas(robot) if "beta" in extras else []
-    if isinstance(model, Position):
+    if isinstance(model, Position | SegmentedPosition):
         return names + tool + [r.name for r in model.parameters()] + betas
     wanted = {n for e in extras if e in SENSOR_EXTRAS for n in model.term_names(SENSOR_EXTRAS[e])}
-    names += [r.name for r in model.parameters() if r.block == "anchor" or r.name in wanted]
+    names += [r.name for r in model.parameters()
+              if r.block in ("anchor", "segment") or r.name in wanted]  # fmt: skip
     return names + (tool if "tool" in extras else []) + betas
 
 
@@ -131,7 +159,7 @@ def build_problem(robot: Robot, data: Dataset, options: CalibrationOptions) -> P
     readings = data.distance if data.positions is None else data.positions.reshape(-1)
     blocks = joint_blocks(robot, options.extras)
     free = (*candidates(robot, model, options.extras), *block_names(robot, blocks))
-    problem = Problem(robot, model, data.q, readings, free, data.station, blocks=blocks,
+    problem = Problem(robot, model, data.q, readings, free, station_index(data), blocks=blocks,
                       pose_data=pose_loads(data, options))  # fmt: skip
     if options.tolerance:
         records = problem.space.records
@@ -150,7 +178,7 @@ def structural_rank(problem: Problem, seed: int = 0) -> int:
     rng = np.random.default_rng(seed)
     n = 3 * problem.n_free + 30
     q = rng.uniform(problem.robot.q_min, problem.robot.q_max, (n, problem.robot.n_joints))
-    n_st = len(problem.model.labels) if isinstance(problem.model, DistanceStations) else 1
+    n_st = len(getattr(problem.model, "labels", ("",)))
     station = np.arange(n) % n_st
     readings = np.zeros(n * problem.model.n_outputs)
     synthetic = Problem(problem.robot, problem.model, q, readings, problem.free, station,
@@ -171,7 +199,7 @@ def predict_other(
     poses' own loads (:func:`pose_loads`)."""
     readings = data.distance if data.positions is None else data.positions.reshape(-1)
     loads = pose_loads(data, options)
-    predicted = problem.predict(estimate_full, data.q, data.station, loads)
+    predicted = problem.predict(estimate_full, data.q, station_index(data), loads)
     return per_pose(problem, predicted - readings)
 
 
@@ -179,7 +207,7 @@ def same_reference(problem: Problem, data: Dataset, options: CalibrationOptions)
     """``data``'s poses as a problem with ``problem``'s reference model and parameter records,
     so that its errors mean what ``problem``'s mean."""
     readings = data.distance if data.positions is None else data.positions.reshape(-1)
-    out = Problem(problem.robot, problem.model, data.q, readings, problem.free, data.station,
+    out = Problem(problem.robot, problem.model, data.q, readings, problem.free, station_index(data),
                   blocks=problem.chain.blocks, pose_data=pose_loads(data, options))  # fmt: skip
     out.space = problem.space
     return out

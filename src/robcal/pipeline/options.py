@@ -16,6 +16,7 @@ from robcal.measurements.point_distance import (
 )
 from robcal.problems.chain import JOINT_BLOCKS, JointBlock, joint_block
 from robcal.robot import Robot
+from robcal.segments import parse_segments
 from robcal.splits import parse_split
 
 FloatArray = NDArray[np.float64]
@@ -177,6 +178,10 @@ class CalibrationOptions:
         With the default ``lm`` method, ``streamed`` reduces the readings a chunk of poses at a
         time (:mod:`robcal.streamed_calibration`: memory independent of the Jacobian, no work
         done twice); ``dense`` builds the whole Jacobian, as every other method does.
+    segments : str
+        ``""`` (one run), ``"auto"`` (find where the residual steps) or a comma list of file
+        rows (header = 1) where a new run starts: each later run gets its own reading offset
+        (draw-wire) or tracker pose (:mod:`robcal.segments`).
     """
 
     method: str = "lm"
@@ -195,8 +200,10 @@ class CalibrationOptions:
     curve: bool = True
     payload_column: str = PAYLOAD_COLUMN
     solver: str = "streamed"
+    segments: str = ""
 
     def __post_init__(self) -> None:
+        parse_segments(self.segments)
         if self.solver not in SOLVERS:
             raise InputError(f"--solver: unknown {self.solver!r}; expected "
                              f"{' or '.join(SOLVERS)}")  # fmt: skip

@@ -16,13 +16,14 @@ from numpy.typing import ArrayLike, NDArray
 from robcal.errors import InputError
 from robcal.measurements.point_distance import DistanceStations, PointDistance
 from robcal.measurements.position import Position
+from robcal.measurements.segmented import SegmentedDistance, SegmentedPosition
 from robcal.problems.base import MeasuredProblem, check_rows
 from robcal.problems.chain import JointBlock, PoseData
 from robcal.problems.protocols import ResidualsOfRows
 from robcal.robot import Robot
 
 FloatArray = NDArray[np.float64]
-Model = PointDistance | DistanceStations | Position
+Model = PointDistance | DistanceStations | Position | SegmentedDistance | SegmentedPosition
 
 
 def _stations(station: ArrayLike | None, n_poses: int, model: Model) -> NDArray[np.intp]:
@@ -33,7 +34,7 @@ def _stations(station: ArrayLike | None, n_poses: int, model: Model) -> NDArray[
     )
     if out.shape[0] != n_poses:
         raise InputError(f"{n_poses} configurations but {out.shape[0]} station indices")
-    n_stations = len(model.labels) if isinstance(model, DistanceStations) else 1
+    n_stations = len(model.labels) if not isinstance(model, PointDistance | Position) else 1
     if out.size and (out.min() < 0 or out.max() >= n_stations):
         raise InputError(f"station indices must lie in 0..{n_stations - 1}")
     return out

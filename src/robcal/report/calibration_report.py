@@ -97,6 +97,7 @@ def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
         "suspected_outliers": [{"row": s.row, "reason": s.reason} for s in res.outliers],
         "tcp_contradictions": [{"row": s.row, "reason": s.reason} for s in res.tcp_flags],
         "dropped_rows": res.dropped_rows,
+        "segments": None if res.segments is None else res.segments.as_dict(),
         "warnings": res.warnings,
     }
 
