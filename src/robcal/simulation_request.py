@@ -78,6 +78,9 @@ class SimulationRequest:
         Every other pose carries this payload mass instead (kg).
     pulley_mm, sensor_quad : float
         Every true station's guide-pulley radius (mm) and quadratic reading term (1/mm).
+    rezero : tuple of (int, float)
+        The sensors re-zeroed: from file row ``row`` on (header = row 1) every reading is
+        ``mm`` more (:func:`robcal.simulation.rezeroed`), for each ``(row, mm)``.
     """
 
     poses: int = DEFAULT_POSES
@@ -95,6 +98,7 @@ class SimulationRequest:
     second_payload_kg: float | None = None
     pulley_mm: float = 0.0
     sensor_quad: float = 0.0
+    rezero: tuple[tuple[int, float], ...] = ()
 
     def check(self) -> None:
         """Refuse options that do not fit together, before anything is read or drawn."""
@@ -123,6 +127,18 @@ class SimulationRequest:
         for refused, message in refusals:
             if refused:
                 raise InputError(message)
+        self._check_rezero()
+
+    def _check_rezero(self, n_poses: int | None = None) -> None:
+        """Rows of ``rezero`` after the first data row (file row 2) and, given the poses, at
+        most the last one; finite steps."""
+        last = "" if n_poses is None else f"..{n_poses + 1}"
+        for row, mm in self.rezero:
+            if row <= 2 or (n_poses is not None and row > n_poses + 1):
+                raise InputError(f"--rezero: row {row} is not among the data rows after the first "
+                                 f"(file rows 3{last}; header = row 1)")  # fmt: skip
+            if not math.isfinite(mm):
+                raise InputError(f"--rezero: row {row}: the change must be a number of mm")
 
     def _loads(self) -> bool:
         return (self.compliance is not None or self.payload is not None
@@ -216,6 +232,8 @@ def simulate_request(nominal: Robot, request: SimulationRequest) -> Simulation:
             offsets=(request.offset_mm,) * request.stations, loading=loading, **sensors,
         )  # fmt: skip
         what = f"{request.poses} poses, {request.stations} station(s)"
+    request._check_rezero(n_sim)
+    sim = simulation.rezeroed(sim, request.rezero)
     what += _errors_text(request, loading)
     return Simulation(sim, errs, what, notes, station_column)
 
@@ -226,6 +244,8 @@ def _errors_text(request: SimulationRequest, loading: Loading | None) -> str:
     if request.pulley_mm or request.sensor_quad:
         what += (f", pulley radius {request.pulley_mm:g} mm, quadratic term "
                  f"{request.sensor_quad:g} /mm")  # fmt: skip
+    if request.rezero:
+        what += ", re-zeroed at row(s) " + ", ".join(f"{r} ({v:+g} mm)" for r, v in request.rezero)
     if loading is not None:
         what += (", compliance "
                  + ", ".join(f"c[{j + 1}] {v:g}" for j, v in enumerate(loading.compliance) if v)

@@ -134,6 +134,22 @@ def parse_compliance(text: str | None, n_joints: int) -> Any:
     return out
 
 
+def parse_rezero(text: str | None) -> tuple[tuple[int, float], ...]:
+    """``ROW:MM,...`` (file rows, header = 1; mm) as ``((row, mm), ...)``; empty for None."""
+    if text is None:
+        return ()
+    out = []
+    for part in (p.strip() for p in text.split(",") if p.strip()):
+        try:
+            row, mm = part.split(":")
+            r, v = int(row), float(mm)
+        except ValueError:
+            raise InputError(f"--rezero: {part!r} must be ROW:MM (a file row, header = 1, and "
+                             "the readings' change in mm), e.g. 71:2.0") from None  # fmt: skip
+        out.append((r, v))
+    return tuple(out)
+
+
 def parse_range(text: str | None, option: str) -> tuple[float, float] | None:
     """``min,max`` (mm) with ``0 < min < max``, refused when it reads as metres."""
     if text is None:

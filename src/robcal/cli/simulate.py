@@ -11,7 +11,7 @@ import typer
 
 from robcal.cli.application import app
 from robcal.cli.options import RobotOpt
-from robcal.cli.parse import parse_compliance, parse_payload, parse_xyz
+from robcal.cli.parse import parse_compliance, parse_payload, parse_rezero, parse_xyz
 from robcal.cli.ui import esc, fail, out, say
 from robcal.errors import InputError, RobcalError
 from robcal.io import load_robot
@@ -92,6 +92,13 @@ _SensorQuad = Annotated[
         "(--extras sensor-poly fits it).",
     ),
 ]
+_Rezero = Annotated[
+    str | None,
+    typer.Option(
+        help="Re-zero the sensors: ROW:MM,... (file rows, header = row 1): from that row on "
+        "every reading is MM more, e.g. 71:2.0,141:-1.5 (calibrate --segments fits it)."
+    ),
+]
 _Force = Annotated[bool, typer.Option("--force", help="Replace earlier simulation files in --out.")]
 
 
@@ -115,6 +122,7 @@ def simulate(
     second_payload: _SecondPayload = None,
     pulley: _Pulley = 0.0,
     sensor_quad: _SensorQuad = 0.0,
+    rezero: _Rezero = None,
     force: _Force = False,
 ) -> None:
     """Write a synthetic measurement file with the true robot beside it, to test any data path."""
@@ -130,7 +138,7 @@ def simulate(
             seed=seed, path=path, unmodelled_rms_mm=unmodelled, poses_file=poses_file,
             anchor=parse_xyz(anchor), compliance=parse_compliance(compliance, nominal.n_joints),
             payload=parse_payload(payload), second_payload_kg=second_payload, pulley_mm=pulley,
-            sensor_quad=sensor_quad,
+            sensor_quad=sensor_quad, rezero=parse_rezero(rezero),
         )  # fmt: skip
         sim = simulate_request(nominal, request)
         data_path, robot_path, truth_path = write_simulation(
