@@ -28,6 +28,7 @@ from robcal.io import load_robot
 from robcal.kinematics import forward, tool_points
 from robcal.measurements import DistanceStations, FixedPoints, Planes, PointDistance, Position
 from robcal.measurements.pair_distance import PairDistance, consecutive_pairs
+from robcal.measurements.segmented import SegmentedDistance, SegmentedPosition
 from robcal.problems import (
     CombinedProblem,
     Compliance,
@@ -88,6 +89,21 @@ def _position() -> tuple[MeasurementModel, Any]:
     return Position((250.0, -120.0, 40.0, 0.2, -0.1, 0.7)), None
 
 
+def _segmented_stations() -> tuple[MeasurementModel, Any]:
+    """Two stations re-zeroed twice (runs from rows 5 and 9): a step per later run each."""
+    model = SegmentedDistance(_stations()[0], ("", "5", "9"),  # type: ignore[arg-type]
+                              (2.0, -1.5, 0.7, 0.3))  # fmt: skip
+    station, run = np.arange(N_POSES) % 2, np.arange(N_POSES) * 3 // N_POSES
+    return model, station * 3 + run
+
+
+def _segmented_tracker() -> tuple[MeasurementModel, Any]:
+    """A tracker moved once (a run from row 8): a pose per run."""
+    poses = (Position((250.0, -120.0, 40.0, 0.2, -0.1, 0.7)),
+             Position((251.5, -118.0, 39.0, 0.21, -0.12, 0.69)))  # fmt: skip
+    return SegmentedPosition(poses, ("", "8")), (np.arange(N_POSES) >= N_POSES // 2).astype(int)
+
+
 def _pair() -> tuple[MeasurementModel, Any]:
     return PairDistance(offset=3.5, scale=1e-3), consecutive_pairs(N_POSES)
 
@@ -123,6 +139,8 @@ MODELS: dict[str, Callable[[], tuple[MeasurementModel, Any]]] = {
     "pulley": _pulley,
     "stations with pulleys": _pulley_stations,
     "position": _position,
+    "segmented stations": _segmented_stations,
+    "segmented tracker": _segmented_tracker,
     "pair": _pair,
     "planes": _planes,
     "fixed points with distances": _fixed_points,
@@ -269,6 +287,8 @@ PROBLEMS: dict[str, Callable[[], Any]] = {
     "pulley": lambda: _readings_problem(*_pulley()),
     "stations with pulleys": lambda: _readings_problem(*_pulley_stations()),
     "position": lambda: _readings_problem(*_position()),
+    "segmented stations": lambda: _readings_problem(*_segmented_stations()),
+    "segmented tracker": lambda: _readings_problem(*_segmented_tracker()),
     "pairs": _pair_problem,
     "poses": _pose_problem,
     "combined": _combined,

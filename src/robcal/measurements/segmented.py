@@ -250,7 +250,12 @@ class SegmentedPosition:
     def predict(self, points: ArrayLike, station: ArrayLike | None = None) -> FloatArray:
         p = np.asarray(points, dtype=np.float64)
         run = self._runs(station, p.shape[0])
-        return np.asarray(self.predict_many(p[None], self.to_vector()[None], run)[0])
+        out = np.empty((p.shape[0], 3))
+        for k, pose in enumerate(self.poses):
+            at = np.flatnonzero(run == k)
+            if at.size:
+                out[at] = pose.predict(p[at]).reshape(-1, 3)
+        return out.reshape(-1)
 
     def predict_many(self, points: FloatArray, own: FloatArray, station: ArrayLike) -> FloatArray:
         """Readings of many parameter sets: ``points`` (s, p, 3), ``own`` (s, 6 runs) ->

@@ -28,6 +28,7 @@ from robcal.problems import Problem
 from robcal.robot import Robot
 from robcal.segments import (
     MAX_ROUNDS,
+    MIN_SEGMENT_ROWS,
     Segmentation,
     change_points,
     check_starts,
@@ -58,18 +59,45 @@ def _residual(
 
 
 def detect(
-    fit: Fit, data: Dataset, options: CalibrationOptions
+    fit: Fit, data: Dataset, options: CalibrationOptions, own: bool = False
 ) -> tuple[tuple[int, ...], tuple[float, ...]]:
-    """The file rows where the residual steps (every pose, in the order taken, each run read
-    at its station's first zero) and the readings' change at each (mm: signed for one
-    reading per pose, the length of the change for a tracker's point)."""
-    zero = None if data.segment is None else np.zeros(data.n_poses, dtype=np.intp)
+    """The file rows where the residual steps (every pose, in the order taken) and the
+    readings' change at each (mm: signed for one reading per pose, the length of the change
+    for a tracker's point). The residual is the one each pose leaves read in its station's
+    first run, or with ``own`` in its own run (what the runs fitted so far leave)."""
+    zero = None if own or data.segment is None else np.zeros(data.n_poses, dtype=np.intp)
     order = ordered(data)
     signal = _residual(fit.problem, fit.estimate.full, data, options, zero)[order]
     cps = change_points(signal)
     jumps = -np.diff(run_means(signal, cps), axis=0)  # residual = predicted - measured
     steps = jumps[:, 0] if signal.shape[1] == 1 else np.linalg.norm(jumps, axis=1)
     return tuple(int(data.rows[order[c]]) for c in cps), tuple(float(s) for s in steps)
+
+
+def refined(fit: Fit, data: Dataset, options: CalibrationOptions) -> tuple[int, ...]:
+    """Each run's first row moved to where the fitted runs either side explain the poses
+    around it best: within :data:`robcal.segments.MIN_SEGMENT_ROWS` poses of it (in the order
+    taken, not past the next run's start), the split that makes the two runs' squared
+    residuals least."""
+    assert data.segment is not None
+    order = ordered(data)
+    run = data.segment[order]
+    edges = np.flatnonzero(np.diff(run)) + 1
+    out = []
+    for j, i in enumerate(edges):
+        lo = max(int(edges[j - 1]) + 1 if j else 1, int(i) - MIN_SEGMENT_ROWS)
+        hi = min(int(edges[j + 1]) - 1 if j + 1 < edges.size else run.size - 1,
+                 int(i) + MIN_SEGMENT_ROWS)  # fmt: skip
+        window = order[lo - 1 : hi + 1]
+        near = data.select(window)
+        before = int(run[i - 1])
+        cost = [np.sum(_residual(fit.problem, fit.estimate.full, near, options,
+                                 np.full(window.size, k)) ** 2, axis=1)
+                for k in (before, int(run[i]))]  # fmt: skip
+        # split after the first t poses of the window: run ``before`` to t, the next after
+        total = [cost[0][:t].sum() + cost[1][t:].sum() for t in range(1, window.size)]
+        out.append(int(data.rows[window[1 + int(np.argmin(total))]]))
+    return tuple(out)
 
 
 def fitted_steps(fit: Fit, data: Dataset, options: CalibrationOptions) -> tuple[float, ...]:
@@ -132,15 +160,16 @@ def segment(
         data, fit = _refit(robot, data, fit_rows, asked, options)
         return data, fit, Segmentation(True, "rows", asked, fitted_steps(fit, data, options), 0,
                                        _word(data))  # fmt: skip
-    starts: tuple[int, ...] = ()
-    rounds = 0
-    for rounds in range(1, MAX_ROUNDS + 1):
-        found, _ = detect(fit, data, options)
-        if found == starts:
-            break
-        starts = found
+    starts, _ = detect(fit, data, options)
+    rounds = 1
+    while starts and rounds <= MAX_ROUNDS:
         say(f"fitting each run on its own (round {rounds})")
         data, fit = _refit(robot, data, fit_rows, starts, options)
+        more, _ = detect(fit, data, options, own=True)
+        moved = tuple(sorted({*refined(fit, data, options), *more}))
+        if moved == starts or rounds == MAX_ROUNDS:
+            break
+        starts, rounds = moved, rounds + 1
     return data, fit, Segmentation(bool(starts), "auto", starts,
                                    fitted_steps(fit, data, options), rounds,
                                    _word(data))  # fmt: skip
