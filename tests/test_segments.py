@@ -153,7 +153,8 @@ def test_a_campaign_re_zeroed_twice_is_fitted_run_by_run(tmp_path: Path, station
     assert plain.validation.stats_after.rms > 0.3  # the steps spoil the fit ...
     runs = plain.segments
     assert runs is not None and not runs.applied  # ... and the diagnosis names them
-    assert len(runs.rows) == 2 and all(abs(r - t) <= 3 for r, (t, _) in zip(runs.rows, REZERO, strict=True))
+    assert len(runs.rows) == 2
+    assert all(abs(r - t) <= 3 for r, (t, _) in zip(runs.rows, REZERO, strict=True))
     sentence = steps_sentence(runs)
     assert sentence is not None and any(c.sentence == sentence for c in plain.handout.causes)
     assert "--segments auto fits each run on its own" in sentence
