@@ -20,7 +20,12 @@ poses, ``d`` readings per pose) on three tests, each in units of the noise varia
   quadratic trend alone by more than ``beta`` (a smooth drift is fitted by the local trend and
   does not count as a staircase);
 * robust: the medians on either side differ by more than ``beta`` in the median's own
-  variance (``pi / 2`` times the mean's), so one wild reading does not make a run of its own.
+  variance (``pi / 2`` times the mean's), so one wild reading does not make a run of its own;
+
+and, when what the runs leave still varies smoothly from row to row (lag-1 correlation above
+:data:`SMOOTH_LIMIT`: an error the model lacks that varies with the pose along a recorded path,
+which a change-point method would cut into a staircase), it must be sharp: its row-to-row
+jump stands :data:`SHARP_Z` robust standard deviations off the ``m`` differences either side.
 
 The noise scale is the MAD of the row-to-row differences over ``sqrt 2`` per reading
 component: a step changes one difference only, so the scale is the noise's whatever the steps
@@ -54,6 +59,11 @@ MIN_SEGMENT_ROWS = 10
 TIME_COLUMN = "time_s"
 #: The method's words, in result.json.
 METHOD = "binary segmentation of the residual (L2 cost), penalty (d + 2) ln n noise variances"
+#: What the runs leave varies smoothly from row to row above this lag-1 correlation (noise: 0).
+SMOOTH_LIMIT = 0.5
+#: ... and then a step's row-to-row jump must stand this many robust standard deviations off
+#: the differences around it.
+SHARP_Z = 5.0
 #: Rounds of detect and refit at most (a first fit absorbs part of each step).
 MAX_ROUNDS = 4
 #: A residual scale (mm) below this is an exact fit: nothing to detect.
@@ -179,6 +189,34 @@ def _prune(
     return out
 
 
+def _lag1(r: FloatArray) -> float:
+    """Lag-1 correlation of ``r`` (n, d) along its rows, pooled over the components."""
+    c = r - r.mean(axis=0)
+    denom = float(np.sqrt(np.sum(c[:-1] ** 2) * np.sum(c[1:] ** 2)))
+    return float(np.sum(c[:-1] * c[1:]) / denom) if denom > 0 else 0.0
+
+
+def _sharp(z: FloatArray, cps: list[int], w: int) -> list[int]:
+    """The change points that are a jump from one row to the next: the largest row-to-row
+    difference at or next to each stands :data:`SHARP_Z` robust standard deviations off the
+    ``w`` differences either side of it. A residual that varies smoothly along a recorded path
+    changes from row to row about as much there as around it."""
+    dz = np.diff(z, axis=0)
+    out = []
+    for t in cps:
+        at = [i for i in (t - 2, t - 1, t) if 0 <= i < dz.shape[0]]
+        near = np.r_[max(0, t - 1 - w) : max(0, t - 2), t + 1 : min(dz.shape[0], t + 1 + w)]
+        if near.size < 4:
+            out.append(t)
+            continue
+        centre = np.median(dz[near], axis=0)
+        scale = 1.4826 * np.median(np.abs(dz[near] - centre), axis=0)
+        score = np.linalg.norm((dz[at] - centre) / np.maximum(scale, _TINY), axis=1)
+        if float(score.max()) > SHARP_Z:
+            out.append(t)
+    return out
+
+
 def change_points(signal: ArrayLike, min_size: int = MIN_SEGMENT_ROWS) -> list[int]:
     """Where the mean of ``signal`` steps: the index of the first sample of each new run.
 
@@ -204,7 +242,13 @@ def change_points(signal: ArrayLike, min_size: int = MIN_SEGMENT_ROWS) -> list[i
     beta = penalty(n, x.shape[1])
     sums = _Sums(z)
     cps = _refine(sums, _binary(sums, n, min_size, beta), n, min_size)
-    return _prune(z, sums, cps, n, beta, min_size)
+    cps = _prune(z, sums, cps, n, beta, min_size)
+    runs = np.repeat(np.arange(len(cps) + 1), np.diff([0, *cps, n]))
+    left = z - run_means(z, cps)[runs]
+    if not cps or _lag1(left) <= SMOOTH_LIMIT:
+        return cps
+    sharp = _sharp(z, cps, min_size)  # a smooth residual: steps must be sharp too
+    return cps if sharp == cps else _prune(z, sums, sharp, n, beta, min_size)
 
 
 def run_means(signal: ArrayLike, cps: Sequence[int]) -> FloatArray:
