@@ -8,7 +8,7 @@ the last 50 validate; each distance carries bounded uniform noise of +-0.02 mm.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -391,25 +391,6 @@ def campaign_series(
         rng = np.random.default_rng(seed + k)
         out.append((simulate_stations(nominal, errs, n_poses, rng, noise=noise), errs))
     return out
-
-
-def rezeroed(sim: SyntheticStations, steps: Sequence[tuple[int, float]]) -> SyntheticStations:
-    """``sim`` with its sensors re-zeroed: from file row ``row`` on (header = row 1, so the
-    ``row - 1``-th reading), every reading is ``mm`` more than before, for each ``(row, mm)``
-    of ``steps`` (what ``robcal calibrate --segments`` fits); ``true`` too (it is the noise-free
-    reading), and the description says so for the truth file."""
-    if not steps:
-        return sim
-    n = sim.measured.size
-    change = np.zeros(n)
-    for row, mm in steps:
-        change[row - 2 :] += mm
-    rezero = {
-        "rezero": [{"row": int(r), "mm": float(v)} for r, v in steps],
-        "rezero_rows": "file rows (header = 1): from that row on each reading is mm more",
-    }
-    return replace(sim, measured=sim.measured + change, true=sim.true + change,
-                   description={**sim.description, **rezero})  # fmt: skip
 
 
 def _bent(nominal: Robot, q: FloatArray, loading: Loading | None) -> FloatArray:

@@ -20,7 +20,8 @@ the poses file, chooses the stations' anchors (:func:`poses_file_stations`: ``an
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -233,9 +234,27 @@ def simulate_request(nominal: Robot, request: SimulationRequest) -> Simulation:
         )  # fmt: skip
         what = f"{request.poses} poses, {request.stations} station(s)"
     request._check_rezero(n_sim)
-    sim = simulation.rezeroed(sim, request.rezero)
+    sim = rezeroed(sim, request.rezero)
     what += _errors_text(request, loading)
     return Simulation(sim, errs, what, notes, station_column)
+
+
+def rezeroed(sim: SyntheticStations, steps: Sequence[tuple[int, float]]) -> SyntheticStations:
+    """``sim`` with its sensors re-zeroed: from file row ``row`` on (header = row 1, so the
+    ``row - 1``-th reading), every reading is ``mm`` more than before, for each ``(row, mm)``
+    of ``steps`` (what ``robcal calibrate --segments`` fits); ``true`` too (it is the noise-free
+    reading), and the description says so for the truth file."""
+    if not steps:
+        return sim
+    change = np.zeros(sim.measured.size)
+    for row, mm in steps:
+        change[row - 2 :] += mm
+    rezero = {
+        "rezero": [{"row": int(r), "mm": float(v)} for r, v in steps],
+        "rezero_rows": "file rows (header = 1): from that row on each reading is mm more",
+    }
+    return replace(sim, measured=sim.measured + change, true=sim.true + change,
+                   description={**sim.description, **rezero})  # fmt: skip
 
 
 def _errors_text(request: SimulationRequest, loading: Loading | None) -> str:
