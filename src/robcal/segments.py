@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -379,7 +379,6 @@ class Segmentation:
     steps_mm: tuple[float, ...] = ()
     rounds: int = 0
     instrument: str = "sensor"
-    detail: dict[str, list[float]] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, object]:
         """What result.json holds."""

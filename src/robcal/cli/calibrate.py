@@ -100,6 +100,10 @@ def _calibrate_campaign(
         fail(f"{', '.join(given)}: describe one --data file; a campaign file states each part's "
              "columns, units and sigma")  # fmt: skip
         return
+    if args.segments:
+        fail("--segments applies to one --data file; a campaign's parts cannot be split into "
+             "runs yet: give the runs as separate parts")  # fmt: skip
+        return
     try:
         check_output_dir(out_dir, args.force, CAMPAIGN_FILES)
         model, _, options = calibration_setup(args)
