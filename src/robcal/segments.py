@@ -34,7 +34,8 @@ costs ``d + 1`` parameters (the new means and its position); BIC charges ``ln n`
 largest gain noise alone gives for one change point grows like ``2 ln ln n`` plus a few, with a
 heavy tail, which BIC's ``2 ln n`` (``d = 1``) clears only narrowly; one ``ln n`` more (Zhang
 and Siegmund's modified BIC is ``3 ln n`` for a mean in one dimension) makes a false step rare:
-about 1 in 2,000 series of 200 noise readings (tests/test_segments.py measures it).
+none in 2,000 series of 200 Gaussian or uniform noise readings, nor of 200 three-component
+ones, and 2 in 2,000 series of 50 (tests/test_segments.py checks 1,500 series of 200).
 """
 
 from __future__ import annotations
