@@ -66,7 +66,15 @@ def test_the_sensor_terms_are_draw_wire_only() -> None:
     assert draw_wire(ER20, _data(q), OPTS) is None
     assert draw_wire(ER20, _data(q, positions=np.zeros((5, 3))), OPTS) is not None
     names = [c.name for c in CANDIDATES]
-    assert names == ["latency", "compliance", "harmonics", "backlash", "sensor-poly", "pulley"]
+    assert names == [
+        "latency",
+        "compliance",
+        "harmonics",
+        "backlash",
+        "sensor-poly",
+        "pulley",
+        "segments",
+    ]
 
 
 def test_explain_with_a_campaign_is_refused_in_one_line(tmp_path: Path) -> None:
@@ -160,3 +168,19 @@ def test_warm_started_folds_give_the_cold_fits_figures(tmp_path: Path) -> None:
         assert w.name == c.name and w.verdict == c.verdict
         assert w.blocked_validation_rms == pytest.approx(c.blocked_validation_rms, rel=1e-4)
         assert w.criterion == pytest.approx(c.criterion, abs=0.5)
+
+
+@pytest.mark.slow
+def test_explain_ranks_segments_first_on_a_re_zeroed_sensor(tmp_path: Path) -> None:
+    """A draw-wire re-zeroed twice (issue 23's case): the runs fitted on their own explain it,
+    and the command that adds them is --segments auto."""
+    folder = tmp_path / "s"
+    res = runner.invoke(app, ["simulate", "--out", str(folder), "--noise", "0.02", "--seed", "1",
+                              "--poses", "200", "--errors", "paper",
+                              "--rezero", "71:2.0,141:-1.5"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    got = explain(ER20, read_dataset(folder / "data.csv", 6), CalibrationOptions(curve=False))
+    assert got.winners and got.winners[0].name == "segments", got.entries
+    assert got.winners[0].option == "--segments auto"
+    assert got.winners[0].n_parameters == 2  # one offset per later run
+    assert got.winners[0].blocked_validation_rms < 0.02 < got.base_rms

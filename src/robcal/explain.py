@@ -42,6 +42,7 @@ from robcal.pipeline.fit import Fit, fit_data
 from robcal.pipeline.options import PAYLOAD_COLUMN
 from robcal.pipeline.prepare import prepare, with_row_data
 from robcal.robot import Robot
+from robcal.segments import with_segments
 from robcal.splits import blocked_folds
 
 FloatArray = NDArray[np.float64]
@@ -74,6 +75,8 @@ class Candidate:
     offered: Offer
     apply: Callable[[CalibrationOptions], CalibrationOptions] | None = None
     option: str | None = None  # the command-line words that add it; default --extras ...
+    #: What the candidate does to the data before the fits (e.g. each pose's run), if anything.
+    data_of: Callable[[Robot, Dataset, CalibrationOptions], Dataset] | None = None
 
     def options(self, base: CalibrationOptions) -> CalibrationOptions:
         """``base`` with this candidate added."""
@@ -123,6 +126,17 @@ def always(robot: Robot, data: Dataset, options: CalibrationOptions) -> str | No
     return None
 
 
+def segmented(robot: Robot, data: Dataset, options: CalibrationOptions) -> Dataset:
+    """``data`` with each pose's run as ``--segments auto`` finds them on a fit of every pose
+    (:func:`robcal.pipeline.segment.segment`); unchanged when no step is found. Where a run
+    starts is a fact of how the data were taken, so every pose takes part, as in calibrate."""
+    from robcal.pipeline.segment import segment
+
+    fit = fit_data(robot, data, options)
+    runs, _, _ = segment(robot, data, np.arange(data.n_poses), fit, options, lambda s: None)
+    return runs
+
+
 #: Every candidate :func:`explain` considers, in the order the table lists ties.
 CANDIDATES: tuple[Candidate, ...] = (
     Candidate("latency", ("latency",), continuous),
@@ -131,8 +145,14 @@ CANDIDATES: tuple[Candidate, ...] = (
     Candidate("backlash", ("backlash",), reverses),
     Candidate("sensor-poly", ("sensor-poly",), draw_wire),
     Candidate("pulley", ("pulley",), draw_wire),
-    # segments (issue 23 part 1), once robcal.segments is merged, is one more line here:
-    # Candidate("segments", (), always, lambda o: replace(o, segments="auto"), "--segments auto"),
+    Candidate(
+        "segments",
+        (),
+        always,
+        lambda o: replace(o, segments="auto"),
+        "--segments auto",
+        lambda r, d, o: segmented(r, d, o),
+    ),
 )
 
 
@@ -246,8 +266,12 @@ def explain(
     for c in candidates:
         if c.extras and set(c.extras) <= {e.partition(":")[0] for e in opts.extras}:
             continue
+        if c.name == "segments" and opts.segments:
+            continue
         offered.append((c, c.offered(robot, dataset, opts)))
     data = _shared_data(robot, dataset, opts, base, [c for c, why in offered if why is None])
+    if base.segments is not None and base.segments.applied:  # the base's own runs (--segments)
+        data = with_segments(data, base.segments.rows)
     n_folds = opts.kfold if opts.kfold > 1 else FOLDS
     folds = blocked_folds(data.n_poses, n_folds)
     say("explaining: the base model")
@@ -344,7 +368,8 @@ def _entry(
         return blank(f"not offered: {why_not}")
     say(f"explaining: {candidate.name}")
     try:
-        got = _score(robot, data, _plain(opts), folds)
+        own = data if candidate.data_of is None else candidate.data_of(robot, data, _plain(opts))
+        got = _score(robot, own, _plain(opts), folds)
     except RobcalError as exc:
         return blank(f"failed: {exc}")
     from scipy.stats import binom

@@ -20,7 +20,8 @@ the poses file, chooses the stations' anchors (:func:`poses_file_stations`: ``an
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -82,6 +83,9 @@ class SimulationRequest:
     joint_errors : JointErrors
         A latency (samples of row order), joint transmission errors and backlash
         (:mod:`robcal.joint_error_simulation`).
+    rezero : tuple of (int, float)
+        The sensors re-zeroed: from file row ``row`` on (header = row 1) every reading is
+        ``mm`` more (:func:`robcal.simulation.rezeroed`), for each ``(row, mm)``.
     """
 
     poses: int = DEFAULT_POSES
@@ -100,6 +104,7 @@ class SimulationRequest:
     pulley_mm: float = 0.0
     sensor_quad: float = 0.0
     joint_errors: JointErrors = field(default_factory=JointErrors)
+    rezero: tuple[tuple[int, float], ...] = ()
 
     def check(self) -> None:
         """Refuse options that do not fit together, before anything is read or drawn."""
@@ -132,6 +137,18 @@ class SimulationRequest:
         for refused, message in refusals:
             if refused:
                 raise InputError(message)
+        self._check_rezero()
+
+    def _check_rezero(self, n_poses: int | None = None) -> None:
+        """Rows of ``rezero`` after the first data row (file row 2) and, given the poses, at
+        most the last one; finite steps."""
+        last = "" if n_poses is None else f"..{n_poses + 1}"
+        for row, mm in self.rezero:
+            if row <= 2 or (n_poses is not None and row > n_poses + 1):
+                raise InputError(f"--rezero: row {row} is not among the data rows after the first "
+                                 f"(file rows 3{last}; header = row 1)")  # fmt: skip
+            if not math.isfinite(mm):
+                raise InputError(f"--rezero: row {row}: the change must be a number of mm")
 
     def _loads(self) -> bool:
         return (self.compliance is not None or self.payload is not None
@@ -226,8 +243,28 @@ def simulate_request(nominal: Robot, request: SimulationRequest) -> Simulation:
         )  # fmt: skip
         what = f"{request.poses} poses, {request.stations} station(s)"
     sim = with_joint_errors(sim, nominal, request.joint_errors, loading)
+    request._check_rezero(n_sim)
+    sim = rezeroed(sim, request.rezero)
     what += _errors_text(request, loading)
     return Simulation(sim, errs, what, notes, station_column)
+
+
+def rezeroed(sim: SyntheticStations, steps: Sequence[tuple[int, float]]) -> SyntheticStations:
+    """``sim`` with its sensors re-zeroed: from file row ``row`` on (header = row 1, so the
+    ``row - 1``-th reading), every reading is ``mm`` more than before, for each ``(row, mm)``
+    of ``steps`` (what ``robcal calibrate --segments`` fits); ``true`` too (it is the noise-free
+    reading), and the description says so for the truth file."""
+    if not steps:
+        return sim
+    change = np.zeros(sim.measured.size)
+    for row, mm in steps:
+        change[row - 2 :] += mm
+    rezero = {
+        "rezero": [{"row": int(r), "mm": float(v)} for r, v in steps],
+        "rezero_rows": "file rows (header = 1): from that row on each reading is mm more",
+    }
+    return replace(sim, measured=sim.measured + change, true=sim.true + change,
+                   description={**sim.description, **rezero})  # fmt: skip
 
 
 def _errors_text(request: SimulationRequest, loading: Loading | None) -> str:
@@ -236,6 +273,8 @@ def _errors_text(request: SimulationRequest, loading: Loading | None) -> str:
     if request.pulley_mm or request.sensor_quad:
         what += (f", pulley radius {request.pulley_mm:g} mm, quadratic term "
                  f"{request.sensor_quad:g} /mm")  # fmt: skip
+    if request.rezero:
+        what += ", re-zeroed at row(s) " + ", ".join(f"{r} ({v:+g} mm)" for r, v in request.rezero)
     if loading is not None:
         what += (", compliance "
                  + ", ".join(f"c[{j + 1}] {v:g}" for j, v in enumerate(loading.compliance) if v)

@@ -11,7 +11,7 @@ import typer
 
 from robcal.cli.application import app
 from robcal.cli.options import RobotOpt
-from robcal.cli.parse import parse_compliance, parse_payload, parse_xyz
+from robcal.cli.parse import parse_compliance, parse_payload, parse_rezero, parse_xyz
 from robcal.cli.ui import esc, fail, out, say
 from robcal.errors import InputError, RobcalError
 from robcal.io import load_robot
@@ -114,6 +114,13 @@ _Backlash = Annotated[
         "turns by -play/2 times the sign of its last motion in row order (--extras backlash)."
     ),
 ]
+_Rezero = Annotated[
+    str | None,
+    typer.Option(
+        help="Re-zero the sensors: ROW:MM,... (file rows, header = row 1): from that row on "
+        "every reading is MM more, e.g. 71:2.0,141:-1.5 (calibrate --segments fits it)."
+    ),
+]
 _Force = Annotated[bool, typer.Option("--force", help="Replace earlier simulation files in --out.")]
 
 
@@ -140,6 +147,7 @@ def simulate(
     latency: _Latency = 0.0,
     harmonics: _Harmonics = None,
     backlash: _Backlash = None,
+    rezero: _Rezero = None,
     force: _Force = False,
 ) -> None:
     """Write a synthetic measurement file with the true robot beside it, to test any data path."""
@@ -155,7 +163,7 @@ def simulate(
             seed=seed, path=path, unmodelled_rms_mm=unmodelled, poses_file=poses_file,
             anchor=parse_xyz(anchor), compliance=parse_compliance(compliance, nominal.n_joints),
             payload=parse_payload(payload), second_payload_kg=second_payload, pulley_mm=pulley,
-            sensor_quad=sensor_quad,
+            sensor_quad=sensor_quad, rezero=parse_rezero(rezero),
             joint_errors=JointErrors(latency, parse_harmonics(harmonics, nominal.n_joints),
                                      parse_backlash(backlash, nominal.n_joints)),
         )  # fmt: skip

@@ -271,6 +271,11 @@ class Dataset:
         Per-pose quantities computed from the whole file in row order before any pose is
         left out (a joint block's ``row_data``: joint velocities, motion directions), each
         with the poses along its first axis; carried by :meth:`select`.
+    segment : array of shape (n_poses,), optional
+        Index into ``segment_labels`` of each pose's run (``--segments``,
+        :mod:`robcal.segments`): each run gets its own reading offset or instrument pose.
+    segment_labels : tuple of str
+        ``""`` for the first run, then the file row where each later run starts.
     """
 
     path: str
@@ -285,6 +290,8 @@ class Dataset:
     positions: FloatArray | None = None
     others: dict[str, NDArray[np.str_]] = field(default_factory=dict)
     derived: dict[str, FloatArray] = field(default_factory=dict)
+    segment: NDArray[np.intp] | None = None
+    segment_labels: tuple[str, ...] = ()
 
     @property
     def n_poses(self) -> int:
@@ -311,6 +318,8 @@ class Dataset:
             None if self.positions is None else self.positions[keep],
             {k: v[keep] for k, v in self.others.items()},
             {k: v[keep] for k, v in self.derived.items()},
+            None if self.segment is None else self.segment[keep],
+            self.segment_labels,
         )
 
     def groups(self, column: str) -> NDArray[np.intp]:
