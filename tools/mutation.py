@@ -101,17 +101,25 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
         ],
         "not ekf+rpf and not hybrid",
     ),
-    "checks": (["robcal/checks.py"], ["test_checks.py", "test_dataset.py"], ""),
-    "io/dataset": (["robcal/io/dataset.py"], ["test_dataset.py", "test_dataset_units.py"], ""),
+    "checks": (
+        ["robcal/checks.py"],
+        ["test_checks.py", "test_dataset.py", "test_red_team.py"],
+        "",
+    ),
+    "io/dataset": (
+        ["robcal/io/dataset.py"],
+        ["test_dataset.py", "test_dataset_units.py", "test_red_team.py"],
+        "",
+    ),
     "metrics": (["robcal/metrics.py"], ["test_metrics.py", "test_calibration.py"], ""),
     "compensation": (
         ["robcal/compensation.py"],
-        ["test_compensation.py", "test_compensation_limits.py"],
+        ["test_compensation.py", "test_compensation_limits.py", "test_red_team.py"],
         "",
     ),
     "sanity": (
         ["robcal/sanity.py"],
-        ["test_sanity_limits.py", "test_pair_file.py"],
+        ["test_sanity_limits.py", "test_pair_file.py", "test_red_team.py"],
         "",
     ),
     "splits": (
@@ -137,6 +145,23 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
         ["robcal/io/pose_file.py"],
         ["test_pose_file.py", "test_pose_map_fields.py", "test_read_paths_units.py"],
         "not campaign",
+    ),
+    "io/tables": (
+        ["robcal/io/tables.py"],
+        ["test_red_team.py", "test_dataset.py", "test_dataset_units.py", "test_input_files.py"],
+        "",
+    ),
+    "io/robot_file": (
+        ["robcal/io/robot_file.py"],
+        ["test_robot_file.py", "test_red_team.py", "test_urdf.py"],
+        "",
+    ),
+    "sizes": (["robcal/sizes.py"], ["test_sizes.py"], "not ctrl_c_during_a_long_plan"),
+    "io/bag": (["robcal/io/bag.py"], ["test_bag.py", "test_red_team.py"], ""),
+    "io/urdf_import": (
+        ["robcal/io/urdf_import.py"],
+        ["test_urdf_import.py", "test_red_team.py", "test_urdf.py"],
+        "",
     ),
 }
 
