@@ -165,6 +165,15 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
 }
 
+#: Lines not to mutate, per module (mutmut's ``do_not_mutate_patterns``), each with its reason.
+NOT_MUTATED: dict[str, tuple[list[str], str]] = {
+    "io/robot_file": (
+        [r'folder = resources\.files\("robcal"\) / "robots"', r"p\.name\[:-5\] for p in folder"],
+        "the body of builtin_names: conftest calls it at import (the `builtin` fixture's params), "
+        "so a trampolined builtin_names fails mutmut's forced-fail run with a conftest error",
+    ),
+}
+
 #: Mutants judged equivalent: (removed line, added line) patterns of a one-line change that cannot
 #: alter behaviour, each with its reason. Every survivor that matches is listed, with the rule, by
 #: ``--survivors`` and in docs/mutation.md; anything else that survives counts against the score.
@@ -372,6 +381,11 @@ def workspace(root: Path, module: str, scratch: Path) -> Path:
         *[f"    src/{g}" for g in globs],
         "do_not_mutate =",
         "    src/robcal/_kernels.py",
+        *(
+            ["do_not_mutate_patterns =", *[f"    {p}" for p in NOT_MUTATED[module][0]]]
+            if module in NOT_MUTATED
+            else []
+        ),
         "pytest_add_cli_args =",
         *[f"    {a}" for a in args],
         "pytest_add_cli_args_test_selection =",

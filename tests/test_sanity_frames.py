@@ -1,0 +1,126 @@
+"""robcal.sanity's frame and column-order checks at their limits: the poses they need, the
+stations they fit, the misfits they compare (``check_handedness``, ``check_joint_order``).
+
+The readings are exact (no noise) from the nominal robot, so a fit that sees the joints in the
+right order leaves residuals at round-off and one that sees them reversed is millimetres off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robcal.errors import DataError
+from robcal.io import load_robot
+from robcal.io.dataset import ColumnMap, Dataset
+from robcal.kinematics import tool_points
+from robcal.robot import Robot
+from robcal.sanity import (
+    MIN_POSES,
+    _distance_misfit,
+    _rigid_misfit,
+    check_handedness,
+    check_joint_order,
+)
+
+JOINTS = ("j1", "j2", "j3", "j4", "j5", "j6")
+ANCHORS = np.array([[1200.0, -400.0, 300.0], [-300.0, 1100.0, -200.0], [400.0, 400.0, 1500.0]])
+
+
+def _q(robot: Robot, n: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    lo, hi = np.maximum(robot.q_min, -2.5), np.minimum(robot.q_max, 2.5)
+    return rng.uniform(lo, hi, (n, robot.n_joints))
+
+
+def _distances(robot: Robot, q: np.ndarray, station: np.ndarray, offset: float = 0.0) -> np.ndarray:
+    p = tool_points(robot, q)
+    return np.linalg.norm(p - ANCHORS[station], axis=1) + offset
+
+
+def _dataset(
+    q: np.ndarray,
+    distance: np.ndarray | None = None,
+    station: np.ndarray | None = None,
+    positions: np.ndarray | None = None,
+) -> Dataset:
+    n, j = q.shape
+    st = np.zeros(n, dtype=np.intp) if station is None else station
+    d = np.zeros(0) if distance is None else distance
+    cols = ColumnMap(joints=JOINTS[:j], position=("x", "y", "z") if positions is not None else None)
+    rows = np.arange(2, n + 2, dtype=np.intp)
+    return Dataset("d.csv", q, d, st, ("A", "B", "C"), rows, cols, positions=positions)
+
+
+@pytest.fixture(scope="module")
+def ur5() -> Robot:
+    return load_robot("ur5")  # +-360 deg limits: reversed columns are inside them
+
+
+def _reversed(robot: Robot, n: int, station: np.ndarray | None = None) -> Dataset:
+    """Readings of poses ``q`` written with the joint columns in reverse order."""
+    q = _q(robot, n)
+    st = np.zeros(n, dtype=np.intp) if station is None else station
+    return _dataset(q[:, ::-1].copy(), _distances(robot, q, st), st)
+
+
+def test_reversed_columns_are_named_from_twice_the_fewest_poses(ur5: Robot) -> None:
+    with pytest.raises(DataError, match="the joint columns look reversed"):
+        check_joint_order(_reversed(ur5, 2 * MIN_POSES), ur5)
+    check_joint_order(_reversed(ur5, 2 * MIN_POSES - 1), ur5)  # too few to judge
+
+
+def test_reversed_columns_of_a_two_joint_robot_are_named() -> None:
+    two = Robot(
+        name="pan-tilt", alpha=np.array([0.0, np.pi / 2]), a=np.array([0.0, 50.0]),
+        theta=np.zeros(2), d=np.array([300.0, 0.0]), q_min=np.full(2, -np.pi),
+        q_max=np.full(2, np.pi), tool=np.array([400.0, 0.0, 100.0]),
+    )  # fmt: skip
+    with pytest.raises(DataError, match=r"--joints j2,j1"):
+        check_joint_order(_reversed(two, 40), two)
+
+
+def test_each_station_with_enough_poses_is_fitted(ur5: Robot) -> None:
+    # five poses at each of two stations: both fitted (anchor and offset from five each)
+    station = np.repeat(np.arange(2, dtype=np.intp), MIN_POSES)
+    with pytest.raises(DataError, match="reversed"):
+        check_joint_order(_reversed(ur5, 2 * MIN_POSES, station), ur5)
+    # a first station too small to fit is passed over, the next one still fitted
+    station = np.r_[np.zeros(3, dtype=np.intp), np.ones(20, dtype=np.intp)]
+    with pytest.raises(DataError, match="reversed"):
+        check_joint_order(_reversed(ur5, 23, station), ur5)
+
+
+def test_no_station_with_enough_poses_means_no_verdict(ur5: Robot) -> None:
+    station = np.arange(12, dtype=np.intp) % 3  # four poses at each of three stations
+    check_joint_order(_reversed(ur5, 12, station), ur5)
+
+
+def test_the_distance_misfit_is_zero_for_exact_readings_with_an_offset(ur5: Robot) -> None:
+    q = _q(ur5, 30)
+    st = np.zeros(30, dtype=np.intp)
+    p = tool_points(ur5, q)
+    assert _distance_misfit(p, _distances(ur5, q, st, offset=250.0), st) < 1e-6
+    assert _distance_misfit(p, _distances(ur5, q, st, offset=-250.0), st) < 1e-6
+    # five poses per station are enough; the median of the absolute residuals is reported
+    noisy = _distances(ur5, q, st) + np.random.default_rng(1).normal(0.0, 1.0, 30)
+    assert 0.2 < _distance_misfit(p[:MIN_POSES], noisy[:MIN_POSES], st[:MIN_POSES]) < 3.0
+
+
+def test_the_rigid_misfit_is_the_median_distance_per_point() -> None:
+    cloud = np.concatenate([np.eye(3), -np.eye(3)]) * 100.0
+    # a cloud 1.5 times larger: the best rotation is the identity, each point 50 mm off
+    assert _rigid_misfit(cloud, 1.5 * cloud, mirror=False) == pytest.approx(50.0, rel=1e-12)
+    # moved and turned: fitted exactly, whatever the translation
+    turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    moved = cloud @ turn.T + np.array([3000.0, -2000.0, 500.0])
+    assert _rigid_misfit(cloud, moved, mirror=False) < 1e-9
+
+
+def test_a_mirrored_frame_is_named_from_the_fewest_poses(ur5: Robot) -> None:
+    q = _q(ur5, 40)
+    p = tool_points(ur5, q) * np.array([1.0, -1.0, 1.0]) + np.array([1500.0, -300.0, 200.0])
+    with pytest.raises(DataError, match="left-handed"):
+        check_handedness(_dataset(q[:MIN_POSES], positions=p[:MIN_POSES]), ur5)
+    check_handedness(_dataset(q[: MIN_POSES - 1], positions=p[: MIN_POSES - 1]), ur5)
+    check_handedness(_dataset(q, positions=tool_points(ur5, q) + 1000.0), ur5)  # proper
