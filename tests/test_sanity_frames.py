@@ -124,3 +124,106 @@ def test_a_mirrored_frame_is_named_from_the_fewest_poses(ur5: Robot) -> None:
         check_handedness(_dataset(q[:MIN_POSES], positions=p[:MIN_POSES]), ur5)
     check_handedness(_dataset(q[: MIN_POSES - 1], positions=p[: MIN_POSES - 1]), ur5)
     check_handedness(_dataset(q, positions=tool_points(ur5, q) + 1000.0), ur5)  # proper
+
+
+def test_reversed_tracker_columns_are_named(ur5: Robot) -> None:
+    q = _q(ur5, 30)
+    turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    p = tool_points(ur5, q) @ turn.T + np.array([2000.0, 500.0, -100.0])
+    check_joint_order(_dataset(q, positions=p), ur5)  # as written: fine
+    with pytest.raises(DataError, match=r"--joints j6,j5,j4,j3,j2,j1"):
+        check_joint_order(_dataset(q[:, ::-1].copy(), positions=p), ur5)
+
+
+@pytest.mark.parametrize("side", ["min", "max"])
+def test_reversed_columns_are_judged_only_inside_the_limits(ur5: Robot, side: str) -> None:
+    """Read in reverse order, the joints must lie within the limits (1e-12 rad of slack): a
+    pose exactly at the slack is inside, one ulp beyond it is not, and nothing is said."""
+    n = 30
+    q = _q(ur5, n)
+    st = np.zeros(n, dtype=np.intp)
+    bound = ur5.q_min[2] - 1e-12 if side == "min" else ur5.q_max[2] + 1e-12
+    beyond = np.nextafter(bound, -np.inf if side == "min" else np.inf)
+    for value, named in ((bound, True), (beyond, False), (bound * (1 + 1e-9), False)):
+        qq = q.copy()
+        qq[0, 2] = value
+        data = _dataset(qq[:, ::-1].copy(), _distances(ur5, qq, st), st)
+        if named:
+            with pytest.raises(DataError, match="reversed"):
+                check_joint_order(data, ur5)
+        else:
+            check_joint_order(data, ur5)
+    for limit in (ur5.q_min[2], ur5.q_max[2]):  # exactly at a limit: inside
+        qq = q.copy()
+        qq[0, 2] = limit
+        with pytest.raises(DataError, match="reversed"):
+            check_joint_order(_dataset(qq[:, ::-1].copy(), _distances(ur5, qq, st), st), ur5)
+
+
+def _boundary_pair(written: float, reversed_: float) -> tuple[float, float]:
+    """MUCH_BETTER values with ``reversed_ * m == written`` exactly and one ulp above."""
+    m = written / reversed_
+    for _ in range(64):
+        if reversed_ * m == written:
+            return m, np.nextafter(m, np.inf)
+        m = np.nextafter(m, np.inf if reversed_ * m < written else -np.inf)
+    raise AssertionError("no exact factor")
+
+
+def test_joint_order_verdict_at_its_two_limits(ur5: Robot, monkeypatch: pytest.MonkeyPatch) -> None:
+    import robcal.sanity as sanity
+
+    n = 30
+    q = _q(ur5, n)
+    st = np.zeros(n, dtype=np.intp)
+    d = _distances(ur5, q, st) + np.random.default_rng(2).normal(0.0, 0.5, n)
+    data = _dataset(q[:, ::-1].copy(), d, st)
+    written = _distance_misfit(tool_points(ur5, data.q), d, st)
+    reversed_ = _distance_misfit(tool_points(ur5, q), d, st)
+    assert written > 10 * sanity.MUCH_BETTER * reversed_
+    monkeypatch.setattr(sanity, "BAD_FIT_MM", written)  # as bad as allowed: no verdict
+    check_joint_order(data, ur5)
+    monkeypatch.setattr(sanity, "BAD_FIT_MM", np.nextafter(written, -np.inf))
+    with pytest.raises(DataError, match="reversed"):
+        check_joint_order(data, ur5)
+    at, above = _boundary_pair(written, reversed_)
+    monkeypatch.setattr(sanity, "MUCH_BETTER", at)  # exactly that much better: not enough
+    check_joint_order(data, ur5)
+    monkeypatch.setattr(sanity, "MUCH_BETTER", np.nextafter(at, -np.inf))
+    with pytest.raises(DataError, match="reversed"):
+        check_joint_order(data, ur5)
+    assert above > at
+
+
+def test_a_small_robot_read_backwards_fits_well_enough_to_say_nothing() -> None:
+    tiny = Robot(
+        name="tiny", alpha=np.array([0.0, np.pi / 2]), a=np.array([0.0, 0.5]),
+        theta=np.zeros(2), d=np.array([3.0, 0.0]), q_min=np.full(2, -np.pi),
+        q_max=np.full(2, np.pi), tool=np.array([4.0, 0.0, 1.0]),
+    )  # fmt: skip
+    data = _reversed(tiny, 40)
+    assert _distance_misfit(tool_points(tiny, data.q), data.distance, data.station) < 5.0
+    check_joint_order(data, tiny)  # reversed, but every fit is within BAD_FIT_MM
+
+
+def test_handedness_verdict_at_its_two_limits(ur5: Robot, monkeypatch: pytest.MonkeyPatch) -> None:
+    import robcal.sanity as sanity
+
+    q = _q(ur5, 40)
+    p = tool_points(ur5, q) * np.array([1.0, -1.0, 1.0]) + 300.0
+    p += np.random.default_rng(3).normal(0.0, 0.3, p.shape)
+    data = _dataset(q, positions=p)
+    rotated = _rigid_misfit(tool_points(ur5, q), p, mirror=False)
+    mirrored = _rigid_misfit(tool_points(ur5, q), p, mirror=True)
+    assert rotated > 10 * sanity.MUCH_BETTER * mirrored
+    monkeypatch.setattr(sanity, "BAD_FIT_MM", rotated)
+    check_handedness(data, ur5)
+    monkeypatch.setattr(sanity, "BAD_FIT_MM", np.nextafter(rotated, -np.inf))
+    with pytest.raises(DataError, match="left-handed"):
+        check_handedness(data, ur5)
+    at, _ = _boundary_pair(rotated, mirrored)
+    monkeypatch.setattr(sanity, "MUCH_BETTER", at)
+    check_handedness(data, ur5)
+    monkeypatch.setattr(sanity, "MUCH_BETTER", np.nextafter(at, -np.inf))
+    with pytest.raises(DataError, match="left-handed"):
+        check_handedness(data, ur5)
