@@ -104,12 +104,12 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     "checks": (
         ["robcal/checks.py"],
         ["test_checks.py", "test_dataset.py", "test_red_team.py"],
-        "",
+        "not poses_too_close",
     ),
     "io/dataset": (
         ["robcal/io/dataset.py"],
         ["test_dataset.py", "test_dataset_units.py", "test_red_team.py"],
-        "",
+        "not poses_too_close",
     ),
     "metrics": (["robcal/metrics.py"], ["test_metrics.py", "test_calibration.py"], ""),
     "compensation": (
@@ -119,7 +119,7 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
     "sanity": (
         ["robcal/sanity.py"],
-        ["test_sanity_limits.py", "test_pair_file.py", "test_red_team.py"],
+        ["test_sanity_limits.py", "test_sanity_frames.py", "test_pair_file.py", "test_red_team.py"],
         "",
     ),
     "splits": (
@@ -149,7 +149,7 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     "io/tables": (
         ["robcal/io/tables.py"],
         ["test_red_team.py", "test_dataset.py", "test_dataset_units.py", "test_input_files.py"],
-        "",
+        "not poses_too_close",
     ),
     "io/robot_file": (
         ["robcal/io/robot_file.py"],
@@ -160,7 +160,7 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     "io/bag": (["robcal/io/bag.py"], ["test_bag.py", "test_red_team.py"], ""),
     "io/urdf_import": (
         ["robcal/io/urdf_import.py"],
-        ["test_urdf_import.py", "test_red_team.py", "test_urdf.py"],
+        ["test_urdf_import.py", "test_urdf_import_edges.py", "test_red_team.py", "test_urdf.py"],
         "",
     ),
 }
