@@ -148,7 +148,13 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
     "io/tables": (
         ["robcal/io/tables.py"],
-        ["test_red_team.py", "test_dataset.py", "test_dataset_units.py", "test_input_files.py"],
+        [
+            "test_tables.py",
+            "test_red_team.py",
+            "test_dataset.py",
+            "test_dataset_units.py",
+            "test_input_files.py",
+        ],
         "not poses_too_close",
     ),
     "io/robot_file": (
@@ -238,6 +244,20 @@ _SMALL = (
 _SCALE_ONLY = (
     "column scaling is for conditioning only: lstsq of (J0 / s) y = -r0 with x = y / s "
     "has the same solution for any positive s, including s = 1"
+)
+_LAST_FRAME = (
+    "the last frame's origin: any point of the last axis gives the same tool point (the tool "
+    "offset is measured from it)"
+)
+_LAST_X = "the last frame's x: any unit vector perpendicular to its axis (the tool absorbs it)"
+_PARALLEL = (
+    "parallel axes: any common normal is one (foot1 stays on line 1); d of the two joints "
+    "absorbs where"
+)
+_HELPER = (
+    "the helper vector of 'any perpendicular' is scaled, or at |z[0]| = 0.9 exactly, or in the "
+    "branch |z[0]| >= 0.9 where it cannot be parallel to z: the cross product stays a valid "
+    "perpendicular, normalized after"
 )
 #: Explicit judgements, name -> reason (names as mutmut 3.8 numbers the current sources; re-judge
 #: them when a function changes).
@@ -332,6 +352,39 @@ EQUIVALENT: dict[str, str] = {
             "ratio > 1, >= 1 and > 2 pick the same"
         )
         for k in (65, 66)
+    },
+    **{
+        f"robcal.sanity.x__rigid_misfit__mutmut_{k}": (
+            "the other factor is centred (its rows sum to 0), so adding a centroid to every row "
+            "of one factor adds nothing to the cross-covariance"
+        )
+        for k in (8, 9)
+    },
+    "robcal.sanity.x__distance_misfit__mutmut_28": (
+        "no station with enough poses: written and reversed are fitted on the same stations, so "
+        "both are 0.0 (or 1.0), below BAD_FIT_MM either way: no verdict"
+    ),
+    **{f"robcal.io.urdf_import.x__axis_frames__mutmut_{k}": _LAST_FRAME for k in (26, 27, 28, 34)},
+    **{f"robcal.io.urdf_import.x__axis_frames__mutmut_{k}": _LAST_X for k in (37, 40, 43, 45)},
+    "robcal.io.urdf_import.x__axis_frames__mutmut_5": (
+        "the first frame's origin: any point of axis 0 (its foot from points[1] is one); the "
+        "base absorbs it"
+    ),
+    **{f"robcal.io.urdf_import.x__common_normal__mutmut_{k}": _PARALLEL for k in (9, 15)},
+    **{
+        f"robcal.io.urdf_import.x__common_normal__mutmut_{k}": _HELPER for k in (84, 89, 91, 92, 93)
+    },
+    **{f"robcal.io.urdf_import.x__last_x__mutmut_{k}": _HELPER for k in (8, 13, 15, 16, 17)},
+    "robcal.io.urdf_import.x__last_x__mutmut_20": (
+        "x_prev is the common normal of the previous axis and this one, so perpendicular to z: "
+        "dot(x_prev, z) is 0 and the sign of the projection does not matter"
+    ),
+    **{
+        f"robcal.io.urdf_import.x__last_x__mutmut_{k}": (
+            "x_prev is a unit vector perpendicular to z, so proj has norm 1; taken or not, the "
+            "last x is perpendicular to z, which is all the tool offset needs"
+        )
+        for k in (27, 28)
     },
     "robcal.estimators.base.x_least_squares_covariance__mutmut_11": (
         "m > n here: full and reduced SVD give the same s and Vt"
