@@ -210,3 +210,34 @@ def test_tcp_tolerance_at_the_limit(er20: Robot) -> None:
     assert [s.row for s in tcp_contradictions(ds, er20, tol_mm=gap)] == [6]
     assert [s.row for s in tcp_contradictions(ds, er20, tol_mm=np.nextafter(gap, 0))] == [5, 6]
     assert tcp_contradictions(_dataset(q), er20) == []
+
+
+def test_identical_poses_from_two_on_and_one_joint_moving_is_enough(er20: Robot) -> None:
+    same = np.repeat(_spread(er20, 1), 2, axis=0)
+    with pytest.raises(DataError) as err:
+        check_dataset(_dataset(same), er20)
+    assert str(err.value) == (
+        "poses.csv: all 2 poses are identical (the same joint values in every row): the robot "
+        "never moved, so the readings cannot tell one parameter from another"
+    )
+    check_dataset(_dataset(same[:1]), er20)  # one pose is no repeat
+    for j in range(6):  # any one joint moving by one ulp makes the poses differ
+        moved = same.copy()
+        moved[1, j] = np.nextafter(moved[1, j], np.inf)
+        check_dataset(_dataset(moved), er20)
+
+
+def test_relative_readings_may_be_zero_or_negative(er20: Robot) -> None:
+    q = _spread(er20)
+    for low in (0.0, -250.0):
+        d = np.array([low, 800.0, 900.0, 1000.0])
+        with pytest.raises(DataError) as err:
+            check_dataset(_dataset(q, d), er20)
+        assert str(err.value) == (
+            f"poses.csv row 2, column 'distance': distance {low:g} mm; a distance must be "
+            "greater than 0 (a draw-wire zeroed at some pose reads relative lengths: add "
+            "--extras offset to identify its zero)"
+        )
+        check_dataset(_dataset(q, d), er20, relative=True)
+    tiny = np.array([1e-300, 800.0, 900.0, 1000.0])  # the smallest positive reading is one
+    check_dataset(_dataset(q, tiny), er20)
