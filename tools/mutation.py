@@ -163,7 +163,7 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
         "",
     ),
     "sizes": (["robcal/sizes.py"], ["test_sizes.py"], "not ctrl_c_during_a_long_plan"),
-    "io/bag": (["robcal/io/bag.py"], ["test_bag.py", "test_red_team.py"], ""),
+    "io/bag": (["robcal/io/bag.py"], ["test_bag_kinds.py", "test_bag.py", "test_red_team.py"], ""),
     "io/urdf_import": (
         ["robcal/io/urdf_import.py"],
         ["test_urdf_import.py", "test_urdf_import_edges.py", "test_red_team.py", "test_urdf.py"],

@@ -1,0 +1,61 @@
+"""What a path given to ``import-bag`` is, before rosbags opens it: each kind of file or folder
+that is no rosbag2 bag named in one sentence (robcal.io.bag._not_a_bag)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from robcal.io.bag import MCAP_MAGIC, ROS1_MAGIC, SQLITE_MAGIC, _not_a_bag
+
+
+def test_folders(tmp_path: Path) -> None:
+    folder = tmp_path / "bag"
+    folder.mkdir()
+    (folder / ".hidden").write_text("x")  # hidden files do not count
+    assert _not_a_bag(folder) == (
+        "is an empty folder; a rosbag2 bag is a folder holding metadata.yaml and .db3 or .mcap "
+        "files"
+    )
+    (folder / "notes.txt").write_text("x")
+    assert _not_a_bag(folder) == (
+        "holds no rosbag2 bag (no metadata.yaml, and 0 .db3/.mcap files); give the bag's "
+        "folder, or its one .db3 or .mcap file"
+    )
+    (folder / "a.db3").write_bytes(SQLITE_MAGIC)
+    assert _not_a_bag(folder) is None  # one storage file: rosbags may read it
+    (folder / "b.mcap").write_bytes(MCAP_MAGIC)
+    assert "and 2 .db3/.mcap files" in str(_not_a_bag(folder))
+    (folder / "metadata.yaml").write_text("rosbag2_bagfile_information: {}")
+    assert _not_a_bag(folder) is None
+
+
+def test_a_folder_of_ros1_bags(tmp_path: Path) -> None:
+    folder = tmp_path / "old"
+    folder.mkdir()
+    for name in ("a.bag", "b.bag", "readme.txt"):
+        (folder / name).write_bytes(ROS1_MAGIC)
+    why = str(_not_a_bag(folder))
+    assert why.startswith("holds ROS 1 bags (") and "no rosbag2 bag" in why
+    assert sorted(why.split("(")[1].split(")")[0].split(", ")) == ["a.bag", "b.bag"]
+    assert why.endswith("convert each with rosbags-convert (from the rosbags package)")
+
+
+@pytest.mark.parametrize(
+    ("content", "says"),
+    [
+        (ROS1_MAGIC + b"2.0\n", "is a ROS 1 bag; robcal reads ROS 2 bags (rosbag2): convert it "
+         "with rosbags-convert --src {path} --dst FOLDER (from the rosbags package) and import "
+         "FOLDER"),
+        (SQLITE_MAGIC + b"rest", None),
+        (MCAP_MAGIC + b"\r\n", None),
+        (b"", "is an empty file, not a bag"),
+        (b"SQLite format 2", "is not a bag: a rosbag2 bag is a folder with metadata.yaml, or its "
+         ".db3 (SQLite) or .mcap file, and this file is neither"),
+    ],
+)  # fmt: skip
+def test_files(tmp_path: Path, content: bytes, says: str | None) -> None:
+    path = tmp_path / "x.db3"
+    path.write_bytes(content)
+    assert _not_a_bag(path) == (None if says is None else says.format(path=path))
