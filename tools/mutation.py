@@ -159,7 +159,7 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
     "io/robot_file": (
         ["robcal/io/robot_file.py"],
-        ["test_robot_file.py", "test_red_team.py", "test_urdf.py"],
+        ["test_robot_file_keys.py", "test_robot_file.py", "test_red_team.py", "test_urdf.py"],
         "",
     ),
     "sizes": (["robcal/sizes.py"], ["test_sizes.py"], "not ctrl_c_during_a_long_plan"),
