@@ -191,3 +191,41 @@ def test_positions_keep_their_row_numbers_and_report_each_row(er20: Robot) -> No
 def test_q_start_is_checked_by_name(er20: Robot) -> None:
     with pytest.raises(InputError, match="q_start"):
         compensate_positions(er20, er20, np.zeros((2, 3)), q_start=np.zeros((2, 5)))
+
+
+def test_targets_in_metres_are_named_below_the_share_of_the_reach(er20: Robot) -> None:
+    from dataclasses import replace
+
+    from robcal.compensation import METRES_SHARE, check_target_scale
+    from robcal.errors import DataError
+
+    reach = length_scale(er20)
+    edge = METRES_SHARE * reach
+    # one target exactly at the share (along x, so its norm is the value), the rest inside it
+    at = np.array([[edge, 0.0, 0.0], [0.5, 0.5, 0.5]])
+    check_target_scale(er20, at)
+    below = at.copy()
+    below[0, 0] = np.nextafter(edge, 0.0)
+    with pytest.raises(DataError) as err:
+        check_target_scale(er20, below)
+    assert str(err.value) == (
+        f"every target lies within {below[0, 0]:.4g} mm of the base origin, while {er20.name} "
+        f"reaches about {reach:.4g} mm: the positions look like metres; add --length-unit m"
+    )
+    check_target_scale(er20, np.zeros((2, 3)))  # every target at the origin: no verdict
+    check_target_scale(er20, np.zeros((0, 3)))  # no targets: none
+    # a robot of at most 100 mm reach is not judged
+    small = replace(er20, a=er20.a * 0 + 10.0, d=er20.d * 0, tool=np.array([0.0, 0.0, 40.0]))
+    assert length_scale(small) == 100.0
+    check_target_scale(small, np.array([[0.1, 0.0, 0.0]]))
+    bigger = replace(small, tool=np.array([0.0, 0.0, 40.0 + 1e-9]))
+    with pytest.raises(DataError):
+        check_target_scale(bigger, np.array([[0.1, 0.0, 0.0]]))
+
+
+def test_compensate_positions_checks_the_target_scale(er20: Robot) -> None:
+    from robcal.errors import DataError
+
+    points = tool_points(er20, PROGRAM) / 1000.0  # the program's targets written in metres
+    with pytest.raises(DataError, match="look like metres"):
+        compensate_positions(er20, er20, points)
