@@ -265,3 +265,10 @@ def test_the_pose_estimate_bounds_what_a_simulation_allocates() -> None:
     finally:
         tracemalloc.stop()
     assert peak <= n * pose_bytes(robot.n_joints)
+
+
+def test_nothing_is_refused_where_the_memory_is_unknown(monkeypatch: pytest.MonkeyPatch) -> None:
+    import robcal.sizes as sizes
+
+    monkeypatch.setattr(sizes, "available_bytes", lambda: None)
+    require(10**12, 10**15, "--poses", "poses")  # no figure to compare with: allowed

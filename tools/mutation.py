@@ -386,6 +386,9 @@ EQUIVALENT: dict[str, str] = {
         )
         for k in (27, 28)
     },
+    "robcal.sizes.x_require__mutmut_7": (
+        "count 0 needs 0 bytes, which always fit (the budget is never negative)"
+    ),
     "robcal.estimators.base.x_least_squares_covariance__mutmut_11": (
         "m > n here: full and reduced SVD give the same s and Vt"
     ),
