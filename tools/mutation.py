@@ -108,7 +108,7 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
     "io/dataset": (
         ["robcal/io/dataset.py"],
-        ["test_dataset.py", "test_dataset_units.py", "test_red_team.py"],
+        ["test_dataset_inputs.py", "test_dataset.py", "test_dataset_units.py", "test_red_team.py"],
         "not poses_too_close",
     ),
     "metrics": (["robcal/metrics.py"], ["test_metrics.py", "test_calibration.py"], ""),

@@ -1,0 +1,122 @@
+"""read_dataset on the red team's inputs, word by word: the header row's checks, a column of
+dates, durations or booleans named by its dtype, the decimal-comma hint, robcal's own truth
+columns kept out of the ignored ones, a header with no rows."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from robcal.errors import DataError
+from robcal.io.dataset import TRUTH_COLUMNS, ColumnMap, column_map_from_doc, read_dataset
+
+JOINTS = [f"j{k}" for k in range(1, 7)]
+
+
+def _table(n: int = 6) -> pd.DataFrame:
+    rng = np.random.default_rng(0)
+    t = pd.DataFrame(rng.uniform(-30, 30, (n, 6)), columns=JOINTS)
+    t["distance"] = rng.uniform(900, 1100, n)
+    return t
+
+
+@pytest.mark.parametrize("bad", [0, -1, True, 2.0, "2"])
+def test_the_header_row_is_a_row_number(bad: object) -> None:
+    with pytest.raises(DataError) as err:
+        ColumnMap(header_row=bad)  # type: ignore[arg-type]
+    assert str(err.value) == f"the header row must be a row number of 1 or more, got {bad!r}"
+    with pytest.raises(DataError) as err:
+        column_map_from_doc({"header_row": bad}, "m.yaml")
+    assert str(err.value) == (
+        f"m.yaml: field 'header_row' must be a row number of 1 or more, got {bad!r}"
+    )
+    with pytest.raises(DataError, match=r"field 'part\.header_row' must be"):
+        column_map_from_doc({"header_row": bad}, "m.yaml", "part.")
+
+
+def test_a_header_row_of_one_and_more() -> None:
+    assert ColumnMap().header_row == 1
+    assert column_map_from_doc({}, "m.yaml").header_row == 1
+    assert column_map_from_doc({"header_row": 1}, "m.yaml").header_row == 1
+    assert column_map_from_doc({"header_row": 4}, "m.yaml").header_row == 4
+
+
+@pytest.mark.parametrize(
+    ("values", "kind", "dtype"),
+    [
+        (pd.date_range("2026-01-01", periods=6), "dates and times", "datetime64"),
+        (pd.to_timedelta(np.arange(6), unit="s"), "durations", "timedelta64"),
+        ([True, False] * 3, "true/false values", "bool"),
+    ],
+)
+def test_a_column_that_cannot_hold_numbers_names_its_dtype(
+    values: object, kind: str, dtype: str, tmp_path: Path
+) -> None:
+    t = _table()
+    t["j3"] = values
+    path = tmp_path / "d.parquet"
+    t.to_parquet(path)
+    written = pd.read_parquet(path)["j3"].dtype  # the unit (ns, us) is the writer's
+    assert str(written).startswith(dtype)
+    with pytest.raises(DataError) as err:
+        read_dataset(path, 6)
+    assert str(err.value) == (
+        f"{path}, column 'j3': holds {kind} (dtype {written}), not numbers; expected a number "
+        "in deg"
+    )
+
+
+def test_a_decimal_comma_names_the_option(tmp_path: Path) -> None:
+    path = tmp_path / "d.csv"
+    _table().to_csv(path, index=False)
+    lines = path.read_text().splitlines()
+    cells = lines[2].split(",")
+    lines[2] = ",".join([*cells[:2], '"44,79"', *cells[3:]])
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(DataError) as err:
+        read_dataset(path, 6)
+    assert str(err.value).endswith(
+        "expected a number in deg; if the file writes decimal commas, add --decimal , (or "
+        "'decimal: ,' in a column map)"
+    )
+    lines[2] = ",".join([*cells[:2], "4x", *cells[3:]])
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(DataError) as err:
+        read_dataset(path, 6)
+    assert str(err.value).endswith("expected a number in deg")
+
+
+def test_truth_columns_are_kept_but_not_called_ignored(tmp_path: Path) -> None:
+    t = _table()
+    for c in TRUTH_COLUMNS:
+        t[c] = 1.0
+    t["operator"] = "A"
+    path = tmp_path / "d.csv"
+    t.to_csv(path, index=False)
+    data = read_dataset(path, 6)
+    assert data.ignored == ("operator",)
+    assert set(data.others) == {*TRUTH_COLUMNS, "operator"}
+    assert data.others["operator"].tolist() == ["A"] * 6
+
+
+def test_a_header_and_no_rows(tmp_path: Path) -> None:
+    path = tmp_path / "d.csv"
+    path.write_text("Run 1\n" + ",".join([*JOINTS, "distance"]) + "\n")
+    with pytest.raises(DataError) as err:
+        read_dataset(path, 6, ColumnMap(header_row=2))
+    assert str(err.value) == (
+        f"{path}: the table has no rows: a header (row 2) and no data rows below it"
+    )
+
+
+def test_title_rows_are_found_by_the_mapped_joint_names(tmp_path: Path) -> None:
+    t = _table().rename(columns={j: f"axis {k}" for k, j in enumerate(JOINTS, start=1)})
+    path = tmp_path / "d.csv"
+    path.write_text("Run 1\n" + t.to_csv(index=False))
+    cmap = ColumnMap(joints=tuple(f"axis {k}" for k in range(1, 7)))
+    with pytest.raises(DataError, match=r"row 2 is \(axis 1, .*add --header-row 2"):
+        read_dataset(path, 6, cmap)
+    assert read_dataset(path, 6, ColumnMap(joints=cmap.joints, header_row=2)).n_poses == 6
