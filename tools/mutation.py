@@ -458,12 +458,17 @@ def workspace(root: Path, module: str, scratch: Path) -> Path:
     return work
 
 
-def run_module(work: Path, budget: float, children: int) -> tuple[float, bool]:
-    """Run mutmut in ``work`` for at most ``budget`` seconds; (seconds taken, finished)."""
+def run_module(
+    work: Path, budget: float, children: int, only: list[str] | None = None
+) -> tuple[float, bool]:
+    """Run mutmut in ``work`` for at most ``budget`` seconds; (seconds taken, finished).
+
+    ``only``: mutant name patterns (fnmatch, e.g. ``robcal.sanity.x_check_joint_order*``); the
+    other mutants are left "not checked", so the score is that of the functions matched."""
     env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
     log = (work / "mutmut.log").open("w")
     start = time.monotonic()
-    cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(children)]
+    cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(children), *(only or [])]
     proc = subprocess.Popen(cmd, cwd=work, stdout=log, stderr=subprocess.STDOUT, env=env)
     try:
         proc.wait(timeout=budget)
@@ -570,6 +575,11 @@ def main() -> None:
         "--equivalents", action="store_true", help="markdown list of the judged-equivalent ones"
     )
     parser.add_argument("--json", type=Path, help="also write the scores here")
+    parser.add_argument(
+        "--only",
+        action="append",
+        help="mutant name pattern to run (repeatable; e.g. 'robcal.sanity.x_check_joint_order*')",
+    )
     opts = parser.parse_args()
     unknown = set(opts.modules) - set(MODULES)
     if unknown:
@@ -581,7 +591,7 @@ def main() -> None:
         seconds, finished = 0.0, True
         if not (opts.survivors or opts.report or opts.equivalents):
             work = workspace(opts.root.resolve(), module, scratch)
-            seconds, finished = run_module(work, opts.budget, opts.children)
+            seconds, finished = run_module(work, opts.budget, opts.children, opts.only)
         elif not work.exists():
             continue
         status = results(work)
