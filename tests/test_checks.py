@@ -241,3 +241,15 @@ def test_relative_readings_may_be_zero_or_negative(er20: Robot) -> None:
         check_dataset(_dataset(q, d), er20, relative=True)
     tiny = np.array([1e-300, 800.0, 900.0, 1000.0])  # the smallest positive reading is one
     check_dataset(_dataset(q, tiny), er20)
+
+
+def test_close_poses_below_a_millimetre_and_their_index_type(er20: Robot) -> None:
+    q = np.repeat(_spread(er20, 1), 3, axis=0)
+    radius = np.linalg.norm(tool_points(er20, q[:1])[0, :2])
+    q[1, 0] += 2.0 * np.arcsin(0.5 / (2.0 * radius))  # a 0.5 mm chord
+    q[2, 0] += 1.0  # far away
+    assert list(close_poses(_dataset(q), er20, 1.0)) == [1]  # a limit of 1 mm still applies
+    for limit, data in ((1.0, q[[0, 2]]), (0.0, q), (10.0, q[:1])):
+        found = close_poses(_dataset(data), er20, limit)
+        assert found.size == 0 and found.dtype == np.intp  # an index array, even when empty
+        assert data[found].shape == (0, 6)

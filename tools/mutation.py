@@ -190,12 +190,12 @@ EQUIVALENT_RULES: list[tuple[str, str, str]] = [
         "float64 in, float64 out: every caller passes float64 arrays or lists of floats",
     ),
     (
-        r"^(?!.*np\.(zeros|ones|empty|full)\().*dtype=np\.intp",
+        r"^(?!.*np\.(zeros|ones|empty|full|array)\().*dtype=np\.intp",
         r"(dtype=None|, \))",
         "numpy's default integer is int64, which is intp on the 64-bit platforms robcal supports",
     ),
     (
-        r"^(?!.*np\.(zeros|ones|empty|full)\().*dtype=np\.int64",
+        r"^(?!.*np\.(zeros|ones|empty|full|array)\().*dtype=np\.int64",
         r"(dtype=None|, \))",
         "numpy's default integer is int64",
     ),
@@ -352,6 +352,14 @@ EQUIVALENT: dict[str, str] = {
             "ratio > 1, >= 1 and > 2 pick the same"
         )
         for k in (65, 66)
+    },
+    **{
+        f"robcal.checks.x_close_poses__mutmut_{k}": (
+            "the guard only saves work: with min_move_mm <= 0 no step is below it (steps are "
+            "never negative), and one pose has no step; either way the result is an empty intp "
+            "array"
+        )
+        for k in (1, 2)
     },
     **{
         f"robcal.sanity.x__rigid_misfit__mutmut_{k}": (
