@@ -103,8 +103,8 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
     "checks": (
         ["robcal/checks.py"],
-        ["test_checks.py", "test_dataset.py", "test_red_team.py"],
-        "not poses_too_close",
+        ["test_checks.py", "test_red_team.py"],
+        "checks or identical or mirrored or reversed or negative_readings",
     ),
     "io/dataset": (
         ["robcal/io/dataset.py"],
@@ -148,26 +148,24 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
     "io/tables": (
         ["robcal/io/tables.py"],
-        [
-            "test_tables.py",
-            "test_red_team.py",
-            "test_dataset.py",
-            "test_dataset_units.py",
-            "test_input_files.py",
-        ],
-        "not poses_too_close",
+        ["test_tables.py", "test_red_team.py"],
+        "tables or semicolon or decimal_commas or title_rows or date_column",
     ),
     "io/robot_file": (
         ["robcal/io/robot_file.py"],
-        ["test_robot_file_keys.py", "test_robot_file.py", "test_red_team.py", "test_urdf.py"],
-        "",
+        ["test_robot_file_keys.py", "test_robot_file.py", "test_red_team.py"],
+        "robot_file or robot_keys or radians",
     ),
     "sizes": (["robcal/sizes.py"], ["test_sizes.py"], "not ctrl_c_during_a_long_plan"),
-    "io/bag": (["robcal/io/bag.py"], ["test_bag_kinds.py", "test_bag.py", "test_red_team.py"], ""),
+    "io/bag": (
+        ["robcal/io/bag.py"],
+        ["test_bag_kinds.py", "test_bag.py", "test_red_team.py"],
+        "bag",
+    ),
     "io/urdf_import": (
         ["robcal/io/urdf_import.py"],
-        ["test_urdf_import.py", "test_urdf_import_edges.py", "test_red_team.py", "test_urdf.py"],
-        "",
+        ["test_urdf_import_edges.py", "test_urdf_import.py", "test_red_team.py"],
+        "urdf or mimic",
     ),
 }
 
