@@ -120,7 +120,7 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     "sanity": (
         ["robcal/sanity.py"],
         ["test_sanity_limits.py", "test_sanity_frames.py", "test_pair_file.py", "test_red_team.py"],
-        "",
+        "sanity or pair_file or mirrored or reversed or identical",
     ),
     "splits": (
         ["robcal/splits.py"],
