@@ -212,3 +212,24 @@ def test_a_workbook_with_title_rows(tmp_path: Path) -> None:
         pd.DataFrame({"j1": [1.0]}).to_excel(w, sheet_name="Only", index=False)
         pd.DataFrame().to_excel(w, sheet_name="Blank", index=False)
     assert read_table(one)["j1"].tolist() == [1.0]  # the one sheet that holds data
+
+
+def test_title_rows_above_a_semicolon_header(tmp_path: Path) -> None:
+    path = tmp_path / "t.csv"
+    path.write_text("Run 12;2026-05-01\nj1;x\n1;2\n")
+    with pytest.raises(DataError, match=r"row 1 \('Run 12, 2026-05-01'\) is not a header, row 2 "
+                                        r"is \(j1, x\)"):  # fmt: skip
+        read_table(path, is_header=_joints)
+
+
+def test_a_header_row_with_nothing_below_or_only_blank_lines(tmp_path: Path) -> None:
+    path = tmp_path / "t.csv"
+    path.write_text("Run 12\nnotes\nj1,x\n")  # the header is the last row: an empty table
+    table = read_table(path, header_row=3)
+    assert list(table.columns) == ["j1", "x"] and len(table) == 0
+    path.write_text("Run 12\nnotes\n\n\n")  # from row 3 on only blank lines
+    with pytest.raises(DataError) as err:
+        read_table(path, header_row=3)
+    assert str(err.value) == (
+        f"{path}: header row 3 named, but the file has 4 rows and none from row 3 on"
+    )

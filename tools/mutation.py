@@ -360,6 +360,21 @@ EQUIVALENT: dict[str, str] = {
         for k in (1, 2)
     },
     **{
+        f"robcal.io.tables.x__csv_rows__mutmut_{k}": (
+            "csv.reader of a one-line list always yields one row ([] for a blank line): next's "
+            "default is never used"
+        )
+        for k in (2, 4)
+    },
+    "robcal.io.tables.x__read_csv__mutmut_1": "read_table always passes header_row",
+    "robcal.io.tables.x__read_csv__mutmut_6": "codec names are case-blind",
+    **{
+        f"robcal.io.tables.x_decimal_mark__mutmut_{k}": (
+            "the counts are only tested for being non-zero"
+        )
+        for k in (13, 17)
+    },
+    **{
         f"robcal.sanity.x__rigid_misfit__mutmut_{k}": (
             "the other factor is centred (its rows sum to 0), so adding a centroid to every row "
             "of one factor adds nothing to the cross-covariance"
