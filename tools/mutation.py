@@ -260,13 +260,6 @@ _HELPER = (
 #: Explicit judgements, name -> reason (names as mutmut 3.8 numbers the current sources; re-judge
 #: them when a function changes).
 EQUIVALENT: dict[str, str] = {
-    **{
-        f"robcal.checks.x_check_dataset__mutmut_{k}": (
-            "the guard only saves work: with min_move_mm <= 0 no step is below it, and one "
-            "pose has no step"
-        )
-        for k in (69, 70, 72)
-    },
     "robcal.kinematics.x__args__mutmut_4": _KERNEL_ARGS,
     "robcal.kinematics.x_tool_point_jacobian__mutmut_15": _KERNEL_ARGS,
     "robcal.kinematics.x_tool_point_jacobian__mutmut_37": _KERNEL_ARGS,
@@ -351,6 +344,10 @@ EQUIVALENT: dict[str, str] = {
         )
         for k in (65, 66)
     },
+    "robcal.checks.x_steps__mutmut_3": (
+        "callers pass the nominal tool points of the same dataset: recomputing them gives the "
+        "same points"
+    ),
     **{
         f"robcal.checks.x_close_poses__mutmut_{k}": (
             "the guard only saves work: with min_move_mm <= 0 no step is below it (steps are "
