@@ -122,3 +122,21 @@ def test_reach_message_names_the_files_length_unit() -> None:
         " mm is implausible for a robot; check units.length (the file says mm; a robot reaches "
         "20 mm to 50 m)"
     )
+
+
+def test_a_payload_of_zero_kg_and_the_payloads_messages() -> None:
+    doc = _doc()
+    doc["payload"] = {"mass": 0.0, "com": [0.0, 0.0, 50.0]}
+    robot = parse_robot(yaml.safe_dump(doc), "r.yaml")
+    assert robot.payload is not None and robot.payload.mass == 0.0  # an empty gripper
+    for payload, says in (
+        ({"mass": -0.5, "com": [0, 0, 50]}, "field 'payload.mass' must be 0 kg or more, got -0.5"),
+        ({"com": [0, 0, 50]}, "missing field 'payload.mass'"),
+        ({"mass": "heavy", "com": [0, 0, 50]}, "field 'payload.mass' must be a number"),
+        ({"mass": 1.0}, "missing field 'payload.com'"),
+        ({"mass": 1.0, "com": [0, "x", 50]}, "field 'payload.com[1]' must be a number, got 'x'"),
+        ({"mass": 1.0, "com": [0, 0, 3e7]}, "field 'payload.com[2]' is 3e+07 mm"),
+    ):
+        doc["payload"] = payload
+        msg = _error(doc)
+        assert msg.startswith("r.yaml: ") and says in msg, msg

@@ -153,8 +153,8 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
     "io/robot_file": (
         ["robcal/io/robot_file.py"],
-        ["test_robot_file_keys.py", "test_robot_file.py", "test_red_team.py"],
-        "robot_file or robot_keys or radians",
+        ["test_robot_file_keys.py", "test_robot_file.py", "test_tolerances.py", "test_red_team.py"],
+        "robot_file or robot_keys or radians or tolerance",
     ),
     "sizes": (["robcal/sizes.py"], ["test_sizes.py"], "not ctrl_c_during_a_long_plan"),
     "io/bag": (
