@@ -59,3 +59,39 @@ def test_files(tmp_path: Path, content: bytes, says: str | None) -> None:
     path = tmp_path / "x.db3"
     path.write_bytes(content)
     assert _not_a_bag(path) == (None if says is None else says.format(path=path))
+
+
+def _result(n: int, dropped: dict[str, int]) -> object:
+    import numpy as np
+
+    from robcal.io.bag import BagImport
+
+    return BagImport(
+        path="b.db3", joints_topic="/joint_states", measure_topic="/wire",
+        measure_type="std_msgs/msg/Float64", kind="length", joint_names=("a", "b"),
+        q=np.zeros((n, 2)), time_s=np.arange(n, dtype=float), gap_s=np.zeros(n),
+        values=np.full((n, 1), 1000.0), n_measurements=n + sum(dropped.values()),
+        n_joint_states=10, dropped=dropped,
+    )  # fmt: skip
+
+
+def test_summaries_and_a_bag_with_nothing_paired(tmp_path: Path) -> None:
+    from robcal.errors import DataError
+    from robcal.io.bag import _topic_list, write_bag_csv
+
+    assert _result(3, {}).summary() == "paired 3 of 3 measurements; dropped none"  # type: ignore[attr-defined]
+    nothing = _result(0, {"before the first joint state": 2})
+    with pytest.raises(DataError) as err:
+        write_bag_csv(nothing, tmp_path / "o.csv")  # type: ignore[arg-type]
+    assert str(err.value) == (
+        "b.db3: no measurement was paired (paired 0 of 2 measurements; dropped 2: 2 before the "
+        "first joint state); nothing to write"
+    )
+    assert not (tmp_path / "o.csv").exists()
+    one = write_bag_csv(_result(1, {}), tmp_path / "one.csv")  # type: ignore[arg-type]
+    assert len(one.read_text().splitlines()) == 2  # the header and the one pose
+    assert _topic_list({}) == "none"
+    assert (
+        _topic_list({"/b": ("t2", 3), "/a": ("t1", 1)})
+        == "/a (t1, 1 messages), /b (t2, 3 messages)"
+    )
