@@ -253,3 +253,13 @@ def test_close_poses_below_a_millimetre_and_their_index_type(er20: Robot) -> Non
         found = close_poses(_dataset(data), er20, limit)
         assert found.size == 0 and found.dtype == np.intp  # an index array, even when empty
         assert data[found].shape == (0, 6)
+
+
+def test_a_copied_row_with_a_negative_zero_is_a_copy(er20: Robot) -> None:
+    q = _spread(er20, 5)
+    q[:, 0] = 0.0
+    q[4] = q[1]
+    q[4, 0] = -0.0  # the same joint value, written "-0" by some exporter
+    d = np.array([900.0, 950.0, 1000.0, 1050.0, 950.0])
+    with pytest.raises(DataError, match="row 6: duplicates row 3"):
+        check_dataset(_dataset(q, d), er20)
