@@ -140,3 +140,12 @@ def test_a_payload_of_zero_kg_and_the_payloads_messages() -> None:
         doc["payload"] = payload
         msg = _error(doc)
         assert msg.startswith("r.yaml: ") and says in msg, msg
+
+
+def test_the_generic_tolerances_round_trip_in_the_files_units() -> None:
+    doc = _doc()
+    doc["tolerance"] = {"length": 0.5, "angle": 0.02, "theta": "free"}
+    robot = parse_robot(yaml.safe_dump(doc), "r.yaml")
+    written = yaml.safe_load(robot_to_yaml(robot))["tolerance"]
+    assert written == {"length": 0.5, "angle": 0.02, "theta": "free"}  # deg, as read
+    assert dict(parse_robot(robot_to_yaml(robot), "r.yaml").tolerances) == dict(robot.tolerances)

@@ -344,6 +344,13 @@ EQUIVALENT: dict[str, str] = {
         )
         for k in (65, 66)
     },
+    **{
+        f"robcal.io.robot_file.x__tolerances_doc__mutmut_{k}": (
+            "only the 'angle' kind is read (to write degrees): an entry whose kind is anything "
+            "else, or none, is written in mm either way"
+        )
+        for k in (5, 6, 7, 8)
+    },
     "robcal.checks.x_steps__mutmut_3": (
         "callers pass the nominal tool points of the same dataset: recomputing them gives the "
         "same points"
