@@ -227,3 +227,30 @@ def test_handedness_verdict_at_its_two_limits(ur5: Robot, monkeypatch: pytest.Mo
     monkeypatch.setattr(sanity, "MUCH_BETTER", np.nextafter(at, -np.inf))
     with pytest.raises(DataError, match="left-handed"):
         check_handedness(data, ur5)
+
+
+def test_the_two_messages_word_for_word(ur5: Robot) -> None:
+    q = _q(ur5, 40)
+    p = tool_points(ur5, q) * np.array([1.0, -1.0, 1.0])
+    data = _dataset(q, positions=p)
+    rotated = _rigid_misfit(tool_points(ur5, q), p, mirror=False)
+    mirrored = _rigid_misfit(tool_points(ur5, q), p, mirror=True)
+    with pytest.raises(DataError) as err:
+        check_handedness(data, ur5)
+    assert str(err.value) == (
+        f"d.csv, columns x, y, z: the measured positions are a mirror image of the nominal tool "
+        f"points (through a reflection they fit to {mirrored:.3g} mm, median; through any "
+        f"rotation to {rotated:.3g} mm): the tracker frame is left-handed; flip the sign of one "
+        "axis (e.g. y) or export the positions in a right-handed frame"
+    )
+    back = _reversed(ur5, 30)
+    written = _distance_misfit(tool_points(ur5, back.q), back.distance, back.station)
+    right = _distance_misfit(tool_points(ur5, back.q[:, ::-1]), back.distance, back.station)
+    with pytest.raises(DataError) as err:
+        check_joint_order(back, ur5)
+    assert str(err.value) == (
+        "d.csv, columns j1, j2, j3, j4, j5, j6: the joint columns look reversed: read in reverse "
+        f"order they fit the readings to {right:.3g} mm (median), as written to {written:.3g} "
+        "mm; if joint 1 is in column 'j6', name the columns in joint order with --joints "
+        "j6,j5,j4,j3,j2,j1"
+    )

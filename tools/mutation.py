@@ -379,6 +379,14 @@ EQUIVALENT: dict[str, str] = {
         for k in (13, 17)
     },
     **{
+        f"robcal.sanity.{name}": "mirror=None is falsy: the proper rotation, as mirror=False"
+        for name in (
+            "x_check_handedness__mutmut_15",
+            "x_check_joint_order__mutmut_28",
+            "x_check_joint_order__mutmut_40",
+        )
+    },
+    **{
         f"robcal.sanity.x__rigid_misfit__mutmut_{k}": (
             "the other factor is centred (its rows sum to 0), so adding a centroid to every row "
             "of one factor adds nothing to the cross-covariance"
