@@ -210,3 +210,56 @@ def test_tcp_tolerance_at_the_limit(er20: Robot) -> None:
     assert [s.row for s in tcp_contradictions(ds, er20, tol_mm=gap)] == [6]
     assert [s.row for s in tcp_contradictions(ds, er20, tol_mm=np.nextafter(gap, 0))] == [5, 6]
     assert tcp_contradictions(_dataset(q), er20) == []
+
+
+def test_identical_poses_from_two_on_and_one_joint_moving_is_enough(er20: Robot) -> None:
+    same = np.repeat(_spread(er20, 1), 2, axis=0)
+    with pytest.raises(DataError) as err:
+        check_dataset(_dataset(same), er20)
+    assert str(err.value) == (
+        "poses.csv: all 2 poses are identical (the same joint values in every row): the robot "
+        "never moved, so the readings cannot tell one parameter from another"
+    )
+    check_dataset(_dataset(same[:1]), er20)  # one pose is no repeat
+    for j in range(6):  # any one joint moving by one ulp makes the poses differ
+        moved = same.copy()
+        moved[1, j] = np.nextafter(moved[1, j], np.inf)
+        check_dataset(_dataset(moved), er20)
+
+
+def test_relative_readings_may_be_zero_or_negative(er20: Robot) -> None:
+    q = _spread(er20)
+    for low in (0.0, -250.0):
+        d = np.array([low, 800.0, 900.0, 1000.0])
+        with pytest.raises(DataError) as err:
+            check_dataset(_dataset(q, d), er20)
+        assert str(err.value) == (
+            f"poses.csv row 2, column 'distance': distance {low:g} mm; a distance must be "
+            "greater than 0 (a draw-wire zeroed at some pose reads relative lengths: add "
+            "--extras offset to identify its zero)"
+        )
+        check_dataset(_dataset(q, d), er20, relative=True)
+    tiny = np.array([1e-300, 800.0, 900.0, 1000.0])  # the smallest positive reading is one
+    check_dataset(_dataset(q, tiny), er20)
+
+
+def test_close_poses_below_a_millimetre_and_their_index_type(er20: Robot) -> None:
+    q = np.repeat(_spread(er20, 1), 3, axis=0)
+    radius = np.linalg.norm(tool_points(er20, q[:1])[0, :2])
+    q[1, 0] += 2.0 * np.arcsin(0.5 / (2.0 * radius))  # a 0.5 mm chord
+    q[2, 0] += 1.0  # far away
+    assert list(close_poses(_dataset(q), er20, 1.0)) == [1]  # a limit of 1 mm still applies
+    for limit, data in ((1.0, q[[0, 2]]), (0.0, q), (10.0, q[:1])):
+        found = close_poses(_dataset(data), er20, limit)
+        assert found.size == 0 and found.dtype == np.intp  # an index array, even when empty
+        assert data[found].shape == (0, 6)
+
+
+def test_a_copied_row_with_a_negative_zero_is_a_copy(er20: Robot) -> None:
+    q = _spread(er20, 5)
+    q[:, 0] = 0.0
+    q[4] = q[1]
+    q[4, 0] = -0.0  # the same joint value, written "-0" by some exporter
+    d = np.array([900.0, 950.0, 1000.0, 1050.0, 950.0])
+    with pytest.raises(DataError, match="row 6: duplicates row 3"):
+        check_dataset(_dataset(q, d), er20)

@@ -101,18 +101,26 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
         ],
         "not ekf+rpf and not hybrid",
     ),
-    "checks": (["robcal/checks.py"], ["test_checks.py", "test_dataset.py"], ""),
-    "io/dataset": (["robcal/io/dataset.py"], ["test_dataset.py", "test_dataset_units.py"], ""),
+    "checks": (
+        ["robcal/checks.py"],
+        ["test_checks.py", "test_red_team.py"],
+        "checks or identical or mirrored or reversed or negative_readings",
+    ),
+    "io/dataset": (
+        ["robcal/io/dataset.py"],
+        ["test_dataset_inputs.py", "test_dataset.py", "test_dataset_units.py", "test_red_team.py"],
+        "not poses_too_close",
+    ),
     "metrics": (["robcal/metrics.py"], ["test_metrics.py", "test_calibration.py"], ""),
     "compensation": (
         ["robcal/compensation.py"],
-        ["test_compensation.py", "test_compensation_limits.py"],
+        ["test_compensation.py", "test_compensation_limits.py", "test_red_team.py"],
         "",
     ),
     "sanity": (
         ["robcal/sanity.py"],
-        ["test_sanity_limits.py", "test_pair_file.py"],
-        "",
+        ["test_sanity_limits.py", "test_sanity_frames.py", "test_pair_file.py", "test_red_team.py"],
+        "sanity or pair_file or mirrored or reversed or identical",
     ),
     "splits": (
         ["robcal/splits.py"],
@@ -138,6 +146,36 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
         ["test_pose_file.py", "test_pose_map_fields.py", "test_read_paths_units.py"],
         "not campaign",
     ),
+    "io/tables": (
+        ["robcal/io/tables.py"],
+        ["test_tables.py", "test_red_team.py"],
+        "tables or semicolon or decimal_commas or title_rows or date_column",
+    ),
+    "io/robot_file": (
+        ["robcal/io/robot_file.py"],
+        ["test_robot_file_keys.py", "test_robot_file.py", "test_tolerances.py", "test_red_team.py"],
+        "robot_file or robot_keys or radians or tolerance",
+    ),
+    "sizes": (["robcal/sizes.py"], ["test_sizes.py"], "not ctrl_c_during_a_long_plan"),
+    "io/bag": (
+        ["robcal/io/bag.py"],
+        ["test_bag_kinds.py", "test_bag.py", "test_red_team.py"],
+        "bag",
+    ),
+    "io/urdf_import": (
+        ["robcal/io/urdf_import.py"],
+        ["test_urdf_import_edges.py", "test_urdf_import.py", "test_red_team.py"],
+        "urdf or mimic",
+    ),
+}
+
+#: Lines not to mutate, per module (mutmut's ``do_not_mutate_patterns``), each with its reason.
+NOT_MUTATED: dict[str, tuple[list[str], str]] = {
+    "io/robot_file": (
+        [r'folder = resources\.files\("robcal"\) / "robots"', r"p\.name\[:-5\] for p in folder"],
+        "the body of builtin_names: conftest calls it at import (the `builtin` fixture's params), "
+        "so a trampolined builtin_names fails mutmut's forced-fail run with a conftest error",
+    ),
 }
 
 #: Mutants judged equivalent: (removed line, added line) patterns of a one-line change that cannot
@@ -150,12 +188,12 @@ EQUIVALENT_RULES: list[tuple[str, str, str]] = [
         "float64 in, float64 out: every caller passes float64 arrays or lists of floats",
     ),
     (
-        r"^(?!.*np\.(zeros|ones|empty|full)\().*dtype=np\.intp",
+        r"^(?!.*np\.(zeros|ones|empty|full|array)\().*dtype=np\.intp",
         r"(dtype=None|, \))",
         "numpy's default integer is int64, which is intp on the 64-bit platforms robcal supports",
     ),
     (
-        r"^(?!.*np\.(zeros|ones|empty|full)\().*dtype=np\.int64",
+        r"^(?!.*np\.(zeros|ones|empty|full|array)\().*dtype=np\.int64",
         r"(dtype=None|, \))",
         "numpy's default integer is int64",
     ),
@@ -205,16 +243,23 @@ _SCALE_ONLY = (
     "column scaling is for conditioning only: lstsq of (J0 / s) y = -r0 with x = y / s "
     "has the same solution for any positive s, including s = 1"
 )
+_LAST_FRAME = (
+    "the last frame's origin: any point of the last axis gives the same tool point (the tool "
+    "offset is measured from it)"
+)
+_LAST_X = "the last frame's x: any unit vector perpendicular to its axis (the tool absorbs it)"
+_PARALLEL = (
+    "parallel axes: any common normal is one (foot1 stays on line 1); d of the two joints "
+    "absorbs where"
+)
+_HELPER = (
+    "the helper vector of 'any perpendicular' is scaled, or at |z[0]| = 0.9 exactly, or in the "
+    "branch |z[0]| >= 0.9 where it cannot be parallel to z: the cross product stays a valid "
+    "perpendicular, normalized after"
+)
 #: Explicit judgements, name -> reason (names as mutmut 3.8 numbers the current sources; re-judge
 #: them when a function changes).
 EQUIVALENT: dict[str, str] = {
-    **{
-        f"robcal.checks.x_check_dataset__mutmut_{k}": (
-            "the guard only saves work: with min_move_mm <= 0 no step is below it, and one "
-            "pose has no step"
-        )
-        for k in (69, 70, 72)
-    },
     "robcal.kinematics.x__args__mutmut_4": _KERNEL_ARGS,
     "robcal.kinematics.x_tool_point_jacobian__mutmut_15": _KERNEL_ARGS,
     "robcal.kinematics.x_tool_point_jacobian__mutmut_37": _KERNEL_ARGS,
@@ -299,6 +344,84 @@ EQUIVALENT: dict[str, str] = {
         )
         for k in (65, 66)
     },
+    **{
+        f"robcal.io.robot_file.x__tolerances_doc__mutmut_{k}": (
+            "only the 'angle' kind is read (to write degrees): an entry whose kind is anything "
+            "else, or none, is written in mm either way"
+        )
+        for k in (5, 6, 7, 8)
+    },
+    "robcal.checks.x_steps__mutmut_3": (
+        "callers pass the nominal tool points of the same dataset: recomputing them gives the "
+        "same points"
+    ),
+    **{
+        f"robcal.checks.x_close_poses__mutmut_{k}": (
+            "the guard only saves work: with min_move_mm <= 0 no step is below it (steps are "
+            "never negative), and one pose has no step; either way the result is an empty intp "
+            "array"
+        )
+        for k in (1, 2)
+    },
+    **{
+        f"robcal.io.tables.x__csv_rows__mutmut_{k}": (
+            "csv.reader of a one-line list always yields one row ([] for a blank line): next's "
+            "default is never used"
+        )
+        for k in (2, 4)
+    },
+    "robcal.io.tables.x__read_csv__mutmut_1": "read_table always passes header_row",
+    "robcal.io.tables.x__read_csv__mutmut_6": "codec names are case-blind",
+    **{
+        f"robcal.io.tables.x_decimal_mark__mutmut_{k}": (
+            "the counts are only tested for being non-zero"
+        )
+        for k in (13, 17)
+    },
+    **{
+        f"robcal.sanity.{name}": "mirror=None is falsy: the proper rotation, as mirror=False"
+        for name in (
+            "x_check_handedness__mutmut_15",
+            "x_check_joint_order__mutmut_28",
+            "x_check_joint_order__mutmut_40",
+        )
+    },
+    **{
+        f"robcal.sanity.x__rigid_misfit__mutmut_{k}": (
+            "the other factor is centred (its rows sum to 0), so adding a centroid to every row "
+            "of one factor adds nothing to the cross-covariance"
+        )
+        for k in (8, 9)
+    },
+    "robcal.sanity.x__distance_misfit__mutmut_28": (
+        "no station with enough poses: written and reversed are fitted on the same stations, so "
+        "both are 0.0 (or 1.0), below BAD_FIT_MM either way: no verdict"
+    ),
+    **{f"robcal.io.urdf_import.x__axis_frames__mutmut_{k}": _LAST_FRAME for k in (26, 27, 28, 34)},
+    **{f"robcal.io.urdf_import.x__axis_frames__mutmut_{k}": _LAST_X for k in (37, 40, 43, 45)},
+    "robcal.io.urdf_import.x__axis_frames__mutmut_5": (
+        "the first frame's origin: any point of axis 0 (its foot from points[1] is one); the "
+        "base absorbs it"
+    ),
+    **{f"robcal.io.urdf_import.x__common_normal__mutmut_{k}": _PARALLEL for k in (9, 15)},
+    **{
+        f"robcal.io.urdf_import.x__common_normal__mutmut_{k}": _HELPER for k in (84, 89, 91, 92, 93)
+    },
+    **{f"robcal.io.urdf_import.x__last_x__mutmut_{k}": _HELPER for k in (8, 13, 15, 16, 17)},
+    "robcal.io.urdf_import.x__last_x__mutmut_20": (
+        "x_prev is the common normal of the previous axis and this one, so perpendicular to z: "
+        "dot(x_prev, z) is 0 and the sign of the projection does not matter"
+    ),
+    **{
+        f"robcal.io.urdf_import.x__last_x__mutmut_{k}": (
+            "x_prev is a unit vector perpendicular to z, so proj has norm 1; taken or not, the "
+            "last x is perpendicular to z, which is all the tool offset needs"
+        )
+        for k in (27, 28)
+    },
+    "robcal.sizes.x_require__mutmut_7": (
+        "count 0 needs 0 bytes, which always fit (the budget is never negative)"
+    ),
     "robcal.estimators.base.x_least_squares_covariance__mutmut_11": (
         "m > n here: full and reduced SVD give the same s and Vt"
     ),
@@ -347,6 +470,11 @@ def workspace(root: Path, module: str, scratch: Path) -> Path:
         *[f"    src/{g}" for g in globs],
         "do_not_mutate =",
         "    src/robcal/_kernels.py",
+        *(
+            ["do_not_mutate_patterns =", *[f"    {p}" for p in NOT_MUTATED[module][0]]]
+            if module in NOT_MUTATED
+            else []
+        ),
         "pytest_add_cli_args =",
         *[f"    {a}" for a in args],
         "pytest_add_cli_args_test_selection =",
@@ -363,12 +491,17 @@ def workspace(root: Path, module: str, scratch: Path) -> Path:
     return work
 
 
-def run_module(work: Path, budget: float, children: int) -> tuple[float, bool]:
-    """Run mutmut in ``work`` for at most ``budget`` seconds; (seconds taken, finished)."""
+def run_module(
+    work: Path, budget: float, children: int, only: list[str] | None = None
+) -> tuple[float, bool]:
+    """Run mutmut in ``work`` for at most ``budget`` seconds; (seconds taken, finished).
+
+    ``only``: mutant name patterns (fnmatch, e.g. ``robcal.sanity.x_check_joint_order*``); the
+    other mutants are left "not checked", so the score is that of the functions matched."""
     env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
     log = (work / "mutmut.log").open("w")
     start = time.monotonic()
-    cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(children)]
+    cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(children), *(only or [])]
     proc = subprocess.Popen(cmd, cwd=work, stdout=log, stderr=subprocess.STDOUT, env=env)
     try:
         proc.wait(timeout=budget)
@@ -475,6 +608,11 @@ def main() -> None:
         "--equivalents", action="store_true", help="markdown list of the judged-equivalent ones"
     )
     parser.add_argument("--json", type=Path, help="also write the scores here")
+    parser.add_argument(
+        "--only",
+        action="append",
+        help="mutant name pattern to run (repeatable; e.g. 'robcal.sanity.x_check_joint_order*')",
+    )
     opts = parser.parse_args()
     unknown = set(opts.modules) - set(MODULES)
     if unknown:
@@ -486,7 +624,7 @@ def main() -> None:
         seconds, finished = 0.0, True
         if not (opts.survivors or opts.report or opts.equivalents):
             work = workspace(opts.root.resolve(), module, scratch)
-            seconds, finished = run_module(work, opts.budget, opts.children)
+            seconds, finished = run_module(work, opts.budget, opts.children, opts.only)
         elif not work.exists():
             continue
         status = results(work)
