@@ -87,11 +87,21 @@ def test_csv_rows_count_blank_lines_and_the_separator_is_kept(tmp_path: Path) ->
     assert read_table(path).attrs["sep"] == ","
 
 
-@pytest.mark.xfail(strict=True, reason="pandas' sniffer splits a lone name at one of its letters")
 def test_a_one_column_csv_keeps_its_name(tmp_path: Path) -> None:
+    """pandas' delimiter guesser once read this as columns 'dis' and 'ance'."""
     path = tmp_path / "t.csv"
-    path.write_text("distance\n1.5\n2.5\n")  # read as columns 'dis' and 'ance'
+    path.write_text("distance\n1.5\n2.5\n")
     assert read_table(path)["distance"].tolist() == ["1.5", "2.5"]
+
+
+@pytest.mark.parametrize(("sep", "decimal"), [(",", "."), (";", ","), ("\t", "."), ("\t", ",")])
+def test_the_delimiter_is_taken_from_the_header(tmp_path: Path, sep: str, decimal: str) -> None:
+    path = tmp_path / "t.csv"
+    path.write_text(f"j1{sep}distance\n1{decimal}5{sep}2\n3{sep}4{decimal}25\n")
+    table = read_table(path)
+    assert list(table.columns) == ["j1", "distance"]
+    assert table["distance"].tolist() == ["2", f"4{decimal}25"]
+    assert table.attrs["sep"] == sep
 
 
 def test_a_header_row_below_titles(tmp_path: Path) -> None:
@@ -119,8 +129,11 @@ def test_the_header_is_searched_for_in_the_first_rows_only(tmp_path: Path) -> No
         if named:
             with pytest.raises(DataError, match=f"row {row} is"):
                 read_table(path, is_header=_joints)
-        else:
-            read_table(path, is_header=_joints)  # beyond the search: not named
+        else:  # beyond the search: the first row is taken as the header, and the file's
+            # rows below it do not fit it
+            with pytest.raises(DataError, match=f"row {row}: 2 cells where the header "
+                                                r"\(row 1\) names 1; .*--header-row"):  # fmt: skip
+                read_table(path, is_header=_joints)
 
 
 @pytest.mark.parametrize(

@@ -110,9 +110,9 @@ def _title_rows(
 
 
 def _csv_rows(lines: list[str]) -> list[list[str]]:
-    """The cells of CSV ``lines``, each split at ';' if it holds one, else at ','."""
+    """The cells of CSV ``lines``, each split at its own :func:`delimiter`."""
     return [
-        [c.strip() for c in next(csv.reader([line], delimiter=";" if ";" in line else ","), [])]
+        [c.strip() for c in next(csv.reader([line], delimiter=delimiter(line)), [])]
         for line in lines
     ]
 
@@ -137,14 +137,23 @@ def _read_csv(
         raise DataError(f"{path}: header row {header_row} named, but the file has "
                         f"{len(lines)} rows and none from row {header_row} on")  # fmt: skip
     text = "".join(lines[header_row - 1 :])
+    first = next((line for line in text.splitlines() if line.strip()), "")
+    sep = delimiter(first)
 
     def read(**kw: Any) -> Any:
-        # sep=None: pandas sniffs ',' or ';' (files with decimal commas use ';') from line 1.
         options = {"dtype": str, "keep_default_na": False, "skipinitialspace": True} | kw
         try:
-            return pd.read_csv(io.StringIO(text), sep=None, engine="python", **options)
-        except csv.Error:  # one column: nothing to sniff
-            return pd.read_csv(io.StringIO(text), sep=",", **options)
+            return pd.read_csv(io.StringIO(text), sep=sep, **options)
+        except pd.errors.ParserError as exc:  # rows of more cells than the header has
+            found = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", str(exc))
+            if found is None:
+                raise
+            n, line, cells = (int(g) for g in found.groups())
+            raise DataError(
+                f"{path} row {line + header_row - 1}: {cells} cells where the header (row "
+                f"{header_row}) names {n}; if the header is below title rows, name its row "
+                "with --header-row (or 'header_row:' in a column map)"
+            ) from None
 
     header = read(header=None, nrows=1)  # the names as written (pandas renames repeats)
     where = str(path) if header_row == 1 else f"{path} (header row {header_row})"
@@ -157,9 +166,20 @@ def _read_csv(
     rows = np.flatnonzero(filled.to_numpy()) + 1 + header_row
     table = table[filled.to_numpy()].reset_index(drop=True)
     table.attrs["rows"] = rows
-    first = next((line for line in text.splitlines() if line.strip()), "")
-    table.attrs["sep"] = ";" if ";" in first else ","
+    table.attrs["sep"] = sep
     return table
+
+
+def delimiter(header: str) -> str:
+    """The delimiter of a CSV file from its header line: ``;`` where the line holds one (the
+    files of a decimal-comma locale), else a tab where it holds one, else ``,``. Chosen from
+    those three only: a guesser that may pick any character splits a lone column name at one
+    of its letters."""
+    if ";" in header:
+        return ";"
+    if "\t" in header:
+        return "\t"
+    return ","
 
 
 def _read_xlsx(
