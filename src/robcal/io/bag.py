@@ -288,16 +288,6 @@ def _typestore(distro: str) -> Any:
     return get_typestore(Stores.ROS2_HUMBLE if distro == "humble" else Stores.ROS2_JAZZY)
 
 
-def bag_topics(path: str | Path) -> dict[str, tuple[str, int]]:
-    """The bag's topics: name -> (message type, message count)."""
-    reader = _open(Path(path))
-    try:
-        return {name: (str(info.msgtype), int(info.msgcount)) for name, info in
-                reader.topics.items()}  # fmt: skip
-    finally:
-        reader.close()
-
-
 def _topic_list(topics: dict[str, tuple[str, int]]) -> str:
     return ", ".join(f"{n} ({t}, {c} messages)" for n, (t, c) in sorted(topics.items())) or "none"
 
