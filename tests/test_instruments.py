@@ -13,16 +13,16 @@ from robcal.campaign import INSTRUMENTS as CAMPAIGN_INSTRUMENTS
 from robcal.campaign import load_campaign
 from robcal.errors import InputError
 from robcal.io.pair_file import PAIR_SIGMA
-from robcal.measurements import PointDistance, Position
+from robcal.measurements import FixedPoints, Planes, PointDistance, Position
 from robcal.measurements.pair_distance import PairDistance
 from robcal.planning.plan import INSTRUMENTS as PLAN_INSTRUMENTS
 from robcal.planning.plan import make_setup
 from robcal.robot import Robot
 
-SHIPPED = ("drawwire", "tracker-position", "tracker-pose", "ballbar")
+SHIPPED = ("drawwire", "tracker-position", "tracker-pose", "ballbar", "plane", "fixed-point")
 
 
-def test_the_four_instruments_are_registered_once_each() -> None:
+def test_the_six_instruments_are_registered_once_each() -> None:
     assert instruments.names() == SHIPPED
     rows = instruments.rows()
     assert [r["name"] for r in rows] == list(SHIPPED)
@@ -32,7 +32,9 @@ def test_the_four_instruments_are_registered_once_each() -> None:
 
 @pytest.mark.parametrize(("alias", "name"), [("tracker", "tracker-position"),
                                              ("6D", "tracker-pose"), ("pose", "tracker-pose"),
-                                             ("ballbar", "ballbar")])  # fmt: skip
+                                             ("ballbar", "ballbar"), ("touch-probe", "plane"),
+                                             ("Socket", "fixed-point"),
+                                             ("ball-in-socket", "fixed-point")])  # fmt: skip
 def test_aliases_read_as_the_one_name(alias: str, name: str) -> None:
     assert instruments.get(alias).name == name
 
@@ -49,6 +51,8 @@ def test_every_path_uses_the_registry_sigma(tmp_path: Path, er20: Robot) -> None
     assert PointDistance((1.0, 2.0, 3.0)).sigma == sigma["drawwire"]
     assert Position().sigma == sigma["tracker-position"]
     assert PairDistance().sigma == PAIR_SIGMA == sigma["ballbar"]
+    assert Planes(("t",), ((0.0, 0.0, 0.0),), ((0.0, 0.0, 1.0),)).sigma == sigma["plane"]
+    assert FixedPoints(("A",), ((0.0, 0.0, 0.0),)).sigma == sigma["fixed-point"]
     for name in PLAN_INSTRUMENTS:
         assert make_setup(er20, name).sigma == sigma[name]
     assert make_setup(er20, "tracker").instrument == "tracker-position"
@@ -115,7 +119,18 @@ def test_every_problem_is_an_estimation_problem(er20: Robot) -> None:
     assert not isinstance(object(), EstimationProblem)
 
 
-def test_robcal_instruments_lists_the_four_with_their_one_sigma() -> None:
+def test_contact_instruments_read_labels_and_are_not_planned_yet(er20: Robot) -> None:
+    """Planes and sockets read joints and a label column; the planner refuses them in one
+    sentence rather than planning with rows it does not have."""
+    for name, label in (("plane", "plane"), ("fixed-point", "point")):
+        record = instruments.get(name)
+        assert [c.default for c in record.columns] == ["j1..jN", label]
+        assert record.problem == "ContactProblem" and not record.plannable
+        with pytest.raises(InputError, match=rf"--instrument {name}: not planned yet"):
+            make_setup(er20, name)
+
+
+def test_robcal_instruments_lists_the_six_with_their_one_sigma() -> None:
     import json
 
     from typer.testing import CliRunner
@@ -126,9 +141,9 @@ def test_robcal_instruments_lists_the_four_with_their_one_sigma() -> None:
     res = CliRunner().invoke(app, ["instruments", "--json"])
     assert res.exit_code == 0, res.output
     rows = json.loads(res.output)
-    assert [r["name"] for r in rows] == ["drawwire", "tracker-position", "tracker-pose",
-                                         "ballbar"]  # fmt: skip
+    assert [r["name"] for r in rows] == list(SHIPPED)
     for r in rows:
         assert float(r["sigma_mm"]) == instruments.default_sigma(r["name"])
     table = CliRunner().invoke(app, ["instruments"], env={"COLUMNS": "120"})
     assert table.exit_code == 0 and "tracker-position" in table.output
+    assert "fixed-point" in table.output and "touch-probe" in table.output

@@ -62,12 +62,21 @@ def rows() -> list[dict[str, str]]:
 
 
 def _register_shipped() -> None:
-    from robcal.instruments import ballbar, drawwire, tracker_pose, tracker_position
+    from robcal.instruments import (
+        ballbar,
+        drawwire,
+        fixed_point,
+        plane,
+        tracker_pose,
+        tracker_position,
+    )
 
     register(drawwire.INSTRUMENT)
     register(tracker_position.INSTRUMENT)
     register(tracker_pose.INSTRUMENT)
     register(ballbar.INSTRUMENT)
+    register(plane.INSTRUMENT)
+    register(fixed_point.INSTRUMENT)
 
 
 _register_shipped()
