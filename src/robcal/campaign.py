@@ -37,6 +37,7 @@ from robcal.estimators import Estimate
 from robcal.estimators.lm import levenberg_marquardt
 from robcal.estimators.map import residual_noise
 from robcal.identifiability import IdentifiabilityReport, analyze
+from robcal.io.contact_file import ContactDataset
 from robcal.io.dataset import (
     Dataset,
 )
@@ -50,6 +51,7 @@ from robcal.metrics import ErrorStats, error_stats
 from robcal.parameters import ParameterSpace, parse_tolerances, with_tolerances
 from robcal.pipeline.assess import ParameterRow, parameter_rows, with_blocks
 from robcal.pipeline.build import candidates, per_pose, pose_loads, start_model
+from robcal.pipeline.contact import CONTACT, concat, contact_errors, contact_problem, held_length
 from robcal.pipeline.curve import PriorSummary
 from robcal.pipeline.fit import correlations_of, identify, tool_baseline
 from robcal.pipeline.options import (
@@ -77,6 +79,7 @@ from robcal.pipeline.validate import Validation, Verdict, verdict
 from robcal.problems import CombinedProblem, PairProblem, PoseProblem, Problem
 from robcal.problems.base import ProblemBase
 from robcal.problems.chain import JointBlock
+from robcal.problems.contact import ContactProblem
 from robcal.problems.poses import POSE_NAMES
 from robcal.problems.prior import PriorProblem
 from robcal.robot import Robot, parallel_betas
@@ -189,6 +192,8 @@ def _build(
                 "drawwire": "its stations' anchors",
                 "tracker-position": "the tracker's pose",
                 "tracker-pose": "the tracker's pose and the probe",
+                "plane": "its planes",
+                "fixed-point": "its sockets' positions",
             }[group.instrument]
             which = ", ".join(p.name for p in group.parts)
             raise DataError(f"the {group.instrument} part(s) {which} "
@@ -204,6 +209,10 @@ def _build(
         readings = data.distance if data.positions is None else data.positions.reshape(-1)
         group.problem = Problem(robot, model, data.q, readings, (*names, *own), data.station,
                                 blocks=blocks, pose_data=_loads(chosen, options))  # fmt: skip
+    elif group.instrument in CONTACT:
+        data_c = concat([d for d in chosen if isinstance(d, ContactDataset)])
+        where = f"{data_c.path} (its {data_c.n_poses} rows that identify)"
+        group.problem, own = contact_problem(robot, data_c, names, sigma, blocks, where)
     elif group.instrument == "ballbar":
         pairs = [d for d in chosen if isinstance(d, PairDataset)]
         offset = np.cumsum([0] + [d.q.shape[0] for d in pairs])
@@ -233,8 +242,9 @@ def _robot_names(robot: Robot, groups: Sequence[_Group], extras: Sequence[str]) 
     """The robot's candidates: MDH, the tool point when a tracker sees it or ``tool`` is asked
     for (as :func:`robcal.calibration.candidates`), the betas with ``beta``."""
     names = [r.name for r in robot.parameters() if r.block in ("alpha", "a", "theta", "d")]
-    tracker = any(g.instrument.startswith("tracker") for g in groups)
-    if tracker or "tool" in extras:
+    sees_tool = any(g.instrument.startswith("tracker") or g.instrument in CONTACT
+                    for g in groups)  # fmt: skip
+    if sees_tool or "tool" in extras:
         names += [r.name for r in robot.parameters() if r.block == "tool"]
     if "beta" in extras:
         names += parallel_betas(robot)
@@ -291,6 +301,9 @@ def _validation_errors(
                          ref.sigma_rad, ref.free, blocks=blocks)  # fmt: skip
         r = pp.raw_residuals(full, False)[0].reshape(-1, 6)
         return np.linalg.norm(r[:, :3], axis=1), np.degrees(np.linalg.norm(r[:, 3:], axis=1))
+    if isinstance(data, ContactDataset):
+        assert isinstance(ref, ContactProblem)
+        return contact_errors(ref, data, full), None
     assert isinstance(ref, Problem)
     labels = ref.model.labels if isinstance(ref.model, DistanceStations) else ("",)
     missing = [lab for lab in data.station_labels if lab not in labels]
@@ -317,6 +330,7 @@ class _Combination:
     combined: CombinedProblem
     index: dict[str, int]
     blocks: tuple[JointBlock, ...]
+    held: tuple[str, str] | None = None
 
 
 def _combine(robot: Robot, groups: Sequence[_Group], opts: CalibrationOptions,
@@ -333,14 +347,16 @@ def _combine(robot: Robot, groups: Sequence[_Group], opts: CalibrationOptions,
         raise DataError(f"{where}: no part identifies; give a part 'use: identify' or "
                         "'use: both'")  # fmt: skip
     parts = [g.problem for g in fitting if g.problem is not None]
-    free = (*names, *(n for g in fitting for n in g.own))
+    held = held_length(parts, names)
+    free = (*(n for n in names if held is None or n != held[0]),
+            *(n for g in fitting for n in g.own))  # fmt: skip
     combined = CombinedProblem(parts, [None] * len(parts), free)
     if opts.tolerance:
         records = combined.space.records
         combined.space = ParameterSpace(with_tolerances(records, parse_tolerances(
             opts.tolerance, records)), combined.free)  # fmt: skip
     index = {g.instrument: k for k, g in enumerate(fitting)}
-    return _Combination(built, fitting, combined, index, blocks)
+    return _Combination(built, fitting, combined, index, blocks, held)
 
 
 @dataclass(frozen=True)
@@ -482,6 +498,8 @@ def calibrate_campaign(
     groups = _read_groups(robot, campaign, opts, notes)
     say("identifying")
     fit = _fit_groups(robot, groups, opts, campaign.path)
+    if fit.combination.held is not None:
+        notes.append(fit.combination.held[1])
     say("validating")
     validations = _validate_parts(robot, groups, fit, opts, campaign.path, say)
     curve = None
@@ -631,17 +649,21 @@ def _row_variables(g: _Group, problem: ProblemBase) -> dict[str, tuple[FloatArra
     pair's first pose), the reading (mm; a position's or a 6D pose's distance from the
     tracker) and the file's row order."""
     q = np.asarray(getattr(problem, "q"))  # noqa: B009
+    reading: FloatArray | None
     if isinstance(problem, PairProblem):
         q, reading = q[problem.pairs[:, 0]], np.asarray(problem.measured)
     elif isinstance(problem, PoseProblem):
         reading = np.linalg.norm(problem.positions, axis=1)
+    elif isinstance(problem, ContactProblem):  # a contact reads nothing
+        reading = None
     else:
         assert isinstance(problem, Problem)
         k = problem.model.n_outputs
         reading = np.linalg.norm(np.asarray(problem.measured).reshape(-1, k), axis=1)
     rows = np.concatenate([d.rows[i] for d, i in zip(g.data, g.ident, strict=True) if i.size])
     out = {f"joint {j + 1}": (np.degrees(q[:, j]), "deg") for j in range(q.shape[1])}
-    out["reading"] = (reading, "mm")
+    if reading is not None:
+        out["reading"] = (reading, "mm")
     out["row order"] = (rows.astype(np.float64), "row")
     return out
 
@@ -657,7 +679,7 @@ def _part_fits(fit: _CampaignFit) -> list[PartFit]:
         if isinstance(part_problem, PoseProblem):
             r = r.reshape(-1, 6)[:, :3].reshape(-1)
         width = 1 if isinstance(part_problem, PairProblem) else 3
-        if isinstance(part_problem, Problem):
+        if isinstance(part_problem, Problem | ContactProblem):
             width = part_problem.model.n_outputs
         per_row = r if width == 1 else np.linalg.norm(r.reshape(-1, width), axis=1)
         variables = _row_variables(g, part_problem)

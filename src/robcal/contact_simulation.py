@@ -41,10 +41,12 @@ DEFAULT_PLANES: tuple[tuple[str, tuple[float, float, float], tuple[float, float,
     ("side", (500.0, 800.0, 1300.0), (0.0, -1.0, 0.0), 250.0),
 )  # fmt: skip
 
-#: Two sockets 300 mm apart in front of an ER20-C10 (mm, base frame) and their distance.
+#: Sockets in front of an ER20-C10 (mm, base frame): A and B 300 mm apart (their distance
+#: the known one), C between them and 200 mm further out; the first two are the default.
 DEFAULT_SOCKETS: tuple[tuple[str, tuple[float, float, float]], ...] = (
     ("A", (900.0, 100.0, 1400.0)),
     ("B", (900.0, 400.0, 1400.0)),
+    ("C", (1100.0, 250.0, 1400.0)),
 )
 #: Reach-like length of the ER20-C10 (sum of |a| and |d|, mm), to scale the defaults.
 _ER20_LENGTH = 2478.051
@@ -82,21 +84,35 @@ def _scale(robot: Robot) -> float:
     return float((np.sum(np.abs(robot.a)) + np.sum(np.abs(robot.d))) / _ER20_LENGTH)
 
 
-def default_planes(robot: Robot, radius: float = 3.0) -> tuple[Planes, FloatArray]:
-    """:data:`DEFAULT_PLANES` scaled by the robot's size, as true planes, and each patch's
-    half-size (K,) in mm."""
-    k = _scale(robot)
-    planes = Planes(tuple(p[0] for p in DEFAULT_PLANES),
-                    tuple(tuple(k * c for c in p[1]) for p in DEFAULT_PLANES),  # type: ignore[misc]
-                    tuple(p[2] for p in DEFAULT_PLANES), radius=radius)  # fmt: skip
-    return planes, np.array([k * p[3] for p in DEFAULT_PLANES])
+def _count(count: int, table: tuple[object, ...], what: str, option: str) -> int:
+    if not 1 <= count <= len(table):
+        raise InputError(f"{option} takes 1 to {len(table)} (robcal's default {what}), got "
+                         f"{count}; place others through robcal.contact_simulation")  # fmt: skip
+    return count
 
 
-def default_sockets(robot: Robot) -> tuple[FixedPoints, dict[tuple[str, str], float]]:
-    """:data:`DEFAULT_SOCKETS` scaled by the robot's size, and their known distance (mm)."""
+def default_planes(robot: Robot, radius: float = 3.0, count: int = 3) -> tuple[Planes, FloatArray]:
+    """The first ``count`` of :data:`DEFAULT_PLANES` scaled by the robot's size, as true
+    planes, and each patch's half-size (K,) in mm."""
     k = _scale(robot)
-    pts = tuple(tuple(k * c for c in s[1]) for s in DEFAULT_SOCKETS)
-    labels = tuple(s[0] for s in DEFAULT_SOCKETS)
+    rows = DEFAULT_PLANES[: _count(count, DEFAULT_PLANES, "planes", "--planes")]
+    planes = Planes(tuple(p[0] for p in rows),
+                    tuple(tuple(k * c for c in p[1]) for p in rows),  # type: ignore[misc]
+                    tuple(p[2] for p in rows), radius=radius)  # fmt: skip
+    return planes, np.array([k * p[3] for p in rows])
+
+
+def default_sockets(
+    robot: Robot, count: int = 2
+) -> tuple[FixedPoints, dict[tuple[str, str], float]]:
+    """The first ``count`` of :data:`DEFAULT_SOCKETS` scaled by the robot's size, and the
+    known distance between the first two (mm; none for one socket)."""
+    k = _scale(robot)
+    rows = DEFAULT_SOCKETS[: _count(count, DEFAULT_SOCKETS, "sockets", "--points")]
+    pts = tuple(tuple(k * c for c in s[1]) for s in rows)
+    labels = tuple(s[0] for s in rows)
+    if len(rows) < 2:
+        return FixedPoints(labels, pts), {}  # type: ignore[arg-type]
     d = float(np.linalg.norm(np.subtract(pts[1], pts[0])))
     return FixedPoints(labels, pts), {(labels[0], labels[1]): d}  # type: ignore[arg-type]
 

@@ -28,10 +28,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robcal import simulation
+from robcal.contact_simulation import ContactData
 from robcal.errors import DataError, InputError
 from robcal.gravity import Payload
+from robcal.measurements.fixed_point import FixedPoints
+from robcal.pipeline.contact import CONTACT
 from robcal.robot import Robot
 from robcal.simulation import Loading, NoiseModel, SyntheticStations
+from robcal.sizes import pose_bytes, require
 
 #: Poses of a drawn campaign when the request names none.
 DEFAULT_POSES = 100
@@ -78,6 +82,13 @@ class SimulationRequest:
         Every other pose carries this payload mass instead (kg).
     pulley_mm, sensor_quad : float
         Every true station's guide-pulley radius (mm) and quadratic reading term (1/mm).
+    instrument : {"drawwire", "plane", "fixed-point"}
+        Draw-wire readings, or touches of planes (:func:`robcal.contact_simulation.
+        simulate_planes`) or a ball seated in sockets (``simulate_sockets``): joints and a
+        label only, the noise the contact's own.
+    planes, points : int, optional
+        How many of robcal's default planes (1 to 3; default 3) or sockets (1 to 3; default
+        2, 300 mm apart) the contacts are on.
     """
 
     poses: int = DEFAULT_POSES
@@ -95,9 +106,13 @@ class SimulationRequest:
     second_payload_kg: float | None = None
     pulley_mm: float = 0.0
     sensor_quad: float = 0.0
+    instrument: str = "drawwire"
+    planes: int | None = None
+    points: int | None = None
 
     def check(self) -> None:
         """Refuse options that do not fit together, before anything is read or drawn."""
+        self._check_contact()
         file, path = self.poses_file is not None, self.path
         refusals = (
             (self.poses < 1 or self.stations < 1, "--poses and --stations must be at least 1"),
@@ -124,6 +139,32 @@ class SimulationRequest:
             if refused:
                 raise InputError(message)
 
+    def _check_contact(self) -> None:
+        """Refuse draw-wire options with a contact instrument, and the reverse."""
+        from robcal import instruments
+
+        name = instruments.get(self.instrument, "--instrument").name
+        if name not in ("drawwire", *CONTACT):
+            raise InputError(f"--instrument {name}: simulate writes drawwire, plane or "
+                             "fixed-point files")  # fmt: skip
+        if self.planes is not None and name != "plane":
+            raise InputError("--planes applies to --instrument plane")
+        if self.points is not None and name != "fixed-point":
+            raise InputError("--points applies to --instrument fixed-point")
+        if name == "drawwire":
+            return
+        wire = [opt for opt, given in (
+            ("--stations", self.stations != 1), ("--offset", self.offset_mm != 0.0),
+            ("--path", self.path != "random"), ("--unmodelled", self.unmodelled_rms_mm is not None),
+            ("--poses-file", self.poses_file is not None), ("--anchor", self.anchor is not None),
+            ("--pulley", self.pulley_mm != 0.0), ("--sensor-quad", self.sensor_quad != 0.0),
+            ("--compliance, --payload", self._loads())) if given]  # fmt: skip
+        if wire:
+            raise InputError(f"{', '.join(wire)}: draw-wire options; --instrument {name} "
+                             "simulates contacts (joints and a label) at random poses")  # fmt: skip
+        if self.poses < 1:
+            raise InputError("--poses must be at least 1")
+
     def _loads(self) -> bool:
         return (self.compliance is not None or self.payload is not None
                 or self.second_payload_kg is not None)  # fmt: skip
@@ -135,8 +176,8 @@ class Simulation:
 
     Attributes
     ----------
-    data : SyntheticStations
-        True robot, stations, poses and readings.
+    data : SyntheticStations or ContactData
+        True robot, stations (or planes, sockets), poses and readings.
     errors : dict
         The true geometric errors (parameter name -> value, internal units).
     description : str
@@ -147,7 +188,7 @@ class Simulation:
         Whether the data file gets a station column (None: as the stations need).
     """
 
-    data: SyntheticStations
+    data: SyntheticStations | ContactData
     errors: dict[str, float]
     description: str
     notes: tuple[str, ...] = ()
@@ -180,6 +221,8 @@ def simulate_request(nominal: Robot, request: SimulationRequest) -> Simulation:
     from robcal.io.dataset import read_poses
 
     request.check()
+    if request.instrument != "drawwire":
+        return simulate_contact(nominal, request)
     given = (read_poses(request.poses_file, nominal.n_joints)
              if request.poses_file is not None else None)  # fmt: skip
     n_sim = given.n_poses if given is not None else request.poses
@@ -218,6 +261,37 @@ def simulate_request(nominal: Robot, request: SimulationRequest) -> Simulation:
         what = f"{request.poses} poses, {request.stations} station(s)"
     what += _errors_text(request, loading)
     return Simulation(sim, errs, what, notes, station_column)
+
+
+def simulate_contact(nominal: Robot, request: SimulationRequest) -> Simulation:
+    """Touches of the default planes or a ball seated in the default sockets
+    (:mod:`robcal.contact_simulation`) by ``nominal`` plus its true errors; the note names
+    what ``calibrate`` is to be told (the known distance, the probe radius)."""
+    from robcal import contact_simulation as cs
+    from robcal import instruments
+
+    request.check()
+    require(request.poses, pose_bytes(nominal.n_joints), "--poses", "poses")
+    name = instruments.get(request.instrument).name
+    rng = np.random.default_rng(request.seed)
+    errs = true_errors(nominal, request.errors, rng)
+    noise = NoiseModel("uniform", request.noise_mm)
+    n = request.poses
+    if name == "plane":
+        planes, half = cs.default_planes(nominal, count=request.planes or 3)
+        data = cs.simulate_planes(nominal, errs, n, rng, planes, half, noise)
+        what = f"{n} touches of {len(planes.labels)} plane(s) ({', '.join(planes.labels)})"
+        note = (f"the probe ball's radius is {planes.radius:g} mm: calibrate with "
+                f"--instrument plane --probe-radius {planes.radius:g}")  # fmt: skip
+    else:
+        free, known = cs.default_sockets(nominal, request.points or 2)
+        tied = tuple((a, b, d) for (a, b), d in known.items())
+        sockets = FixedPoints(free.labels, free.start, tied)
+        data = cs.simulate_sockets(nominal, errs, n, rng, sockets, noise)
+        what = f"{n} poses in {len(free.labels)} socket(s) ({', '.join(free.labels)})"
+        note = "calibrate with --instrument fixed-point" + "".join(
+            f" --distances {a}-{b}:{d:.6g}" for a, b, d in tied)  # fmt: skip
+    return Simulation(data, errs, what + _errors_text(request, None), (note,))
 
 
 def _errors_text(request: SimulationRequest, loading: Loading | None) -> str:

@@ -43,6 +43,21 @@ def calibrate(
         Path | None,
         typer.Option(help="Campaign YAML: several files and instruments (instead of --data)."),
     ] = None,
+    instrument: Annotated[
+        str | None,
+        typer.Option(help="plane or fixed-point: a contact file (joints and a label column) "
+                     "instead of readings; robcal instruments lists them."),
+    ] = None,
+    label: Annotated[
+        str | None, typer.Option(help="Label column of a contact file (default plane / point).")
+    ] = None,
+    distances: Annotated[
+        str | None,
+        typer.Option(help="Known distances between sockets, mm: A-B:50[,B-C:30] (fixed-point).")
+    ] = None,
+    probe_radius: Annotated[
+        float, typer.Option(help="The touch probe ball's radius, mm (plane).")
+    ] = 0.0,
     robot: o.RobotOpt, method: o.MethodOpt = _D.method, config: o.ConfigOpt = _D.config,
     joints: o.JointsOpt = _D.joints, distance: o.DistanceOpt = _D.distance,
     station: o.StationOpt = _D.station, tcp: o.TcpOpt = _D.tcp,
@@ -61,6 +76,10 @@ def calibrate(
 ) -> None:  # fmt: skip
     """Calibrate a robot from a measurement file and write model, report and plots."""
     args = CalibrateArgs.of(locals())
+    contact = (instrument, label, distances, probe_radius)
+    if instrument is not None or label is not None or distances is not None or probe_radius:
+        _calibrate_contact(data, campaign, out_dir, args, contact)
+        return
     if campaign is not None or data is None:
         _calibrate_campaign(campaign, data, out_dir, args)
         return
@@ -85,8 +104,7 @@ def _calibrate_campaign(
     campaign: Path | None, data: Path | None, out_dir: Path, args: CalibrateArgs
 ) -> None:
     """``robcal calibrate --campaign``: read, calibrate, print, write, exit as calibrate does."""
-    from robcal.campaign import calibrate_campaign, load_campaign
-    from robcal.report.campaign_report import CAMPAIGN_FILES, write_campaign
+    from robcal.campaign import load_campaign
 
     if campaign is None:
         fail("give --data FILE (one measurement file) or --campaign FILE (a campaign YAML)")
@@ -101,28 +119,66 @@ def _calibrate_campaign(
              "columns, units and sigma")  # fmt: skip
         return
     try:
-        check_output_dir(out_dir, args.force, CAMPAIGN_FILES)
-        model, _, options = calibration_setup(args)
-        plan = load_campaign(campaign)
-        with Console(stderr=True).status("calibrating") as status:
-            result = calibrate_campaign(model, plan, options,
-                                        progress=lambda stage: status.update(stage))  # fmt: skip
-            status.update("writing the report")
-            files = write_campaign(result, out_dir, force=args.force)
+        _run_campaign(load_campaign(campaign), out_dir, args)
     except RobcalError as exc:
         fail(str(exc))
+
+
+def _calibrate_contact(
+    data: Path | None, campaign: Path | None, out_dir: Path, args: CalibrateArgs,
+    contact: tuple[str | None, str | None, str | None, float],
+) -> None:  # fmt: skip
+    """``robcal calibrate --instrument plane|fixed-point --data FILE``: the file as a campaign of
+    one part (split as one file is), through the campaign's stages."""
+    from robcal.cli.parse import names
+    from robcal.pipeline.parts import ONE_FILE, Campaign, contact_file_part
+
+    if data is None or campaign is not None:
+        fail("--instrument, --label, --distances and --probe-radius describe one --data file; "
+             "a campaign file states them per part (instrument:, columns: {label: ...}, "
+             "distances:, radius:)")  # fmt: skip
         return
+    instrument, label, distances, radius = contact
+    foreign = [f"--{n.replace('_', '-')}" for n in ("config", "distance", "station", "tcp",
+                                                    "length_unit", "position")
+               if getattr(args, n) is not None]  # fmt: skip
+    columns = {"label": label, "joints": names(args.joints) if args.joints else None,
+               "joint_unit": args.joint_unit, "decimal": args.decimal, "sheet": args.sheet,
+               "header_row": args.header_row, "sigma": args.sigma, "radius": radius or None,
+               "distances": distances}  # fmt: skip
+    try:
+        part = contact_file_part(data, instrument, columns, foreign)
+        _run_campaign(Campaign(str(data), (part,), ONE_FILE), out_dir, args)
+    except RobcalError as exc:
+        fail(str(exc))
+
+
+def _run_campaign(plan: Any, out_dir: Path, args: CalibrateArgs) -> None:
+    """Calibrate, write and print a campaign, and exit as calibrate does (a
+    :class:`~robcal.errors.RobcalError` goes to the caller)."""
+    from robcal.campaign import calibrate_campaign
+    from robcal.report.campaign_report import CAMPAIGN_FILES, write_campaign
+
+    check_output_dir(out_dir, args.force, CAMPAIGN_FILES)
+    model, _, options = calibration_setup(args)
+    with Console(stderr=True).status("calibrating") as status:
+        result = calibrate_campaign(model, plan, options,
+                                    progress=lambda stage: status.update(stage))  # fmt: skip
+        status.update("writing the report")
+        files = write_campaign(result, out_dir, force=args.force)
     _print_campaign(result, files)
     _finish_campaign(result, args.force, args.strict)
 
 
 def _print_campaign(result: Any, files: dict[str, Path]) -> None:
     """Parts, identifiability, the per-part validation table (80 columns), verdict, warnings."""
+    from robcal.pipeline.parts import ONE_FILE
     from robcal.report.campaign_report import MODEL_ROWS, campaign_to_dict
 
     d = campaign_to_dict(result)
     n_id = sum(p["identify_rows"] for p in d["parts"])
-    say(f"[bold]{esc(result.nominal.name)}[/bold] from campaign {esc(d['campaign'])}: "
+    source = "" if result.campaign.description == ONE_FILE else "campaign "
+    say(f"[bold]{esc(result.nominal.name)}[/bold] from {source}{esc(d['campaign'])}: "
         f"{len(d['parts'])} part(s), {n_id} rows identify; method {d['method']}, prior "
         f"{d['prior']}")  # fmt: skip
     for p in d["parts"]:

@@ -92,6 +92,20 @@ _SensorQuad = Annotated[
         "(--extras sensor-poly fits it).",
     ),
 ]
+_Instrument = Annotated[
+    str,
+    typer.Option(
+        help="drawwire (readings), plane (touches of planes) or fixed-point (a ball "
+        "seated in sockets): contacts write joints and a plane / point label."
+    ),
+]
+_Planes = Annotated[
+    int | None, typer.Option(help="Planes touched (1 to 3: table, wall, side; default 3).")
+]
+_Points = Annotated[
+    int | None,
+    typer.Option(help="Sockets (1 to 3; default 2, A and B 300 mm apart, their distance known)."),
+]
 _Force = Annotated[bool, typer.Option("--force", help="Replace earlier simulation files in --out.")]
 
 
@@ -115,6 +129,9 @@ def simulate(
     second_payload: _SecondPayload = None,
     pulley: _Pulley = 0.0,
     sensor_quad: _SensorQuad = 0.0,
+    instrument: _Instrument = "drawwire",
+    planes: _Planes = None,
+    points: _Points = None,
     force: _Force = False,
 ) -> None:
     """Write a synthetic measurement file with the true robot beside it, to test any data path."""
@@ -130,7 +147,7 @@ def simulate(
             seed=seed, path=path, unmodelled_rms_mm=unmodelled, poses_file=poses_file,
             anchor=parse_xyz(anchor), compliance=parse_compliance(compliance, nominal.n_joints),
             payload=parse_payload(payload), second_payload_kg=second_payload, pulley_mm=pulley,
-            sensor_quad=sensor_quad,
+            sensor_quad=sensor_quad, instrument=instrument, planes=planes, points=points,
         )  # fmt: skip
         sim = simulate_request(nominal, request)
         data_path, robot_path, truth_path = write_simulation(

@@ -68,6 +68,13 @@ from numpy.typing import NDArray
 from robcal import instruments
 from robcal.errors import DataError, InputError
 from robcal.io import yaml_text
+from robcal.io.contact_file import (
+    ContactColumns,
+    ContactDataset,
+    contact_columns_from_doc,
+    parse_distances,
+    read_contact_file,
+)
 from robcal.io.dataset import (
     ColumnMap,
     Dataset,
@@ -77,6 +84,7 @@ from robcal.io.dataset import (
 )
 from robcal.io.pair_file import PairColumns, PairDataset, read_pair_file
 from robcal.io.pose_file import PoseColumns, PoseDataset, pose_columns_from_doc, read_pose_file
+from robcal.pipeline.contact import CONTACT, check_contact_file
 from robcal.pipeline.options import CalibrationOptions
 from robcal.pipeline.prepare import prepare
 from robcal.robot import Robot
@@ -92,7 +100,10 @@ INSTRUMENTS = instruments.names()
 #: Top-level keys of a campaign file, and the keys of one part.
 CAMPAIGN_KEYS = ("parts", "description")
 PART_KEYS = ("name", "instrument", "file", "columns", "units", "sigma", "decimal", "sheet",
-             "orientation", "poses", "use", "rows", "identify_rows", "validate_rows")  # fmt: skip
+             "orientation", "poses", "use", "rows", "identify_rows", "validate_rows", "radius",
+             "distances")  # fmt: skip
+#: The description of the campaign :func:`contact_file_part` makes of one ``--data`` file.
+ONE_FILE = "one --data file"
 USES = ("identify", "validate", "both")
 PAIR_COLUMN_KEYS = ("a_joints", "b_joints", "length", "a_pose", "b_pose", "pose_joints")
 
@@ -108,7 +119,7 @@ class Part:
         One of :data:`INSTRUMENTS`.
     file : Path
         Resolved against the campaign file's folder.
-    columns : ColumnMap, PoseColumns or PairColumns
+    columns : ColumnMap, PoseColumns, PairColumns or ContactColumns
     sigma : float
         Stated accuracy of one reading (mm; of one position coordinate for a 6D part).
     use : {"identify", "validate", "both"}
@@ -121,7 +132,7 @@ class Part:
     name: str
     instrument: str
     file: Path
-    columns: ColumnMap | PoseColumns | PairColumns
+    columns: ColumnMap | PoseColumns | PairColumns | ContactColumns
     sigma: float
     use: str = "both"
     rows: tuple[int, ...] | None = None
@@ -242,7 +253,8 @@ def _part(entry: Any, k: int, where: str, folder: Path) -> Part:
         raise DataError(f"{at}: identify_rows and validate_rows split a part with 'use: both', "
                         f"not 'use: {use}'")  # fmt: skip
     sub = {key: entry[key] for key in ("columns", "units", "sigma", "decimal", "sheet",
-                                        "orientation") if key in entry}  # fmt: skip
+                                        "orientation", "radius", "distances")
+           if key in entry}  # fmt: skip
     columns, sigma, subtract = _columns(instrument, sub, entry, where, prefix, folder)
     return Part(name, instrument, file, columns, sigma, use, rows["rows"], rows["identify_rows"],
                 rows["validate_rows"], subtract)  # fmt: skip
@@ -255,8 +267,15 @@ def _columns(
     where: str,
     prefix: str,
     folder: Path,
-) -> tuple[ColumnMap | PoseColumns | PairColumns, float, tuple[str, str, str] | None]:
+) -> tuple[ColumnMap | PoseColumns | PairColumns | ContactColumns, float,
+           tuple[str, str, str] | None]:  # fmt: skip
     """A part's column map, its stated sigma and its subtracted columns."""
+    for key, owner in (("radius", "plane"), ("distances", "fixed-point")):
+        if key in sub and instrument != owner:
+            raise DataError(f"{where}: field '{prefix}{key}' is for {owner} parts")
+    if instrument in CONTACT:
+        cc = contact_columns_from_doc(instrument, sub, where, prefix)
+        return cc, instruments.default_sigma(instrument) if cc.sigma is None else cc.sigma, None
     if instrument != "tracker-pose" and "orientation" in sub:
         raise DataError(f"{where}: field '{prefix}orientation' is for tracker-pose parts")
     if instrument != "ballbar" and "poses" in entry:
@@ -333,7 +352,7 @@ def _pair_columns(
 # --- reading a part ------------------------------------------------------------------------
 
 
-Data = Dataset | PairDataset | PoseDataset
+Data = Dataset | PairDataset | PoseDataset | ContactDataset
 
 
 def n_rows(data: Data) -> int:
@@ -342,7 +361,7 @@ def n_rows(data: Data) -> int:
 
 def select_rows(data: Data, keep: IntArray) -> Data:
     """Rows ``keep`` (indices) of any part's data."""
-    if isinstance(data, Dataset | PairDataset):
+    if isinstance(data, Dataset | PairDataset | ContactDataset):
         return data.select(keep)
     return replace(data, q=data.q[keep], positions=data.positions[keep],
                    rotations=data.rotations[keep], rows=data.rows[keep])  # fmt: skip
@@ -403,6 +422,9 @@ def read_part(part: Part, robot: Robot, options: CalibrationOptions, notes: list
     elif part.instrument == "tracker-pose":
         assert isinstance(part.columns, PoseColumns)
         data = read_pose_file(part.file, n, part.columns)
+    elif part.instrument in CONTACT:
+        assert isinstance(part.columns, ContactColumns)
+        data = read_contact_file(part.file, n, replace(part.columns, sigma=part.sigma))
     else:
         assert isinstance(part.columns, ColumnMap)
         data = read_dataset(part.file, n, replace(part.columns, sigma=part.sigma))
@@ -429,6 +451,10 @@ def read_part(part: Part, robot: Robot, options: CalibrationOptions, notes: list
         check_pair_lengths(data, robot)
     else:
         check_limits(data.q, data.rows, robot, data.path)
+        if isinstance(data, ContactDataset):
+            check_contact_file(robot, data, part.sigma)
+        if isinstance(data, ContactDataset) and data.ignored:
+            notes.append(f"part {part.name!r}: columns not used: {', '.join(data.ignored)}")
     return data
 
 
@@ -477,3 +503,48 @@ def roles(
         return np.sort(ident), np.setdiff1d(every, ident), None
     assert val is not None
     return np.setdiff1d(every, val), np.sort(val), None
+
+
+def contact_file_part(
+    path: Path,
+    instrument: str | None,
+    columns: dict[str, Any],
+    foreign: Sequence[str] = (),
+) -> Part:
+    """One contact file (``calibrate --instrument plane|fixed-point --data FILE``) as the one
+    part of a campaign, split as ``calibrate`` splits a file.
+
+    ``columns`` holds :class:`~robcal.io.contact_file.ContactColumns`' fields as given (None:
+    the default); ``foreign`` names the options given that describe a file of readings
+    (``--distance``, ``--position``, ...), refused.
+
+    Raises
+    ------
+    InputError
+        No ``--instrument``, one that is not a contact instrument, or an option that does not
+        apply.
+    """
+    if instrument is None:
+        raise InputError("--label, --distances and --probe-radius describe a contact file: "
+                         "add --instrument plane or --instrument fixed-point")  # fmt: skip
+    name = instruments.get(instrument, "--instrument").name
+    if name not in CONTACT:
+        raise InputError(f"--instrument {name}: a draw-wire or tracker file is told by its "
+                         "columns (--position for a tracker) without --instrument; a ballbar or "
+                         "6D file goes in a campaign file (--campaign); --instrument takes "
+                         f"{' or '.join(CONTACT)}")  # fmt: skip
+    if foreign:
+        raise InputError(f"{', '.join(foreign)}: describe a file of readings; a {name} file "
+                         "holds joints and a label column (--label)")  # fmt: skip
+    given = {k: v for k, v in columns.items() if v is not None}
+    distances = given.pop("distances", None)
+    if distances is not None:
+        if name != "fixed-point":
+            raise InputError("--distances: known distances are between sockets "
+                             "(--instrument fixed-point)")  # fmt: skip
+        given["distances"] = parse_distances(distances, "--distances")
+    if given.get("radius") and name != "plane":
+        raise InputError("--probe-radius: a probe radius applies to --instrument plane")
+    cc = ContactColumns(name, **given)
+    sigma = instruments.default_sigma(name) if cc.sigma is None else cc.sigma
+    return Part(path.stem, name, path, cc, sigma)

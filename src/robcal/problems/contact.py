@@ -172,9 +172,9 @@ def check_plane_orientations(planes: Planes) -> None:
     n = np.asarray(planes.normals)
     cross = np.linalg.norm(np.cross(n[:, None, :], n[None, :, :]), axis=2)
     if float(cross.max()) < np.sin(np.radians(MIN_PLANE_ANGLE_DEG)):
-        which = "the one plane" if len(n) == 1 else f"all {len(n)} planes are parallel and"
+        which = "the one plane sees" if len(n) == 1 else f"all {len(n)} planes are parallel and see"
         raise InputError(
-            f"{which} see the probe only along one direction (a plane does not see motion "
+            f"{which} the probe only along one direction (a plane does not see motion "
             "within it), so most link lengths and angles are unseen; touch three planes of "
             "different orientations, e.g. the table and two faces of a fixture at right angles"
         )

@@ -7,8 +7,11 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from robcal.contact_simulation import ContactData
+from robcal.io.contact_file import write_contact_file
 from robcal.io.dataset import write_dataset
 from robcal.io.robot_file import robot_to_yaml
+from robcal.measurements.plane import Planes
 from robcal.measurements.point_distance import PointDistance
 from robcal.outputs import output_dir
 from robcal.simulation import SyntheticStations
@@ -26,7 +29,7 @@ SIMULATION_FILES: tuple[str, ...] = (
 
 
 def write_simulation(
-    sim: SyntheticStations,
+    sim: SyntheticStations | ContactData,
     errors: Mapping[str, float],
     out_dir: str | Path,
     fmt: str = "csv",
@@ -39,8 +42,10 @@ def write_simulation(
 
     Parameters
     ----------
-    sim : SyntheticStations
-        From :func:`robcal.simulation.simulate_stations`,
+    sim : SyntheticStations or ContactData
+        A contact simulation (:mod:`robcal.contact_simulation`) writes joints and a label
+        column, its true planes or sockets in ``truth.json``. Readings from
+        :func:`robcal.simulation.simulate_stations`,
         :func:`robcal.simulation.simulate_at_poses` or
         :func:`robcal.simulation.trajectory_campaign`. Its unmodelled reading error, if any,
         becomes the data file's ``unmodelled_mm`` column (beside ``true_distance``, the true
@@ -71,7 +76,10 @@ def write_simulation(
     """
     final = Path(out_dir)
     with output_dir(final, force, SIMULATION_FILES) as out:
-        names = _write(sim, errors, out, fmt, seed, noise_mm, station_column)
+        if isinstance(sim, ContactData):
+            names = _write_contact(sim, errors, out, fmt, seed, noise_mm)
+        else:
+            names = _write(sim, errors, out, fmt, seed, noise_mm, station_column)
     data_path, robot_path, truth_path = (final / n for n in names)
     return data_path, robot_path, truth_path
 
@@ -112,6 +120,43 @@ def _write(
         },
         "noise": {"kind": "uniform", "half_width_mm": noise_mm},
         **sim.description,
+    }
+    truth_path = out / "truth.json"
+    truth_path.write_text(json.dumps(truth, indent=2))
+    return data_path.name, robot_path.name, truth_path.name
+
+
+def _write_contact(
+    sim: ContactData, errors: Mapping[str, float], out: Path, fmt: str, seed: int,
+    noise_mm: float,
+) -> tuple[str, str, str]:  # fmt: skip
+    """A contact simulation's three files in ``out``: joints and the label column, the true
+    robot, the truth (errors, the planes or sockets, the noise)."""
+    truth_of: dict[str, Any]
+    if isinstance(sim.truth, Planes):
+        instrument, column = "plane", "plane"
+        truth_of = {"planes": {lab: {"point": list(p), "normal": n.tolist()} for lab, p, n in
+                               zip(sim.truth.labels, sim.truth.points, sim.truth.unit_normals(),
+                                   strict=True)},
+                    "probe_radius_mm": sim.truth.radius}  # fmt: skip
+    else:
+        instrument, column = "fixed-point", "point"
+        pos = sim.truth.positions()[0]
+        truth_of = {"sockets": {lab: pos[i].tolist() for i, lab in enumerate(sim.truth.labels)},
+                    "distances": {f"{a}-{b}": d for a, b, d in sim.truth.distances}}  # fmt: skip
+    data_path = write_contact_file(out / f"data.{fmt}", sim.q, column, sim.labels)
+    robot_path = out / "true_robot.yaml"
+    robot_path.write_text(
+        robot_to_yaml(sim.true_robot, f"true robot of a robcal simulation (seed {seed})")
+    )
+    units = {r.name: r.unit for r in sim.true_robot.parameters()}
+    along = "each plane's normal" if instrument == "plane" else "each coordinate of the ball"
+    truth: dict[str, Any] = {
+        "units": "mm, deg",
+        "instrument": instrument,
+        "errors": {k: to_display(v, units[k]) for k, v in errors.items()},
+        **truth_of,
+        "noise": {"kind": "uniform", "half_width_mm": noise_mm, "along": along},
     }
     truth_path = out / "truth.json"
     truth_path.write_text(json.dumps(truth, indent=2))
