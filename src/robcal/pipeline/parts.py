@@ -7,6 +7,7 @@ A campaign file is YAML (safe, a key written twice refused; paths relative to th
     parts:
       - name: grid                      # optional; default the file's stem
         instrument: tracker-position    # drawwire | tracker-position | tracker-pose | ballbar
+                                        # | plane | fixed-point
         file: grid.csv                  # .csv, .xlsx or .parquet
         columns: {joints: [joint_1, joint_2, joint_3, joint_4, joint_5, joint_6],
                   position: [x_t, y_t, z_t], subtract: [x_dif, y_dif, z_dif]}
@@ -28,7 +29,10 @@ measured"); those of a pose column map (:func:`robcal.io.pose_file.load_pose_map
 ``orientation`` convention and ``sigma: {position: MM, orientation: DEG}``, both required) for
 ``tracker-pose``; and for ``ballbar`` (:mod:`robcal.io.pair_file`) ``a_joints``, ``b_joints``,
 ``length`` (default ``length_mm``), or ``a_pose``, ``b_pose`` with ``poses: FILE`` (a poses file;
-``pose_joints`` its joint columns).
+``pose_joints`` its joint columns). A ``plane`` or ``fixed-point`` part
+(:mod:`robcal.io.contact_file`) reads ``joints`` and ``label`` (default ``plane`` / ``point``),
+``units: {joints: ...}``, and ``radius: MM`` (the probe ball, planes) or ``distances: {A-B: MM}``
+(known distances between sockets).
 
 Rows are file rows as robcal numbers them (header = row 1, the first data row 2). A row list is
 comma-separated items, each ``N``, ``A-B`` (both included) or ``A-B/S`` (every S-th row from A to
