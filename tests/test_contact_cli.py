@@ -171,3 +171,58 @@ def test_a_draw_wire_and_plane_campaign_validates_both_parts(tmp_path: Path) -> 
     assert "a[2]" in doc["identifiability"]["chosen"]
     assert not any("held at its drawing" in w for w in doc["warnings"])
     assert (tmp_path / "cal" / "calibrated_robot.urdf").is_file()
+
+
+PANDA = Path(__file__).parent / "data" / "mukca_panda_2"
+
+
+@pytest.mark.slow
+def test_the_panda_sockets_through_the_cli(tmp_path: Path) -> None:
+    """The MUKCa Panda's ``front_center`` placement (two sockets 50 mm apart, joints in rad):
+    joint 4's offset moves by about 1.27 deg, 4x the default 0.3 deg tolerance, so the model is
+    not handed out (exit 1); the upstream tool's calibrated URDF moved it by as much. With that
+    tolerance widened the model is written, and its joint 4 offset agrees with upstream's."""
+    from robcal.io import load_robot, robot_from_urdf
+
+    args = ["--robot", str(PANDA / "panda.urdf"), "--instrument", "fixed-point", "--distances",
+            "A-B:50", "--joint-unit", "rad", "--sigma", "0.1", "--data",
+            str(PANDA / "panda_2_front_center.csv")]  # fmt: skip
+    res = runner.invoke(app, ["calibrate", "--no-curve", "--out", str(tmp_path / "a"), *args])
+    assert res.exit_code == 1, res.output
+    doc = json.loads((tmp_path / "a" / "result.json").read_text())
+    assert doc["implausible"] == ["theta[4]"]
+    assert not (tmp_path / "a" / "calibrated_robot.yaml").exists()
+    (v,) = doc["validation"]
+    assert v["verdict"]["helps"] and v["before_tool"]["rms"] > 5.0 > 0.5 > v["after"]["rms"]
+    res = runner.invoke(app, ["calibrate", "--no-curve", "--out", str(tmp_path / "b"), *args,
+                              "--tolerance", "theta[4]=1.5"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    nominal = robot_from_urdf(PANDA / "panda.urdf")
+    upstream = robot_from_urdf(PANDA / "panda_mukca_calibrated.urdf")
+    ours = load_robot(tmp_path / "b" / "calibrated_robot.yaml")
+    moved = np.degrees(np.array([ours.theta[3], upstream.theta[3]]) - nominal.theta[3])
+    assert moved[1] == pytest.approx(-1.26, abs=0.01)
+    assert moved[0] == pytest.approx(moved[1], abs=0.05)
+
+
+def test_campaign_contact_parts_read_their_keys(tmp_path: Path) -> None:
+    """A campaign's fixed-point part takes ``distances`` and a label column of its own; a
+    plane's ``radius`` on it, or a distance that is not A-B: MM, is refused naming the field."""
+    from robcal.campaign import load_campaign
+    from robcal.errors import DataError
+    from robcal.io.contact_file import ContactColumns
+
+    (tmp_path / "s.csv").write_text("j1,j2,j3,j4,j5,j6,socket\n" + "0,0,0,0,0,0,A\n" * 3)
+    good = ("parts:\n  - {name: s, instrument: ball-in-socket, file: s.csv, "
+            "columns: {label: socket}, distances: {A-B: 50}}\n")  # fmt: skip
+    (tmp_path / "c.yaml").write_text(good)
+    (part,) = load_campaign(tmp_path / "c.yaml").parts
+    assert part.instrument == "fixed-point" and part.sigma == 0.02
+    assert isinstance(part.columns, ContactColumns)
+    assert part.columns.label == "socket" and part.columns.distances == (("A", "B", 50.0),)
+    for bad, message in (("radius: 3", r"field 'parts\[0\].radius' is for plane parts"),
+                         ("distances: {A-B: -5}", r"distance A-B must be a positive number"),
+                         ("distances: {A-B-C: 5}", r"two sockets joined by one '-'")):  # fmt: skip
+        (tmp_path / "c.yaml").write_text(good.replace("distances: {A-B: 50}", bad))
+        with pytest.raises(DataError, match=message):
+            load_campaign(tmp_path / "c.yaml")
