@@ -226,3 +226,34 @@ def test_campaign_contact_parts_read_their_keys(tmp_path: Path) -> None:
         (tmp_path / "c.yaml").write_text(good.replace("distances: {A-B: 50}", bad))
         with pytest.raises(DataError, match=message):
             load_campaign(tmp_path / "c.yaml")
+
+
+@pytest.mark.slow
+def test_a_socket_part_that_only_validates_is_a_placement_of_its_own(tmp_path: Path) -> None:
+    """Calibrated on every pose of ``front_center``, validated on ``front_left`` with its
+    sockets re-identified under each model: the table's mean is the MUKCa tool's "mean distance
+    to the socket mean" (the nominal robot's exactly), and the calibrated robot's matches the
+    upstream URDF's on that placement within 5%."""
+    from robcal.contact_study import socket_spread
+    from robcal.io import robot_from_urdf
+
+    csv = {name: PANDA / f"panda_2_{name}.csv" for name in ("front_center", "front_left")}
+    (tmp_path / "c.yaml").write_text(
+        "parts:\n"
+        f"  - {{name: center, instrument: fixed-point, file: {csv['front_center']}, "
+        "units: {joints: rad}, sigma: 0.1, distances: {A-B: 50}, use: identify}\n"
+        f"  - {{name: left, instrument: fixed-point, file: {csv['front_left']}, "
+        "units: {joints: rad}, sigma: 0.1, use: validate}\n"
+    )  # fmt: skip
+    res = runner.invoke(app, ["calibrate", "--robot", str(PANDA / "panda.urdf"), "--campaign",
+                              str(tmp_path / "c.yaml"), "--tolerance", "theta[4]=1.5",
+                              "--no-curve", "--out", str(tmp_path / "out")])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    (v,) = json.loads((tmp_path / "out" / "result.json").read_text())["validation"]
+    df = pd.read_csv(csv["front_left"])
+    q, labels = df[[f"j{i}" for i in range(1, 8)]].to_numpy(), df["point"].astype(str).tolist()
+    nominal = robot_from_urdf(PANDA / "panda.urdf")
+    upstream = robot_from_urdf(PANDA / "panda_mukca_calibrated.urdf")
+    assert v["name"] == "left" and v["n"] == 60 and v["verdict"]["helps"]
+    assert v["before"]["mean"] == pytest.approx(socket_spread(nominal, q, labels), rel=1e-9)
+    assert v["after"]["mean"] <= 1.05 * socket_spread(upstream, q, labels)

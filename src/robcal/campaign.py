@@ -51,7 +51,14 @@ from robcal.metrics import ErrorStats, error_stats
 from robcal.parameters import ParameterSpace, parse_tolerances, with_tolerances
 from robcal.pipeline.assess import ParameterRow, parameter_rows, with_blocks
 from robcal.pipeline.build import candidates, per_pose, pose_loads, start_model
-from robcal.pipeline.contact import CONTACT, concat, contact_errors, contact_problem, held_length
+from robcal.pipeline.contact import (
+    CONTACT,
+    concat,
+    contact_errors,
+    contact_problem,
+    held_length,
+    refit_errors,
+)
 from robcal.pipeline.curve import PriorSummary
 from robcal.pipeline.fit import correlations_of, identify, tool_baseline
 from robcal.pipeline.options import (
@@ -187,13 +194,11 @@ def _build(
     own candidate names."""
     chosen = [select_rows(d, i) for d, i in zip(group.data, group.ident, strict=True) if i.size]
     if not chosen:
-        if group.instrument != "ballbar":
+        if group.instrument not in ("ballbar", *CONTACT):  # those validate on their own
             what = {
                 "drawwire": "its stations' anchors",
                 "tracker-position": "the tracker's pose",
                 "tracker-pose": "the tracker's pose and the probe",
-                "plane": "its planes",
-                "fixed-point": "its sockets' positions",
             }[group.instrument]
             which = ", ".join(p.name for p in group.parts)
             raise DataError(f"the {group.instrument} part(s) {which} "
@@ -242,7 +247,8 @@ def _robot_names(robot: Robot, groups: Sequence[_Group], extras: Sequence[str]) 
     """The robot's candidates: MDH, the tool point when a tracker sees it or ``tool`` is asked
     for (as :func:`robcal.calibration.candidates`), the betas with ``beta``."""
     names = [r.name for r in robot.parameters() if r.block in ("alpha", "a", "theta", "d")]
-    sees_tool = any(g.instrument.startswith("tracker") or g.instrument in CONTACT
+    sees_tool = any(g.instrument.startswith("tracker")
+                    or (g.instrument in CONTACT and any(i.size for i in g.ident))
                     for g in groups)  # fmt: skip
     if sees_tool or "tool" in extras:
         names += [r.name for r in robot.parameters() if r.block == "tool"]
@@ -389,14 +395,21 @@ def _fit_groups(robot: Robot, groups: Sequence[_Group], opts: CalibrationOptions
 
 def _errors(
     c: _Combination, problem: CombinedProblem, instrument: str, held: Data,
-    fulls: Sequence[FloatArray], robot: Robot, opts: CalibrationOptions,
+    fulls: Sequence[FloatArray], robot: Robot, opts: CalibrationOptions, refit: bool = False,
 ) -> list[tuple[FloatArray, FloatArray | None]]:  # fmt: skip
     """The errors of ``held`` rows of ``instrument`` under each of ``fulls`` (full vectors of
-    ``problem``, the combination ``c``'s problem with some free set)."""
+    ``problem``, the combination ``c``'s problem with some free set); with ``refit`` (a contact
+    part that only validates: a placement of its own), its planes or sockets re-identified
+    under each model's robot."""
     g = c.built[instrument]
     k = c.index.get(instrument)
-    out = []
+    out: list[tuple[FloatArray, FloatArray | None]] = []
     for full in fulls:
+        if refit:
+            assert isinstance(held, ContactDataset)
+            x = full[: problem.chain.n_parameters]
+            out.append((refit_errors(problem.chain, x, held), None))
+            continue
         if k is not None:
             own = problem.split_part(full, k)
         else:  # a ballbar that only validates: the robot's part and a perfect bar
@@ -628,7 +641,8 @@ def _part_validation(
     for f, idx in runs:
         held = select_rows(data, np.sort(idx))
         fulls = (f.problem.full(), f.baseline.full, f.estimate.full)
-        errs.append(_errors(f.combination, f.problem, part.instrument, held, fulls, robot, opts))
+        errs.append(_errors(f.combination, f.problem, part.instrument, held, fulls, robot, opts,
+                            part.use == "validate" and part.instrument in CONTACT))  # fmt: skip
         rows.append(held.rows)
     cat = [np.concatenate([e[m][0] for e in errs]) for m in range(3)]
     n = int(sum(r.size for r in rows))

@@ -17,13 +17,14 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from robcal import instruments
 from robcal.errors import DataError, RobcalError
 from robcal.estimators.lm import levenberg_marquardt
 from robcal.io.contact_file import ContactDataset
 from robcal.measurements.fixed_point import FixedPoints
 from robcal.measurements.plane import RADIUS_NAME
 from robcal.problems.base import ProblemBase
-from robcal.problems.chain import JointBlock
+from robcal.problems.chain import Chain, JointBlock
 from robcal.problems.contact import (
     ContactProblem,
     fixed_point_problem,
@@ -127,6 +128,23 @@ def contact_errors(ref: ContactProblem, data: ContactDataset, full: FloatArray) 
     held = ContactProblem(ref.robot, ref.model, data.q, index, ref.free, blocks=ref.chain.blocks)
     r = held.raw_residuals(full, False)[0]
     k = ref.model.n_outputs
+    return r if k == 1 else np.linalg.norm(r.reshape(-1, k), axis=1)
+
+
+def refit_errors(chain: Chain, x: FloatArray, data: ContactDataset) -> FloatArray:
+    """Per-row errors (mm) of a contact part that only validates, a placement of its own: its
+    planes or sockets re-identified by least squares with the robot held at the chain's part
+    ``x`` of a full vector (the plane through each label's ball centres, each socket's mean or,
+    with the part's known distances, their best fit). Re-identifying absorbs 3 unknowns per
+    plane or socket, so the errors are those of the robot's shape alone, not of a placement
+    known beforehand (the MUKCa tool's "mean distance to the socket mean").
+    """
+    robot, blocks = chain.split(x)
+    sigma = data.columns.sigma  # the residuals do not depend on it
+    stated = instruments.default_sigma(data.columns.instrument) if sigma is None else sigma
+    problem, _ = contact_problem(robot, data, (), stated, blocks)
+    r = problem.raw_residuals(problem.full(), False)[0]
+    k = problem.model.n_outputs
     return r if k == 1 else np.linalg.norm(r.reshape(-1, k), axis=1)
 
 

@@ -46,8 +46,11 @@ Parts of one instrument share its parameters: every ``tracker-position`` part is
 set-up (one ``inst.*`` pose), every ``drawwire`` part's stations are matched by label (one anchor
 per label), every ``ballbar`` part is one bar (``pair.offset``/``pair.scale`` with ``--extras
 offset,scale``). So a part can validate without identifying: its instrument is fitted on the
-other parts (a ballbar needs nothing fitted). A tracker-position and a tracker-pose part in one
-campaign would be two tracker set-ups with the same parameter names: refused.
+other parts (a ballbar needs nothing fitted). A ``plane`` or ``fixed-point`` part that only
+validates is a placement of its own instead: its planes or sockets are re-identified under each
+model's robot (:func:`robcal.pipeline.contact.refit_errors`). A tracker-position and a
+tracker-pose part in one campaign would be two tracker set-ups with the same parameter names:
+refused.
 
 :func:`calibrate_campaign` builds one problem per instrument (:class:`~robcal.problems.Problem`
 for draw-wire stations and tracker positions, :class:`~robcal.problems.PoseProblem`,
