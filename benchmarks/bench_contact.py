@@ -17,6 +17,13 @@ Run: ``python benchmarks/bench_contact.py [--seeds 20] [--data DIR]``.
    ball centres from their socket's mean, for the nominal URDF, the upstream tool's calibrated
    URDF and robcal (plain LM, and the MAP fit with the default tolerances), with robcal's
    analysis-and-fit time (median of 5).
+3. The same through ``robcal calibrate``'s stages (the one-part campaign ``--instrument
+   plane|fixed-point --data`` makes, or a campaign file): ``robcal simulate`` files of 150
+   contacts, 120 identify and 30 validate (the default hold-out), every seed's validation RMS
+   per reading (a socket's error length over sqrt(3)); and the Panda campaign ``front_center``
+   (use: identify, A-B: 50) with every other placement ``use: validate`` (a placement of its
+   own: sockets re-identified under each model), ``--tolerance theta[4]=1.5`` (joint 4's offset
+   moves 1.27 deg, beyond its default 0.3 deg, as upstream's does).
 """
 
 from __future__ import annotations
@@ -126,14 +133,93 @@ def panda(data: Path) -> None:
         print(f"  out: {e.reason}")
 
 
+def _campaign(robot: object, parts: list[object]) -> object:
+    from robcal.calibration import CalibrationOptions
+    from robcal.campaign import calibrate_campaign
+    from robcal.pipeline.parts import Campaign
+
+    options = CalibrationOptions(curve=False, tolerance="theta[4]=1.5")
+    return calibrate_campaign(robot, Campaign("bench", tuple(parts)), options)  # type: ignore[arg-type]
+
+
+def cli_route(seeds: int, folder: Path) -> bool:
+    """Simulated files through the one-part campaign ``calibrate --instrument`` runs."""
+    from robcal.calibration import CalibrationOptions
+    from robcal.campaign import calibrate_campaign
+    from robcal.pipeline.parts import ONE_FILE, Campaign, contact_file_part
+    from robcal.report.simulation_files import write_simulation
+    from robcal.simulation_request import SimulationRequest, simulate_request
+
+    nominal = load_robot("er20_c10")
+    ok = True
+    for inst, radius, known in (("plane", 3.0, None), ("fixed-point", None, "A-B:300")):
+        rms, helps = [], 0
+        for seed in range(seeds):
+            request = SimulationRequest(poses=150, errors="paper", noise_mm=0.02, seed=seed,
+                                        instrument=inst)  # fmt: skip
+            sim = simulate_request(nominal, request)
+            data, _, _ = write_simulation(sim.data, sim.errors, folder / f"{inst}{seed}", "csv",
+                                          seed, 0.02, force=True)  # fmt: skip
+            part = contact_file_part(data, inst, {"radius": radius, "distances": known})
+            res = calibrate_campaign(nominal, Campaign(str(data), (part,), ONE_FILE),
+                                     CalibrationOptions(seed=seed))  # fmt: skip
+            (v,) = res.validations
+            rms.append(v.validation.stats_after.rms / (1.0 if inst == "plane" else np.sqrt(3)))
+            helps += bool(res.verdict.helps)
+        passed = max(rms) <= 0.016 and helps == seeds
+        print(f"\ncalibrate --instrument {inst}: validation RMS per reading median "
+              f"{statistics.median(rms):.4f}, max {max(rms):.4f} mm; <= 0.016 on "
+              f"{sum(r <= 0.016 for r in rms)} of {seeds}; helps on {helps} of {seeds}: "
+              f"{'PASS' if passed else 'FAIL'}")  # fmt: skip
+        ok = ok and passed
+    return ok
+
+
+def panda_campaign(data: Path) -> None:
+    """front_center identifies; every other placement validates as a placement of its own."""
+    from robcal.io.contact_file import ContactColumns
+    from robcal.pipeline.parts import Part
+
+    nominal = robot_from_urdf(data / "panda.urdf")
+    upstream = robot_from_urdf(data / "panda_mukca_calibrated.urdf")
+    names = sorted(p.name[len("panda_2_") : -4] for p in data.glob("panda_2_*.csv"))
+    parts = [Part(n, "fixed-point", data / f"panda_2_{n}.csv",
+                  ContactColumns("fixed-point", joint_unit="rad", sigma=0.1,
+                                 distances=(("A", "B", 50.0),) if n == "front_center" else ()),
+                  0.1, "identify" if n == "front_center" else "validate")
+             for n in names]  # fmt: skip
+    res = _campaign(nominal, parts)
+    print("\nMUKCa Panda through calibrate --campaign (front_center identifies; mean distance "
+          "to the re-identified socket, mm)")  # fmt: skip
+    print(f"  {'placement':14s} {'nominal':>8s} {'upstream':>9s} {'robcal':>7s}")
+    ours, theirs = [], []
+    for v in res.validations:  # type: ignore[attr-defined]
+        qq, ll = _placement(data, v.name)
+        up = socket_spread(upstream, qq, ll)
+        ours.append(v.validation.stats_after.mean)
+        theirs.append(up)
+        print(f"  {v.name:14s} {v.validation.stats_before.mean:8.3f} {up:9.3f} "
+              f"{v.validation.stats_after.mean:7.3f}")  # fmt: skip
+    print(
+        f"  {'others, mean':14s} {'':8s} {np.mean(theirs):9.3f} {np.mean(ours):7.3f}   "
+        f"robcal / upstream {np.mean(ours) / np.mean(theirs):.3f}; verdict "
+        f"{'helps' if res.verdict.helps else 'does not help'}"
+    )  # type: ignore[attr-defined]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--data", type=Path, default=DATA)
     args = parser.parse_args()
     ok = simulated(args.seeds)
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        ok = cli_route(args.seeds, Path(folder)) and ok
     if args.data.is_dir():
         panda(args.data)
+        panda_campaign(args.data)
     else:
         print(f"\nMUKCa Panda: {args.data} not found, skipped")
     print("\nPASS" if ok else "\nFAIL")
