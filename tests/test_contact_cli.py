@@ -137,8 +137,10 @@ def test_contact_options_that_do_not_fit_are_one_line(tmp_path: Path,
     assert "add --instrument plane" in _one_line_exit_2(out, "--probe-radius", "3", *data)
     assert "between sockets" in _one_line_exit_2(out, "--instrument", "plane", "--distances",
                                                  "A-B:300", *data)  # fmt: skip
-    assert "--distance: describe a file of readings" in _one_line_exit_2(
+    assert "--distance: for a file of readings" in _one_line_exit_2(
         out, "--instrument", "plane", "--distance", "wire", *data)  # fmt: skip
+    assert "--drop-outliers: for a file of readings" in _one_line_exit_2(
+        out, "--instrument", "plane", "--drop-outliers", *data)  # fmt: skip
     assert "goes in a campaign file" in _one_line_exit_2(out, "--instrument", "ballbar", *data)
     text = _one_line_exit_2(out, "--instrument", "fixed-point", "--distances", "A-B", *data)
     assert "'A-B' is not A-B:MM" in text

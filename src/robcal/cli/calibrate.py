@@ -142,6 +142,8 @@ def _calibrate_contact(
     foreign = [f"--{n.replace('_', '-')}" for n in ("config", "distance", "station", "tcp",
                                                     "length_unit", "position")
                if getattr(args, n) is not None]  # fmt: skip
+    foreign += ["--drop-outliers"] if args.drop_outliers else []
+    foreign += ["--min-move"] if args.min_move is not None else []
     columns = {"label": label, "joints": names(args.joints) if args.joints else None,
                "joint_unit": args.joint_unit, "decimal": args.decimal, "sheet": args.sheet,
                "header_row": args.header_row, "sigma": args.sigma, "radius": radius or None,

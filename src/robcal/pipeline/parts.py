@@ -541,8 +541,9 @@ def contact_file_part(
                          "6D file goes in a campaign file (--campaign); --instrument takes "
                          f"{' or '.join(CONTACT)}")  # fmt: skip
     if foreign:
-        raise InputError(f"{', '.join(foreign)}: describe a file of readings; a {name} file "
-                         "holds joints and a label column (--label)")  # fmt: skip
+        raise InputError(f"{', '.join(foreign)}: for a file of readings (its columns, its "
+                         f"outliers, its close poses); a {name} file holds joints and a label "
+                         "column (--label)")  # fmt: skip
     given = {k: v for k, v in columns.items() if v is not None}
     distances = given.pop("distances", None)
     if distances is not None:
