@@ -244,8 +244,9 @@ def _build(
 
 
 def _robot_names(robot: Robot, groups: Sequence[_Group], extras: Sequence[str]) -> list[str]:
-    """The robot's candidates: MDH, the tool point when a tracker sees it or ``tool`` is asked
-    for (as :func:`robcal.calibration.candidates`), the betas with ``beta``."""
+    """The robot's candidates: MDH, the tool point when a tracker or an identifying contact
+    part sees it or ``tool`` is asked for (as :func:`robcal.calibration.candidates`), the betas
+    with ``beta``."""
     names = [r.name for r in robot.parameters() if r.block in ("alpha", "a", "theta", "d")]
     sees_tool = any(g.instrument.startswith("tracker")
                     or (g.instrument in CONTACT and any(i.size for i in g.ident))
