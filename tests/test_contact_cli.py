@@ -259,3 +259,16 @@ def test_a_socket_part_that_only_validates_is_a_placement_of_its_own(tmp_path: P
     assert v["name"] == "left" and v["n"] == 60 and v["verdict"]["helps"]
     assert v["before"]["mean"] == pytest.approx(socket_spread(nominal, q, labels), rel=1e-9)
     assert v["after"]["mean"] <= 1.05 * socket_spread(upstream, q, labels)
+
+
+def test_joints_in_radians_read_as_degrees_are_one_line(tmp_path: Path,
+                                                        touches: pd.DataFrame) -> None:  # fmt: skip
+    """Read as degrees, radians barely move the robot, and a plane fit would still 'help':
+    the joint-unit check of a measurement file refuses the contact file first."""
+    rad = touches.copy()
+    joints = [f"j{i}" for i in range(1, 7)]
+    rad[joints] = np.radians(rad[joints])
+    rad.to_csv(tmp_path / "rad.csv", index=False)
+    text = _one_line_exit_2(tmp_path / "out", "--instrument", "plane", "--data",
+                            str(tmp_path / "rad.csv"))  # fmt: skip
+    assert "they look like radians; add --joint-unit rad" in text

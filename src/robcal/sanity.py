@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robcal.errors import DataError, InputError
+from robcal.io.contact_file import ContactDataset
 from robcal.io.dataset import ANGLE_UNITS, Dataset
 from robcal.io.pair_file import PairDataset
 from robcal.kinematics import tool_points
@@ -45,8 +46,9 @@ SLACK_MM = 20.0
 MIN_POSES = 5
 
 
-def check_joint_units(dataset: Dataset, robot: Robot) -> None:
-    """Raise when the joint values cannot be in the declared unit.
+def check_joint_units(dataset: Dataset | ContactDataset, robot: Robot) -> None:
+    """Raise when the joint values cannot be in the declared unit (of a measurement or a
+    contact file).
 
     Declared ``deg`` but every value within +-2 pi (and not all zero) on a robot whose limits
     allow far more: radians (a campaign in degrees that never leaves +-6.3 deg on any joint

@@ -95,7 +95,7 @@ from robcal.pipeline.contact import CONTACT, check_contact_file
 from robcal.pipeline.options import CalibrationOptions
 from robcal.pipeline.prepare import prepare
 from robcal.robot import Robot
-from robcal.sanity import check_pair_lengths
+from robcal.sanity import check_joint_units, check_pair_lengths
 from robcal.splits import parse_split, split
 
 FloatArray = NDArray[np.float64]
@@ -457,6 +457,8 @@ def read_part(part: Part, robot: Robot, options: CalibrationOptions, notes: list
         check_limits(data.q[used], row_of[used], robot, data.path)
         check_pair_lengths(data, robot)
     else:
+        if isinstance(data, ContactDataset):
+            check_joint_units(data, robot)  # before the limits, whose message would mislead
         check_limits(data.q, data.rows, robot, data.path)
         if isinstance(data, ContactDataset):
             check_contact_file(robot, data, part.sigma)
