@@ -27,6 +27,7 @@ from robcal.kinematics import tool_points
 from robcal.measurements import Position, fit_instrument
 from robcal.measurements.point_distance import PointDistance
 from robcal.problems import Problem
+from robcal.report.campaign_report import campaign_to_dict
 from robcal.robot import Robot, mdh_names
 from robcal.simulation import SEED_ERRORS
 
@@ -219,6 +220,16 @@ def test_the_mixed_campaign_through_the_cli(tmp_path: Path) -> None:
     doc = json.loads((tmp_path / "out" / "result.json").read_text())
     assert [v["name"] for v in doc["validation"]] == ["wires", "bar", "tracker"]
     assert (tmp_path / "out" / "calibrated_robot.urdf").is_file()
+    # the plots: each validating part's two, the singular values, each instrument's residual
+    # structure, the predicted accuracy; all embedded in the one report file
+    pngs = sorted(p.name for p in (tmp_path / "out").glob("*.png"))
+    parts = ("wires", "bar", "tracker")
+    assert pngs == sorted([f"validation_{n}.png" for n in parts]
+                          + [f"error_per_row_{n}.png" for n in parts]
+                          + [f"residual_structure_{n}.png" for n in parts]
+                          + ["singular_values.png", "predicted_error.png"])  # fmt: skip
+    page = (tmp_path / "out" / "report.html").read_text()
+    assert page.count('src="data:image/png;base64,') == len(pngs)
 
 
 # --- errors ---------------------------------------------------------------------------------
@@ -362,3 +373,64 @@ def test_identify_and_validate_on_the_same_rows_is_refused(tmp_path: Path) -> No
     code, output = _run("--campaign", str(split), "--robot", "er20_c10", "--out",
                         str(tmp_path / "o2"), "--no-curve")  # fmt: skip
     assert code in (0, 1) and "training rows" not in output, output
+
+
+@pytest.mark.slow
+def test_a_campaigns_stated_tolerances_reach_its_combined_fit(tmp_path: Path) -> None:
+    """``--tolerance`` on a campaign is applied to the combined problem as it is built: an
+    anchor's and a link's stated tolerances appear on their rows, and the tight link stays
+    within a few of its tolerances of nominal."""
+    path, nominal, _ = _mixed(tmp_path)
+    opts = CalibrationOptions(tolerance="a[2]=0.0001,anchor=3")
+    res = calibrate_campaign(nominal, load_campaign(path), opts)
+    rows = {p.name: p for p in res.parameters}
+    assert rows["a[2]"].tolerance == pytest.approx(1e-4)
+    assert rows["anchor[A].x"].tolerance == pytest.approx(3.0)
+    assert abs(rows["a[2]"].error) < 3e-4
+
+
+def _spoil(path: Path, column: str, row: int, by: float) -> None:
+    """Add ``by`` to ``column`` of file row ``row`` (header = row 1)."""
+    table = pd.read_csv(path)
+    table.loc[row - 2, column] += by
+    table.to_csv(path, index=False, float_format="%.10g")
+
+
+@pytest.mark.slow
+def test_a_campaigns_gross_error_stops_it_naming_the_part_and_row(tmp_path: Path) -> None:
+    """A reading 50 mm off in one part stops the campaign as it stops one file: one line with
+    the file, the row and the part; --drop-outliers leaves it out and says so."""
+    path, nominal, _ = _mixed(tmp_path)
+    _spoil(tmp_path / "bar.csv", "length_mm", 12, 50.0)
+    with pytest.raises(DataError, match=r"bar\.csv row 12 \(part 'bar'\): a gross error"):
+        calibrate_campaign(nominal, load_campaign(path), CalibrationOptions(curve=False))
+    res = calibrate_campaign(nominal, load_campaign(path),
+                             CalibrationOptions(curve=False, drop_outliers=True))  # fmt: skip
+    assert ("bar", 12) in [(o.part, o.suspect.row) for o in res.outliers]
+    assert any("part 'bar': 1 suspected outlier(s) left out (rows 12)" in w for w in res.warnings)
+    assert res.counts["bar"] == (44, 15) and res.verdict.helps, res.verdict.reason
+    # a validation row is checked too: it would make every model look alike
+    (tmp_path / "v").mkdir()
+    path, nominal, _ = _mixed(tmp_path / "v")
+    _spoil(tmp_path / "v" / "tracker.csv", "x_mm", 35, 50.0)
+    with pytest.raises(DataError, match=r"tracker\.csv row 35 \(part 'tracker'\): a gross"):
+        calibrate_campaign(nominal, load_campaign(path), CalibrationOptions(curve=False))
+
+
+@pytest.mark.slow
+def test_a_campaigns_suspects_are_named_by_part_and_kept_unless_asked(tmp_path: Path) -> None:
+    """A reading 0.3 mm off (30 sigma: a suspect, not a gross error) in the draw-wire part is
+    listed with its part and row and kept, with a warning."""
+    path, nominal, _ = _mixed(tmp_path)
+    clean = calibrate_campaign(nominal, load_campaign(path), CalibrationOptions(curve=False))
+    _spoil(tmp_path / "wire.csv", "distance", 20, 0.3)
+    res = calibrate_campaign(nominal, load_campaign(path), CalibrationOptions(curve=False))
+    found = [(o.part, o.suspect.row) for o in res.outliers]
+    assert ("wires", 20) not in [(o.part, o.suspect.row) for o in clean.outliers]
+    assert ("wires", 20) in found and len(found) == len(clean.outliers) + 1
+    assert any(f"{len(found)} suspected outlier(s) kept" in w for w in res.warnings)
+    assert res.counts["wires"] == (60, 20)
+    doc = campaign_to_dict(res)
+    assert {"part": "wires", "row": 20} in [
+        {"part": o["part"], "row": o["row"]} for o in doc["suspected_outliers"]
+    ]

@@ -31,10 +31,10 @@ from robcal.assessment import (
     joint_usage,
     summary_sentence,
 )
-from robcal.checks import check_pose_count
+from robcal.checks import Suspect, check_pose_count, robust_outliers
 from robcal.errors import DataError, InputError
 from robcal.estimators import Estimate
-from robcal.estimators.lm import levenberg_marquardt
+from robcal.estimators.lm import levenberg_marquardt, robust_lm
 from robcal.estimators.map import residual_noise
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.io.contact_file import ContactDataset
@@ -45,31 +45,24 @@ from robcal.io.pair_file import PairDataset
 from robcal.io.pose_file import PoseDataset
 from robcal.kinematics import forward, tool_points
 from robcal.measurements.pair_distance import PairDistance
-from robcal.measurements.point_distance import DistanceStations
 from robcal.measurements.position import Position, fit_instrument
-from robcal.metrics import ErrorStats, error_stats
-from robcal.parameters import ParameterSpace, parse_tolerances, with_tolerances
+from robcal.metrics import ErrorStats, error_stats, robust_scale
 from robcal.pipeline.assess import ParameterRow, parameter_rows, with_blocks
-from robcal.pipeline.build import candidates, per_pose, pose_loads, start_model
-from robcal.pipeline.contact import (
-    CONTACT,
-    concat,
-    contact_errors,
-    contact_problem,
-    held_length,
-    refit_errors,
-)
+from robcal.pipeline.build import candidates, pose_loads, start_model
+from robcal.pipeline.contact import CONTACT, concat, contact_problem, held_length, refit_errors
 from robcal.pipeline.curve import PriorSummary
 from robcal.pipeline.fit import correlations_of, identify, tool_baseline
 from robcal.pipeline.options import (
     ADEQUACY_LIMIT,
     CURVE_FACTORS,
     CURVE_FOLDS,
+    GROSS_Z,
     OUTSIDE_SAMPLES,
     CalibrationOptions,
     block_names,
     joint_blocks,
 )
+from robcal.pipeline.part_errors import pose_errors, validation_errors
 from robcal.pipeline.parts import (
     INSTRUMENTS,
     Campaign,
@@ -149,6 +142,8 @@ def _concat_datasets(items: list[Dataset]) -> Dataset:
         columns=first.columns,
         positions=None if first.positions is None else
         np.concatenate([d.positions for d in items if d.positions is not None]),
+        derived={k: np.concatenate([d.derived[k] for d in items]) for k in first.derived
+                 if all(k in d.derived for d in items)},
     )  # fmt: skip
 
 
@@ -286,44 +281,6 @@ def _own_vector(group: _Group, combined: CombinedProblem, index: dict[int, int],
     return np.concatenate([full[: combined.chain.n_parameters], PairDistance().to_vector()])
 
 
-def _validation_errors(
-    group: _Group,
-    data: Data,
-    full: FloatArray,
-    robot: Robot,
-    options: CalibrationOptions,
-    blocks: Sequence[JointBlock],
-) -> tuple[FloatArray, FloatArray | None]:
-    """Per-row errors of ``data`` under the group's full vector ``full`` (and, for 6D poses, the
-    orientation errors in deg)."""
-    ref = group.problem
-    if isinstance(data, PairDataset):
-        model = ref.model if isinstance(ref, PairProblem) else PairDistance()
-        names = list(ref.free) if ref is not None else []
-        vp = PairProblem(robot, model, data.q, data.pairs, data.length, names, blocks=blocks)
-        return vp.raw_residuals(full, False)[0], None
-    if isinstance(data, PoseDataset):
-        assert isinstance(ref, PoseProblem)
-        pp = PoseProblem(robot, ref.inst, data.q, data.positions, data.rotations, ref.sigma_mm,
-                         ref.sigma_rad, ref.free, blocks=blocks)  # fmt: skip
-        r = pp.raw_residuals(full, False)[0].reshape(-1, 6)
-        return np.linalg.norm(r[:, :3], axis=1), np.degrees(np.linalg.norm(r[:, 3:], axis=1))
-    if isinstance(data, ContactDataset):
-        assert isinstance(ref, ContactProblem)
-        return contact_errors(ref, data, full), None
-    assert isinstance(ref, Problem)
-    labels = ref.model.labels if isinstance(ref.model, DistanceStations) else ("",)
-    missing = [lab for lab in data.station_labels if lab not in labels]
-    if missing:
-        raise DataError(f"{data.path}: station {missing[0]!r} validates but no part identifies "
-                        "it, so its anchor is unknown")  # fmt: skip
-    station = np.array([labels.index(data.station_labels[s]) for s in data.station],
-                       dtype=np.intp)  # fmt: skip
-    readings = data.distance if data.positions is None else data.positions.reshape(-1)
-    predicted = ref.predict(full, data.q, station, pose_loads(data, options))
-    return per_pose(ref, predicted - readings), None
-
-
 # --- fitting ----------------------------------------------------------------------------------
 
 
@@ -357,11 +314,7 @@ def _combine(robot: Robot, groups: Sequence[_Group], opts: CalibrationOptions,
     held = held_length(parts, names)
     free = (*(n for n in names if held is None or n != held[0]),
             *(n for g in fitting for n in g.own))  # fmt: skip
-    combined = CombinedProblem(parts, [None] * len(parts), free)
-    if opts.tolerance:
-        records = combined.space.records
-        combined.space = ParameterSpace(with_tolerances(records, parse_tolerances(
-            opts.tolerance, records)), combined.free)  # fmt: skip
+    combined = CombinedProblem(parts, [None] * len(parts), free).with_tolerances(opts.tolerance)
     index = {g.instrument: k for k, g in enumerate(fitting)}
     return _Combination(built, fitting, combined, index, blocks, held)
 
@@ -415,7 +368,7 @@ def _errors(
             own = problem.split_part(full, k)
         else:  # a ballbar that only validates: the robot's part and a perfect bar
             own = np.concatenate([full[: problem.chain.n_parameters], PairDistance().to_vector()])
-        out.append(_validation_errors(g, held, own, robot, opts, c.blocks))
+        out.append(validation_errors(g.problem, held, own, robot, opts, c.blocks))
     return out
 
 
@@ -462,6 +415,7 @@ class CampaignResult:
     warnings: list[str] = field(default_factory=list)
     prior: PriorSummary | None = None
     outside: adq.OutsideAccuracy | None = None
+    outliers: list[PartSuspect] = field(default_factory=list)
 
 
 def _campaign_verdict(validations: list[PartValidation]) -> Verdict:
@@ -512,6 +466,11 @@ def calibrate_campaign(
     groups = _read_groups(robot, campaign, opts, notes)
     say("identifying")
     fit = _fit_groups(robot, groups, opts, campaign.path)
+    outliers = _screen(robot, groups, fit, opts)
+    if outliers and opts.drop_outliers:
+        groups = _without_outliers(groups, outliers, notes)
+        say("identifying without the outliers")
+        fit = _fit_groups(robot, groups, opts, campaign.path)
     if fit.combination.held is not None:
         notes.append(fit.combination.held[1])
     say("validating")
@@ -520,7 +479,114 @@ def calibrate_campaign(
     if opts.curve:
         curve = _campaign_curve(robot, groups, fit, opts, campaign.path, say)
     say("assessing the result")
-    return _assess(robot, campaign, groups, fit, validations, curve, opts, notes)
+    result = _assess(robot, campaign, groups, fit, validations, curve, opts, notes)
+    if outliers and not opts.drop_outliers:
+        result.warnings.append(f"{len(outliers)} suspected outlier(s) kept; rerun with "
+                               "--drop-outliers to leave them out")  # fmt: skip
+    return replace(result, outliers=outliers)
+
+
+# --- screening: suspects and gross errors, by part and file row ------------------------------
+
+
+@dataclass(frozen=True)
+class PartSuspect:
+    """A reading of part ``part`` (file row ``suspect.row``) that a robust fit puts far off."""
+
+    part: str
+    suspect: Suspect
+
+
+def _screen(
+    robot: Robot, groups: list[_Group], fit: _CampaignFit, opts: CalibrationOptions
+) -> list[PartSuspect]:
+    """Suspects among every part's identify rows under a robust fit of the combination (the
+    estimate itself for ``lm_robust``), each part judged by its own robust scale; a reading
+    :data:`GROSS_Z` robust sigma and 20 stated sigma off, identify or validation row, stops
+    the run unless ``--drop-outliers`` or ``--method lm_robust`` (as for one file)."""
+    screening = fit.estimate if opts.method == "lm_robust" else robust_lm(fit.problem)
+    full = screening.full
+    c, out = fit.combination, []
+    for g in groups:
+        k = c.index.get(g.instrument)
+        if k is None:
+            continue
+        own = fit.problem.split_part(full, k)
+        part_problem = c.built[g.instrument].problem
+        assert part_problem is not None
+        errors = pose_errors(part_problem, part_problem.raw_residuals(own, False)[0])
+        start = 0
+        for part, data, ident, val in zip(g.parts, g.data, g.ident, g.val, strict=True):
+            mine = errors[start : start + ident.size]
+            start += ident.size
+            rows = np.asarray(data.rows)[ident]
+            if mine.size:
+                out += [PartSuspect(part.name, s) for s in robust_outliers(mine, rows)]
+            if opts.drop_outliers or opts.method == "lm_robust":
+                continue
+            held = select_rows(data, val)
+            other = _errors(
+                c,
+                fit.problem,
+                g.instrument,
+                held,
+                [full],
+                robot,
+                opts,
+                part.use == "validate" and part.instrument in CONTACT,
+            )[0][0]
+            # judged by the scale of every identify row of this instrument (a part that only
+            # validates has none of its own)
+            _refuse_gross(part, errors, np.concatenate([mine, other]),
+                          np.concatenate([rows, held.rows]))  # fmt: skip
+    return out
+
+
+def _refuse_gross(part: Part, fitted: FloatArray, every: FloatArray, rows: IntArray) -> None:
+    """Stop on a row of ``part`` whose error ``every`` is :data:`GROSS_Z` robust sigma (of the
+    ``fitted`` rows) and 20 stated sigma off (``rows``: the file rows of ``every``)."""
+    scale = robust_scale(fitted)
+    if scale <= 0:
+        return
+    score = np.abs(every - np.median(fitted)) / scale
+    gross = np.flatnonzero((score > GROSS_Z) & (np.abs(every) > 20 * part.sigma))
+    if gross.size:
+        i = int(gross[0])
+        shown = ", ".join(str(int(r)) for r in rows[gross][:10]) + (", ..." if gross.size > 10
+                                                                     else "")  # fmt: skip
+        raise DataError(
+            f"{part.file} row {int(rows[i])} (part {part.name!r}): a gross error: a robust fit "
+            f"misses this reading by {every[i]:+.4g} mm, {score[i]:.0f} robust sigma (scale "
+            f"{scale:.4g} mm); a least-squares fit would spread it over the robot "
+            f"({gross.size} such row(s): {shown}); correct it, leave it out with "
+            "--drop-outliers, or fit with --method lm_robust"
+        )
+
+
+def _without_outliers(
+    groups: list[_Group], outliers: list[PartSuspect], notes: list[str]
+) -> list[_Group]:
+    """The groups with each suspect's row taken out of its part's identify, validation and
+    fold rows (counted in a note)."""
+    bad: dict[str, set[int]] = {}
+    for o in outliers:
+        bad.setdefault(o.part, set()).add(o.suspect.row)
+    out = []
+    for g in groups:
+        h = replace(g, ident=list(g.ident), val=list(g.val), folds=list(g.folds))
+        for k, (part, data) in enumerate(zip(g.parts, g.data, strict=True)):
+            rows = bad.get(part.name)
+            if not rows:
+                continue
+            keep = ~np.isin(np.asarray(data.rows), sorted(rows))
+            h.ident[k] = g.ident[k][keep[g.ident[k]]]
+            h.val[k] = g.val[k][keep[g.val[k]]]
+            folds = g.folds[k]
+            h.folds[k] = None if folds is None else [f[keep[f]] for f in folds]
+            notes.append(f"part {part.name!r}: {len(rows)} suspected outlier(s) left out "
+                         f"(rows {', '.join(str(r) for r in sorted(rows))})")  # fmt: skip
+        out.append(h)
+    return out
 
 
 def _assess(

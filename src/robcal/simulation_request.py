@@ -20,7 +20,7 @@ the poses file, chooses the stations' anchors (:func:`poses_file_stations`: ``an
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +31,7 @@ from robcal import simulation
 from robcal.contact_simulation import ContactData
 from robcal.errors import DataError, InputError
 from robcal.gravity import Payload
+from robcal.joint_error_simulation import JointErrors, with_joint_errors
 from robcal.measurements.fixed_point import FixedPoints
 from robcal.pipeline.contact import CONTACT
 from robcal.robot import Robot
@@ -89,6 +90,9 @@ class SimulationRequest:
     planes, points : int, optional
         How many of robcal's default planes (1 to 3; default 3) or sockets (1 to 3; default
         2, 300 mm apart) the contacts are on.
+    joint_errors : JointErrors
+        A latency (samples of row order), joint transmission errors and backlash
+        (:mod:`robcal.joint_error_simulation`).
     """
 
     poses: int = DEFAULT_POSES
@@ -109,6 +113,7 @@ class SimulationRequest:
     instrument: str = "drawwire"
     planes: int | None = None
     points: int | None = None
+    joint_errors: JointErrors = field(default_factory=JointErrors)
 
     def check(self) -> None:
         """Refuse options that do not fit together, before anything is read or drawn."""
@@ -134,6 +139,10 @@ class SimulationRequest:
              f"--sensor-quad must be a number (1/mm), got {self.sensor_quad:g}"),
             (path == "trajectory" and self._loads(),
              "--compliance and --payload apply to --path random or --poses-file"),
+            (path == "random" and not file and self.joint_errors.latency != 0.0,
+             "--latency needs a continuous row order: --path trajectory or --poses-file"),
+            (not math.isfinite(self.joint_errors.latency),
+             "--latency must be a number of samples"),
         )  # fmt: skip
         for refused, message in refusals:
             if refused:
@@ -158,7 +167,8 @@ class SimulationRequest:
             ("--path", self.path != "random"), ("--unmodelled", self.unmodelled_rms_mm is not None),
             ("--poses-file", self.poses_file is not None), ("--anchor", self.anchor is not None),
             ("--pulley", self.pulley_mm != 0.0), ("--sensor-quad", self.sensor_quad != 0.0),
-            ("--compliance, --payload", self._loads())) if given]  # fmt: skip
+            ("--compliance, --payload", self._loads()),
+            ("--latency, --harmonics, --backlash", bool(self.joint_errors))) if given]  # fmt: skip
         if wire:
             raise InputError(f"{', '.join(wire)}: draw-wire options; --instrument {name} "
                              "simulates contacts (joints and a label) at random poses")  # fmt: skip
@@ -259,6 +269,7 @@ def simulate_request(nominal: Robot, request: SimulationRequest) -> Simulation:
             offsets=(request.offset_mm,) * request.stations, loading=loading, **sensors,
         )  # fmt: skip
         what = f"{request.poses} poses, {request.stations} station(s)"
+    sim = with_joint_errors(sim, nominal, request.joint_errors, loading)
     what += _errors_text(request, loading)
     return Simulation(sim, errs, what, notes, station_column)
 
@@ -304,6 +315,13 @@ def _errors_text(request: SimulationRequest, loading: Loading | None) -> str:
         what += (", compliance "
                  + ", ".join(f"c[{j + 1}] {v:g}" for j, v in enumerate(loading.compliance) if v)
                  + " rad/(N m)")  # fmt: skip
+    joint = request.joint_errors
+    if joint.latency:
+        what += f", readings {joint.latency:g} sample(s) late"
+    if joint.harmonics:
+        what += f", {len(joint.harmonics)} transmission-error harmonic(s)"
+    if joint.backlash is not None:
+        what += ", backlash " + ", ".join(f"{np.degrees(b):g}" for b in joint.backlash) + " deg"
     return what
 
 

@@ -15,6 +15,7 @@ from robcal.cli.parse import parse_compliance, parse_payload, parse_xyz
 from robcal.cli.ui import esc, fail, out, say
 from robcal.errors import InputError, RobcalError
 from robcal.io import load_robot
+from robcal.joint_error_simulation import JointErrors, parse_backlash, parse_harmonics
 from robcal.outputs import check_output_dir
 from robcal.report.simulation_files import SIMULATION_FILES
 from robcal.simulation_request import DEFAULT_POSES, SimulationRequest, simulate_request
@@ -106,6 +107,27 @@ _Points = Annotated[
     int | None,
     typer.Option(help="Sockets (1 to 3; default 2, A and B 300 mm apart, their distance known)."),
 ]
+_Latency = Annotated[
+    float,
+    typer.Option(
+        help="Readings late by this many samples of row order (--path trajectory or "
+        "--poses-file; the file has no time_s column): --extras latency fits it."
+    ),
+]
+_Harmonics = Annotated[
+    str | None,
+    typer.Option(
+        help="Joint transmission errors JOINT:K:AMPLITUDE_DEG[:PHASE_DEG],...: joint J turns "
+        "by AMPLITUDE sin(K q + PHASE), e.g. 2:1:0.01,3:2:0.005:90 (--extras harmonics)."
+    ),
+]
+_Backlash = Annotated[
+    str | None,
+    typer.Option(
+        help="Backlash (play) DEG of every joint, or DEG,DEG,... one per joint: the joint "
+        "turns by -play/2 times the sign of its last motion in row order (--extras backlash)."
+    ),
+]
 _Force = Annotated[bool, typer.Option("--force", help="Replace earlier simulation files in --out.")]
 
 
@@ -132,6 +154,9 @@ def simulate(
     instrument: _Instrument = "drawwire",
     planes: _Planes = None,
     points: _Points = None,
+    latency: _Latency = 0.0,
+    harmonics: _Harmonics = None,
+    backlash: _Backlash = None,
     force: _Force = False,
 ) -> None:
     """Write a synthetic measurement file with the true robot beside it, to test any data path."""
@@ -148,6 +173,8 @@ def simulate(
             anchor=parse_xyz(anchor), compliance=parse_compliance(compliance, nominal.n_joints),
             payload=parse_payload(payload), second_payload_kg=second_payload, pulley_mm=pulley,
             sensor_quad=sensor_quad, instrument=instrument, planes=planes, points=points,
+            joint_errors=JointErrors(latency, parse_harmonics(harmonics, nominal.n_joints),
+                                     parse_backlash(backlash, nominal.n_joints)),
         )  # fmt: skip
         sim = simulate_request(nominal, request)
         data_path, robot_path, truth_path = write_simulation(

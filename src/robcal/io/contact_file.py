@@ -20,17 +20,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robcal.errors import DataError
-from robcal.io.dataset import (
-    ANGLE_UNITS,
-    ColumnMap,
-    _joint_names,
-    _known_keys,
-    _numbers,
-    _require_columns,
-    _row_numbers,
-    _table,
-)
-from robcal.io.tables import FORMATS, decimal_mark, suggest
+from robcal.io.dataset import ANGLE_UNITS, ColumnMap, joint_names, known_keys, table_of
+from robcal.io.tables import FORMATS, decimal_mark, numbers, require_columns, row_numbers, suggest
 
 FloatArray = NDArray[np.float64]
 
@@ -144,10 +135,10 @@ def read_contact_file(path: str | Path, n_joints: int, columns: ContactColumns) 
     cmap = ColumnMap(joints=columns.joints, joint_unit=columns.joint_unit,
                      decimal=columns.decimal, sheet=columns.sheet,
                      header_row=columns.header_row)  # fmt: skip
-    table, names = _table(p, cmap)
-    joints = _joint_names(names, n_joints, cmap, where)
+    table, names = table_of(p, cmap)
+    joints = joint_names(names, n_joints, cmap, where)
     what = "plane each touch is on" if columns.instrument == "plane" else "socket of each pose"
-    _require_columns(names, joints, where)
+    require_columns(names, joints, where)
     if columns.label not in names:
         near = suggest(columns.label, [n for n in names if n not in joints])
         raise DataError(f"{where}: no label column {columns.label!r} (the {what}); the file has "
@@ -156,9 +147,9 @@ def read_contact_file(path: str | Path, n_joints: int, columns: ContactColumns) 
                         "part)")  # fmt: skip
     decimal = decimal_mark(table, joints, columns.decimal)
     angle = ANGLE_UNITS[columns.joint_unit]
-    q = np.stack([_numbers(table, c, where, columns.joint_unit, decimal) for c in joints], 1)
+    q = np.stack([numbers(table, c, where, columns.joint_unit, decimal) for c in joints], 1)
     labels = tuple(str(v).strip() for v in table[columns.label])
-    rows = _row_numbers(table)
+    rows = row_numbers(table)
     for i, lab in enumerate(labels):
         if lab == "" or lab.lower() == "nan":
             raise DataError(f"{where} row {int(rows[i])}, column {columns.label!r}: missing "
@@ -220,7 +211,7 @@ def contact_columns_from_doc(
         if not isinstance(section, dict):
             raise DataError(f"{where}: field '{prefix}{name}' must be a mapping of "
                             f"{', '.join(known)}")  # fmt: skip
-        _known_keys(section, known, where, f"{prefix}{name}.")
+        known_keys(section, known, where, f"{prefix}{name}.")
     joints = cols.get("joints")
     if joints is not None and not isinstance(joints, list):
         raise DataError(f"{where}: field '{prefix}columns.joints' must be a list of column names")

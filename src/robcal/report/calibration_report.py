@@ -255,7 +255,7 @@ def headline(d: dict[str, Any]) -> str:
     return text
 
 
-def _img(path: Path, alt: str) -> str:
+def img_tag(path: Path, alt: str) -> str:
     data = base64.b64encode(path.read_bytes()).decode("ascii")
     return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
 
@@ -293,15 +293,7 @@ def _trust_sections(d: dict[str, Any]) -> tuple[str, str, str, str, str]:
           f"{u['limit_min_deg']:.0f} .. {u['limit_max_deg']:.0f}",
           f"{100 * u['share_of_limits']:.0f}%"] for u in d["joint_usage"]],
     )  # fmt: skip
-    curve_rows = [["none" if c["tolerance_factor"] is None else f"x{c['tolerance_factor']:g}",
-                   f"{c['blocked_validation_rms']:.4f}"
-                   + ("" if c["converged"] else " (a fold's fit did not converge)")]
-                  for c in d["prior"]["curve"]]  # fmt: skip
-    if d["prior"]["curve_baseline_rms"] is not None:
-        curve_rows.append(
-            ["(nominal, tool point fitted)", f"{d['prior']['curve_baseline_rms']:.4f}"]
-        )
-    curve = _table(["Tolerances", "Blocked validation RMS (mm)"], curve_rows)
+    curve = curve_table(d["prior"])
     a = d["adequacy"]
     adequacy = (
         f"Residual RMS {a['residual_rms']:.4g} mm, {a['ratio']:.1f}x the stated accuracy of one "
@@ -314,13 +306,27 @@ def _trust_sections(d: dict[str, Any]) -> tuple[str, str, str, str, str]:
         [[s["variable"], f"{s['correlation']:+.2f}", f"{100 * s['trend_share']:.0f}%"]
          for s in d["residual_structure"]],
     )  # fmt: skip
-    ps = d["predicted_std_mm"]
-    predicted = (
+    return joints, curve, adequacy, structure, predicted_sentence(d["predicted_std_mm"])
+
+
+def curve_table(prior: dict[str, Any]) -> str:
+    """The prior-strength curve of :func:`prior_dict` as an HTML table."""
+    rows = [["none" if c["tolerance_factor"] is None else f"x{c['tolerance_factor']:g}",
+             f"{c['blocked_validation_rms']:.4f}"
+             + ("" if c["converged"] else " (a fold's fit did not converge)")]
+            for c in prior["curve"]]  # fmt: skip
+    if prior["curve_baseline_rms"] is not None:
+        rows.append(["(nominal, tool point fitted)", f"{prior['curve_baseline_rms']:.4f}"])
+    return _table(["Tolerances", "Blocked validation RMS (mm)"], rows)
+
+
+def predicted_sentence(ps: dict[str, float]) -> str:
+    """The predicted accuracy inside the campaign's joint ranges and over the limits."""
+    return (
         f"Predicted 1-sigma position error of the calibrated model (from the posterior "
         f"covariance): {ps['inside']:.4g} mm inside the campaign's joint ranges, "
         f"{ps['limits']:.4g} mm over the full joint limits."
     )
-    return joints, curve, adequacy, structure, predicted
 
 
 #: The style sheet of robcal's HTML reports.
@@ -367,7 +373,7 @@ def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
     corr = "".join(f"<li>{e(c['a'])} and {e(c['b'])}: rho = {c['rho']:+.3f}</li>"
                    for c in d["correlations"]) or "<li>none</li>"  # fmt: skip
     warn = "".join(f"<li>{e(w)}</li>" for w in d["warnings"]) or "<li>none</li>"
-    figs = "".join(f'<figure id="{e(p.stem)}">{_img(p, k)}<figcaption>{e(k)}</figcaption>'
+    figs = "".join(f'<figure id="{e(p.stem)}">{img_tag(p, k)}<figcaption>{e(k)}</figcaption>'
                    "</figure>" for k, p in figures.items())  # fmt: skip
     dropped = ", ".join(str(r) for r in d["dropped_rows"]) or "none"
     return f"""<!DOCTYPE html>

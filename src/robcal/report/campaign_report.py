@@ -6,19 +6,24 @@ from __future__ import annotations
 import datetime as dt
 import html
 import json
+import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from robcal import __version__
-from robcal.campaign import CampaignResult, PartValidation
+from robcal.campaign import ERROR_KIND, CampaignResult, PartValidation
 from robcal.io.robot_file import robot_to_yaml
 from robcal.io.urdf import write_urdf
 from robcal.outputs import output_dir
+from robcal.report import plots
 from robcal.report.calibration_report import (
     REPORT_STYLE,
+    curve_table,
+    img_tag,
     parameters_list,
+    predicted_sentence,
     prior_dict,
     structure_list,
 )
@@ -71,7 +76,9 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
         "robot": res.nominal.name,
         "method": res.options.method,
         "prior": res.options.prior,
-        "noise": res.noise,
+        "noise_factor": res.noise,
+        "noise_note": "the prior's noise level as a factor on each part's stated sigma (each "
+        "part's noise_mm); null without a prior",
         "units": "each parameter in the unit its row states (lengths mm, angles deg, scales 1); "
         "rows as numbered in each data file (header = 1)",
         "parts": [
@@ -81,6 +88,7 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
                 "file": str(p.file),
                 "use": p.use,
                 "sigma_mm": p.sigma,
+                "noise_mm": None if res.noise is None else res.noise * p.sigma,
                 "identify_rows": res.counts[p.name][0],
                 "validate_rows": res.counts[p.name][1],
             }
@@ -112,9 +120,7 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
                 for f in res.fits
             ],
         },
-        "prior_curve": None
-        if res.prior is None
-        else prior_dict(res.prior, sum(i for i, _ in res.counts.values())),
+        "prior_curve": None if res.prior is None else _campaign_prior(res),
         "predicted_std_mm": None
         if res.outside is None
         else {"inside": res.outside.inside, "limits": res.outside.limits},
@@ -126,6 +132,9 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
             "share_closer": res.verdict.better,
         },
         "parameters": parameters_list(res.parameters),
+        "suspected_outliers": [
+            {"part": o.part, "row": o.suspect.row, "reason": o.suspect.reason} for o in res.outliers
+        ],
         "implausible": [x.name for x in res.implausible],
         "implausible_details": [
             {"name": x.name, "factor": x.factor, "sentence": x.sentence} for x in res.implausible
@@ -134,6 +143,14 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
         "correlations": [{"a": a, "b": b, "rho": rho} for a, b, rho in res.correlations],
         "warnings": res.warnings,
     }
+
+
+def _campaign_prior(res: CampaignResult) -> dict[str, Any]:
+    """:func:`prior_dict` with the campaign's noise level stated as the factor it is."""
+    assert res.prior is not None
+    out = prior_dict(res.prior, sum(i for i, _ in res.counts.values()))
+    out["noise_factor"] = out.pop("noise_mm")
+    return out
 
 
 def headline(d: dict[str, Any]) -> str:
@@ -155,8 +172,40 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def campaign_html(res: CampaignResult) -> str:
-    """The self-contained HTML report (no figures)."""
+def _figures_html(figures: dict[str, Path]) -> str:
+    if not figures:
+        return ""
+    e = html.escape
+    body = "".join(f"<figure>{img_tag(p, k)}<figcaption>{e(k)}</figcaption></figure>"
+                   for k, p in figures.items())  # fmt: skip
+    return f"<h2>Figures</h2>{body}"
+
+
+def _trust_html(d: dict[str, Any]) -> str:
+    """The prior-strength curve, each fit's residual structure and the predicted accuracy."""
+    e = html.escape
+    out = []
+    if d["prior_curve"] is not None:
+        out.append("<h2>Prior strength</h2><p>Blocked 5-fold validation RMS with the "
+                   "tolerances scaled.</p>" + curve_table(d["prior_curve"]))  # fmt: skip
+    structure = _table(
+        ["Identifying parts", "Residual against", "Correlation", "Share explained by the trend"],
+        [[a["parts"], s["variable"], f"{s['correlation']:+.2f}", f"{100 * s['trend_share']:.0f}%"]
+         for a in d["fit"]["adequacy"] for s in a["residual_structure"]],
+    )  # fmt: skip
+    out.append(f"<h2>Residual structure</h2>{structure}")
+    if d["suspected_outliers"]:
+        items = "".join(f"<li>part {e(o['part'])}, row {o['row']}: {e(o['reason'])}</li>"
+                        for o in d["suspected_outliers"])  # fmt: skip
+        out.append(f"<h2>Suspected outliers</h2><ul>{items}</ul>")
+    if d["predicted_std_mm"] is not None:
+        out.append("<h2>Accuracy outside the data</h2>"
+                   f"<p>{e(predicted_sentence(d['predicted_std_mm']))}</p>")  # fmt: skip
+    return "\n".join(out)
+
+
+def campaign_html(res: CampaignResult, figures: dict[str, Path] | None = None) -> str:
+    """The self-contained HTML report, with ``figures`` (caption -> PNG) embedded."""
     d = campaign_to_dict(res)
     e = html.escape
     when = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
@@ -206,12 +255,50 @@ condition number of the identified subset {idf["condition_number"]:.1f}. Left ou
 <h2>What the data determine</h2>
 <p>{e(d["determination_sentence"] or "Every identified parameter is determined by the data.")}</p>
 <h2>Identified parameters</h2>{params}
+{_trust_html(d)}
 <h2>Warnings</h2><ul>{warn}</ul>
-<p>Not computed for campaigns (yet): the prior-strength curve, outlier screening, the residual
-structure and the predicted accuracy outside the data; a single file through
-<code>robcal calibrate --data</code> has them.</p>
+{_figures_html(figures or {})}
 </body></html>
 """
+
+
+def _slug(name: str) -> str:
+    """A part's name as a file-name piece (letters, digits, ``-`` and ``_`` kept)."""
+    return re.sub(r"[^A-Za-z0-9_-]+", "_", name).strip("_") or "part"
+
+
+def campaign_figures(res: CampaignResult, out: Path) -> dict[str, Path]:
+    """The campaign's plots in ``out``, by caption: each validating part's error histograms
+    and errors per row, the singular values, each identifying instrument's residual
+    structure, and the predicted position error inside the campaign and over the limits."""
+    figures: dict[str, Path] = {}
+    for pv in res.validations:
+        v, kind, name = pv.validation, pv.kind, _slug(pv.name)
+        quantity = "position" if kind == "position" else "distance"
+        caption = f"Part {pv.name}: validation {kind} errors before and after"
+        path = out / f"validation_{name}.png"
+        figures[caption] = plots.validation_histograms(v.before, v.after, path, quantity)
+        caption = f"Part {pv.name}: validation error per row{plots.sample_note(v.rows.size)}"
+        path = out / f"error_per_row_{name}.png"
+        figures[caption] = plots.error_per_pose(v.rows, v.before, v.after, path, kind)
+    r = res.report
+    path = out / "singular_values.png"
+    figures["Singular values of the scaled Jacobian"] = plots.singular_values(
+        r.singular_values, r.rank, r.rtol, path
+    )
+    for f in res.fits:
+        caption = (
+            f"Residual structure of the {f.name} fit: its residual against each joint, the "
+            "reading and the row order"
+        )
+        path = out / f"residual_structure_{_slug(f.name)}.png"
+        figures[caption] = plots.residual_structure(f.structure, path, ERROR_KIND[f.instrument])
+    if res.outside is not None:
+        caption = "Predicted 1-sigma position error inside the campaign and over the joint limits"
+        o = res.outside
+        path = out / "predicted_error.png"
+        figures[caption] = plots.predicted_error(o.inside_per_pose, o.limits_per_pose, path)
+    return figures
 
 
 def write_campaign(
@@ -229,12 +316,14 @@ def write_campaign(
                                   encoding="utf-8")  # fmt: skip
             files["robot"] = robot_path
             files["urdf"] = write_urdf(res.calibrated, out / "calibrated_robot.urdf")
+        figures = campaign_figures(res, out)
+        files.update({f"figure{i}": f for i, f in enumerate(figures.values())})
         doc = campaign_to_dict(res)
         result_path = out / "result.json"
         result_path.write_text(json.dumps(doc, indent=2, default=_json), encoding="utf-8")
         files["result"] = result_path
         report_path = out / "report.html"
-        report_path.write_text(campaign_html(res), encoding="utf-8")
+        report_path.write_text(campaign_html(res, figures), encoding="utf-8")
         files["report"] = report_path
     return {k: final / p.name for k, p in files.items()}
 
