@@ -37,6 +37,7 @@ from robcal.estimators import Estimate
 from robcal.estimators.lm import levenberg_marquardt, robust_lm
 from robcal.estimators.map import residual_noise
 from robcal.identifiability import IdentifiabilityReport, analyze
+from robcal.io.contact_file import ContactDataset
 from robcal.io.dataset import (
     Dataset,
 )
@@ -44,11 +45,11 @@ from robcal.io.pair_file import PairDataset
 from robcal.io.pose_file import PoseDataset
 from robcal.kinematics import forward, tool_points
 from robcal.measurements.pair_distance import PairDistance
-from robcal.measurements.point_distance import DistanceStations
 from robcal.measurements.position import Position, fit_instrument
 from robcal.metrics import ErrorStats, error_stats, robust_scale
 from robcal.pipeline.assess import ParameterRow, parameter_rows, with_blocks
-from robcal.pipeline.build import candidates, per_pose, pose_loads, start_model
+from robcal.pipeline.build import candidates, pose_loads, start_model
+from robcal.pipeline.contact import CONTACT, concat, contact_problem, held_length, refit_errors
 from robcal.pipeline.curve import PriorSummary
 from robcal.pipeline.fit import correlations_of, identify, tool_baseline
 from robcal.pipeline.options import (
@@ -61,6 +62,7 @@ from robcal.pipeline.options import (
     block_names,
     joint_blocks,
 )
+from robcal.pipeline.part_errors import pose_errors, validation_errors
 from robcal.pipeline.parts import (
     INSTRUMENTS,
     Campaign,
@@ -77,6 +79,7 @@ from robcal.pipeline.validate import Validation, Verdict, verdict
 from robcal.problems import CombinedProblem, PairProblem, PoseProblem, Problem
 from robcal.problems.base import ProblemBase
 from robcal.problems.chain import JointBlock
+from robcal.problems.contact import ContactProblem
 from robcal.problems.poses import POSE_NAMES
 from robcal.problems.prior import PriorProblem
 from robcal.robot import Robot, parallel_betas
@@ -186,7 +189,7 @@ def _build(
     own candidate names."""
     chosen = [select_rows(d, i) for d, i in zip(group.data, group.ident, strict=True) if i.size]
     if not chosen:
-        if group.instrument != "ballbar":
+        if group.instrument not in ("ballbar", *CONTACT):  # those validate on their own
             what = {
                 "drawwire": "its stations' anchors",
                 "tracker-position": "the tracker's pose",
@@ -206,6 +209,10 @@ def _build(
         readings = data.distance if data.positions is None else data.positions.reshape(-1)
         group.problem = Problem(robot, model, data.q, readings, (*names, *own), data.station,
                                 blocks=blocks, pose_data=_loads(chosen, options))  # fmt: skip
+    elif group.instrument in CONTACT:
+        data_c = concat([d for d in chosen if isinstance(d, ContactDataset)])
+        where = f"{data_c.path} (its {data_c.n_poses} rows that identify)"
+        group.problem, own = contact_problem(robot, data_c, names, sigma, blocks, where)
     elif group.instrument == "ballbar":
         pairs = [d for d in chosen if isinstance(d, PairDataset)]
         offset = np.cumsum([0] + [d.q.shape[0] for d in pairs])
@@ -232,11 +239,14 @@ def _build(
 
 
 def _robot_names(robot: Robot, groups: Sequence[_Group], extras: Sequence[str]) -> list[str]:
-    """The robot's candidates: MDH, the tool point when a tracker sees it or ``tool`` is asked
-    for (as :func:`robcal.calibration.candidates`), the betas with ``beta``."""
+    """The robot's candidates: MDH, the tool point when a tracker or an identifying contact
+    part sees it or ``tool`` is asked for (as :func:`robcal.calibration.candidates`), the betas
+    with ``beta``."""
     names = [r.name for r in robot.parameters() if r.block in ("alpha", "a", "theta", "d")]
-    tracker = any(g.instrument.startswith("tracker") for g in groups)
-    if tracker or "tool" in extras:
+    sees_tool = any(g.instrument.startswith("tracker")
+                    or (g.instrument in CONTACT and any(i.size for i in g.ident))
+                    for g in groups)  # fmt: skip
+    if sees_tool or "tool" in extras:
         names += [r.name for r in robot.parameters() if r.block == "tool"]
     if "beta" in extras:
         names += parallel_betas(robot)
@@ -271,41 +281,6 @@ def _own_vector(group: _Group, combined: CombinedProblem, index: dict[int, int],
     return np.concatenate([full[: combined.chain.n_parameters], PairDistance().to_vector()])
 
 
-def _validation_errors(
-    group: _Group,
-    data: Data,
-    full: FloatArray,
-    robot: Robot,
-    options: CalibrationOptions,
-    blocks: Sequence[JointBlock],
-) -> tuple[FloatArray, FloatArray | None]:
-    """Per-row errors of ``data`` under the group's full vector ``full`` (and, for 6D poses, the
-    orientation errors in deg)."""
-    ref = group.problem
-    if isinstance(data, PairDataset):
-        model = ref.model if isinstance(ref, PairProblem) else PairDistance()
-        names = list(ref.free) if ref is not None else []
-        vp = PairProblem(robot, model, data.q, data.pairs, data.length, names, blocks=blocks)
-        return vp.raw_residuals(full, False)[0], None
-    if isinstance(data, PoseDataset):
-        assert isinstance(ref, PoseProblem)
-        pp = PoseProblem(robot, ref.inst, data.q, data.positions, data.rotations, ref.sigma_mm,
-                         ref.sigma_rad, ref.free, blocks=blocks)  # fmt: skip
-        r = pp.raw_residuals(full, False)[0].reshape(-1, 6)
-        return np.linalg.norm(r[:, :3], axis=1), np.degrees(np.linalg.norm(r[:, 3:], axis=1))
-    assert isinstance(ref, Problem)
-    labels = ref.model.labels if isinstance(ref.model, DistanceStations) else ("",)
-    missing = [lab for lab in data.station_labels if lab not in labels]
-    if missing:
-        raise DataError(f"{data.path}: station {missing[0]!r} validates but no part identifies "
-                        "it, so its anchor is unknown")  # fmt: skip
-    station = np.array([labels.index(data.station_labels[s]) for s in data.station],
-                       dtype=np.intp)  # fmt: skip
-    readings = data.distance if data.positions is None else data.positions.reshape(-1)
-    predicted = ref.predict(full, data.q, station, pose_loads(data, options))
-    return per_pose(ref, predicted - readings), None
-
-
 # --- fitting ----------------------------------------------------------------------------------
 
 
@@ -319,6 +294,7 @@ class _Combination:
     combined: CombinedProblem
     index: dict[str, int]
     blocks: tuple[JointBlock, ...]
+    held: tuple[str, str] | None = None
 
 
 def _combine(robot: Robot, groups: Sequence[_Group], opts: CalibrationOptions,
@@ -335,10 +311,12 @@ def _combine(robot: Robot, groups: Sequence[_Group], opts: CalibrationOptions,
         raise DataError(f"{where}: no part identifies; give a part 'use: identify' or "
                         "'use: both'")  # fmt: skip
     parts = [g.problem for g in fitting if g.problem is not None]
-    free = (*names, *(n for g in fitting for n in g.own))
+    held = held_length(parts, names)
+    free = (*(n for n in names if held is None or n != held[0]),
+            *(n for g in fitting for n in g.own))  # fmt: skip
     combined = CombinedProblem(parts, [None] * len(parts), free).with_tolerances(opts.tolerance)
     index = {g.instrument: k for k, g in enumerate(fitting)}
-    return _Combination(built, fitting, combined, index, blocks)
+    return _Combination(built, fitting, combined, index, blocks, held)
 
 
 @dataclass(frozen=True)
@@ -371,19 +349,26 @@ def _fit_groups(robot: Robot, groups: Sequence[_Group], opts: CalibrationOptions
 
 def _errors(
     c: _Combination, problem: CombinedProblem, instrument: str, held: Data,
-    fulls: Sequence[FloatArray], robot: Robot, opts: CalibrationOptions,
+    fulls: Sequence[FloatArray], robot: Robot, opts: CalibrationOptions, refit: bool = False,
 ) -> list[tuple[FloatArray, FloatArray | None]]:  # fmt: skip
     """The errors of ``held`` rows of ``instrument`` under each of ``fulls`` (full vectors of
-    ``problem``, the combination ``c``'s problem with some free set)."""
+    ``problem``, the combination ``c``'s problem with some free set); with ``refit`` (a contact
+    part that only validates: a placement of its own), its planes or sockets re-identified
+    under each model's robot."""
     g = c.built[instrument]
     k = c.index.get(instrument)
-    out = []
+    out: list[tuple[FloatArray, FloatArray | None]] = []
     for full in fulls:
+        if refit:
+            assert isinstance(held, ContactDataset)
+            x = full[: problem.chain.n_parameters]
+            out.append((refit_errors(problem.chain, x, held), None))
+            continue
         if k is not None:
             own = problem.split_part(full, k)
         else:  # a ballbar that only validates: the robot's part and a perfect bar
             own = np.concatenate([full[: problem.chain.n_parameters], PairDistance().to_vector()])
-        out.append(_validation_errors(g, held, own, robot, opts, c.blocks))
+        out.append(validation_errors(g.problem, held, own, robot, opts, c.blocks))
     return out
 
 
@@ -486,6 +471,8 @@ def calibrate_campaign(
         groups = _without_outliers(groups, outliers, notes)
         say("identifying without the outliers")
         fit = _fit_groups(robot, groups, opts, campaign.path)
+    if fit.combination.held is not None:
+        notes.append(fit.combination.held[1])
     say("validating")
     validations = _validate_parts(robot, groups, fit, opts, campaign.path, say)
     curve = None
@@ -510,17 +497,6 @@ class PartSuspect:
     suspect: Suspect
 
 
-def _pose_errors(problem: ProblemBase, raw: FloatArray) -> FloatArray:
-    """One error per pose (mm) of a part problem's raw residuals: a distance's own, a
-    position's length, a 6D pose's position length."""
-    if isinstance(problem, PoseProblem):
-        lengths: FloatArray = np.linalg.norm(raw.reshape(-1, 6)[:, :3], axis=1)
-        return lengths
-    if isinstance(problem, Problem):
-        return per_pose(problem, raw)
-    return raw
-
-
 def _screen(
     robot: Robot, groups: list[_Group], fit: _CampaignFit, opts: CalibrationOptions
 ) -> list[PartSuspect]:
@@ -538,7 +514,7 @@ def _screen(
         own = fit.problem.split_part(full, k)
         part_problem = c.built[g.instrument].problem
         assert part_problem is not None
-        errors = _pose_errors(part_problem, part_problem.raw_residuals(own, False)[0])
+        errors = pose_errors(part_problem, part_problem.raw_residuals(own, False)[0])
         start = 0
         for part, data, ident, val in zip(g.parts, g.data, g.ident, g.val, strict=True):
             mine = errors[start : start + ident.size]
@@ -549,7 +525,16 @@ def _screen(
             if opts.drop_outliers or opts.method == "lm_robust":
                 continue
             held = select_rows(data, val)
-            other = _errors(c, fit.problem, g.instrument, held, [full], robot, opts)[0][0]
+            other = _errors(
+                c,
+                fit.problem,
+                g.instrument,
+                held,
+                [full],
+                robot,
+                opts,
+                part.use == "validate" and part.instrument in CONTACT,
+            )[0][0]
             # judged by the scale of every identify row of this instrument (a part that only
             # validates has none of its own)
             _refuse_gross(part, errors, np.concatenate([mine, other]),
@@ -723,7 +708,8 @@ def _part_validation(
     for f, idx in runs:
         held = select_rows(data, np.sort(idx))
         fulls = (f.problem.full(), f.baseline.full, f.estimate.full)
-        errs.append(_errors(f.combination, f.problem, part.instrument, held, fulls, robot, opts))
+        errs.append(_errors(f.combination, f.problem, part.instrument, held, fulls, robot, opts,
+                            part.use == "validate" and part.instrument in CONTACT))  # fmt: skip
         rows.append(held.rows)
     cat = [np.concatenate([e[m][0] for e in errs]) for m in range(3)]
     n = int(sum(r.size for r in rows))
@@ -744,17 +730,21 @@ def _row_variables(g: _Group, problem: ProblemBase) -> dict[str, tuple[FloatArra
     pair's first pose), the reading (mm; a position's or a 6D pose's distance from the
     tracker) and the file's row order."""
     q = np.asarray(getattr(problem, "q"))  # noqa: B009
+    reading: FloatArray | None
     if isinstance(problem, PairProblem):
         q, reading = q[problem.pairs[:, 0]], np.asarray(problem.measured)
     elif isinstance(problem, PoseProblem):
         reading = np.linalg.norm(problem.positions, axis=1)
+    elif isinstance(problem, ContactProblem):  # a contact reads nothing
+        reading = None
     else:
         assert isinstance(problem, Problem)
         k = problem.model.n_outputs
         reading = np.linalg.norm(np.asarray(problem.measured).reshape(-1, k), axis=1)
     rows = np.concatenate([d.rows[i] for d, i in zip(g.data, g.ident, strict=True) if i.size])
     out = {f"joint {j + 1}": (np.degrees(q[:, j]), "deg") for j in range(q.shape[1])}
-    out["reading"] = (reading, "mm")
+    if reading is not None:
+        out["reading"] = (reading, "mm")
     out["row order"] = (rows.astype(np.float64), "row")
     return out
 
@@ -770,7 +760,7 @@ def _part_fits(fit: _CampaignFit) -> list[PartFit]:
         if isinstance(part_problem, PoseProblem):
             r = r.reshape(-1, 6)[:, :3].reshape(-1)
         width = 1 if isinstance(part_problem, PairProblem) else 3
-        if isinstance(part_problem, Problem):
+        if isinstance(part_problem, Problem | ContactProblem):
             width = part_problem.model.n_outputs
         per_row = r if width == 1 else np.linalg.norm(r.reshape(-1, width), axis=1)
         variables = _row_variables(g, part_problem)

@@ -142,6 +142,22 @@ SegmentsOpt = Annotated[
     ),
 ]
 
+ContactInstrumentOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--instrument",
+        help="plane or fixed-point: a contact file (joints and a label column) instead of "
+        "readings; robcal instruments lists them.",
+    ),
+]
+LabelOpt = Annotated[
+    str | None, typer.Option(help="Label column of a contact file (default plane / point).")
+]
+DistancesOpt = Annotated[
+    str | None,
+    typer.Option(help="Known distances between sockets, mm: A-B:50[,B-C:30] (fixed-point)."),
+]
+ProbeRadiusOpt = Annotated[float, typer.Option(help="The touch probe ball's radius, mm (plane).")]
 ExplainOpt = Annotated[
     bool,
     typer.Option(

@@ -93,6 +93,20 @@ _SensorQuad = Annotated[
         "(--extras sensor-poly fits it).",
     ),
 ]
+_Instrument = Annotated[
+    str,
+    typer.Option(
+        help="drawwire (readings), plane (touches of planes) or fixed-point (a ball "
+        "seated in sockets): contacts write joints and a plane / point label."
+    ),
+]
+_Planes = Annotated[
+    int | None, typer.Option(help="Planes touched (1 to 3: table, wall, side; default 3).")
+]
+_Points = Annotated[
+    int | None,
+    typer.Option(help="Sockets (1 to 3; default 2, A and B 300 mm apart, their distance known)."),
+]
 _Latency = Annotated[
     float,
     typer.Option(
@@ -144,6 +158,9 @@ def simulate(
     second_payload: _SecondPayload = None,
     pulley: _Pulley = 0.0,
     sensor_quad: _SensorQuad = 0.0,
+    instrument: _Instrument = "drawwire",
+    planes: _Planes = None,
+    points: _Points = None,
     latency: _Latency = 0.0,
     harmonics: _Harmonics = None,
     backlash: _Backlash = None,
@@ -163,7 +180,8 @@ def simulate(
             seed=seed, path=path, unmodelled_rms_mm=unmodelled, poses_file=poses_file,
             anchor=parse_xyz(anchor), compliance=parse_compliance(compliance, nominal.n_joints),
             payload=parse_payload(payload), second_payload_kg=second_payload, pulley_mm=pulley,
-            sensor_quad=sensor_quad, rezero=parse_rezero(rezero),
+            sensor_quad=sensor_quad, rezero=parse_rezero(rezero), instrument=instrument,
+            planes=planes, points=points,
             joint_errors=JointErrors(latency, parse_harmonics(harmonics, nominal.n_joints),
                                      parse_backlash(backlash, nominal.n_joints)),
         )  # fmt: skip
