@@ -342,3 +342,13 @@ def test_simulated_truth_columns_are_not_unused(sim: Path, table: pd.DataFrame,
     t["operator"] = "A"
     t.to_csv(tmp_path / "more.csv", index=False)
     assert read_dataset(tmp_path / "more.csv", 6).ignored == ("operator",)
+
+
+def test_an_error_naming_a_colon_code_prints_it_as_typed(tmp_path: Path) -> None:
+    """rich turns ``:x:`` into an emoji unless told not to: ``--extras harmonics:x`` must be
+    echoed as the user typed it."""
+    res = CliRunner().invoke(app, ["calibrate", "--robot", "er20_c10", "--data",
+                                   str(tmp_path / "none.csv"), "--extras", "harmonics:x",
+                                   "--out", str(tmp_path / "o")])  # fmt: skip
+    assert res.exit_code == 2
+    assert "--extras harmonics:x:" in res.output and "\u274c" not in res.output

@@ -74,7 +74,7 @@ def _main(
     from robcal._jit import cold_kernels
 
     if cold_kernels():
-        Console(stderr=True, highlight=False).print(
+        Console(emoji=False, stderr=True, highlight=False).print(
             f"robcal: compiling robcal's kernels (first run only, about {COMPILE_SECONDS} s)...",
             markup=False,
             soft_wrap=True,

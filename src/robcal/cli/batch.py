@@ -98,7 +98,7 @@ def batch(
 @contextmanager
 def _batch_progress(total: int) -> Iterator[Callable[[int, int], None]]:
     """``(done, total)`` told to stderr: a live line on a terminal, else one line per file."""
-    err = Console(stderr=True, highlight=False)
+    err = Console(emoji=False, stderr=True, highlight=False)
     if not err.is_terminal:
         yield lambda done, n: err.print(f"calibrated {done} of {n}")
         return

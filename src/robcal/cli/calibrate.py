@@ -79,7 +79,7 @@ def calibrate(
         check_output_dir(out_dir, args.force, CALIBRATION_FILES)
         model, cmap, options = calibration_setup(args)
         dataset = read_dataset(data, model.n_joints, cmap)
-        with Console(stderr=True).status("calibrating") as status:
+        with Console(emoji=False, stderr=True).status("calibrating") as status:
             if explain:
                 from robcal.explain import explain as run_explain
 
@@ -204,7 +204,7 @@ def _run_campaign(plan: Any, out_dir: Path, args: CalibrateArgs) -> None:
 
     check_output_dir(out_dir, args.force, CAMPAIGN_FILES)
     model, _, options = calibration_setup(args)
-    with Console(stderr=True).status("calibrating") as status:
+    with Console(emoji=False, stderr=True).status("calibrating") as status:
         result = calibrate_campaign(model, plan, options,
                                     progress=lambda stage: status.update(stage))  # fmt: skip
         status.update("writing the report")

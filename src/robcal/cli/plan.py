@@ -170,7 +170,7 @@ def plan(
             length_box(anchor_region, "--anchor-region"), stations, bar_length, criterion, sigma,
             candidates, ext, tolerance or "", curve, seed, workers, scheduler, audit, cmap,
         )  # fmt: skip
-        with Console(stderr=True).status("drawing candidates and planning") as status:
+        with Console(emoji=False, stderr=True).status("drawing candidates and planning") as status:
             result = run_plan(model, request, progress=status.update)
             status.update("writing the plan")
             files = write_plan(result, out_dir, force=force)

@@ -102,7 +102,7 @@ def noise_study_with_progress(
         MofNCompleteColumn(),
         TimeElapsedColumn(),
         TimeRemainingColumn(),
-        console=Console(stderr=True),
+        console=Console(emoji=False, stderr=True),
     ) as bar:
         task = bar.add_task(f"{len(kinds)} noise models x {seeds} seeds", total=len(kinds) * seeds)
         return noise_study(

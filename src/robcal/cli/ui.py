@@ -33,7 +33,7 @@ def _width() -> int | None:
 
 
 #: The console every command prints its results to.
-out = Console(highlight=False, width=_width())
+out = Console(emoji=False, highlight=False, width=_width())
 
 
 def esc(text: object) -> str:
@@ -44,7 +44,7 @@ def esc(text: object) -> str:
 def fail(message: str) -> None:
     """Print ``robcal: error: message`` as one line on stderr (no markup) and exit 2."""
     line = " ".join(part.strip() for part in f"robcal: error: {message}".splitlines())
-    Console(stderr=True, highlight=False).print(line, soft_wrap=True, markup=False)
+    Console(emoji=False, stderr=True, highlight=False).print(line, soft_wrap=True, markup=False)
     raise typer.Exit(2)
 
 
