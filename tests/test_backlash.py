@@ -100,7 +100,7 @@ def test_directions_come_from_the_whole_file(tmp_path: Path) -> None:
 def test_backlash_option_text() -> None:
     assert parse_backlash("0.02", 6) == pytest.approx((np.radians(0.02),) * 6)
     assert parse_backlash(None, 6) is None
-    with pytest.raises(Exception, match="give one value for all joints or one per joint"):
+    with pytest.raises(Exception, match="give one value for all or one per joint"):
         parse_backlash("0.01,0.02", 6)
 
 

@@ -36,7 +36,7 @@ def test_simulated_joint_errors_are_in_the_truth_file(tmp_path: Path) -> None:
     ("args", "words"),
     [
         (["--latency", "1"], "--latency needs a continuous row order"),
-        (["--backlash", "0.01,0.02"], "give one value for all joints or one per joint"),
+        (["--backlash", "0.01,0.02"], "give one value for all or one per joint"),
         (["--backlash", "5"], "each play must be 0 to 1 deg"),
         (["--harmonics", "2:1"], "must be JOINT:K:AMPLITUDE_DEG[:PHASE_DEG]"),
     ],

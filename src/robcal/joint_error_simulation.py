@@ -80,7 +80,7 @@ class JointErrors:
             b = np.asarray(self.backlash, dtype=np.float64)
             if b.size != qa.shape[1]:
                 raise InputError(f"--backlash: {b.size} values for a robot of {qa.shape[1]} "
-                                 "joints; give one value for all joints or one per joint")  # fmt: skip
+                                 "joints; give one value for all or one per joint")  # fmt: skip
             out += -0.5 * b * _last_directions(qa)
         return out
 
@@ -191,7 +191,7 @@ def parse_backlash(text: str | None, n_joints: int) -> tuple[float, ...] | None:
         values *= n_joints
     if len(values) != n_joints:
         raise InputError(f"--backlash: {len(values)} values for a robot of {n_joints} joints; "
-                         "give one value for all joints or one per joint")  # fmt: skip
+                         "give one value for all or one per joint")  # fmt: skip
     if not all(np.isfinite(v) and 0 <= v <= 1.0 for v in values):
         raise InputError(f"--backlash: each play must be 0 to 1 deg, got {text!r}")
     return tuple(float(np.radians(v)) for v in values)
