@@ -21,7 +21,15 @@ from numpy.typing import NDArray
 
 from robcal.errors import DataError
 from robcal.io.dataset import ANGLE_UNITS, ColumnMap, joint_names, known_keys, table_of
-from robcal.io.tables import FORMATS, decimal_mark, numbers, require_columns, row_numbers, suggest
+from robcal.io.tables import (
+    FORMATS,
+    decimal_mark,
+    numbers,
+    require_columns,
+    row_numbers,
+    suggest,
+    write_table,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -253,10 +261,4 @@ def write_contact_file(
     data: dict[str, Any] = {f"j{k + 1}": q[:, k] * factor for k in range(q.shape[1])}
     data[label_column] = list(labels)
     frame = pd.DataFrame(data)
-    if kind == "csv":
-        frame.to_csv(p, index=False, float_format="%.10g")
-    elif kind == "xlsx":
-        frame.to_excel(p, index=False)
-    else:
-        frame.to_parquet(p, index=False)
-    return p
+    return write_table(frame, p, kind)

@@ -48,6 +48,7 @@ from robcal.io.tables import (
     require_columns,
     row_numbers,
     suggest,
+    write_table,
 )
 
 FloatArray = NDArray[np.float64]
@@ -683,13 +684,7 @@ def write_dataset(
     for name, values in (extra or {}).items():
         data[name] = values
     frame = pd.DataFrame(data)
-    if kind == "csv":
-        frame.to_csv(p, index=False, float_format="%.10g")
-    elif kind == "xlsx":
-        frame.to_excel(p, index=False)
-    else:
-        frame.to_parquet(p, index=False)
-    return p
+    return write_table(frame, p, kind)
 
 
 @dataclass(frozen=True)

@@ -333,3 +333,15 @@ def require_columns(names: Sequence[str], wanted: Sequence[str], where: str) -> 
         raise DataError(f"{where}: missing column(s) {', '.join(missing)}; "
                         f"the file has {', '.join(names)}"
                         + (f"; did you mean {meant}?" if meant else ""))  # fmt: skip
+
+
+def write_table(frame: Any, path: Path, kind: str) -> Path:
+    """Write the pandas ``frame`` to ``path`` as ``kind`` (a value of :data:`FORMATS`): CSV with
+    ten significant digits, or XLSX or Parquet; returns ``path``."""
+    if kind == "csv":
+        frame.to_csv(path, index=False, float_format="%.10g")
+    elif kind == "xlsx":
+        frame.to_excel(path, index=False)
+    else:
+        frame.to_parquet(path, index=False)
+    return path
