@@ -10,7 +10,7 @@ import pytest
 from helpers import assert_jacobian_matches, perturbed, random_q
 from robcal.estimators import METHODS
 from robcal.estimators.lm import levenberg_marquardt
-from robcal.estimators.map import maximum_a_posteriori
+from robcal.estimators.map import map_fit, maximum_a_posteriori
 from robcal.kinematics import tool_points
 from robcal.measurements import PointDistance
 from robcal.parameters import ParameterSpace, with_tolerances
@@ -272,12 +272,20 @@ def _retoleranced(problem: Problem, stated: list[tuple[str, float | None]]) -> P
     return problem
 
 
-def _linear_posterior_mean(problem: Problem, s: float) -> np.ndarray:
-    """The Gaussian posterior mean of the model linearized at the reference."""
-    tol = problem.space.tolerances()
+def _linear_posterior(
+    problem: Problem, s: float, scale: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """The Gaussian posterior mean and covariance of the model linearized at the reference, every
+    tolerance times ``scale``."""
+    tol = problem.space.tolerances() * scale
     P = np.diag(np.where(np.isfinite(tol), 1.0 / tol**2, 0.0))
     r0, J0 = problem.residuals_and_jacobian(np.zeros(problem.n_free))
-    return np.asarray(-np.linalg.solve(J0.T @ J0 / s**2 + P, J0.T @ r0 / s**2))
+    precision = J0.T @ J0 / s**2 + P
+    return np.asarray(-np.linalg.solve(precision, J0.T @ r0 / s**2)), np.linalg.inv(precision)
+
+
+def _linear_posterior_mean(problem: Problem, s: float, scale: float = 1.0) -> np.ndarray:
+    return _linear_posterior(problem, s, scale)[0]
 
 
 def test_map_with_huge_tolerances_is_plain_least_squares(er20: Robot) -> None:
@@ -312,21 +320,28 @@ def test_map_with_tiny_tolerances_holds_the_robot_and_fits_the_anchor(er20: Robo
 
 
 def test_map_is_the_linear_gaussian_posterior(er20: Robot) -> None:
-    """Small errors, known noise: the estimate and covariance of the Gaussian posterior."""
+    """Small errors, known noise: the estimate is the Gaussian posterior mean under the
+    tolerances times the evidence's scale, the covariance the posterior under the stated ones."""
     problem = _campaign(er20, scale=0.1)  # errors small enough for the model to be linear
-    est, s = maximum_a_posteriori(problem, None, np.random.default_rng(0))
+    fit = map_fit(problem, None, np.random.default_rng(0))
+    est, s = fit.estimate, fit.noise
     tol = problem.space.tolerances()
     prior_precision = np.diag(np.where(np.isfinite(tol), 1.0 / tol**2, 0.0))
     J = problem.jacobian(est.delta)
     expected = np.linalg.inv(J.T @ J / s**2 + prior_precision)
     np.testing.assert_allclose(est.covariance, expected, rtol=1e-8)
-    # Linearized at the reference: the posterior mean of delta, to a few hundredths of a std.
-    mean = _linear_posterior_mean(problem, s)
-    assert np.max(np.abs(est.delta - mean) / est.std) < 0.05
+    # A robot built ten times better than ERRORS: the evidence narrows the tolerances to about
+    # the size of its errors (RMS in tolerances over the free parameters that have one).
+    rows = np.isfinite(tol)
+    true = np.array([0.1 * ERRORS.get(n, 0.0) for n in problem.free])[rows] / tol[rows]
+    assert 0.5 < fit.scale / np.sqrt(np.mean(true**2)) < 1.5, (fit.scale, true)
+    # Linearized at the reference: the posterior mean of delta at that scale, to a few
+    # hundredths of its std.
+    mean, cov = _linear_posterior(problem, s, fit.scale)
+    assert np.max(np.abs(est.delta - mean) / np.sqrt(np.diag(cov))) < 0.05
     # The prior shrinks toward the reference: never further than the plain fit, per parameter
     # in the prior's metric.
     lm = levenberg_marquardt(problem)
-    rows = np.isfinite(tol)
     assert np.sum((est.delta[rows] / tol[rows]) ** 2) < np.sum((lm.delta[rows] / tol[rows]) ** 2)
 
 
@@ -368,10 +383,12 @@ def test_the_noise_level_rises_to_the_residual_rms_of_an_unmodelled_error(er20: 
 
 @pytest.mark.parametrize("method", ["ls", "ekf"])
 def test_an_estimator_runs_on_the_whitened_problem(er20: Robot, method: str) -> None:
-    """The estimator runs once on PriorProblem(problem, noise); residuals in mm of the readings;
-    the Laplace covariance at its estimate."""
+    """The estimator runs once on PriorProblem(problem, noise), on the stated tolerances (the
+    evidence's scale is the default LM's); residuals in mm of the readings; the Laplace
+    covariance at its estimate."""
     problem = _campaign(er20)
-    lm, lm_noise = maximum_a_posteriori(problem, None, np.random.default_rng(0))
+    lm_fit = map_fit(problem, None, np.random.default_rng(0))
+    lm_noise, scale = lm_fit.noise, lm_fit.scale
     seen: list[PriorProblem] = []
 
     def spy(p: PriorProblem, rng: np.random.Generator):  # type: ignore[no-untyped-def]
@@ -382,15 +399,19 @@ def test_an_estimator_runs_on_the_whitened_problem(er20: Robot, method: str) -> 
     assert est.method == method and noise == lm_noise
     (wrapped,) = seen
     assert isinstance(wrapped, PriorProblem) and wrapped.noise == noise and wrapped.inner is problem
+    assert wrapped.factor == 1.0 and scale < 1.0
     direct = METHODS[method](PriorProblem(problem, noise), np.random.default_rng(0))
     np.testing.assert_allclose(est.delta, direct.delta, rtol=1e-12, atol=0)
     assert est.residuals.shape == (problem.n_measurements,)  # readings only, no prior rows
     np.testing.assert_allclose(est.residuals, problem.residuals(est.delta), rtol=1e-14)
     assert est.rms_residual < 3 * SIGMA  # mm, not whitened units (those would be ~1)
+    stated = PriorProblem(problem, noise)
     np.testing.assert_allclose(
-        est.covariance, posterior_covariance(wrapped.jacobian(est.delta)), rtol=1e-12
+        est.covariance, posterior_covariance(stated.jacobian(est.delta)), rtol=1e-12
     )
-    assert est.iterations == lm.iterations + direct.iterations  # the noise passes, then its own
+    # The noise pass (the readings at the noise floor: one), then its own.
+    passes = levenberg_marquardt(stated, x0=np.zeros(problem.n_free), with_covariance=False)
+    assert est.iterations == passes.iterations + direct.iterations
     if method == "ls":  # one linear step on the whitened rows: the linear posterior mean
         mean = _linear_posterior_mean(problem, noise)
         np.testing.assert_allclose(est.delta, mean, rtol=1e-7, atol=1e-12)

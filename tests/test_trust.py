@@ -320,13 +320,15 @@ def test_a_fit_the_tolerances_hold_back_is_named(random_file: Path, tmp_path: Pa
     assert code == 0 and doc["implausible"] == [] and "beyond any built robot" not in text
 
 
-def test_inside_the_campaign_the_default_model_is_closer_to_the_truth_than_the_nominal(
-    campaign: Path, forced_run: Path
+@pytest.mark.parametrize("region", ["campaign box", "joint limits"])
+def test_the_default_model_is_no_farther_from_the_truth_than_the_nominal(
+    campaign: Path, forced_run: Path, region: str
 ) -> None:
     """Tool points after a rigid alignment (distances cannot see the base), 2000 random poses
-    inside the campaign's joint box: the MAP model, with the readings counted as what they are
-    worth, is closer to the true robot than the nominal one there. Over the joint limits it is
-    not (1.27 against 0.96 mm on this seed), which is why it is not handed out."""
+    inside the campaign's joint box or within the joint limits: the MAP model, its readings
+    counted as what they are worth and its tolerances scaled by the evidence, is no farther
+    from the true robot than the nominal one (on this seed 0.22 against 0.23 mm inside, 0.95
+    against 0.96 mm over the limits; with the stated tolerances 0.16 and 1.25 mm)."""
     import pandas as pd
 
     from robcal.kinematics import tool_points
@@ -334,8 +336,17 @@ def test_inside_the_campaign_the_default_model_is_closer_to_the_truth_than_the_n
     truth = load_robot(campaign / "true_robot.yaml")
     nominal = load_robot("er20_c10")
     model = load_robot(forced_run)
-    q_file = np.radians(pd.read_csv(campaign / "data.csv")[[f"j{i}" for i in range(1, 7)]])
-    rng = np.random.default_rng(5)
-    q = rng.uniform(q_file.min().to_numpy(), q_file.max().to_numpy(), (2000, 6))
+    if region == "campaign box":
+        q_file = np.radians(pd.read_csv(campaign / "data.csv")[[f"j{i}" for i in range(1, 7)]])
+        low, high = q_file.min().to_numpy(), q_file.max().to_numpy()
+    else:
+        low, high = nominal.q_min, nominal.q_max
+    q = np.random.default_rng(5).uniform(low, high, (2000, 6))
     target = tool_points(truth, q)
-    assert rigid_rms(tool_points(model, q), target) < rigid_rms(tool_points(nominal, q), target)
+    mine, nominal_rms = (
+        rigid_rms(tool_points(model, q), target),
+        rigid_rms(tool_points(nominal, q), target),
+    )
+    assert mine <= nominal_rms, (region, mine, nominal_rms)
+    # ... and the model moved: the evidence kept what the data show beyond their noise.
+    assert mine != nominal_rms

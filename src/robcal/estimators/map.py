@@ -12,6 +12,14 @@ model lacks, along a recorded path) count as the effective number of independent
 are worth (:mod:`robcal.effective`): the noise level is multiplied by ``sqrt(n / n_eff)``, so
 that 1,000 readings that agree with their neighbours weigh as the few dozen independent ones
 they carry, and cannot outvote the tolerances.
+
+The default fit (LM, ``estimator`` None) scales the tolerances by the common factor the data's
+evidence asks for (:mod:`robcal.evidence`, at most 1), re-estimated with the noise level: a
+robot built better than its tolerances is not pulled toward an estimate that lies within its own
+noise. The covariance stays the Laplace posterior under the stated tolerances, so that what the
+data determine is judged against them. The paper's sequential estimators (``ekf``, ``rpf``, the
+hybrid) and the robust LM run on the stated tolerances: a one-sweep filter on a narrower prior
+settles farther from the optimum (EKF: 5x the residual on a well-conditioned campaign).
 """
 
 from __future__ import annotations
@@ -24,11 +32,13 @@ import numpy as np
 from robcal.effective import EffectiveCount, of_problem
 from robcal.estimators.base import Estimate
 from robcal.estimators.lm import levenberg_marquardt, robust_lm, robust_scale
+from robcal.evidence import prior_scale
 from robcal.problems.prior import PriorProblem, posterior_covariance
 from robcal.problems.protocols import CalibrationProblem
 
-#: Passes that re-estimate the noise level; it settles in two or three.
-NOISE_PASSES = 4
+#: Passes that re-estimate the noise level and the tolerances' scale: they settle in two or
+#: three where the data determine the robot, in about six on the trajectory campaign.
+NOISE_PASSES = 8
 
 
 def residual_noise(problem: CalibrationProblem, delta: np.ndarray) -> float:
@@ -39,12 +49,23 @@ def residual_noise(problem: CalibrationProblem, delta: np.ndarray) -> float:
 
 
 class MapFit(NamedTuple):
-    """A MAP fit: the estimate, the noise level (mm) that whitened the readings, and what the
-    readings were counted as (``effective``)."""
+    """A MAP fit: the estimate, the noise level (mm) that whitened the readings, what the
+    readings were counted as (``effective``) and the evidence's scale of the tolerances."""
 
     estimate: Estimate
     noise: float
     effective: EffectiveCount
+    scale: float = 1.0
+
+
+def evidence_scale(problem: CalibrationProblem, delta: np.ndarray, noise: float,
+                   factor: float) -> float:  # fmt: skip
+    """:func:`robcal.evidence.prior_scale` of ``problem`` linearized at ``delta``, the readings
+    whitened by ``noise`` and every tolerance times ``factor``."""
+    tol = problem.space.tolerances() * factor
+    rows = np.flatnonzero(np.isfinite(tol))
+    J, r = problem.jacobian(delta), problem.residuals(delta)
+    return prior_scale(J, r, noise, rows, 1.0 / tol[rows], delta)
 
 
 def maximum_a_posteriori(
@@ -91,7 +112,8 @@ def map_fit(
     -------
     MapFit
         The estimate (errors, the readings' residuals as ``problem`` gives them, the posterior
-        covariance; ``iterations`` counts every pass), the noise level and the effective count.
+        covariance under the stated tolerances; ``iterations`` counts every pass), the noise
+        level, the effective count and the evidence's scale of the tolerances.
     """
     stated = float(np.sqrt(problem.noise_variance))
     noise = stated
@@ -99,29 +121,32 @@ def map_fit(
     delta = np.zeros(problem.n_free)
     m = int(problem.n_measurements)
     effective = EffectiveCount(m, float(m), 0.0)
+    scale = 1.0
     for _ in range(NOISE_PASSES):
-        goal = PriorProblem(problem, noise, factor)
+        goal = PriorProblem(problem, noise, factor * scale)
         fit = (robust_lm(goal) if robust else
                levenberg_marquardt(goal, x0=delta, with_covariance=False))  # fmt: skip
         iterations += fit.iterations
         delta = fit.delta
         residuals = problem.residuals(delta)
-        scale = (robust_scale(residuals) if robust
-                 else residual_noise(problem, delta))  # fmt: skip
+        spread = (robust_scale(residuals) if robust
+                  else residual_noise(problem, delta))  # fmt: skip
         if serial:
             effective = of_problem(problem, residuals)
-        new = max(stated, scale) * effective.inflation
-        settled = abs(new - noise) <= 0.05 * noise
-        noise = new
+        new = max(stated, spread) * effective.inflation
+        wider = evidence_scale(problem, delta, new, factor) if estimator is None else 1.0
+        settled = abs(new - noise) <= 0.05 * noise and abs(wider - scale) <= 0.05 * scale
+        noise, scale = new, wider
         if settled:
             break
-    wrapped = PriorProblem(problem, noise, factor)
+    wrapped = PriorProblem(problem, noise, factor * scale)
     final = fit if estimator is None else estimator(wrapped, rng)  # type: ignore[operator]
-    cov = posterior_covariance(wrapped.jacobian(final.delta))
+    judged = PriorProblem(problem, noise, factor)  # the stated tolerances
+    cov = posterior_covariance(judged.jacobian(final.delta))
     estimate = replace(
         final,
         residuals=problem.residuals(final.delta),
         covariance=cov,
         iterations=iterations + (0 if estimator is None else final.iterations),
     )
-    return MapFit(estimate, noise, effective)
+    return MapFit(estimate, noise, effective, scale)

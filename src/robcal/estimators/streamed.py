@@ -11,7 +11,8 @@ Each iteration makes one pass, at the trial point: the step is solved from the c
 trial that lowers the cost is kept together with the factor computed there. The fit stops when
 the step it would take next promises less than ``tol`` of the cost, so the last pass is at the
 estimate and its factor gives the covariance. With a prior, the noise level that whitens the
-readings is re-estimated when a fit has converged, as in
+readings and the evidence's scale of the tolerances are re-estimated when a fit has converged,
+as in
 :func:`~robcal.estimators.map.maximum_a_posteriori`; the next fit starts from that factor
 without a new pass.
 """
@@ -27,6 +28,7 @@ from numpy.typing import NDArray
 from robcal.effective import EffectiveCount, of_problem
 from robcal.estimators.base import Estimate
 from robcal.estimators.map import NOISE_PASSES, MapFit
+from robcal.evidence import prior_scale
 from robcal.problems.prior import posterior_covariance
 from robcal.problems.protocols import CalibrationProblem
 from robcal.problems.streamed import Reduced, Stream
@@ -226,7 +228,8 @@ def streamed_map_fit(
 ) -> MapFit:
     """:func:`streamed_map` with the effective count of the readings
     (:func:`robcal.estimators.map.map_fit`: serially correlated readings weigh as the
-    independent ones they are worth)."""
+    independent ones they are worth, and the tolerances are scaled by the evidence's factor;
+    the covariance is the posterior under the stated tolerances)."""
     t = time.perf_counter()
     passes = stream.passes
     stated = float(np.sqrt(stream.problem.noise_variance))
@@ -236,17 +239,20 @@ def streamed_map_fit(
     ok, message = True, ""
     m = int(stream.problem.n_measurements)
     effective = EffectiveCount(m, float(m), 0.0)
+    scale = 1.0
     for _ in range(NOISE_PASSES):
-        point, ok, message = fit(stream, point, noise, prior)
+        point, ok, message = fit(stream, point, noise, Prior.of(stream.problem, factor * scale))
         if serial:
             effective = of_problem(stream.problem, point.residuals)
         new = max(stated, residual_noise(point)) * effective.inflation
-        settled = abs(new - noise) <= 0.05 * noise
-        noise = new
+        red = point.reduced
+        wider = prior_scale(red.factor, red.z, new, prior.rows, prior.weights, point.delta)
+        settled = abs(new - noise) <= 0.05 * noise and abs(wider - scale) <= 0.05 * scale
+        noise, scale = new, wider
         if settled:
             break
     A, _, _ = _linear(point, noise, prior)
     used = stream.passes - passes
     estimate = _estimate(stream, point, posterior_covariance(A), used, time.perf_counter() - t,
                          ok, message)  # fmt: skip
-    return MapFit(estimate, noise, effective)
+    return MapFit(estimate, noise, effective, scale)
