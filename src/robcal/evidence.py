@@ -34,7 +34,7 @@ IntArray = NDArray[np.intp]
 SCALE_FLOOR = 1e-3
 #: Points of the grid on log(s) that brackets the largest root, and bisection steps within it.
 GRID = 24
-STEPS = 30
+STEPS = 56
 
 
 def _scale_gap(
