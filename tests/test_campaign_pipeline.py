@@ -83,6 +83,7 @@ def test_a_mixed_campaign_gets_every_diagnosis_per_part(tmp_path: Path) -> None:
     doc = campaign_to_dict(res)
     assert doc["noise_factor"] == res.noise and doc["prior_curve"]["noise_factor"] == res.noise
     assert "noise_mm" not in doc["prior_curve"]
+    assert doc["tolerance_scale"] == res.estimate.prior_scale and 0 < doc["tolerance_scale"] <= 1
     sigmas = {p["name"]: (p["sigma_mm"], p["noise_mm"]) for p in doc["parts"]}
     assert res.noise is not None and res.noise > 0
     for name, (sigma, noise) in sigmas.items():

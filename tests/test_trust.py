@@ -97,6 +97,10 @@ def test_the_default_fit_stays_within_the_tolerances_and_says_the_model_misses_s
     assert prior["kind"] == "tolerance" and prior["lag1_correlation"] > 0.9
     assert prior["readings"] == 800 and prior["effective_readings"] < 40
     assert f"readings: 800, worth about {prior['effective_readings']:.0f} independent" in text
+    # The evidence narrows the tolerances: this path's few determined directions show little
+    # beyond their noise (the paper's errors are a fifth of the tolerances).
+    assert 0 < prior["tolerance_scale"] < 0.5
+    assert f"narrowed every tolerance to {prior['tolerance_scale']:.2g}x" in text
     assert any(c["kind"] == "unmodelled" for c in doc["verdict"]["causes"])
     assert doc["implausible"] == [] and "implausible" not in text
     for p in doc["parameters"]:
@@ -232,6 +236,7 @@ def test_well_conditioned_data_are_determined_explained_and_plausible(
     assert robot and all(p["determined"] == "determined" for p in robot)
     assert doc["validation"]["rms_reduction_against"] == "nominal_tool"
     assert "does not explain" not in text and "random split validates" not in text
+    assert 0 < doc["prior"]["tolerance_scale"] <= 1.0
     # With and without the prior the same figures (well-conditioned: the data decide).
     code, _, free = _run(random_file, tmp_path / "b", "--prior", "none")
     assert code == 0

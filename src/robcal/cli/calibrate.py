@@ -401,6 +401,11 @@ def _print_trust(d: dict[str, Any]) -> None:
         say(f"  readings: {prior['readings']}, worth about {prior['effective_readings']:.0f} "
             f"independent ones (their residual's lag-1 correlation along the rows is "
             f"{prior['lag1_correlation']:.2f}): the prior weighed them as such")  # fmt: skip
+    scale = prior.get("tolerance_scale")
+    if scale is not None and scale < 0.995:
+        say(f"  the data's evidence narrowed every tolerance to {scale:.2g}x for the fit: the "
+            "robot looks built better than its tolerances, and what the data do not show "
+            "beyond their noise stays at nominal")  # fmt: skip
     a = d["adequacy"]
     word = "explains" if a["explained"] else "[red]does not explain[/red]"
     out.print(

@@ -40,6 +40,9 @@ class Estimate:
         The estimator's objective along its iterations (e.g. mean squared residual per pass).
     stages : tuple of (str, float)
         For estimators run in stages (EKF then RPF): each stage's name and wall time (s).
+    prior_scale : float or None
+        For a fit with the tolerance prior: the common factor the data's evidence scaled every
+        tolerance by (:mod:`robcal.evidence`, 1 when not narrowed); None without a prior.
     """
 
     method: str
@@ -54,6 +57,7 @@ class Estimate:
     message: str
     history: FloatArray = field(default_factory=lambda: np.zeros(0))
     stages: tuple[tuple[str, float], ...] = ()
+    prior_scale: float | None = None
 
     @property
     def std(self) -> FloatArray:

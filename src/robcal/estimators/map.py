@@ -148,5 +148,6 @@ def map_fit(
         residuals=problem.residuals(final.delta),
         covariance=cov,
         iterations=iterations + (0 if estimator is None else final.iterations),
+        prior_scale=scale,
     )
     return MapFit(estimate, noise, effective, scale)

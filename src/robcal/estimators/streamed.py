@@ -20,7 +20,7 @@ without a new pass.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -255,4 +255,4 @@ def streamed_map_fit(
     used = stream.passes - passes
     estimate = _estimate(stream, point, posterior_covariance(A), used, time.perf_counter() - t,
                          ok, message)  # fmt: skip
-    return MapFit(estimate, noise, effective, scale)
+    return MapFit(replace(estimate, prior_scale=scale), noise, effective, scale)

@@ -193,6 +193,11 @@ def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
         "prior": {
             **prior_dict(res.prior, res.dataset.n_poses - len(res.dropped_rows)),
             **_effective_dict(t.effective),
+            "tolerance_scale": res.estimate.prior_scale,
+            "tolerance_scale_note": "the common factor the data's evidence scaled every "
+            "tolerance by for the fit (at most 1: the data may show the robot built better than "
+            "its tolerances, never worse); the covariance and the determination are judged "
+            "against the stated tolerances; null without a prior",
         },
         "determined": {d.name: d.status for d in t.determination},
         "determination_sentence": t.sentence,

@@ -77,6 +77,7 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
         "method": res.options.method,
         "prior": res.options.prior,
         "noise_factor": res.noise,
+        "tolerance_scale": res.estimate.prior_scale,
         "noise_note": "the prior's noise level as a factor on each part's stated sigma (each "
         "part's noise_mm); null without a prior",
         "units": "each parameter in the unit its row states (lengths mm, angles deg, scales 1); "
