@@ -6,7 +6,10 @@ same seed, as ``calibrate`` does. That fold's fit sees none of them, so it predi
 distances there and each of its validation errors is the planted -2 mm to within the noise and
 the fit's own uncertainty (hundredths of a mm). A fit that saw any of them pulls the model toward
 them by the readings' leverage and leaves 0.6 to 1.5 mm here, so the test fails for sure if the
-fold's fit saw all, or only some, of its own rows (checked by planting both). And least squares
+fold's fit saw all, or only some, of its own rows (checked by planting both). The fits are
+unregularized (``prior="none"``): the k-fold split is the same with the tolerance prior, but the
+evidence's scale of the tolerances (:mod:`robcal.evidence`) holds a toleranced robot closer to
+its reference and so pulls less toward any one fold, which would weaken the test. And least squares
 fits its own rows at least as well as rows it never saw (the PRESS identity: a left-out
 residual is the in-sample one times ``(I - H)^-1``), so the k-fold errors must be measurably
 larger than the main fit's in-sample residuals at the same rows; a k-fold that fitted every
@@ -42,7 +45,7 @@ def test_each_pose_is_validated_by_a_fit_that_never_saw_it(tmp_path: Path, er20:
     measured = sim.measured.copy()
     measured[planted] += ERROR_MM
     path = write_dataset(tmp_path / "planted.csv", sim.q, measured)
-    opts = CalibrationOptions(kfold=KFOLD, seed=0, curve=False)
+    opts = CalibrationOptions(kfold=KFOLD, seed=0, curve=False, prior="none")
     res = calibrate(er20, read_dataset(path, 6), opts)
     v = res.validation
     rows = np.arange(2, N_POSES + 2)  # file rows: header = 1
