@@ -86,6 +86,40 @@ def levenberg_marquardt(
                          covariance=skipped)  # fmt: skip
 
 
+#: Relative rise of the cost that :func:`polish` takes for round-off.
+ROUNDOFF = 1e-9
+
+
+def polish(problem: CalibrationProblem, delta: np.ndarray, steps: int = 3) -> np.ndarray:
+    """Gauss-Newton steps from a converged estimate ``delta``, kept while they lower the cost.
+
+    ``least_squares`` stops when a step promises less than its tolerance of the cost: on a
+    campaign of a few hundred readings that leaves the estimate up to a few millionths of its
+    own standard deviation from the optimum, and which millionths depends on the path the solver
+    took, so that the same readings written in metres and in millimetres (equal to the last bit
+    but one) came out 2e-6 sigma apart. Near the optimum the model is almost linear and one or
+    two full steps (columns scaled to unit norm, solved by QR) reach it to round-off. The cost
+    cannot tell those last millionths (they change it by 1e-12 of itself, below the round-off
+    of residuals that are differences of metre-sized lengths), so a step is kept unless it
+    raises the cost by more than :data:`ROUNDOFF` of itself.
+    """
+    r, J = problem.residuals_and_jacobian(delta)
+    cost = float(r @ r)
+    for _ in range(steps):
+        norms = np.linalg.norm(J, axis=0)
+        norms[norms == 0.0] = 1.0
+        step = np.linalg.lstsq(J / norms, -r, rcond=None)[0] / norms
+        trial = delta + step
+        r_t, J_t = problem.residuals_and_jacobian(trial)
+        cost_t = float(r_t @ r_t)
+        if not cost_t <= cost * (1.0 + ROUNDOFF):  # a cost that rose beyond round-off
+            break
+        delta, r, J, cost = trial, r_t, J_t, cost_t
+        if np.all(np.abs(step * norms) <= 1e-14 * (1.0 + np.abs(delta * norms))):
+            break
+    return delta
+
+
 #: Cauchy scale for 95% efficiency at Gaussian noise, in units of the noise standard deviation.
 CAUCHY_C = 2.385
 

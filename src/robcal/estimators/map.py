@@ -31,7 +31,7 @@ import numpy as np
 
 from robcal.effective import EffectiveCount, of_problem
 from robcal.estimators.base import Estimate
-from robcal.estimators.lm import levenberg_marquardt, robust_lm, robust_scale
+from robcal.estimators.lm import levenberg_marquardt, polish, robust_lm, robust_scale
 from robcal.evidence import prior_scale
 from robcal.problems.prior import PriorProblem, posterior_covariance
 from robcal.problems.protocols import CalibrationProblem
@@ -139,6 +139,9 @@ def map_fit(
         noise, scale = new, wider
         if settled:
             break
+    if estimator is None and not robust:  # the last pass's optimum, to round-off
+        best = polish(goal, fit.delta)
+        fit = replace(fit, delta=best, full=goal.full(best))
     wrapped = PriorProblem(problem, noise, factor * scale)
     final = fit if estimator is None else estimator(wrapped, rng)  # type: ignore[operator]
     judged = PriorProblem(problem, noise, factor)  # the stated tolerances
