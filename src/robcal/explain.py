@@ -332,18 +332,21 @@ def _score(
 def _warm_fold(whole: Fit, train: NDArray[np.intp], options: CalibrationOptions) -> FloatArray:
     """The full parameter vector fitted to the poses ``train`` of a streamed fit's problem:
     streamed LM iterated to convergence from the fit on every pose (a warm start, as the
-    prior-strength curve's folds), on the same free set, prior and noise level."""
-    from robcal.estimators.streamed import Prior, start_at
+    prior-strength curve's folds), on the same free set. With the prior, the fold finds its
+    own noise level and its own evidence scale of the tolerances
+    (:func:`~robcal.estimators.streamed.streamed_map_fit`), as a cold fit of the fold does."""
     from robcal.estimators.streamed import fit as fit_streamed
+    from robcal.estimators.streamed import start_at, streamed_map_fit
     from robcal.problems.streamed import Stream
 
     problem = whole.problem
     stream = Stream.of(problem.subset(train))
-    no_prior = whole.noise is None or options.prior == "none"
-    prior = None if no_prior else Prior.of(problem, 1.0)
-    point, _, _ = fit_streamed(stream, start_at(stream, whole.estimate.delta),
-                               1.0 if whole.noise is None else whole.noise, prior)  # fmt: skip
-    return np.asarray(problem.full(point.delta), dtype=np.float64)
+    start = start_at(stream, whole.estimate.delta)
+    if whole.noise is None or options.prior == "none":
+        delta = fit_streamed(stream, start)[0].delta
+    else:
+        delta = streamed_map_fit(stream, start).estimate.delta
+    return np.asarray(problem.full(delta), dtype=np.float64)
 
 
 def _entry(
