@@ -146,3 +146,35 @@ def test_a_written_model_is_no_farther_from_the_truth_than_the_nominal(
     assert rigid_rms(tool_points(model, q), target) < 0.2 * rigid_rms(
         tool_points(nominal, q), target
     )
+
+
+def _box(data: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The joint box (rad) of a simulated file's ``j1..j6`` columns (deg)."""
+    q = np.radians(pd.read_csv(data)[[f"j{k}" for k in range(1, 7)]].to_numpy())
+    return q.min(axis=0), q.max(axis=0)
+
+
+@pytest.mark.slow
+def test_a_fitted_latency_hands_out_no_model_farther_than_the_nominal(tmp_path: Path) -> None:
+    """Readings one sample late with ``--extras latency``: the latency is fitted, and a model
+    that is written must be no farther from the true robot than the nominal one, inside the
+    campaign's joint box and over the joint limits (before the evidence scale of the
+    tolerances, the written model was 1.205 mm off over the limits against the nominal 0.961)."""
+    data = _simulate(tmp_path / "late", "--path", "trajectory", "--poses", "600",
+                     "--unmodelled", "0", "--errors", "paper", "--latency", "1")  # fmt: skip
+    out = tmp_path / "fit"
+    code, text, doc = _calibrate(data, out, "--robot", "er20_c10", "--extras", "latency")
+    if code == 1:
+        _refused(out, code, text, doc)
+        return
+    assert code == 0, text
+    truth = load_robot(data.parent / "true_robot.yaml")
+    nominal = load_robot(ROBOT_FILES / "er20_c10.yaml")
+    model = load_robot(out / "calibrated_robot.yaml")
+    rng = np.random.default_rng(0)
+    for lo, hi in (_box(data), (nominal.q_min, nominal.q_max)):
+        q = rng.uniform(lo, hi, (2000, nominal.n_joints))
+        target = tool_points(truth, q)
+        assert rigid_rms(tool_points(model, q), target) <= rigid_rms(
+            tool_points(nominal, q), target
+        ), (lo, hi)
