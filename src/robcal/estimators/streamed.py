@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from robcal.effective import EffectiveCount, of_problem
 from robcal.estimators.base import Estimate
+from robcal.estimators.lm import ROUNDOFF
 from robcal.estimators.map import NOISE_PASSES, MapFit
 from robcal.evidence import prior_scale
 from robcal.problems.prior import posterior_covariance
@@ -154,6 +155,19 @@ def fit(
     return point, False, f"stopped after {max_passes} passes over the data"
 
 
+def polish(stream: Stream, point: Point, noise: float, prior: Prior | None) -> Point:
+    """One Gauss-Newton step from a converged ``point``, kept unless it raises the cost beyond
+    round-off (one more pass over the data), as :func:`robcal.estimators.lm.polish`: the fit
+    stops when the next step promises less than its tolerance of the cost, which leaves the
+    estimate up to a few millionths of its standard deviation short of the optimum."""
+    A, b, _ = _linear(point, noise, prior)
+    trial_delta = point.delta + _step(A, b, 0.0)
+    red, r = stream.reduce(trial_delta)
+    trial = Point(trial_delta, red, r)
+    better = _cost(trial, noise, prior) <= _cost(point, noise, prior) * (1.0 + ROUNDOFF)
+    return trial if better else point
+
+
 def least_squares_covariance(reduced: Reduced) -> FloatArray:
     """``s^2 (J^T J)^-1`` from the factor, ``s^2 = |r|^2 / (m - n)``; infinite when the data do
     not determine every column (as :func:`robcal.estimators.base.least_squares_covariance`)."""
@@ -241,7 +255,8 @@ def streamed_map_fit(
     effective = EffectiveCount(m, float(m), 0.0)
     scale = 1.0
     for _ in range(NOISE_PASSES):
-        point, ok, message = fit(stream, point, noise, Prior.of(stream.problem, factor * scale))
+        goal = (noise, Prior.of(stream.problem, factor * scale))
+        point, ok, message = fit(stream, point, *goal)
         if serial:
             effective = of_problem(stream.problem, point.residuals)
         new = max(stated, residual_noise(point)) * effective.inflation
@@ -251,6 +266,7 @@ def streamed_map_fit(
         noise, scale = new, wider
         if settled:
             break
+    point = polish(stream, point, *goal)
     A, _, _ = _linear(point, noise, prior)
     used = stream.passes - passes
     estimate = _estimate(stream, point, posterior_covariance(A), used, time.perf_counter() - t,
