@@ -176,7 +176,8 @@ def test_streamed_fits_reach_the_dense_estimates(case: str) -> None:
 
 def test_a_fit_starts_from_the_analysis_pass() -> None:
     """No work done twice: the analysis's pass at the reference is the fit's first point, so a
-    converged MAP fit of the paper's scenario costs the analysis's pass plus two or three."""
+    converged MAP fit of the paper's scenario costs the analysis's pass plus two or three, and
+    one pass for the Gauss-Newton step that takes the estimate to the optimum (``polish``)."""
     robot, data = _distances(500)
     problem = build_problem(robot, data, CalibrationOptions())
     free = problem.with_free(analyze(problem).chosen)
@@ -185,7 +186,7 @@ def test_a_fit_starts_from_the_analysis_pass() -> None:
     assert stream.passes == 1
     estimate, _ = streamed_map(stream, start)
     assert estimate.converged
-    assert 2 <= stream.passes <= 4
+    assert 3 <= stream.passes <= 5
     assert estimate.iterations == stream.passes - 1
 
 
