@@ -97,6 +97,10 @@ def test_the_default_fit_stays_within_the_tolerances_and_says_the_model_misses_s
     assert prior["kind"] == "tolerance" and prior["lag1_correlation"] > 0.9
     assert prior["readings"] == 800 and prior["effective_readings"] < 40
     assert f"readings: 800, worth about {prior['effective_readings']:.0f} independent" in text
+    # The evidence narrows the tolerances: this path's few determined directions show little
+    # beyond their noise (the paper's errors are a fifth of the tolerances).
+    assert 0 < prior["tolerance_scale"] < 0.5
+    assert f"narrowed every tolerance to {prior['tolerance_scale']:.2g}x" in text
     assert any(c["kind"] == "unmodelled" for c in doc["verdict"]["causes"])
     assert doc["implausible"] == [] and "implausible" not in text
     for p in doc["parameters"]:
@@ -232,6 +236,7 @@ def test_well_conditioned_data_are_determined_explained_and_plausible(
     assert robot and all(p["determined"] == "determined" for p in robot)
     assert doc["validation"]["rms_reduction_against"] == "nominal_tool"
     assert "does not explain" not in text and "random split validates" not in text
+    assert 0 < doc["prior"]["tolerance_scale"] <= 1.0
     # With and without the prior the same figures (well-conditioned: the data decide).
     code, _, free = _run(random_file, tmp_path / "b", "--prior", "none")
     assert code == 0
@@ -320,13 +325,15 @@ def test_a_fit_the_tolerances_hold_back_is_named(random_file: Path, tmp_path: Pa
     assert code == 0 and doc["implausible"] == [] and "beyond any built robot" not in text
 
 
-def test_inside_the_campaign_the_default_model_is_closer_to_the_truth_than_the_nominal(
-    campaign: Path, forced_run: Path
+@pytest.mark.parametrize("region", ["campaign box", "joint limits"])
+def test_the_default_model_is_no_farther_from_the_truth_than_the_nominal(
+    campaign: Path, forced_run: Path, region: str
 ) -> None:
     """Tool points after a rigid alignment (distances cannot see the base), 2000 random poses
-    inside the campaign's joint box: the MAP model, with the readings counted as what they are
-    worth, is closer to the true robot than the nominal one there. Over the joint limits it is
-    not (1.27 against 0.96 mm on this seed), which is why it is not handed out."""
+    inside the campaign's joint box or within the joint limits: the MAP model, its readings
+    counted as what they are worth and its tolerances scaled by the evidence, is no farther
+    from the true robot than the nominal one (on this seed 0.22 against 0.23 mm inside, 0.95
+    against 0.96 mm over the limits; with the stated tolerances 0.16 and 1.25 mm)."""
     import pandas as pd
 
     from robcal.kinematics import tool_points
@@ -334,8 +341,17 @@ def test_inside_the_campaign_the_default_model_is_closer_to_the_truth_than_the_n
     truth = load_robot(campaign / "true_robot.yaml")
     nominal = load_robot("er20_c10")
     model = load_robot(forced_run)
-    q_file = np.radians(pd.read_csv(campaign / "data.csv")[[f"j{i}" for i in range(1, 7)]])
-    rng = np.random.default_rng(5)
-    q = rng.uniform(q_file.min().to_numpy(), q_file.max().to_numpy(), (2000, 6))
+    if region == "campaign box":
+        q_file = np.radians(pd.read_csv(campaign / "data.csv")[[f"j{i}" for i in range(1, 7)]])
+        low, high = q_file.min().to_numpy(), q_file.max().to_numpy()
+    else:
+        low, high = nominal.q_min, nominal.q_max
+    q = np.random.default_rng(5).uniform(low, high, (2000, 6))
     target = tool_points(truth, q)
-    assert rigid_rms(tool_points(model, q), target) < rigid_rms(tool_points(nominal, q), target)
+    mine, nominal_rms = (
+        rigid_rms(tool_points(model, q), target),
+        rigid_rms(tool_points(nominal, q), target),
+    )
+    assert mine <= nominal_rms, (region, mine, nominal_rms)
+    # ... and the model moved: the evidence kept what the data show beyond their noise.
+    assert mine != nominal_rms

@@ -11,7 +11,8 @@ Each iteration makes one pass, at the trial point: the step is solved from the c
 trial that lowers the cost is kept together with the factor computed there. The fit stops when
 the step it would take next promises less than ``tol`` of the cost, so the last pass is at the
 estimate and its factor gives the covariance. With a prior, the noise level that whitens the
-readings is re-estimated when a fit has converged, as in
+readings and the evidence's scale of the tolerances are re-estimated when a fit has converged,
+as in
 :func:`~robcal.estimators.map.maximum_a_posteriori`; the next fit starts from that factor
 without a new pass.
 """
@@ -19,14 +20,16 @@ without a new pass.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from robcal.effective import EffectiveCount, of_problem
 from robcal.estimators.base import Estimate
+from robcal.estimators.lm import ROUNDOFF
 from robcal.estimators.map import NOISE_PASSES, MapFit
+from robcal.evidence import prior_scale
 from robcal.problems.prior import posterior_covariance
 from robcal.problems.protocols import CalibrationProblem
 from robcal.problems.streamed import Reduced, Stream
@@ -152,6 +155,19 @@ def fit(
     return point, False, f"stopped after {max_passes} passes over the data"
 
 
+def polish(stream: Stream, point: Point, noise: float, prior: Prior | None) -> Point:
+    """One Gauss-Newton step from a converged ``point``, kept unless it raises the cost beyond
+    round-off (one more pass over the data), as :func:`robcal.estimators.lm.polish`: the fit
+    stops when the next step promises less than its tolerance of the cost, which leaves the
+    estimate up to a few millionths of its standard deviation short of the optimum."""
+    A, b, _ = _linear(point, noise, prior)
+    trial_delta = point.delta + _step(A, b, 0.0)
+    red, r = stream.reduce(trial_delta)
+    trial = Point(trial_delta, red, r)
+    better = _cost(trial, noise, prior) <= _cost(point, noise, prior) * (1.0 + ROUNDOFF)
+    return trial if better else point
+
+
 def least_squares_covariance(reduced: Reduced) -> FloatArray:
     """``s^2 (J^T J)^-1`` from the factor, ``s^2 = |r|^2 / (m - n)``; infinite when the data do
     not determine every column (as :func:`robcal.estimators.base.least_squares_covariance`)."""
@@ -226,7 +242,8 @@ def streamed_map_fit(
 ) -> MapFit:
     """:func:`streamed_map` with the effective count of the readings
     (:func:`robcal.estimators.map.map_fit`: serially correlated readings weigh as the
-    independent ones they are worth)."""
+    independent ones they are worth, and the tolerances are scaled by the evidence's factor;
+    the covariance is the posterior under the stated tolerances)."""
     t = time.perf_counter()
     passes = stream.passes
     stated = float(np.sqrt(stream.problem.noise_variance))
@@ -236,17 +253,22 @@ def streamed_map_fit(
     ok, message = True, ""
     m = int(stream.problem.n_measurements)
     effective = EffectiveCount(m, float(m), 0.0)
+    scale = 1.0
     for _ in range(NOISE_PASSES):
-        point, ok, message = fit(stream, point, noise, prior)
+        goal = (noise, Prior.of(stream.problem, factor * scale))
+        point, ok, message = fit(stream, point, *goal)
         if serial:
             effective = of_problem(stream.problem, point.residuals)
         new = max(stated, residual_noise(point)) * effective.inflation
-        settled = abs(new - noise) <= 0.05 * noise
-        noise = new
+        red = point.reduced
+        wider = prior_scale(red.factor, red.z, new, prior.rows, prior.weights, point.delta)
+        settled = abs(new - noise) <= 0.05 * noise and abs(wider - scale) <= 0.05 * scale
+        noise, scale = new, wider
         if settled:
             break
+    point = polish(stream, point, *goal)
     A, _, _ = _linear(point, noise, prior)
     used = stream.passes - passes
     estimate = _estimate(stream, point, posterior_covariance(A), used, time.perf_counter() - t,
                          ok, message)  # fmt: skip
-    return MapFit(estimate, noise, effective)
+    return MapFit(replace(estimate, prior_scale=scale), noise, effective, scale)
