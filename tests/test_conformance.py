@@ -41,6 +41,7 @@ from robcal.problems import (
     PairProblem,
     PoseProblem,
     Problem,
+    Thermal,
 )
 from robcal.rotations import rpy_matrix
 
@@ -264,6 +265,32 @@ def _poses_with(block: Any) -> PoseProblem:
                        blocks=(block,))  # fmt: skip
 
 
+def _warming(kind: str) -> Any:
+    """Thermal expansion (a length block) with a temperature per pose, 18 to 31 deg C, on a
+    robot placed away from the origin (the base translation is no link): draw-wire stations,
+    tracker positions, 6D poses, ballbar pairs, and with a joint block beside it."""
+    robot, q = _robot(), _q()
+    robot = replace(robot, base=np.array([120.0, -80.0, 35.0, 0.02, -0.01, 0.3]),
+                    tool=np.array([15.0, -10.0, 180.0]))  # fmt: skip
+    data = {"temperature_c": np.linspace(18.0, 31.0, N_POSES)}
+    block = Thermal(4e-4, 21.5)  # large, so that a term dropped or unscaled shows
+    p = tool_points(robot, q)
+    if kind == "pairs":
+        model, ij = _pair()
+        return PairProblem(robot, model, q, ij, model.predict(p, ij) - 0.1, (), blocks=(block,),
+                           pose_data=data)  # fmt: skip
+    if kind == "poses":
+        pp = _pose_problem()
+        return PoseProblem(robot, pp.inst, q, pp.positions, pp.rotations, 0.01, 1e-4, (),
+                           blocks=(block,), pose_data=data)  # fmt: skip
+    model, station = {"stations": _stations, "position": _position}.get(kind, _point)()
+    blocks: tuple[Any, ...] = (block,)
+    if kind == "with a joint block":
+        blocks = (JointScale(np.linspace(-2e-3, 3e-3, 6)), block)
+    measured = model.predict(p, station) + 0.3
+    return Problem(robot, model, q, measured, (), station, blocks=blocks, pose_data=data)
+
+
 _SHIPPED_BLOCKS: dict[str, Callable[[], Any]] = {
     "latency, samples": lambda: _row_order_block(Latency(0.05)),
     "latency, seconds": lambda: _row_order_block(
@@ -274,6 +301,10 @@ _SHIPPED_BLOCKS: dict[str, Callable[[], Any]] = {
     ),
     "harmonics, K=3, 6D poses": lambda: _poses_with(Harmonics(np.linspace(1e-3, -1e-3, 36), 3)),
     "backlash, directions per pose": lambda: _row_order_block(Backlash(np.linspace(1e-3, 3e-3, 6))),
+    **{
+        f"thermal, {kind}": (lambda kind=kind: _warming(kind))
+        for kind in ("point", "stations", "position", "poses", "pairs", "with a joint block")
+    },
 }
 
 

@@ -237,11 +237,44 @@ def _pose_data(name: str, q: np.ndarray, rng: np.random.Generator) -> dict[str, 
     return {"gain": rng.uniform(0.5, 1.5, len(q))}
 
 
+#: Each registered length block, by a formula written here: ``(values, robot, pose data) ->
+#: the robot each pose's reading sees`` (a list), its lengths scaled there.
+INDEPENDENT_LENGTHS = {
+    # every a, d and the tool point (1 + alpha (T - 20 deg C)) times longer; the base is no link
+    "thermal": lambda v, robot, data: [
+        replace(robot, a=robot.a * f, d=robot.d * f, tool=robot.tool * f)
+        for f in 1.0 + v[0] * (data["temperature_c"] - 20.0)
+    ],
+}
+
+
 def test_every_registered_block_has_an_independent_formula() -> None:
-    assert set(JOINT_BLOCKS) == set(INDEPENDENT)
+    assert set(JOINT_BLOCKS) == set(INDEPENDENT) | set(INDEPENDENT_LENGTHS)
 
 
-@pytest.mark.parametrize("name", sorted(INDEPENDENT))
+def test_a_chain_with_thermal_expansion_is_each_pose_at_its_own_lengths() -> None:
+    """Each pose's tool point as this file's MDH frames give it with the lengths scaled at that
+    pose's temperature (a robot per pose), on a robot placed away from the origin."""
+    nominal, _, q = _compliant()
+    robot = replace(nominal, base=np.array([400.0, -250.0, 120.0, 0.01, -0.02, 0.4]),
+                    tool=np.array([20.0, -15.0, 210.0]))  # fmt: skip
+    data = {"temperature_c": np.linspace(15.0, 45.0, len(q))}
+    v = np.array([2.3e-5])  # aluminium
+    chain = Chain(robot, (joint_block("thermal", robot).with_vector(v),), data)
+    x = np.concatenate([robot.to_vector(), v])
+    robots = INDEPENDENT_LENGTHS["thermal"](v, robot, data)
+    expected = np.concatenate([_tool(r, q[i : i + 1]) for i, r in enumerate(robots)])
+    np.testing.assert_allclose(chain.points(x, q), expected, atol=1e-9)
+    moved = np.linalg.norm(expected - _tool(robot, q), axis=1)
+    assert moved.max() > 0.5 and moved[np.argmin(np.abs(data["temperature_c"] - 20))] < 0.05
+    many = chain.many(np.stack([x, x])).tool_points(q, np.arange(len(q)))
+    np.testing.assert_allclose(many[1], expected, atol=1e-9)
+    p, _ = chain.points_and_jacobian(x, q)
+    np.testing.assert_allclose(p, expected, atol=1e-9)
+    assert np.abs(chain.points(x, q, {}) - _tool(robot, q)).max() < 1e-9  # no data: 20 deg C
+
+
+@pytest.mark.parametrize("name", sorted(INDEPENDENT))  # the joint blocks
 def test_a_chain_with_each_block_is_the_robot_at_the_deflected_joints(name: str) -> None:
     nominal, _, q = _compliant()
     rng = np.random.default_rng(8)

@@ -31,10 +31,11 @@ def test_units_follow_the_kind_and_angles_show_in_degrees() -> None:
     assert to_display(3.5, "mm") == 3.5 and display_factor("1") == 1.0
     assert display_unit("furlong") == "furlong" and to_display(2.0, "furlong") == 2.0
     assert set(KIND_UNITS) == {"length", "angle", "scale", "compliance", "per_length", "time",
-                               "samples"}  # fmt: skip
+                               "samples", "expansion"}  # fmt: skip
     assert display_unit("s") == "ms" and to_display(0.004, "s") == pytest.approx(4.0)
     assert display_unit("samples") == "samples" and to_display(1.5, "samples") == 1.5
     assert display_unit("1/mm") == "1/mm" and to_display(2e-6, "1/mm") == 2e-6
+    assert display_unit("1/K") == "um/(m K)" and to_display(1.2e-5, "1/K") == pytest.approx(12.0)
 
 
 def test_an_unknown_kind_is_refused_by_name() -> None:

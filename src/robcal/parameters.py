@@ -33,6 +33,7 @@ KIND_UNITS = {
     "per_length": "1/mm",
     "time": "s",
     "samples": "samples",
+    "expansion": "1/K",
 }
 
 #: Preference of each block when a subset is chosen (lower is kept first): instrument
@@ -99,6 +100,7 @@ REFERENCE_SCALES: dict[str, float] = {
     "per_length": 1e-5,
     "time": 1e-3,
     "samples": 0.1,
+    "expansion": 1e-5,
 }
 
 
@@ -110,7 +112,8 @@ class Parameter:
     ----------
     name : str
         Stable name, e.g. ``"alpha[2]"``, ``"tool.z"``, ``"anchor[A].x"``.
-    kind : {"length", "angle", "scale", "compliance", "per_length", "time", "samples"}
+    kind : {"length", "angle", "scale", "compliance", "per_length", "time", "samples", \
+"expansion"}
         Sets the internal unit (:data:`KIND_UNITS`).
     block : str
         The group it belongs to and that explains it: ``alpha``, ``a``, ``theta``, ``d``,

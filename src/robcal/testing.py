@@ -154,6 +154,7 @@ def every_record_has_the_unit_of_its_kind_and_a_known_block(problem: Any) -> Non
             "compliance": "deg/(kN m)",
             "per_length": "1/mm",
             "time": "ms",
+            "expansion": "um/(m K)",
         }.get(rec.kind, rec.unit)
         _require(rec.display_unit == shown, f"{rec.name}: display unit {rec.display_unit}")
     _require(list(problem.units) == [r.unit for r in problem.space.records], "units")

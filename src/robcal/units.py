@@ -23,6 +23,7 @@ DISPLAY = {
     "1/mm": ("1/mm", 1.0),
     "s": ("ms", 1000.0),
     "samples": ("samples", 1.0),
+    "1/K": ("um/(m K)", 1e6),
 }
 
 

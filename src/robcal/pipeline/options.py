@@ -109,7 +109,8 @@ def parse_extras(text: str) -> tuple[str, ...]:
 
     ``sensor-poly:2`` is read as ``sensor-poly`` (the quadratic term); another degree is refused.
     ``harmonics:K`` is kept as given (``K`` harmonics per joint, checked here), ``harmonics:2``
-    as ``harmonics``.
+    as ``harmonics``; ``thermal:T0`` (the reference temperature, deg C) likewise,
+    ``thermal:20`` as ``thermal``.
 
     Raises
     ------
@@ -131,8 +132,15 @@ def parse_extras(text: str) -> tuple[str, ...]:
 
             order = parse_order(degree)
             given[k] = head if order == DEFAULT_ORDER else f"{head}:{order}"
-    if len({g for g in given if g.startswith("harmonics")}) > 1:
-        raise InputError("--extras: name harmonics once (harmonics or harmonics:K)")
+        if head == "thermal" and sep:
+            from robcal.problems.thermal import DEFAULT_REFERENCE_C, parse_reference
+
+            t0 = parse_reference(degree)
+            given[k] = head if t0 == DEFAULT_REFERENCE_C else f"{head}:{t0:g}"
+    for head in ("harmonics", "thermal"):
+        if len({g for g in given if g.partition(":")[0] == head}) > 1:
+            raise InputError(f"--extras: name {head} once ({head} or {head}:"
+                             f"{'K' if head == 'harmonics' else 'T0'})")  # fmt: skip
     names = tuple(dict.fromkeys(given))
     known = known_extras()
     for name in names:

@@ -65,15 +65,21 @@ def with_row_data(
     dataset: Dataset, robot: Robot, options: CalibrationOptions, notes: list[str]
 ) -> Dataset:
     """``dataset`` with what its joint blocks derive from the whole file in row order (their
-    ``row_data``: joint velocities for a latency, motion directions for backlash) in
-    ``derived``, before any pose is left out or split off; the blocks' words on what these rows
-    cannot show (their ``words``) join ``notes``."""
+    ``row_data``: joint velocities for a latency, motion directions for backlash; and what they
+    read from its other columns, their ``file_data``: a temperature per row) in ``derived``,
+    before any pose is left out or split off; the blocks' words on what these rows cannot show
+    (their ``words``) join ``notes``."""
     blocks = joint_blocks(robot, options.extras)
     derived = dict(dataset.derived)
     deriving = [b for b in blocks if hasattr(b, "row_data")]
     time = time_column(dataset) if deriving else None
     for b in deriving:
         derived.update(b.row_data(dataset.q, time, dataset.path))
+    reading = [b for b in blocks if hasattr(b, "file_data")]
+    for b in reading:
+        derived.update(b.file_data(dataset.others, dataset.rows, dataset.path,
+                                   dataset.columns.decimal))  # fmt: skip
+    deriving += reading
     for b in blocks:
         if hasattr(b, "words"):
             notes.extend(b.words(robot, dataset.q, derived))

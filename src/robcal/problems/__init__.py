@@ -14,7 +14,8 @@ all that estimators, the identifiability analysis and the report use:
 Importing the package registers the joint blocks that ship with robcal (``compliance``:
 :class:`~robcal.problems.compliance.Compliance`; ``latency``, ``harmonics`` and ``backlash``:
 :mod:`~robcal.problems.latency`, :mod:`~robcal.problems.harmonics`,
-:mod:`~robcal.problems.backlash`).
+:mod:`~robcal.problems.backlash`; and the length block ``thermal``:
+:mod:`~robcal.problems.thermal`).
 """
 
 from robcal.problems.backlash import Backlash
@@ -29,6 +30,7 @@ from robcal.problems.pairs import PairProblem
 from robcal.problems.poses import POSE_NAMES, POSE_UNITS, PoseProblem
 from robcal.problems.protocols import CalibrationProblem, MeasurementModel, ResidualsOfRows
 from robcal.problems.readings import Problem, ReadingsProblem, ResidualsMany
+from robcal.problems.thermal import Thermal
 
 __all__ = [
     "POSE_NAMES",
@@ -49,6 +51,7 @@ __all__ = [
     "ReadingsProblem",
     "ResidualsMany",
     "ResidualsOfRows",
+    "Thermal",
     "fixed_point_problem",
     "plane_problem",
     "register_joint_block",
