@@ -71,6 +71,7 @@ def test_the_sensor_terms_are_draw_wire_only() -> None:
         "compliance",
         "harmonics",
         "backlash",
+        "thermal",
         "sensor-poly",
         "pulley",
         "segments",

@@ -3,7 +3,8 @@
 :func:`explain` calibrates the base model with the user's options (:func:`robcal.calibration.
 calibrate`, as ``robcal calibrate`` does), then judges the base and each candidate the data can
 support (:data:`CANDIDATES`: a latency on a continuous row order, compliance where masses or a
-payload are known, joint transmission errors, backlash where a joint reverses, the draw-wire
+payload are known, joint transmission errors, backlash where a joint reverses, thermal
+expansion where a ``temperature_c`` column changes, the draw-wire
 sensor's quadratic term and its pulley), each added *alone* to the base extras, by
 
 - blocked validation: :data:`FOLDS` contiguous folds of the row order
@@ -117,6 +118,21 @@ def reverses(robot: Robot, data: Dataset, options: CalibrationOptions) -> str | 
     return "no joint reverses its direction in row order"
 
 
+def warms(robot: Robot, data: Dataset, options: CalibrationOptions) -> str | None:
+    """Thermal expansion needs a ``temperature_c`` column that changes by at least
+    :data:`robcal.problems.thermal.MIN_SPAN_C` over the file."""
+    from robcal.errors import DataError
+    from robcal.problems.thermal import TEMPERATURE, read_temperatures
+
+    if TEMPERATURE not in data.others:
+        return f"no {TEMPERATURE} column"
+    try:
+        read_temperatures(data.others, data.rows, data.path, data.columns.decimal)
+    except DataError as exc:
+        return str(exc).split(": ", 1)[-1].split("; --extras")[0]
+    return None
+
+
 def draw_wire(robot: Robot, data: Dataset, options: CalibrationOptions) -> str | None:
     """The sensor's terms need draw-wire readings."""
     return None if data.positions is None else "positions, not draw-wire readings"
@@ -143,6 +159,7 @@ CANDIDATES: tuple[Candidate, ...] = (
     Candidate("compliance", ("compliance",), loads_known),
     Candidate("harmonics", ("harmonics",), always),
     Candidate("backlash", ("backlash",), reverses),
+    Candidate("thermal", ("thermal",), warms),
     Candidate("sensor-poly", ("sensor-poly",), draw_wire),
     Candidate("pulley", ("pulley",), draw_wire),
     Candidate(

@@ -330,6 +330,8 @@ class SyntheticStations:
     unmodelled: FloatArray | None = None
     description: dict[str, Any] = field(default_factory=dict)
     payload_kg: FloatArray | None = None
+    #: Each row's temperature (deg C) of a warming arm (:mod:`robcal.thermal_simulation`).
+    temperature_c: FloatArray | None = None
 
 
 def simulate_stations(

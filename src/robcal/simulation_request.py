@@ -38,6 +38,7 @@ from robcal.pipeline.contact import CONTACT
 from robcal.robot import Robot
 from robcal.simulation import Loading, NoiseModel, SyntheticStations
 from robcal.sizes import pose_bytes, require
+from robcal.thermal_simulation import Warming, with_warming
 
 #: Poses of a drawn campaign when the request names none.
 DEFAULT_POSES = 100
@@ -97,6 +98,9 @@ class SimulationRequest:
     rezero : tuple of (int, float)
         The sensors re-zeroed: from file row ``row`` on (header = row 1) every reading is
         ``mm`` more (:func:`robcal.simulation.rezeroed`), for each ``(row, mm)``.
+    warming : Warming, optional
+        The arm warms along the rows and its lengths expand (:mod:`robcal.thermal_simulation`):
+        a ``temperature_c`` column.
     """
 
     poses: int = DEFAULT_POSES
@@ -119,6 +123,7 @@ class SimulationRequest:
     points: int | None = None
     joint_errors: JointErrors = field(default_factory=JointErrors)
     rezero: tuple[tuple[int, float], ...] = ()
+    warming: Warming | None = None
 
     def check(self) -> None:
         """Refuse options that do not fit together, before anything is read or drawn."""
@@ -186,7 +191,8 @@ class SimulationRequest:
             ("--pulley", self.pulley_mm != 0.0), ("--sensor-quad", self.sensor_quad != 0.0),
             ("--compliance, --payload", self._loads()),
             ("--latency, --harmonics, --backlash", bool(self.joint_errors)),
-            ("--rezero", bool(self.rezero))) if given]  # fmt: skip
+            ("--rezero", bool(self.rezero)),
+            ("--temperature", self.warming is not None)) if given]  # fmt: skip
         if wire:
             raise InputError(f"{', '.join(wire)}: draw-wire options; --instrument {name} "
                              "simulates contacts (joints and a label) at random poses")  # fmt: skip
@@ -288,6 +294,7 @@ def simulate_request(nominal: Robot, request: SimulationRequest) -> Simulation:
         )  # fmt: skip
         what = f"{request.poses} poses, {request.stations} station(s)"
     sim = with_joint_errors(sim, nominal, request.joint_errors, loading)
+    sim = with_warming(sim, nominal, request.warming, request.joint_errors, loading)
     request._check_rezero(n_sim)
     sim = rezeroed(sim, request.rezero)
     what += _errors_text(request, loading)
@@ -362,6 +369,10 @@ def _errors_text(request: SimulationRequest, loading: Loading | None) -> str:
         what += f", {len(joint.harmonics)} transmission-error harmonic(s)"
     if joint.backlash is not None:
         what += ", backlash " + ", ".join(f"{np.degrees(b):g}" for b in joint.backlash) + " deg"
+    warm = request.warming
+    if warm is not None:
+        what += (f", {warm.start_c:g} to {warm.end_c:g} deg C ({warm.profile}), expansion "
+                 f"{warm.coefficient * 1e6:g} um/(m K)")  # fmt: skip
     return what
 
 

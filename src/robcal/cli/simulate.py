@@ -19,6 +19,7 @@ from robcal.joint_error_simulation import JointErrors, parse_backlash, parse_har
 from robcal.outputs import check_output_dir
 from robcal.report.simulation_files import SIMULATION_FILES
 from robcal.simulation_request import DEFAULT_POSES, SimulationRequest, simulate_request
+from robcal.thermal_simulation import parse_temperature
 
 #: The formats of the data file.
 FORMATS = ("csv", "xlsx", "parquet")
@@ -135,6 +136,23 @@ _Rezero = Annotated[
         "every reading is MM more, e.g. 71:2.0,141:-1.5 (calibrate --segments fits it)."
     ),
 ]
+_Temperature = Annotated[
+    str | None,
+    typer.Option(
+        help="The arm warms along the rows: START:END[:linear|warmup] in deg C, e.g. 20:30 "
+        "(linear in row order) or 18:28:warmup (a first-order approach, time constant a third "
+        "of the campaign); every a, d and tool length grows by --thermal-coefficient per K "
+        "from 20 deg C, written to a temperature_c column (--extras thermal fits it)."
+    ),
+]
+_ThermalCoefficient = Annotated[
+    float | None,
+    typer.Option(
+        "--thermal-coefficient",
+        help="Linear expansion of the arm (1/K) with --temperature; default 1.2e-5 (steel), "
+        "aluminium 2.3e-5.",
+    ),
+]
 _Force = Annotated[bool, typer.Option("--force", help="Replace earlier simulation files in --out.")]
 
 
@@ -165,6 +183,8 @@ def simulate(
     harmonics: _Harmonics = None,
     backlash: _Backlash = None,
     rezero: _Rezero = None,
+    temperature: _Temperature = None,
+    thermal_coefficient: _ThermalCoefficient = None,
     force: _Force = False,
 ) -> None:
     """Write a synthetic measurement file with the true robot beside it, to test any data path."""
@@ -184,6 +204,7 @@ def simulate(
             planes=planes, points=points,
             joint_errors=JointErrors(latency, parse_harmonics(harmonics, nominal.n_joints),
                                      parse_backlash(backlash, nominal.n_joints)),
+            warming=parse_temperature(temperature, thermal_coefficient),
         )  # fmt: skip
         sim = simulate_request(nominal, request)
         data_path, robot_path, truth_path = write_simulation(

@@ -159,11 +159,13 @@ def data_warnings(
     """Sentences on what the user should know: unused columns, correlated pairs, weak
     directions and kept suspects."""
     warnings: list[str] = []
-    used = {options.payload_column: "compliance", "time_s": "latency"}
-    unused = [c for c in dataset.ignored if used.get(c) not in options.extras]
+    used = {options.payload_column: "compliance", "time_s": "latency", "temperature_c": "thermal"}
+    heads = {e.partition(":")[0] for e in options.extras}
+    unused = [c for c in dataset.ignored if used.get(c) not in heads]
     if unused:
         warnings.append(f"columns not used: {', '.join(unused)}")
-    drives = [e for e in options.extras if e.partition(":")[0] in ("harmonics", "backlash")]
+    drives = [e for e in options.extras
+              if e.partition(":")[0] in ("harmonics", "backlash", "thermal")]  # fmt: skip
     if drives:
         warnings.append(f"--extras {','.join(drives)}: the identified values are in the report "
                         "and result.json, not in the calibrated robot file: compensation does "

@@ -98,6 +98,8 @@ def _write(
     extra = {"true_distance": sim.true}
     if sim.payload_kg is not None:
         extra["payload_kg"] = sim.payload_kg
+    if sim.temperature_c is not None:
+        extra["temperature_c"] = sim.temperature_c
     if sim.unmodelled is not None:
         extra["unmodelled_mm"] = sim.unmodelled
     data_path = write_dataset(
