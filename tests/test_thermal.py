@@ -204,6 +204,38 @@ def test_thermal_over_20_seeds_recovered_and_not_invented(tmp_path: Path) -> Non
     assert np.median(stds) < 0.1 * STEEL
 
 
+@pytest.mark.slow
+def test_thermal_expansion_is_recovered_from_tracker_positions(tmp_path: Path) -> None:
+    """A tracker file (positions in a tracker frame turned and moved against the robot's base)
+    of an aluminium arm warming 18 -> 28 deg C: the expansion within 3 sigma, and the block's
+    column counted as used."""
+    from robcal.calibration import calibrate
+    from robcal.io.dataset import ColumnMap
+    from robcal.rotations import rpy_matrix
+    from robcal.thermal_simulation import scaled_points
+
+    rng = np.random.default_rng(5)
+    sim = simulate_request(ER20, SimulationRequest(poses=150, seed=5)).data
+    warm = Warming(18.0, 28.0, 2.3e-5)
+    t = warm.temperatures(150)
+    points = scaled_points(sim.true_robot, sim.q, 1.0 + warm.coefficient * (t - 20.0))
+    R, shift = rpy_matrix(0.1, -0.05, 2.0), np.array([2500.0, -400.0, -300.0])
+    measured = points @ R.T + shift + rng.normal(0.0, 0.02, points.shape)
+    frame = pd.DataFrame(np.degrees(sim.q), columns=[f"j{k}" for k in range(1, 7)])
+    frame[["x", "y", "z"]] = measured
+    frame[TEMPERATURE] = t
+    path = tmp_path / "tracker.csv"
+    frame.to_csv(path, index=False)
+    columns = ColumnMap(joints=tuple(frame.columns[:6]), position=("x", "y", "z"))
+    data = read_dataset(path, 6, columns)
+    result = calibrate(ER20, data, CalibrationOptions(extras=("thermal",), curve=False))
+    est = result.estimate
+    k = est.names.index("expansion")
+    assert abs(est.delta[k] - 2.3e-5) < 3 * est.std[k], (est.delta[k], est.std[k])
+    assert est.std[k] < 0.1 * 2.3e-5
+    assert not [w for w in result.warnings if "columns not used" in w]
+
+
 def _simulate(folder: Path, coefficient: str, seed: int) -> Path:
     res = runner.invoke(app, ["simulate", "--out", str(folder), "--noise", "0.02", "--seed",
                               str(seed), "--poses", "200", "--errors", "random", "--temperature",
