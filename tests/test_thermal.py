@@ -267,3 +267,52 @@ def test_explain_finds_nothing_on_a_clean_campaign_with_a_temperature(tmp_path: 
     thermal = next(e for e in ranked if e["name"] == "thermal")
     assert thermal["verdict"] == "no material gain", thermal  # offered, and judged
     assert all(e["verdict"] != "helps" for e in ranked), ranked
+
+
+# --- campaigns: a temperature per part ----------------------------------------------------------
+def _two_parts(tmp_path: Path) -> Path:
+    """Two draw-wire files read by one station, measured at 20 and at 30 deg C (a steel arm),
+    each part's temperature a key of the campaign file (neither file has the column)."""
+    from robcal.thermal_simulation import scaled_points
+
+    sim = simulate_request(ER20, SimulationRequest(poses=300, seed=4)).data
+    rng = np.random.default_rng(4)
+    for name, rows, t in (("cold", slice(0, 150), 20.0), ("warm", slice(150, 300), 30.0)):
+        q = sim.q[rows]
+        points = scaled_points(sim.true_robot, q, np.full(len(q), 1.0 + STEEL * (t - 20.0)))
+        frame = pd.DataFrame(np.degrees(q), columns=[f"j{k}" for k in range(1, 7)])
+        frame["distance"] = sim.sensors[0].predict(points) + rng.uniform(-0.02, 0.02, len(q))
+        frame.to_csv(tmp_path / f"{name}.csv", index=False, float_format="%.10g")
+    path = tmp_path / "campaign.yaml"
+    path.write_text("parts:\n"
+                    "  - {name: cold, instrument: drawwire, file: cold.csv, temperature_c: 20}\n"
+                    "  - {name: warm, instrument: drawwire, file: warm.csv, temperature_c: 30}\n",
+                    encoding="utf-8")  # fmt: skip
+    return path
+
+
+@pytest.mark.slow
+def test_a_campaign_of_two_temperatures_recovers_the_expansion(tmp_path: Path) -> None:
+    """Each part alone is at one temperature (no span); together they span 10 deg C."""
+    from robcal.campaign import calibrate_campaign
+    from robcal.pipeline.parts import load_campaign
+
+    campaign = load_campaign(_two_parts(tmp_path))
+    assert [p.temperature_c for p in campaign.parts] == [20.0, 30.0]
+    res = calibrate_campaign(ER20, campaign, CalibrationOptions(extras=("thermal",), curve=False))
+    got = next(p for p in res.parameters if p.name == "expansion")
+    value = got.nominal + got.error
+    assert abs(value - STEEL) < 3 * got.std and got.std < 0.1 * STEEL, (value, got.std)
+
+
+def test_a_campaign_temperature_key_is_checked(tmp_path: Path) -> None:
+    from robcal.campaign import calibrate_campaign
+    from robcal.pipeline.parts import load_campaign
+
+    path = _two_parts(tmp_path)
+    path.write_text(path.read_text().replace("temperature_c: 30", "temperature_c: 20.5"))
+    with pytest.raises(DataError, match=r"changes by 0\.5 deg C; --extras thermal needs"):
+        calibrate_campaign(ER20, load_campaign(path), CalibrationOptions(extras=("thermal",)))
+    path.write_text(path.read_text().replace("temperature_c: 20.5", "temperature_c: warm"))
+    with pytest.raises(DataError, match="temperature_c must be a temperature in deg C"):
+        load_campaign(path)

@@ -108,7 +108,7 @@ INSTRUMENTS = instruments.names()
 CAMPAIGN_KEYS = ("parts", "description")
 PART_KEYS = ("name", "instrument", "file", "columns", "units", "sigma", "decimal", "sheet",
              "orientation", "poses", "use", "rows", "identify_rows", "validate_rows", "radius",
-             "distances")  # fmt: skip
+             "distances", "temperature_c")  # fmt: skip
 #: The description of the campaign :func:`contact_file_part` makes of one ``--data`` file.
 ONE_FILE = "one --data file"
 USES = ("identify", "validate", "both")
@@ -134,6 +134,9 @@ class Part:
         File row numbers (header = row 1).
     subtract : tuple of 3 str, optional
         Columns subtracted from a tracker part's position columns.
+    temperature_c : float, optional
+        The arm's temperature (deg C) while the part was measured, for ``--extras thermal``
+        (draw-wire and tracker-position parts without a ``temperature_c`` column).
     """
 
     name: str
@@ -146,6 +149,7 @@ class Part:
     identify_rows: tuple[int, ...] | None = None
     validate_rows: tuple[int, ...] | None = None
     subtract: tuple[str, str, str] | None = None
+    temperature_c: float | None = None
 
 
 @dataclass(frozen=True)
@@ -264,7 +268,23 @@ def _part(entry: Any, k: int, where: str, folder: Path) -> Part:
            if key in entry}  # fmt: skip
     columns, sigma, subtract = _columns(instrument, sub, entry, where, prefix, folder)
     return Part(name, instrument, file, columns, sigma, use, rows["rows"], rows["identify_rows"],
-                rows["validate_rows"], subtract)  # fmt: skip
+                rows["validate_rows"], subtract, _temperature(entry, instrument, at))  # fmt: skip
+
+
+def _temperature(entry: dict[str, Any], instrument: str, at: str) -> float | None:
+    """A part's ``temperature_c`` key (deg C): draw-wire and tracker-position parts only."""
+    if entry.get("temperature_c") is None:
+        return None
+    if instrument not in ("drawwire", "tracker-position"):
+        raise DataError(f"{at}: temperature_c is read for drawwire and tracker-position parts")
+    try:
+        value = float(entry["temperature_c"])
+    except (TypeError, ValueError):
+        value = float("nan")
+    if not (np.isfinite(value) and -50.0 <= value <= 100.0):
+        raise DataError(f"{at}: temperature_c must be a temperature in deg C (-50 to 100), got "
+                        f"{entry['temperature_c']!r}")  # fmt: skip
+    return value
 
 
 def _columns(
@@ -408,6 +428,18 @@ def subtracted(data: Dataset, columns: tuple[str, str, str]) -> Dataset:
                    ignored=tuple(c for c in data.ignored if c not in columns))  # fmt: skip
 
 
+def at_temperature(data: Dataset, value: float, name: str) -> Dataset:
+    """``data`` with every row at ``value`` deg C (a part's ``temperature_c`` key), as if the
+    file had that column; a file that has one too is refused."""
+    from robcal.problems.thermal import TEMPERATURE
+
+    if TEMPERATURE in data.others:
+        raise DataError(f"part {name!r}: {data.path} has a {TEMPERATURE} column and the part a "
+                        f"{TEMPERATURE} key; drop one")  # fmt: skip
+    cells = np.full(data.n_poses, repr(value))
+    return replace(data, others={**data.others, TEMPERATURE: cells})
+
+
 def check_limits(q: FloatArray, rows: IntArray, robot: Robot, where: str) -> None:
     """Refuse a joint value outside the robot's limits (``rows``: each configuration's row)."""
     bad = np.argwhere((q < robot.q_min - 1e-12) | (q > robot.q_max + 1e-12))
@@ -437,6 +469,8 @@ def read_part(part: Part, robot: Robot, options: CalibrationOptions, notes: list
         data = read_dataset(part.file, n, replace(part.columns, sigma=part.sigma))
         if part.subtract:
             data = subtracted(data, part.subtract)
+        if part.temperature_c is not None:
+            data = at_temperature(data, part.temperature_c, part.name)
     if part.rows is not None:
         keep = row_indices(data, part.rows, "rows:")
         left = n_rows(data) - keep.size
@@ -445,7 +479,7 @@ def read_part(part: Part, robot: Robot, options: CalibrationOptions, notes: list
                          "(rows:)")  # fmt: skip
         data = select_rows(data, keep)
     if isinstance(data, Dataset):
-        data, _, _ = prepare(data, robot, options, notes)
+        data, _, _ = prepare(data, robot, options, notes, whole=False)
         if data.ignored:
             notes.append(f"part {part.name!r}: columns not used: {', '.join(data.ignored)}")
     elif isinstance(data, PairDataset):

@@ -41,13 +41,18 @@ Model = PointDistance | DistanceStations
 
 
 def prepare(
-    dataset: Dataset, robot: Robot, options: CalibrationOptions, notes: list[str]
+    dataset: Dataset,
+    robot: Robot,
+    options: CalibrationOptions,
+    notes: list[str],
+    whole: bool = True,
 ) -> tuple[Dataset, list[int], list[Suspect]]:
     """The checks before any fit: units, values, impossible readings, close poses and the
-    controller's TCP; the poses kept, the rows left out and the TCP contradictions."""
+    controller's TCP; the poses kept, the rows left out and the TCP contradictions.
+    ``whole``: the file is all of the campaign (not one part of several)."""
     check_joint_units(dataset, robot)
     check_dataset(dataset, robot, relative="offset" in options.extras)
-    dataset = with_row_data(dataset, robot, options, notes)
+    dataset = with_row_data(dataset, robot, options, notes, whole)
     pose_loads(dataset, options)  # a bad payload cell is refused before any fit
     points = tool_points(robot, dataset.q)  # the nominal tool points, once for every check
     data, dropped = impossible(dataset, robot, options, notes, points)
@@ -62,13 +67,18 @@ def prepare(
 
 
 def with_row_data(
-    dataset: Dataset, robot: Robot, options: CalibrationOptions, notes: list[str]
+    dataset: Dataset,
+    robot: Robot,
+    options: CalibrationOptions,
+    notes: list[str],
+    whole: bool = True,
 ) -> Dataset:
     """``dataset`` with what its joint blocks derive from the whole file in row order (their
     ``row_data``: joint velocities for a latency, motion directions for backlash; and what they
     read from its other columns, their ``file_data``: a temperature per row) in ``derived``,
     before any pose is left out or split off; the blocks' words on what these rows cannot show
-    (their ``words``) join ``notes``."""
+    (their ``words``) join ``notes``. ``whole``: the file is all of the campaign (a part's
+    span of temperatures is judged with the others')."""
     blocks = joint_blocks(robot, options.extras)
     derived = dict(dataset.derived)
     deriving = [b for b in blocks if hasattr(b, "row_data")]
@@ -78,7 +88,7 @@ def with_row_data(
     reading = [b for b in blocks if hasattr(b, "file_data")]
     for b in reading:
         derived.update(b.file_data(dataset.others, dataset.rows, dataset.path,
-                                   dataset.columns.decimal))  # fmt: skip
+                                   dataset.columns.decimal, whole))  # fmt: skip
     deriving += reading
     for b in blocks:
         if hasattr(b, "words"):

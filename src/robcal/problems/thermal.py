@@ -59,16 +59,29 @@ def parse_reference(text: str | float) -> float:
     return t0
 
 
+def check_span(values: ArrayLike, where: str) -> None:
+    """Refuse temperatures (deg C) that change by less than :data:`MIN_SPAN_C`, in one line."""
+    t = np.asarray(values, dtype=np.float64)
+    span = float(np.ptp(t)) if t.size else 0.0
+    if span < MIN_SPAN_C:
+        raise DataError(f"{where}: column {TEMPERATURE!r} changes by {span:.3g} deg C; --extras "
+                        f"thermal needs at least {MIN_SPAN_C:g} deg C of change to tell an "
+                        "expansion from the lengths: drop it")  # fmt: skip
+
+
 def read_temperatures(
-    others: Mapping[str, Any], rows: ArrayLike, where: str, decimal: str = "."
+    others: Mapping[str, Any], rows: ArrayLike, where: str, decimal: str = ".", whole: bool = True
 ) -> FloatArray:
     """The ``temperature_c`` column (deg C) of a file's other columns, checked.
+
+    ``whole``: the file is the whole campaign, so its span is checked here (a campaign's
+    parts are checked together, :func:`check_span`).
 
     Raises
     ------
     DataError
-        No such column, a cell that is not a finite number (naming its row), or a span below
-        :data:`MIN_SPAN_C`.
+        No such column, a cell that is not a finite number (naming its row), or (``whole``) a
+        span below :data:`MIN_SPAN_C`.
     """
     text = others.get(TEMPERATURE)
     if text is None:
@@ -84,11 +97,8 @@ def read_temperatures(
         if not np.isfinite(values[i]):
             raise DataError(f"{where} row {int(row_numbers[i])}, column {TEMPERATURE!r}: "
                             f"expected a temperature in deg C, got {cell!r}")  # fmt: skip
-    span = float(np.ptp(values)) if values.size else 0.0
-    if span < MIN_SPAN_C:
-        raise DataError(f"{where}: column {TEMPERATURE!r} changes by {span:.3g} deg C; --extras "
-                        f"thermal needs at least {MIN_SPAN_C:g} deg C of change to tell an "
-                        "expansion from the lengths: drop it")  # fmt: skip
+    if whole:
+        check_span(values, where)
     return values
 
 
@@ -131,15 +141,24 @@ class Thermal:
 
     # --- the file -----------------------------------------------------------------------------
     def file_data(
-        self, others: Mapping[str, Any], rows: ArrayLike, where: str, decimal: str = "."
+        self,
+        others: Mapping[str, Any],
+        rows: ArrayLike,
+        where: str,
+        decimal: str = ".",
+        whole: bool = True,
     ) -> dict[str, FloatArray]:
-        """What the block reads from a whole file's other columns: :data:`TEMPERATURE`."""
-        return {TEMPERATURE: read_temperatures(others, rows, where, decimal)}
+        """What the block reads from a whole file's other columns: :data:`TEMPERATURE`
+        (``whole``: the file is all of the campaign; see :func:`read_temperatures`)."""
+        return {TEMPERATURE: read_temperatures(others, rows, where, decimal, whole)}
 
     def words(self, robot: Robot, q: FloatArray, derived: PoseData) -> list[str]:
         """What a calibration says of the block: the reference and the temperatures seen."""
         t = np.asarray(derived.get(TEMPERATURE, np.zeros(0)), dtype=np.float64)
-        seen = f"; {TEMPERATURE} {t.min():.1f} to {t.max():.1f} deg C" if t.size else ""
+        seen = ""
+        if t.size:
+            at = f"{t.min():.1f} to {t.max():.1f}" if np.ptp(t) > 0 else f"{t[0]:.1f}"
+            seen = f"; {TEMPERATURE} {at} deg C"
         return [f"thermal expansion of a, d and the tool point about {self.reference_c:g} deg C: "
                 f"the lengths reported are at {self.reference_c:g} deg C{seen}"]  # fmt: skip
 
