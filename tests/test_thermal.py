@@ -316,3 +316,19 @@ def test_a_campaign_temperature_key_is_checked(tmp_path: Path) -> None:
     path.write_text(path.read_text().replace("temperature_c: 20.5", "temperature_c: warm"))
     with pytest.raises(DataError, match="temperature_c must be a temperature in deg C"):
         load_campaign(path)
+
+
+def test_the_handout_names_thermal_when_the_file_warms(tmp_path: Path) -> None:
+    from types import SimpleNamespace
+
+    from robcal.handout import warming_cause
+
+    data = read_dataset(_campaign(tmp_path, np.linspace(20.0, 30.0, 60)), 6)
+    plain = SimpleNamespace(dataset=data, options=CalibrationOptions())
+    cause = warming_cause(plain)
+    assert cause is not None and cause.kind == "thermal"
+    assert "changed by 10.0 deg C" in cause.sentence and "--extras thermal" in cause.sentence
+    fitted = SimpleNamespace(dataset=data, options=CalibrationOptions(extras=("thermal:25",)))
+    assert warming_cause(fitted) is None  # already fitted
+    flat = read_dataset(_campaign(tmp_path, np.full(60, 21.0)), 6)
+    assert warming_cause(SimpleNamespace(dataset=flat, options=CalibrationOptions())) is None

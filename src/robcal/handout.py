@@ -85,7 +85,8 @@ def tail(after: ArrayLike, baseline: ArrayLike, sigma: float) -> Tail:
 @dataclass(frozen=True)
 class Cause:
     """A likely cause of a refused or doubtful model: ``kind`` (``unit``, ``robot``,
-    ``latency``, ``segments``, ``unmodelled``) and a sentence that ends with the fix."""
+    ``latency``, ``segments``, ``unmodelled``, ``thermal``) and a sentence that ends with the
+    fix."""
 
     kind: str
     sentence: str
@@ -258,6 +259,25 @@ def tool_moved(stated: Sequence[float], changes: Mapping[str, float]) -> Cause |
                          "fitted one with --tool")  # fmt: skip
 
 
+def warming_cause(result: Any) -> Cause | None:
+    """The thermal sentence: the file has a ``temperature_c`` column that changes enough for
+    ``--extras thermal``, and the calibration did not fit an expansion."""
+    from robcal.errors import DataError
+    from robcal.problems.thermal import TEMPERATURE, read_temperatures
+
+    data, options = result.dataset, getattr(result, "options", None)
+    extras = {e.partition(":")[0] for e in getattr(options, "extras", ())}
+    if "thermal" in extras or TEMPERATURE not in getattr(data, "others", {}):
+        return None
+    try:
+        t = read_temperatures(data.others, data.rows, data.path, data.columns.decimal)
+    except DataError:
+        return None
+    return Cause("thermal", f"the arm's temperature changed by {np.ptp(t):.1f} deg C over the "
+                            f"campaign ({TEMPERATURE}): --extras thermal fits its expansion "
+                            "(--explain ranks it against the other candidates)")  # fmt: skip
+
+
 def _in_row_order(result: Any) -> tuple[FloatArray, FloatArray] | None:
     """The main fit's per-reading residual and reading, in the file's row order (a draw-wire
     or tracker file; None when the readings cannot be matched to rows)."""
@@ -308,6 +328,7 @@ def of_calibration(result: Any, robots: Callable[[], Mapping[str, Robot]]) -> Ha
         causes.append(Cause("unmodelled", f"the geometric model does not explain these data "
                                           f"(residual {a.ratio:.0f}x the stated accuracy): "
                                           "something it lacks moved the parameters"))  # fmt: skip
+        causes.append(warming_cause(result))
     gain = getattr(result.trust, "positions", None)
     positions = None if gain is None else (gain.prior, gain.posterior)
     return judge(result.trust.implausible, tail(v.after, base, sigma), causes, positions)
