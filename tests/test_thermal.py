@@ -332,3 +332,46 @@ def test_the_handout_names_thermal_when_the_file_warms(tmp_path: Path) -> None:
     assert warming_cause(fitted) is None  # already fitted
     flat = read_dataset(_campaign(tmp_path, np.full(60, 21.0)), 6)
     assert warming_cause(SimpleNamespace(dataset=flat, options=CalibrationOptions())) is None
+
+
+@pytest.mark.slow
+def test_a_ballbar_file_with_temperatures_recovers_the_expansion(tmp_path: Path) -> None:
+    """Ballbar pairs (a pair file with a temperature_c column, 150 mm bar) of an aluminium arm
+    warming 20 -> 30 deg C, with a draw-wire part at 20 deg C (its part key) beside it."""
+    from robcal.campaign import calibrate_campaign
+    from robcal.kinematics import tool_points
+    from robcal.pipeline.parts import load_campaign
+    from robcal.thermal_simulation import scaled_points
+    from test_campaign import _bar_partners
+
+    rng = np.random.default_rng(7)
+    sim = simulate_request(ER20, SimulationRequest(poses=100, seed=7)).data
+    true, n = sim.true_robot, 200
+    lo, hi = ER20.q_min * 0.8, ER20.q_max * 0.8
+    qa = rng.uniform(np.maximum(lo, -np.pi), np.minimum(hi, np.pi), (n, 6))
+    qb = _bar_partners(true, qa, rng)
+    t = np.linspace(20.0, 30.0, n)
+    f = 1.0 + 2.3e-5 * (t - 20.0)
+    length = np.linalg.norm(scaled_points(true, qa, f) - scaled_points(true, qb, f), axis=1)
+    assert np.abs(length - np.linalg.norm(tool_points(true, qa) - tool_points(true, qb),
+                                          axis=1)).max() > 0.02  # mm: the bar sees it  # fmt: skip
+    bar = pd.DataFrame({f"a_j{k + 1}": np.degrees(qa[:, k]) for k in range(6)})
+    for k in range(6):
+        bar[f"b_j{k + 1}"] = np.degrees(qb[:, k])
+    bar["length_mm"] = length + rng.normal(0, 0.01, n)
+    bar[TEMPERATURE] = t
+    bar.to_csv(tmp_path / "bar.csv", index=False, float_format="%.10g")
+    wire = pd.DataFrame(np.degrees(sim.q), columns=[f"j{k}" for k in range(1, 7)])
+    wire["distance"] = sim.measured
+    wire.to_csv(tmp_path / "wire.csv", index=False, float_format="%.10g")
+    path = tmp_path / "campaign.yaml"
+    path.write_text("parts:\n"
+                    "  - {name: wire, instrument: drawwire, file: wire.csv, temperature_c: 20}\n"
+                    "  - {name: bar, instrument: ballbar, file: bar.csv, sigma: 0.01}\n",
+                    encoding="utf-8")  # fmt: skip
+    res = calibrate_campaign(ER20, load_campaign(path),
+                             CalibrationOptions(extras=("thermal",), curve=False))  # fmt: skip
+    got = next(p for p in res.parameters if p.name == "expansion")
+    value = got.nominal + got.error
+    assert abs(value - 2.3e-5) < 3 * got.std and got.std < 0.3 * 2.3e-5, (value, got.std)
+    assert not [w for w in res.warnings if "carry no temperature" in w]

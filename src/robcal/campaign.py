@@ -68,8 +68,10 @@ from robcal.pipeline.parts import (
     Campaign,
     Data,
     Part,
+    check_temperatures,
     load_campaign,
     n_rows,
+    pair_temperatures,
     parse_rows,
     read_part,
     roles,
@@ -221,6 +223,7 @@ def _build(
             robot, PairDistance(sigma=sigma), np.concatenate([d.q for d in pairs]),
             np.concatenate([d.pairs + o for d, o in zip(pairs, offset, strict=False)]),
             np.concatenate([d.length for d in pairs]), (*names, *own), blocks=blocks,
+            pose_data=pair_temperatures(pairs),
         )  # fmt: skip
     else:
         poses = [d for d in chosen if isinstance(d, PoseDataset)]
@@ -464,7 +467,8 @@ def calibrate_campaign(
     notes: list[str] = []
     say("reading the campaign's files")
     groups = _read_groups(robot, campaign, opts, notes)
-    _check_temperatures(groups, opts, campaign.path, notes)
+    check_temperatures([(p.name, d) for g in groups for p, d in zip(g.parts, g.data, strict=True)],
+                       opts, campaign.path, notes)  # fmt: skip
     say("identifying")
     fit = _fit_groups(robot, groups, opts, campaign.path)
     outliers = _screen(robot, groups, fit, opts)
@@ -624,27 +628,6 @@ def _assess(
         sentence=sentence, fits=fits, validations=validations, counts=counts, options=opts,
         verdict=_campaign_verdict(validations), warnings=warnings, prior=prior, outside=outside,
     )  # fmt: skip
-
-
-def _check_temperatures(
-    groups: Sequence[_Group], opts: CalibrationOptions, where: str, notes: list[str]
-) -> None:
-    """With ``--extras thermal``: the parts' temperatures together change by at least
-    :data:`robcal.problems.thermal.MIN_SPAN_C`; parts that carry none are named (their arm is
-    taken at the reference temperature)."""
-    from robcal.problems.thermal import TEMPERATURE, check_span
-
-    if "thermal" not in {e.partition(":")[0] for e in opts.extras}:
-        return
-    seen = [d.derived[TEMPERATURE] for g in groups for d in g.data
-            if isinstance(d, Dataset) and TEMPERATURE in d.derived]  # fmt: skip
-    check_span(np.concatenate(seen) if seen else np.zeros(0), where)
-    bare = [p.name for g in groups for p, d in zip(g.parts, g.data, strict=True)
-            if not (isinstance(d, Dataset) and TEMPERATURE in d.derived)]  # fmt: skip
-    if bare:
-        notes.append(f"--extras thermal: part(s) {', '.join(bare)} carry no temperature (pair, "
-                     "pose and contact files are not read for one): their arm is taken at the "
-                     "reference temperature")  # fmt: skip
 
 
 def _read_groups(

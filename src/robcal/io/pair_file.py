@@ -39,6 +39,9 @@ FloatArray = NDArray[np.float64]
 #: Stated accuracy of one ballbar reading (mm, 1 sigma) when none is given: the registry's
 #: (:mod:`robcal.instruments.ballbar`, from :data:`robcal.measurements.pair_distance.SIGMA_MM`).
 PAIR_SIGMA = SIGMA_MM
+#: The column of each pair's temperature of the arm (deg C), read when present (the thermal
+#: block's column, :data:`robcal.problems.thermal.TEMPERATURE`).
+TEMPERATURE_COLUMN = "temperature_c"
 
 
 @dataclass(frozen=True)
@@ -103,6 +106,9 @@ class PairDataset:
         Stated accuracy of one length (mm).
     ignored : tuple of str
         Columns in the file that were not read.
+    temperature_c : array (n_poses,), optional
+        Each pose's temperature of the arm (deg C): its pair's ``temperature_c`` cell (a pose
+        that several pairs use: the first one's), or a campaign part's key.
     """
 
     path: str
@@ -113,6 +119,7 @@ class PairDataset:
     columns: PairColumns
     sigma: float = PAIR_SIGMA
     ignored: tuple[str, ...] = field(default=())
+    temperature_c: FloatArray | None = None
 
     @property
     def n_pairs(self) -> int:
@@ -123,8 +130,10 @@ class PairDataset:
         """The pairs ``keep`` (indices or mask), with only the poses they use."""
         pairs = self.pairs[keep]
         used, inverse = np.unique(pairs, return_inverse=True)
+        temps = None if self.temperature_c is None else self.temperature_c[used]
         return replace(self, q=self.q[used], pairs=inverse.reshape(-1, 2).astype(np.intp),
-                       length=self.length[keep], rows=self.rows[keep])  # fmt: skip
+                       length=self.length[keep], rows=self.rows[keep],
+                       temperature_c=temps)  # fmt: skip
 
 
 def read_pair_file(
@@ -187,6 +196,13 @@ def read_pair_file(
     if bad.size:
         raise DataError(f"{where} row {int(rows[bad[0]])}, column {cols.length!r}: a length "
                         f"must be positive, got {length[bad[0]]:g} mm")  # fmt: skip
+    temps = None
+    if TEMPERATURE_COLUMN in names:
+        used.append(TEMPERATURE_COLUMN)
+        per_pair = column(TEMPERATURE_COLUMN, "deg C")
+        temps = np.full(q.shape[0], float(np.mean(per_pair)))  # poses no pair uses: any
+        for end in (1, 0):  # a pose several pairs use takes its first pair's temperature
+            temps[pairs[::-1, end]] = per_pair[::-1]
     return PairDataset(
         path=where,
         q=q,
@@ -196,6 +212,7 @@ def read_pair_file(
         columns=cols,
         sigma=PAIR_SIGMA if cols.sigma is None else float(cols.sigma),
         ignored=tuple(c for c in names if c not in set(used)),
+        temperature_c=temps,
     )
 
 

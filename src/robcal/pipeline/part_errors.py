@@ -18,7 +18,7 @@ from robcal.measurements.point_distance import DistanceStations
 from robcal.pipeline.build import per_pose, pose_loads
 from robcal.pipeline.contact import contact_errors
 from robcal.pipeline.options import CalibrationOptions
-from robcal.pipeline.parts import Data
+from robcal.pipeline.parts import Data, pair_temperatures
 from robcal.problems import PairProblem, PoseProblem, Problem
 from robcal.problems.base import ProblemBase
 from robcal.problems.chain import JointBlock
@@ -42,7 +42,8 @@ def validation_errors(
     if isinstance(data, PairDataset):
         model = ref.model if isinstance(ref, PairProblem) else PairDistance()
         names = list(ref.free) if ref is not None else []
-        vp = PairProblem(robot, model, data.q, data.pairs, data.length, names, blocks=blocks)
+        vp = PairProblem(robot, model, data.q, data.pairs, data.length, names, blocks=blocks,
+                         pose_data=pair_temperatures([data]))  # fmt: skip
         return vp.raw_residuals(full, False)[0], None
     if isinstance(data, PoseDataset):
         assert isinstance(ref, PoseProblem)

@@ -136,7 +136,7 @@ class Part:
         Columns subtracted from a tracker part's position columns.
     temperature_c : float, optional
         The arm's temperature (deg C) while the part was measured, for ``--extras thermal``
-        (draw-wire and tracker-position parts without a ``temperature_c`` column).
+        (draw-wire, tracker-position and ballbar parts without a ``temperature_c`` column).
     """
 
     name: str
@@ -275,8 +275,9 @@ def _temperature(entry: dict[str, Any], instrument: str, at: str) -> float | Non
     """A part's ``temperature_c`` key (deg C): draw-wire and tracker-position parts only."""
     if entry.get("temperature_c") is None:
         return None
-    if instrument not in ("drawwire", "tracker-position"):
-        raise DataError(f"{at}: temperature_c is read for drawwire and tracker-position parts")
+    if instrument not in ("drawwire", "tracker-position", "ballbar"):
+        raise DataError(f"{at}: temperature_c is read for drawwire, tracker-position and "
+                        "ballbar parts")  # fmt: skip
     try:
         value = float(entry["temperature_c"])
     except (TypeError, ValueError):
@@ -428,6 +429,42 @@ def subtracted(data: Dataset, columns: tuple[str, str, str]) -> Dataset:
                    ignored=tuple(c for c in data.ignored if c not in columns))  # fmt: skip
 
 
+def check_temperatures(
+    parts: Sequence[tuple[str, Data]], opts: CalibrationOptions, where: str, notes: list[str]
+) -> None:
+    """With ``--extras thermal``: the parts' temperatures (``(name, data)`` each) together
+    change by at least :data:`robcal.problems.thermal.MIN_SPAN_C`; parts that carry none are
+    named (their arm is taken at the reference temperature)."""
+    from robcal.problems.thermal import TEMPERATURE, check_span
+
+    if "thermal" not in {e.partition(":")[0] for e in opts.extras}:
+        return
+
+    def temperatures(d: Data) -> FloatArray | None:
+        if isinstance(d, PairDataset) and d.temperature_c is not None:
+            return d.temperature_c[np.unique(d.pairs)]
+        return d.derived.get(TEMPERATURE) if isinstance(d, Dataset) else None
+
+    seen = [t for _, d in parts if (t := temperatures(d)) is not None]
+    check_span(np.concatenate(seen) if seen else np.zeros(0), where)
+    bare = [name for name, d in parts if temperatures(d) is None]
+    if bare:
+        notes.append(f"--extras thermal: part(s) {', '.join(bare)} carry no temperature (pose "
+                     "and contact files are not read for one): their arm is taken at the "
+                     "reference temperature")  # fmt: skip
+
+
+def pair_temperatures(pairs: Sequence[PairDataset]) -> dict[str, FloatArray]:
+    """The pose data of ballbar files' poses, concatenated: each pose's temperature (deg C)
+    for ``--extras thermal``; empty unless every file has them."""
+    from robcal.problems.thermal import TEMPERATURE
+
+    temps = [d.temperature_c for d in pairs]
+    if not temps or any(t is None for t in temps):
+        return {}
+    return {TEMPERATURE: np.concatenate([t for t in temps if t is not None])}
+
+
 def at_temperature(data: Dataset, value: float, name: str) -> Dataset:
     """``data`` with every row at ``value`` deg C (a part's ``temperature_c`` key), as if the
     file had that column; a file that has one too is refused."""
@@ -458,6 +495,11 @@ def read_part(part: Part, robot: Robot, options: CalibrationOptions, notes: list
     if part.instrument == "ballbar":
         assert isinstance(part.columns, PairColumns)
         data = read_pair_file(part.file, n, part.columns)
+        if part.temperature_c is not None:
+            if data.temperature_c is not None:
+                raise DataError(f"part {part.name!r}: {data.path} has a temperature_c column and "
+                                "the part a temperature_c key; drop one")  # fmt: skip
+            data = replace(data, temperature_c=np.full(data.q.shape[0], part.temperature_c))
     elif part.instrument == "tracker-pose":
         assert isinstance(part.columns, PoseColumns)
         data = read_pose_file(part.file, n, part.columns)
