@@ -375,3 +375,40 @@ def test_a_ballbar_file_with_temperatures_recovers_the_expansion(tmp_path: Path)
     value = got.nominal + got.error
     assert abs(value - 2.3e-5) < 3 * got.std and got.std < 0.3 * 2.3e-5, (value, got.std)
     assert not [w for w in res.warnings if "carry no temperature" in w]
+
+
+@pytest.mark.slow
+def test_a_6d_pose_file_with_temperatures_recovers_the_expansion(tmp_path: Path) -> None:
+    """A tracker's 6D probe (positions and quaternions, a temperature_c column) of a steel arm
+    warming 18 -> 28 deg C: the expansion moves the points, never the orientations."""
+    from scipy.spatial.transform import Rotation
+
+    from robcal.campaign import calibrate_campaign
+    from robcal.kinematics import forward
+    from robcal.pipeline.parts import load_campaign
+    from robcal.rotations import rpy_matrix
+    from robcal.thermal_simulation import scaled_points
+
+    rng = np.random.default_rng(8)
+    sim = simulate_request(ER20, SimulationRequest(poses=150, seed=8)).data
+    true, q = sim.true_robot, sim.q
+    t = np.linspace(18.0, 28.0, q.shape[0])
+    R_inst, shift = rpy_matrix(0.05, -0.1, 1.2), np.array([1800.0, 300.0, -250.0])
+    points = scaled_points(true, q, 1.0 + STEEL * (t - 20.0))
+    pos = points @ R_inst.T + shift + rng.normal(0, 0.02, points.shape)
+    R = R_inst @ forward(true, q)[:, :3, :3] @ rpy_matrix(0.01, -0.02, 0.0)
+    noise = Rotation.from_rotvec(rng.normal(0, np.radians(0.005), (q.shape[0], 3)))
+    frame = pd.DataFrame({f"j{k + 1}": np.degrees(q[:, k]) for k in range(6)})
+    frame[["x_mm", "y_mm", "z_mm"]] = pos
+    frame[["qx", "qy", "qz", "qw"]] = (noise * Rotation.from_matrix(R)).as_quat()
+    frame[TEMPERATURE] = t
+    frame.to_csv(tmp_path / "pose.csv", index=False, float_format="%.12g")
+    path = tmp_path / "campaign.yaml"
+    path.write_text("parts:\n  - {name: probe, instrument: tracker-pose, file: pose.csv,"
+                    " orientation: quat-xyzw, sigma: {position: 0.02, orientation: 0.005}}\n",
+                    encoding="utf-8")  # fmt: skip
+    res = calibrate_campaign(ER20, load_campaign(path),
+                             CalibrationOptions(extras=("thermal",), curve=False))  # fmt: skip
+    got = next(p for p in res.parameters if p.name == "expansion")
+    value = got.nominal + got.error
+    assert abs(value - STEEL) < 3 * got.std and got.std < 0.15 * STEEL, (value, got.std)

@@ -236,8 +236,8 @@ def _build(
         start = np.concatenate([inst.to_vector(), _probe_start(robot, inst, pd)])
         own = list(POSE_NAMES)
         group.problem = PoseProblem(robot, start, q, positions, rotations, poses[0].sigma_mm,
-                                    poses[0].sigma_rad, (*names, *own),
-                                    blocks=blocks)  # fmt: skip
+                                    poses[0].sigma_rad, (*names, *own), blocks=blocks,
+                                    pose_data=pair_temperatures(poses))  # fmt: skip
     group.own = own
 
 

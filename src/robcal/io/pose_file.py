@@ -141,6 +141,9 @@ class PoseDataset:
     rows: NDArray[np.intp]
     columns: PoseColumns
     ignored: tuple[str, ...] = field(default=())
+    #: Each pose's temperature of the arm (deg C), from a ``temperature_c`` column when the
+    #: file has one (``--extras thermal``).
+    temperature_c: FloatArray | None = None
 
     @property
     def n_poses(self) -> int:
@@ -192,6 +195,10 @@ def read_pose_file(path: str | Path, n_joints: int, columns: PoseColumns) -> Pos
     rows = row_numbers(table)
     rotations = to_matrix(values, conv, where=where, rows=rows)
     used = set(wanted)
+    temps = None
+    if "temperature_c" in names:  # the thermal block's column (robcal.problems.thermal)
+        used.add("temperature_c")
+        temps = column("temperature_c", "deg C")
     return PoseDataset(
         path=where,
         q=q * ANGLE_UNITS[columns.joint_unit],
@@ -214,6 +221,7 @@ def read_pose_file(path: str | Path, n_joints: int, columns: PoseColumns) -> Pos
             sheet=columns.sheet,
         ),
         ignored=tuple(c for c in names if c not in used),
+        temperature_c=temps,
     )
 
 

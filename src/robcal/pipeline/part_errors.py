@@ -48,7 +48,8 @@ def validation_errors(
     if isinstance(data, PoseDataset):
         assert isinstance(ref, PoseProblem)
         pp = PoseProblem(robot, ref.inst, data.q, data.positions, data.rotations, ref.sigma_mm,
-                         ref.sigma_rad, ref.free, blocks=blocks)  # fmt: skip
+                         ref.sigma_rad, ref.free, blocks=blocks,
+                         pose_data=pair_temperatures([data]))  # fmt: skip
         r = pp.raw_residuals(full, False)[0].reshape(-1, 6)
         return np.linalg.norm(r[:, :3], axis=1), np.degrees(np.linalg.norm(r[:, 3:], axis=1))
     if isinstance(data, ContactDataset):

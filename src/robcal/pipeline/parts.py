@@ -275,9 +275,9 @@ def _temperature(entry: dict[str, Any], instrument: str, at: str) -> float | Non
     """A part's ``temperature_c`` key (deg C): draw-wire and tracker-position parts only."""
     if entry.get("temperature_c") is None:
         return None
-    if instrument not in ("drawwire", "tracker-position", "ballbar"):
-        raise DataError(f"{at}: temperature_c is read for drawwire, tracker-position and "
-                        "ballbar parts")  # fmt: skip
+    if instrument not in ("drawwire", "tracker-position", "tracker-pose", "ballbar"):
+        raise DataError(f"{at}: temperature_c is read for drawwire, tracker-position, "
+                        "tracker-pose and ballbar parts")  # fmt: skip
     try:
         value = float(entry["temperature_c"])
     except (TypeError, ValueError):
@@ -391,8 +391,10 @@ def select_rows(data: Data, keep: IntArray) -> Data:
     """Rows ``keep`` (indices) of any part's data."""
     if isinstance(data, Dataset | PairDataset | ContactDataset):
         return data.select(keep)
+    temps = None if data.temperature_c is None else data.temperature_c[keep]
     return replace(data, q=data.q[keep], positions=data.positions[keep],
-                   rotations=data.rotations[keep], rows=data.rows[keep])  # fmt: skip
+                   rotations=data.rotations[keep], rows=data.rows[keep],
+                   temperature_c=temps)  # fmt: skip
 
 
 def row_indices(data: Data, rows: Sequence[int], what: str) -> IntArray:
@@ -443,20 +445,22 @@ def check_temperatures(
     def temperatures(d: Data) -> FloatArray | None:
         if isinstance(d, PairDataset) and d.temperature_c is not None:
             return d.temperature_c[np.unique(d.pairs)]
+        if isinstance(d, PoseDataset):
+            return d.temperature_c
         return d.derived.get(TEMPERATURE) if isinstance(d, Dataset) else None
 
     seen = [t for _, d in parts if (t := temperatures(d)) is not None]
     check_span(np.concatenate(seen) if seen else np.zeros(0), where)
     bare = [name for name, d in parts if temperatures(d) is None]
     if bare:
-        notes.append(f"--extras thermal: part(s) {', '.join(bare)} carry no temperature (pose "
-                     "and contact files are not read for one): their arm is taken at the "
-                     "reference temperature")  # fmt: skip
+        notes.append(f"--extras thermal: part(s) {', '.join(bare)} carry no temperature (contact "
+                     "files are not read for one): their arm is taken at the reference "
+                     "temperature")  # fmt: skip
 
 
-def pair_temperatures(pairs: Sequence[PairDataset]) -> dict[str, FloatArray]:
-    """The pose data of ballbar files' poses, concatenated: each pose's temperature (deg C)
-    for ``--extras thermal``; empty unless every file has them."""
+def pair_temperatures(pairs: Sequence[PairDataset | PoseDataset]) -> dict[str, FloatArray]:
+    """The pose data of ballbar or 6D pose files' poses, concatenated: each pose's temperature
+    (deg C) for ``--extras thermal``; empty unless every file has them."""
     from robcal.problems.thermal import TEMPERATURE
 
     temps = [d.temperature_c for d in pairs]
@@ -503,6 +507,11 @@ def read_part(part: Part, robot: Robot, options: CalibrationOptions, notes: list
     elif part.instrument == "tracker-pose":
         assert isinstance(part.columns, PoseColumns)
         data = read_pose_file(part.file, n, part.columns)
+        if part.temperature_c is not None:
+            if data.temperature_c is not None:
+                raise DataError(f"part {part.name!r}: {data.path} has a temperature_c column and "
+                                "the part a temperature_c key; drop one")  # fmt: skip
+            data = replace(data, temperature_c=np.full(data.q.shape[0], part.temperature_c))
     elif part.instrument in CONTACT:
         assert isinstance(part.columns, ContactColumns)
         data = read_contact_file(part.file, n, replace(part.columns, sigma=part.sigma))
