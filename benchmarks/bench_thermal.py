@@ -19,7 +19,8 @@ Parts:
   found.
 - ``real``: the UR10 series C (tracker positions, ``--tool 0,0,109``, the
   ``measurement_temperature`` column read as ``temperature_c``) and UR5 grid (its measured
-  points as tracker positions in the base frame, ``--tool 0,0,31``) files of
+  points as tracker positions in the base frame, and as the README's distances to one measured
+  point, ``--tool 0,0,31``) files of
   ``../shared/datasets`` through ``--explain``; and on the UR10, thermal fitted although its
   temperature changes by less than ``MIN_SPAN_C`` (a finding, not robcal's default).
 """
@@ -162,6 +163,15 @@ def real() -> None:
         ur5_robot = load_robot("ur5").with_tool((0.0, 0.0, 31.0))
         ur5_data = read_dataset(ur5_path, 6, ColumnMap(position=("x", "y", "z")))
         _explained(f"UR5 grid ({len(table)} poses, tracker positions)", ur5_robot, ur5_data)
+        # as the README's distances: each measured point's distance to the grid point farthest
+        # from the grid's centroid (left out), as tests/helpers.ur5_distance_table
+        k = int(np.argmax(np.linalg.norm(measured - measured.mean(axis=0), axis=1)))
+        wires = table.drop(index=k).drop(columns=["x", "y", "z"])
+        wires["distance"] = np.linalg.norm(np.delete(measured, k, axis=0) - measured[k], axis=1)
+        wire_path = Path(tmp) / "ur5_distances.csv"
+        wires.to_csv(wire_path, index=False, float_format="%.10g")
+        _explained(f"UR5 grid ({len(wires)} poses, distances to one measured point)", ur5_robot,
+                   read_dataset(wire_path, 6))  # fmt: skip
 
 
 def _explained(what: str, robot: Any, data: Any) -> None:

@@ -163,7 +163,8 @@ ExplainOpt = Annotated[
     typer.Option(
         "--explain",
         help="Also rank what the model may lack (latency, compliance, harmonics, backlash, "
-        "the sensor's quadratic term and pulley), each added alone, by blocked 5-fold "
+        "thermal expansion where a temperature_c column changes, the sensor's quadratic "
+        "term and pulley, runs), each added alone, by blocked 5-fold "
         "validation and BIC; the written model is the base calibration's.",
     ),
 ]
