@@ -68,8 +68,10 @@ from robcal.pipeline.parts import (
     Campaign,
     Data,
     Part,
+    check_temperatures,
     load_campaign,
     n_rows,
+    pair_temperatures,
     parse_rows,
     read_part,
     roles,
@@ -221,6 +223,7 @@ def _build(
             robot, PairDistance(sigma=sigma), np.concatenate([d.q for d in pairs]),
             np.concatenate([d.pairs + o for d, o in zip(pairs, offset, strict=False)]),
             np.concatenate([d.length for d in pairs]), (*names, *own), blocks=blocks,
+            pose_data=pair_temperatures(pairs),
         )  # fmt: skip
     else:
         poses = [d for d in chosen if isinstance(d, PoseDataset)]
@@ -233,8 +236,8 @@ def _build(
         start = np.concatenate([inst.to_vector(), _probe_start(robot, inst, pd)])
         own = list(POSE_NAMES)
         group.problem = PoseProblem(robot, start, q, positions, rotations, poses[0].sigma_mm,
-                                    poses[0].sigma_rad, (*names, *own),
-                                    blocks=blocks)  # fmt: skip
+                                    poses[0].sigma_rad, (*names, *own), blocks=blocks,
+                                    pose_data=pair_temperatures(poses))  # fmt: skip
     group.own = own
 
 
@@ -464,6 +467,8 @@ def calibrate_campaign(
     notes: list[str] = []
     say("reading the campaign's files")
     groups = _read_groups(robot, campaign, opts, notes)
+    check_temperatures([(p.name, d) for g in groups for p, d in zip(g.parts, g.data, strict=True)],
+                       opts, campaign.path, notes)  # fmt: skip
     say("identifying")
     fit = _fit_groups(robot, groups, opts, campaign.path)
     outliers = _screen(robot, groups, fit, opts)
