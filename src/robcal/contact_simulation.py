@@ -141,7 +141,7 @@ def reach(
     todo = np.arange(n)
     for _ in range(20):
         start = sample_configurations(rng, ranges, todo.size)
-        sol, ok = _solve(robot, start, targets[todo], tol)
+        sol, ok = drive(robot, start, targets[todo], tol)
         q[todo[ok]] = sol[ok]
         todo = todo[~ok]
         if todo.size == 0:
@@ -150,12 +150,19 @@ def reach(
                      f"{np.round(targets[todo[0]], 1).tolist()} mm")  # fmt: skip
 
 
-def _solve(
-    robot: Robot, q: FloatArray, targets: FloatArray, tol: float
+def drive(
+    robot: Robot,
+    q: FloatArray,
+    targets: FloatArray,
+    tol: float = 1e-9,
+    box: FloatArray | None = None,
 ) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """Damped least-squares steps towards ``targets``, each projected into the joint limits;
-    which rows converged."""
-    q = q.copy()
+    """Drive ``robot`` from joint angles ``q`` (n, n_joints, rad) until its tool point is at
+    ``targets`` (n, 3, mm): damped least-squares steps on the position only (so the tool turns
+    as little as it must), each projected into ``box`` (n_joints, 2, rad; default the robot's
+    limits). Returns the joint angles and which rows reached their target within 10 ``tol``."""
+    lo, hi = (robot.q_min, robot.q_max) if box is None else (box[:, 0], box[:, 1])
+    q = np.clip(np.asarray(q, dtype=np.float64), lo, hi)
     for _ in range(200):
         p, J = joint_jacobian(robot, q)
         err = targets - p
@@ -165,7 +172,7 @@ def _solve(
         lam = 1.0 + np.zeros(q.shape[0])  # mm^2 damping: large steps far away, exact near
         A = Jp @ Jp.transpose(0, 2, 1) + lam[:, None, None] * np.eye(3)
         step = np.einsum("nji,nj->ni", Jp, np.linalg.solve(A, err[..., None])[..., 0])
-        q = np.clip(q + np.clip(step, -0.3, 0.3), robot.q_min, robot.q_max)
+        q = np.clip(q + np.clip(step, -0.3, 0.3), lo, hi)
     err = np.linalg.norm(targets - joint_jacobian(robot, q)[0], axis=1)
     return q, err < tol * 10
 
@@ -223,3 +230,39 @@ def simulate_sockets(
     targets = sockets.positions()[0][label] + e
     q = reach(true_robot, targets, rng)
     return ContactData(true_robot, sockets, q, label, np.asarray(e))
+
+
+def contacts_at(
+    nominal: Robot,
+    errors: Mapping[str, float],
+    q: FloatArray,
+    label: NDArray[np.intp],
+    truth: Planes | FixedPoints,
+    rng: np.random.Generator,
+    noise: NoiseModel | None = None,
+) -> ContactData:
+    """The contacts of planned poses ``q`` (n, n_joints, rad), each on its plane or socket
+    ``label`` (n,) of ``truth``, made by the true robot (nominal plus ``errors``): driven from
+    the planned pose to the nearest contact (:func:`drive`, so its orientation stays about the
+    planned one), as an operator jogs the probe onto the plane or the ball into its socket.
+
+    A touch's ball centre is its planned point moved along the true normal onto the true plane
+    at the probe radius plus the noise; a seated ball's is the socket plus a noise vector
+    (default uniform +-0.02 mm each).
+    """
+    true_robot = nominal.with_errors(dict(errors))
+    model = noise or NoiseModel("uniform", 0.02)
+    n = q.shape[0]
+    lab = np.asarray(label, dtype=np.intp)
+    if isinstance(truth, Planes):
+        e = np.asarray(model.sample(rng, n))
+        p = joint_jacobian(true_robot, q)[0]
+        normal = truth.unit_normals()[lab]
+        targets = p - (truth.predict(p, lab) - e)[:, None] * normal
+    else:
+        e = np.asarray(model.sample(rng, 3 * n)).reshape(n, 3)
+        targets = truth.positions()[0][lab] + e
+    out, ok = drive(true_robot, q, targets)
+    if not np.all(ok):  # a planned pose at the edge of the limits: any start that reaches it
+        out[~ok] = reach(true_robot, targets[~ok], rng)
+    return ContactData(true_robot, truth, out, lab, e)

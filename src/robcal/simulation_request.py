@@ -182,14 +182,18 @@ class SimulationRequest:
         wire = [opt for opt, given in (
             ("--stations", self.stations != 1), ("--offset", self.offset_mm != 0.0),
             ("--path", self.path != "random"), ("--unmodelled", self.unmodelled_rms_mm is not None),
-            ("--poses-file", self.poses_file is not None), ("--anchor", self.anchor is not None),
+            ("--anchor", self.anchor is not None),
             ("--pulley", self.pulley_mm != 0.0), ("--sensor-quad", self.sensor_quad != 0.0),
             ("--compliance, --payload", self._loads()),
             ("--latency, --harmonics, --backlash", bool(self.joint_errors)),
             ("--rezero", bool(self.rezero))) if given]  # fmt: skip
         if wire:
             raise InputError(f"{', '.join(wire)}: draw-wire options; --instrument {name} "
-                             "simulates contacts (joints and a label) at random poses")  # fmt: skip
+                             "simulates contacts (joints and a label) at random poses or a "
+                             "plan's (--poses-file)")  # fmt: skip
+        if self.poses_file is not None and (self.planes or self.points) is not None:
+            raise InputError(f"--poses-file's plan.json states the {name}s; drop "
+                             f"{'--planes' if name == 'plane' else '--points'}")  # fmt: skip
         if self.poses < 1:
             raise InputError("--poses must be at least 1")
 
@@ -326,21 +330,60 @@ def simulate_contact(nominal: Robot, request: SimulationRequest) -> Simulation:
     errs = true_errors(nominal, request.errors, rng)
     noise = NoiseModel("uniform", request.noise_mm)
     n = request.poses
-    if name == "plane":
+    if request.poses_file is not None:
+        data, what = planned_contacts(nominal, request, name, errs, rng, noise)
+        n = data.q.shape[0]
+    elif name == "plane":
         planes, half = cs.default_planes(nominal, count=request.planes or 3)
         data = cs.simulate_planes(nominal, errs, n, rng, planes, half, noise)
         what = f"{n} touches of {len(planes.labels)} plane(s) ({', '.join(planes.labels)})"
-        note = (f"the probe ball's radius is {planes.radius:g} mm: calibrate with "
-                f"--instrument plane --probe-radius {planes.radius:g}")  # fmt: skip
     else:
         free, known = cs.default_sockets(nominal, request.points or 2)
         tied = tuple((a, b, d) for (a, b), d in known.items())
         sockets = FixedPoints(free.labels, free.start, tied)
         data = cs.simulate_sockets(nominal, errs, n, rng, sockets, noise)
         what = f"{n} poses in {len(free.labels)} socket(s) ({', '.join(free.labels)})"
+    truth = data.truth
+    if isinstance(truth, FixedPoints):
         note = "calibrate with --instrument fixed-point" + "".join(
-            f" --distances {a}-{b}:{d:.6g}" for a, b, d in tied)  # fmt: skip
+            f" --distances {a}-{b}:{d:.6g}" for a, b, d in truth.distances)  # fmt: skip
+    else:
+        note = (f"the probe ball's radius is {truth.radius:g} mm: calibrate with "
+                f"--instrument plane --probe-radius {truth.radius:g}")  # fmt: skip
     return Simulation(data, errs, what + _errors_text(request, None), (note,))
+
+
+def planned_contacts(
+    nominal: Robot,
+    request: SimulationRequest,
+    name: str,
+    errors: dict[str, float],
+    rng: np.random.Generator,
+    noise: NoiseModel,
+) -> tuple[ContactData, str]:
+    """The contacts of a plan's ``poses.csv`` (joints and the plan's label column) on the
+    planes or sockets its ``plan.json`` states, made by the true robot from each planned pose
+    (:func:`robcal.contact_simulation.contacts_at`), and the description line."""
+    from robcal.contact_simulation import contacts_at
+    from robcal.io.contact_file import ContactColumns, read_contact_file
+    from robcal.planning.contact import read_plan_fixture
+    from robcal.problems.contact import label_indices
+
+    assert request.poses_file is not None
+    plan_path = request.poses_file.parent / "plan.json"
+    if not plan_path.is_file():
+        raise DataError(f"{request.poses_file}: no plan.json beside it to state the {name}s; "
+                        f"plan the poses with robcal plan --instrument {name}")  # fmt: skip
+    fixture = read_plan_fixture(plan_path, name)
+    planned = read_contact_file(request.poses_file, nominal.n_joints, ContactColumns(name))
+    try:
+        _, index = label_indices(planned.labels, fixture.labels)
+    except InputError as exc:
+        raise DataError(f"{request.poses_file}: {exc} (from {plan_path})") from None
+    data = contacts_at(nominal, errors, planned.q, index, fixture.model, rng, noise)
+    what = (f"{planned.n_poses} planned contacts from {request.poses_file} on "
+            f"{len(fixture.labels)} {"plane" if name == "plane" else "socket"}(s) ({', '.join(fixture.labels)})")  # fmt: skip
+    return data, what
 
 
 def _errors_text(request: SimulationRequest, loading: Loading | None) -> str:

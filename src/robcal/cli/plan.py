@@ -31,11 +31,23 @@ from robcal.units import display_unit, to_display
 _Instrument = Annotated[
     str,
     typer.Option(
-        help="drawwire (distances to an anchor), tracker (positions) or ballbar (distances "
-        "between pairs of poses)."
+        help="drawwire (distances to an anchor), tracker (positions), ballbar (distances "
+        "between pairs of poses), plane (touches of planes) or fixed-point (a ball seated in "
+        "sockets)."
     ),
 ]
 _BarLength = Annotated[float | None, typer.Option(help="Ballbar length (mm; default 150).")]
+_Planes = Annotated[
+    int | None,
+    typer.Option(help="plane: how many of robcal's default planes are touched (1-3; default 3)."),
+]
+_Points = Annotated[
+    int | None,
+    typer.Option(help="fixed-point: how many of robcal's default sockets (1-3; default 2)."),
+]
+_ProbeRadius = Annotated[
+    float | None, typer.Option(help="plane: the probe ball's radius (mm; default 3).")
+]
 _Poses = Annotated[int, typer.Option(help="Poses to plan (with --audit: extra poses to add).")]
 _OutDir = Annotated[Path, typer.Option("--out", help="Folder for the plan.")]
 _Anchor = Annotated[
@@ -69,7 +81,12 @@ _Cable = Annotated[str | None, typer.Option(help="Draw-wire cable length range m
 _Criterion = Annotated[
     str, typer.Option(help="D (log det, recommended), E, O1 (Borm and Menq) or I.")
 ]
-_Candidates = Annotated[int, typer.Option(help="Candidate poses drawn inside the constraints.")]
+_Candidates = Annotated[
+    int | None,
+    typer.Option(
+        help="Candidate poses drawn inside the constraints (default 20000; contacts 3000)."
+    ),
+]
 _Extras = Annotated[
     str, typer.Option(help="Also identify: tool, offset, scale, beta (as calibrate).")
 ]
@@ -113,6 +130,9 @@ def plan(
     robot: RobotOpt = "er20_c10",
     instrument: _Instrument = "drawwire",
     bar_length: _BarLength = None,
+    planes: _Planes = None,
+    points: _Points = None,
+    probe_radius: _ProbeRadius = None,
     poses: _Poses = 30,
     out_dir: _OutDir = Path("robcal-plan"),
     anchor: _Anchor = None,
@@ -125,7 +145,7 @@ def plan(
     cable: _Cable = None,
     criterion: _Criterion = "D",
     sigma: SigmaOpt = None,
-    candidates: _Candidates = 20000,
+    candidates: _Candidates = None,
     extras: _Extras = "",
     tolerance: _Tolerance = None,
     audit: _Audit = None,
@@ -169,6 +189,7 @@ def plan(
             cons, instrument, poses, parse_anchors(anchor),
             length_box(anchor_region, "--anchor-region"), stations, bar_length, criterion, sigma,
             candidates, ext, tolerance or "", curve, seed, workers, scheduler, audit, cmap,
+            planes, points, probe_radius,
         )  # fmt: skip
         with Console(emoji=False, stderr=True).status("drawing candidates and planning") as status:
             result = run_plan(model, request, progress=status.update)
@@ -188,6 +209,10 @@ def _print_plan(result: Any, files: dict[str, Path]) -> None:
         if s.pairs
         else "draw-wire distances"
         if s.instrument == "drawwire"
+        else f"touches of {len(s.labels)} plane(s) ({', '.join(s.labels)})"
+        if s.instrument == "plane"
+        else f"a ball seated in {len(s.labels)} socket(s) ({', '.join(s.labels)})"
+        if s.fixture is not None
         else "laser-tracker positions"
     )
     out.print(f"[bold]Campaign plan[/bold] for {esc(result.robot.name)}: {what}, sigma "
@@ -207,6 +232,8 @@ def _print_plan(result: Any, files: dict[str, Path]) -> None:
     if s.pairs:
         say("  each row of poses.csv is a pair: measure the bar between pose a and pose b; "
             "robcal.problems.PairProblem calibrates from the readings (Python)")  # fmt: skip
+    if s.fixture is not None:
+        _print_contact_next(result, files)
     if s.anchors is not None:
         say(f"  next: robcal simulate --poses-file {esc(files['poses.csv'])} checks the plan "
             "against a known truth; then measure the poses, add a 'distance' column (mm) "
@@ -214,11 +241,32 @@ def _print_plan(result: Any, files: dict[str, Path]) -> None:
             "validate: plan for them, or validate with --kfold 5)")  # fmt: skip
 
 
+def _print_contact_next(result: Any, files: dict[str, Path]) -> None:
+    """What a contact plan's validation RMS is of, and the loop through simulate and
+    calibrate."""
+    from robcal.planning.contact import LABEL_COLUMN, VALIDATION_WORDS
+
+    s = result.setup
+    model = s.fixture.model
+    told = (
+        f"--probe-radius {model.radius:g}"
+        if s.instrument == "plane"
+        else "".join(f" --distances {a}-{b}:{d:.6g}" for a, b, d in model.distances).strip()
+    )
+    say(f"  predicted validation RMS: of {esc(VALIDATION_WORDS[s.instrument])}")
+    say(f"  next: robcal simulate --instrument {s.instrument} --poses-file "
+        f"{esc(files['poses.csv'])} checks the plan against a known truth (the {s.instrument}s "
+        f"from plan.json); then make the contacts, keep the '{LABEL_COLUMN[s.instrument]}' "
+        f"column, and run robcal calibrate --instrument {s.instrument} {esc(told)} on the "
+        "file (it holds 20% of the poses out to validate: plan for them, or validate with "
+        "--kfold 5)")  # fmt: skip
+
+
 def _print_pool(result: Any) -> None:
     """The candidate pool, what is identified, the stations and the anchor search."""
     s, pool = result.setup, result.pool
     rej = ", ".join(f"{k} {v:,}" for k, v in pool.rejected.items() if v) or "none"
-    unit = "pairs" if s.pairs else "poses"
+    unit = "pairs" if s.pairs else "contacts" if s.fixture is not None else "poses"
     measurable = (f"; {result.n_units:,} measurable pose-station pairs" if s.anchors is not None
                   else "")  # fmt: skip
     out.print(f"  candidates: {pool.q.shape[0]:,} {unit} inside the constraints ({pool.drawn:,} "

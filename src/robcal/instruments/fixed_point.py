@@ -2,8 +2,41 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
 from robcal.instruments.record import Column, Instrument
 from robcal.measurements.fixed_point import DEFAULT_SIGMA_MM, FixedPoints
+from robcal.problems.chain import JointBlock
+from robcal.problems.contact import ContactProblem
+from robcal.robot import Robot
+
+FloatArray = NDArray[np.float64]
+
+
+def plan_targets(
+    sockets: FixedPoints, extent: FloatArray | None, n: int, rng: np.random.Generator
+) -> tuple[FloatArray, NDArray[np.intp]]:
+    """``n`` seated poses, the sockets in turn, each ball centre at its socket (the turn of
+    the tool comes from the random start the robot is driven from)."""
+    label = rng.permutation(np.arange(n, dtype=np.intp) % len(sockets.labels))
+    return sockets.positions()[0][label], label
+
+
+def plan_problem(
+    robot: Robot,
+    model: FixedPoints,
+    q: FloatArray,
+    station: NDArray[np.intp],
+    free: Sequence[str],
+    blocks: Sequence[JointBlock],
+) -> ContactProblem:
+    """Three readings per planned pose in its socket (``station`` the socket index), at exact
+    contact: the problem ``robcal calibrate --instrument fixed-point`` builds."""
+    return ContactProblem(robot, model, q, station, tuple(free), blocks=blocks)
+
 
 INSTRUMENT = Instrument(
     name="fixed-point",
@@ -24,4 +57,6 @@ INSTRUMENT = Instrument(
     problem="ContactProblem",
     words=FixedPoints.instrument,
     frame="none: sockets of unknown position do not fix a frame (the base is never seen)",
+    plan_problem=plan_problem,
+    plan_targets=plan_targets,
 )

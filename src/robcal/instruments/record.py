@@ -28,6 +28,12 @@ PlanProblem = Callable[
 ]
 #: ``plan_model(sigma, anchors, labels)``: the measurement model a plan assumes.
 PlanModel = Callable[[float, "FloatArray | None", tuple[str, ...]], Any]
+#: ``plan_targets(model, extent, n, rng)``: where ``n`` candidate contacts put the tool point
+#: (n, 3, mm, world frame) and each one's label index (n,), for a contact instrument's stated
+#: planes or sockets ``model``; ``extent`` (K,) is each plane's touched half-size (mm).
+PlanTargets = Callable[
+    [Any, "FloatArray | None", int, np.random.Generator], tuple[FloatArray, NDArray[np.intp]]
+]
 
 
 @dataclass(frozen=True)
@@ -69,6 +75,10 @@ class Instrument:
         How a predicted tool point is taken into its frame (the model's ``frame_jacobians``).
     plan_model, plan_problem : callable or None
         How the planner makes its candidate rows; None when it cannot be planned.
+    plan_targets : callable or None
+        For a contact instrument (whose plan states its planes or sockets instead of a
+        ``plan_model``): where its candidate contacts put the tool point, each with its label;
+        the planner drives the nominal robot there from random starts.
     """
 
     name: str
@@ -85,11 +95,13 @@ class Instrument:
     frame: str
     plan_model: PlanModel | None = None
     plan_problem: PlanProblem | None = None
+    plan_targets: PlanTargets | None = None
 
     @property
     def plannable(self) -> bool:
         """Whether ``robcal plan`` plans for it."""
-        return self.plan_model is not None and self.plan_problem is not None
+        made = self.plan_model is not None or self.plan_targets is not None
+        return made and self.plan_problem is not None
 
     def row(self) -> dict[str, str]:
         """What ``robcal instruments`` prints for it: name (and aliases), what it measures, the

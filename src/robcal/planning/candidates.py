@@ -432,12 +432,16 @@ class Pool:
         Rejected poses per active constraint (keys from :data:`REASONS`, in that order), each
         pose counted under the first constraint that refused it:
         ``drawn == n + sum(rejected.values())``.
+    label : array of shape (n,) or None
+        For contact candidates (:mod:`robcal.planning.contact`): each pose's plane or socket
+        (an index into the plan's labels); None for free poses.
     """
 
     q: FloatArray
     points: FloatArray
     drawn: int
     rejected: dict[str, int] = field(default_factory=dict)
+    label: NDArray[np.intp] | None = None
 
     def __post_init__(self) -> None:
         self.q.setflags(write=False)

@@ -30,6 +30,14 @@ from robcal.measurements.pair_distance import PairDistance
 from robcal.parameters import Parameter, ParameterSpace
 from robcal.pipeline.build import candidates, start_model
 from robcal.planning.candidates import Constraints, Pool, cable_mask, sample_pool
+from robcal.planning.contact import (
+    Fixture,
+    check_design,
+    check_poses,
+    contact_candidates,
+    contact_pool,
+    default_fixture,
+)
 from robcal.planning.design import (
     WEAK_PRIOR,
     Design,
@@ -85,6 +93,9 @@ class Setup:
         Station labels (``A``, ``B``, ...).
     bar_length : float or None
         The ballbar's length (mm); each candidate is then a pair of poses that far apart.
+    fixture : Fixture or None
+        A contact plan's stated planes or sockets (:mod:`robcal.planning.contact`); its labels
+        are ``labels``, each candidate a contact of one of them.
     """
 
     instrument: str
@@ -92,6 +103,7 @@ class Setup:
     anchors: FloatArray | None
     labels: tuple[str, ...]
     bar_length: float | None = None
+    fixture: Fixture | None = None
 
     @property
     def pairs(self) -> bool:
@@ -105,6 +117,8 @@ class Setup:
     def model(self) -> PointDistance | DistanceStations | Position | PairDistance:
         """The measurement model of the set-up (anchors as planned, zero offsets): the
         registry's ``plan_model``."""
+        if self.fixture is not None:
+            return self.fixture.model  # type: ignore[return-value]
         make = instruments.get(self.instrument).plan_model
         assert make is not None
         return make(self.sigma, self.anchors, self.labels)  # type: ignore[no-any-return]
@@ -117,10 +131,14 @@ def make_setup(
     anchors: Sequence[Sequence[float]] | None = None,
     stations: int = 1,
     bar_length: float | None = None,
+    count: int | None = None,
+    radius: float | None = None,
 ) -> Setup:
     """A :class:`Setup`; draw-wire anchors default to robcal's simulated stations (the
     scaled :func:`~robcal.simulation.default_anchor`, turned by 120 deg about z per station);
-    a ballbar is :data:`BAR_LENGTH` long unless ``bar_length`` (mm) says otherwise."""
+    a ballbar is :data:`BAR_LENGTH` long unless ``bar_length`` (mm) says otherwise; a contact
+    plan states ``count`` of robcal's default planes (probe radius ``radius``, mm) or sockets
+    (:func:`robcal.planning.contact.default_fixture`)."""
     try:
         instrument = instruments.get(instrument, "--instrument").name
     except InputError as exc:
@@ -139,6 +157,9 @@ def make_setup(
         raise InputError("--bar-length applies to --instrument ballbar only")
     if instrument == "tracker-position":
         return Setup(instrument, sig, None, ("",))
+    if instruments.get(instrument).plan_targets is not None:
+        fixture = default_fixture(robot, instrument, count, sig, radius)
+        return Setup(instrument, sig, None, fixture.labels, None, fixture)
     if instrument == "ballbar":
         length = BAR_LENGTH if bar_length is None else float(bar_length)
         if not length > 0:
@@ -169,7 +190,8 @@ def measurable(pool: Pool, setup: Setup, constraints: Constraints) -> Units:
     """Every (pose, station) pair of the pool whose cable length is within range."""
     n = pool.q.shape[0]
     if setup.anchors is None:
-        return Units(np.arange(n, dtype=np.intp), np.zeros(n, dtype=np.intp))
+        label = np.zeros(n, dtype=np.intp) if pool.label is None else pool.label
+        return Units(np.arange(n, dtype=np.intp), np.asarray(label, dtype=np.intp))
     poses, stations = [], []
     for k, anchor in enumerate(setup.anchors):
         ok = (
@@ -262,14 +284,23 @@ class Prediction:
 
 
 class Evaluation:
-    """Fresh poses and their rows, against which designs are predicted."""
+    """Fresh poses and their rows, against which designs are predicted: each pose read by
+    every station, or, for contacts, each fresh contact (``label``) on its own plane or socket.
+    The predicted validation RMS is of what ``robcal calibrate``'s validation reports: one
+    reading's error, or for a socket the length of the ball centre's 3-vector from it."""
 
-    def __init__(self, rows: Rows, q: FloatArray, n_stations: int) -> None:
-        st = np.repeat(np.arange(n_stations, dtype=np.intp), q.shape[0])
-        qq = np.tile(q, (n_stations, 1))
+    def __init__(
+        self, rows: Rows, q: FloatArray, n_stations: int, label: NDArray[np.intp] | None = None
+    ) -> None:
+        if label is None:
+            st = np.repeat(np.arange(n_stations, dtype=np.intp), q.shape[0])
+            qq = np.tile(q, (n_stations, 1))
+        else:
+            st, qq = np.asarray(label, dtype=np.intp), q
         self.readings = rows.readings(qq, st)
         self.positions = rows.positions(q)
         self.rows = rows
+        self.per_pose = rows.setup.fixture is not None and self.readings.shape[1] > 1
 
     def predict(self, blocks: FloatArray, info: FloatArray | None = None) -> Prediction:
         """The prediction of a design with information blocks ``blocks``."""
@@ -278,6 +309,8 @@ class Evaluation:
         C = np.linalg.solve(M, np.eye(M.shape[0]))
         C = 0.5 * (C + C.T)
         v = np.einsum("nkp,pq,nkq->nk", self.readings, C, self.readings)
+        if self.per_pose:  # a socket's error is the length of its 3-vector
+            v = np.sum(v, axis=1, keepdims=True)
         pos = np.einsum("nkp,pq,nkq->n", self.positions, C, self.positions)
         std = np.sqrt(np.maximum(np.diag(C), 0.0)) * rows.scale
         crit = {
@@ -385,12 +418,18 @@ def identifiable_subset(
 ) -> tuple[tuple[str, ...], list[tuple[str, str]]]:
     """The subset ``robcal calibrate`` would identify from these poses, and the eliminated
     parameters with the reason in words."""
-    names = candidates(robot, setup.model(), extras)  # type: ignore[arg-type]
+    held = None
+    if setup.fixture is not None:
+        probe = problem_at(robot, setup, q, station, ("alpha[0]",))
+        names, held = contact_candidates(robot, probe, extras)  # type: ignore[arg-type]
+    else:
+        names = candidates(robot, setup.model(), extras)  # type: ignore[arg-type]
     for extra in extras:
         if extra in JOINT_BLOCKS:
             names += [r.name for r in joint_block(extra, robot).parameters(robot)]
     report = analyze(problem_at(robot, setup, q, station, names))
-    return report.chosen, [(e.name, e.reason) for e in report.eliminated]
+    return report.chosen, [(e.name, e.reason) for e in report.eliminated] + ([held] if held
+                                                                             else [])  # fmt: skip
 
 
 class _Planner:
@@ -416,7 +455,9 @@ class _Planner:
         self.rng = rng
         self.eliminated: list[tuple[str, str]] = []
         n_eval = min(EVALUATION_POSES, pool.q.shape[0])
-        self.eval_q = pool.q[rng.choice(pool.q.shape[0], n_eval, replace=False)]
+        pick = rng.choice(pool.q.shape[0], n_eval, replace=False)
+        self.eval_q = pool.q[pick]
+        self.eval_label = None if pool.label is None else pool.label[pick]
         self.set_anchors(setup)
 
     def set_anchors(self, setup: Setup) -> None:
@@ -425,7 +466,7 @@ class _Planner:
         self.rows = Rows(self.robot, setup, self.free, self.tolerance)
         self.units = measurable(self.pool, setup, self.constraints)
         self.blocks = self.rows.blocks(self.pool.q[self.units.pose], self.units.station)
-        self.evaluation = Evaluation(self.rows, self.eval_q, len(setup.labels))
+        self.evaluation = Evaluation(self.rows, self.eval_q, len(setup.labels), self.eval_label)
 
     def targets(self) -> FloatArray | None:
         """Rows the I criterion averages (tool positions at the evaluation poses)."""
@@ -624,6 +665,11 @@ def plan_campaign(
     c = check_criterion(criterion)
     if n_poses < 1:
         raise InputError(f"--poses must be at least 1, got {n_poses}")
+    if setup.fixture is not None:
+        check_poses(setup.instrument, setup.fixture, n_poses)
+    if pool is None and setup.fixture is not None:
+        pool = contact_pool(robot, setup.instrument, setup.fixture, constraints, n_candidates,
+                            rng, progress)  # fmt: skip
     if pool is None:
         pool = sample_pool(robot, constraints, n_candidates, rng, progress=progress)
         if setup.pairs:
@@ -631,12 +677,16 @@ def plan_campaign(
             pool = pair_pool(robot, constraints, pool, setup.bar_length, rng)
     probe = min(pool.q.shape[0], 2000)
     idx = rng.choice(pool.q.shape[0], probe, replace=False)
-    st = np.arange(probe, dtype=np.intp) % len(setup.labels)
+    st = (np.arange(probe, dtype=np.intp) % len(setup.labels) if pool.label is None
+          else pool.label[idx])  # fmt: skip
     free, eliminated = identifiable_subset(robot, setup, pool.q[idx], st, extras)
     planner = _Planner(robot, setup, constraints, pool, free, c, tolerance, rng)
     planner.eliminated = eliminated
     search = None if anchor_region is None else _anchor_search(planner, anchor_region, n_poses)
     design = planner.choose(n_poses)
+    if setup.fixture is not None:
+        chosen = planner.units.pose[design.chosen]
+        check_design(robot, setup.fixture, pool.q[chosen], planner.units.station[design.chosen])
     if search is not None:
         search = AnchorSearch(search.region, search.centre, search.centre_anchors,
                               search.centre_value, design.value, search.centre_prediction,
@@ -704,6 +754,8 @@ def _plan_warnings(planner: _Planner, design: Design, planned: Prediction) -> li
                    "--kfold 5")  # fmt: skip
     if n_free_no_prior and not np.all(np.isfinite(planned.std)):
         out.append("some parameters without a tolerance are not determined by this plan")
+    if planner.setup.fixture is not None:  # the link held to fix the size, in its words
+        out += [why for _, why in planner.eliminated if " is held at its drawing" in why]
     return out
 
 

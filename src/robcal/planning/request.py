@@ -38,7 +38,7 @@ class PlanRequest:
     ----------
     constraints : Constraints
         Where the candidate poses may lie.
-    instrument : {"drawwire", "tracker", "ballbar"}
+    instrument : {"drawwire", "tracker", "ballbar", "plane", "fixed-point"}
     poses : int
         Poses to plan (with ``audit``: extra poses to add).
     anchors : sequence of (x, y, z), optional
@@ -53,8 +53,14 @@ class PlanRequest:
         Design criterion (:func:`robcal.planning.design.select`).
     sigma : float, optional
         Accuracy of one reading (mm; default: the instrument's).
-    candidates : int
-        Candidate poses drawn inside the constraints (at least :data:`MIN_CANDIDATES`).
+    candidates : int, optional
+        Candidate poses drawn inside the constraints (at least :data:`MIN_CANDIDATES`; default
+        20,000, or :data:`~robcal.planning.contact.CONTACT_CANDIDATES` contacts).
+    planes, points : int, optional
+        How many of robcal's default planes (``plane``; 1 to 3, default 3) or sockets
+        (``fixed-point``; 1 to 3, default 2) the contacts are on, as ``robcal simulate``'s.
+    probe_radius : float, optional
+        The probe ball's radius (mm; ``plane``; default 3).
     extras, tolerance
         As for calibrate: extra parameters, tolerance overrides.
     curve : bool
@@ -77,7 +83,7 @@ class PlanRequest:
     bar_length: float | None = None
     criterion: str = "D"
     sigma: float | None = None
-    candidates: int = 20000
+    candidates: int | None = None
     extras: tuple[str, ...] = ()
     tolerance: str = ""
     curve: bool = True
@@ -86,12 +92,30 @@ class PlanRequest:
     scheduler: str | None = None
     audit: Path | None = None
     columns: ColumnMap | None = None
+    planes: int | None = None
+    points: int | None = None
+    probe_radius: float | None = None
+
+    @property
+    def n_candidates(self) -> int:
+        """The candidates to draw: as asked, or the instrument's default."""
+        from robcal import instruments
+        from robcal.planning.contact import CONTACT_CANDIDATES
+
+        if self.candidates is not None:
+            return self.candidates
+        try:
+            contact = instruments.get(self.instrument).plan_targets is not None
+        except InputError:
+            contact = False
+        return CONTACT_CANDIDATES if contact else 20000
 
     def check(self) -> None:
         """Refuse options that do not fit together, before anything is read or drawn."""
-        if self.candidates < MIN_CANDIDATES:
+        if self.n_candidates < MIN_CANDIDATES:
             raise InputError(f"--candidates must be at least {MIN_CANDIDATES}, got "
                              f"{self.candidates}")  # fmt: skip
+        self._check_contact()
         fixed = self.anchors
         if self.audit is not None:
             if fixed is not None or self.anchor_region is not None:
@@ -106,6 +130,31 @@ class PlanRequest:
         if fixed is not None and self.stations not in (1, len(fixed)):
             raise InputError(f"--stations {self.stations} but {len(fixed)} anchor(s) in "
                              "--anchor")  # fmt: skip
+
+    def _check_contact(self) -> None:
+        """Refuse the contact options with another instrument, and the draw-wire ones with a
+        contact instrument."""
+        from robcal import instruments
+
+        try:
+            name = instruments.get(self.instrument).name
+        except InputError:
+            return  # make_setup names the instrument
+        for opt, given, wanted in (("--planes", self.planes, "plane"),
+                                   ("--probe-radius", self.probe_radius, "plane"),
+                                   ("--points", self.points, "fixed-point")):  # fmt: skip
+            if given is not None and name != wanted:
+                raise InputError(f"{opt} applies to --instrument {wanted}")
+        if name not in ("plane", "fixed-point"):
+            return
+        wire = [opt for opt, on in (("--anchor", self.anchors is not None),
+                                    ("--anchor-region", self.anchor_region is not None),
+                                    ("--stations", self.stations != 1),
+                                    ("--audit", self.audit is not None)) if on]  # fmt: skip
+        if wire:
+            raise InputError(f"{', '.join(wire)}: not for --instrument {name}, whose plan "
+                             f"states its {name}s (--{'planes' if name == 'plane' else 'points'} "
+                             "K)")  # fmt: skip
 
 
 def run_plan(
@@ -137,7 +186,7 @@ def run_plan(
         data = read_dataset(r.audit, robot.n_joints, r.columns or ColumnMap())
         setup = setup_from_data(robot, data, r.sigma, r.extras)
         result = audit_campaign(robot, setup, data.q, data.station, r.constraints, rng, r.poses,
-                                r.criterion, r.candidates, r.extras, r.tolerance,
+                                r.criterion, r.n_candidates, r.extras, r.tolerance,
                                 drawn)  # fmt: skip
         assert result.audit is not None
         result.audit["file"] = str(r.audit)
@@ -146,9 +195,10 @@ def run_plan(
         result.audit["fit"] = fit_measured(robot, data, result.free, setup.sigma)
         return result
     n_st = len(r.anchors) if r.anchors is not None else r.stations
-    setup = make_setup(robot, r.instrument, r.sigma, r.anchors, n_st, r.bar_length)
+    setup = make_setup(robot, r.instrument, r.sigma, r.anchors, n_st, r.bar_length,
+                       r.planes if r.points is None else r.points, r.probe_radius)  # fmt: skip
     return plan_campaign(
-        robot, setup, r.poses, r.constraints, rng, r.criterion, r.candidates, r.anchor_region,
+        robot, setup, r.poses, r.constraints, rng, r.criterion, r.n_candidates, r.anchor_region,
         r.extras, r.tolerance, curve=CURVE_POSES if r.curve else None, workers=r.workers,
         scheduler=r.scheduler, progress=drawn,
     )  # fmt: skip

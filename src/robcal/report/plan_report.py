@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robcal.outputs import output_dir
+from robcal.planning.contact import LABEL_COLUMN, VALIDATION_WORDS
 from robcal.planning.plan import Plan, Prediction
 from robcal.units import display_unit, to_display
 
@@ -123,6 +124,9 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
             "centre_predicted_position_rms_mm": a.centre_prediction.position_rms,
             "anchors_evaluated": a.evaluated,
         }
+    if s.fixture is not None:
+        out["fixture"] = s.fixture.to_dict()
+        out["predicted_validation_rms_is"] = VALIDATION_WORDS[s.instrument]
     if plan.audit is not None:
         m = plan.audit["measured"]
         out["audit"] = {
@@ -148,7 +152,8 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
 def write_poses(plan: Plan, path: Path) -> Path:
     """``poses.csv``: pose number, joints in deg, the station, and the nominal tool point and
     cable length (mm) for checking on the robot. Add a ``distance`` column with the readings and
-    ``robcal calibrate`` reads it."""
+    ``robcal calibrate`` reads it. A contact plan's has the label column instead (``plane`` or
+    ``point``): ``robcal calibrate --instrument plane|fixed-point`` reads it as it is."""
     import pandas as pd
 
     n = plan.robot.n_joints
@@ -163,6 +168,8 @@ def write_poses(plan: Plan, path: Path) -> Path:
     st = plan.station[order]
     if s.anchors is not None:
         data["station"] = [s.labels[k] for k in st]
+    if s.fixture is not None:  # the plane or socket of each contact, as calibrate reads it
+        data[LABEL_COLUMN[s.instrument]] = [s.labels[k] for k in st]
     pts = plan.points[order]
     for i, axis in enumerate("xyz"):
         data[f"{axis}_mm"] = pts[:, i]
