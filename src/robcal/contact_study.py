@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,6 +29,7 @@ from robcal.measurements.plane import RADIUS_NAME, Planes, fit_planes
 from robcal.problems.contact import (
     ContactProblem,
     fixed_point_problem,
+    label_indices,
     plane_problem,
     scale_held,
 )
@@ -204,3 +206,76 @@ def socket_spread(robot: Robot, q: FloatArray, labels: NDArray[np.str_] | list[s
     lab = np.asarray(labels)
     d = [np.linalg.norm(p[lab == g] - p[lab == g].mean(axis=0), axis=1) for g in np.unique(lab)]
     return float(np.mean(np.concatenate(d)))
+
+
+@dataclass(frozen=True)
+class PlanCheck:
+    """A contact plan measured in simulation and calibrated (:func:`check_contact_plan`).
+
+    Attributes
+    ----------
+    validation_rms : float
+        RMS (mm) of what ``robcal calibrate``'s validation reports, at fresh noise-free contacts
+        of the true robot: a touch's distance from its identified plane, or a seated ball
+        centre's distance from its identified socket (the length of the 3-vector).
+    position_rms : float
+        RMS length (mm) of the calibrated tool point's error against the true robot's at those
+        poses (no frame aligned: the paper's errors leave the base exact, but a length held to
+        fix the size keeps its error).
+    before_rms : float
+        The validation RMS of the start: the nominal robot with the planes or sockets that
+        best fit its planned contacts.
+    """
+
+    validation_rms: float
+    position_rms: float
+    before_rms: float
+
+
+def check_contact_plan(
+    nominal: Robot,
+    errors: dict[str, float],
+    instrument: str,
+    fixture: Any,
+    q: FloatArray,
+    label: NDArray[np.intp],
+    free: tuple[str, ...],
+    constraints: Any,
+    rng: np.random.Generator,
+    noise: NoiseModel,
+    n_validation: int = 500,
+) -> PlanCheck:
+    """Make a plan's contacts with the true robot (:func:`~robcal.contact_simulation.
+    contacts_at`), build the problem ``robcal calibrate --instrument plane|fixed-point`` builds
+    on them (:func:`robcal.pipeline.contact.contact_problem`: planes or sockets started from
+    the nominal robot's), fit the plan's subset ``free`` by maximum a posteriori (its default),
+    and validate at ``n_validation`` fresh contacts of the true robot drawn as the planner draws
+    its candidates (:func:`robcal.planning.contact.contact_pool`)."""
+    from robcal.contact_simulation import contacts_at
+    from robcal.io.contact_file import ContactColumns, ContactDataset
+    from robcal.pipeline.contact import contact_problem
+    from robcal.planning.contact import contact_pool
+
+    truth = fixture.model
+    data = contacts_at(nominal, errors, q, label, truth, rng, noise)
+    radius = truth.radius if isinstance(truth, Planes) else 0.0
+    known = () if isinstance(truth, Planes) else truth.distances
+    cols = ContactColumns(instrument, radius=radius, distances=known)
+    labels = tuple(truth.labels[i] for i in label)
+    ds = ContactDataset("plan", data.q, labels, np.arange(q.shape[0]) + 2, cols)
+    problem = contact_problem(nominal, ds, (), truth.sigma)[0].with_free(free)
+    est, _ = maximum_a_posteriori(problem, None, rng)
+    fresh = contact_pool(data.true_robot, instrument, fixture, constraints, n_validation, rng)
+    assert fresh.label is not None
+    _, index = label_indices([truth.labels[i] for i in fresh.label], problem.model.labels)
+    held = ContactProblem(nominal, problem.model, fresh.q, index, free)
+    k = problem.model.n_outputs
+
+    def rms(x: FloatArray) -> float:
+        r = held.raw_residuals(problem.full(x), False)[0].reshape(-1, k)
+        return float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
+
+    robot_hat = problem.split(problem.full(est.delta))[0]
+    err = tool_points(robot_hat, fresh.q) - tool_points(data.true_robot, fresh.q)
+    pos = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+    return PlanCheck(rms(est.delta), pos, rms(np.zeros(problem.n_free)))

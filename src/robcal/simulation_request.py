@@ -381,8 +381,9 @@ def planned_contacts(
     except InputError as exc:
         raise DataError(f"{request.poses_file}: {exc} (from {plan_path})") from None
     data = contacts_at(nominal, errors, planned.q, index, fixture.model, rng, noise)
+    kind = "plane" if name == "plane" else "socket"
     what = (f"{planned.n_poses} planned contacts from {request.poses_file} on "
-            f"{len(fixture.labels)} {"plane" if name == "plane" else "socket"}(s) ({', '.join(fixture.labels)})")  # fmt: skip
+            f"{len(fixture.labels)} {kind}(s) ({', '.join(fixture.labels)})")  # fmt: skip
     return data, what
 
 
