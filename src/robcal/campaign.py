@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -379,7 +380,9 @@ def _errors(
 class PartFit:
     """How one identifying instrument's readings fit: residual RMS (mm) against its sigma, the
     residual's structure (smoothed trends against the joints, the reading and the row order)
-    and its lag-1 correlation in row order."""
+    and its lag-1 correlation in row order; for a contact instrument, ``contact``: the
+    identified planes or sockets, the calibrated tool points of its rows (n, 3, mm) and each
+    row's label index (the report's 3D view)."""
 
     name: str
     instrument: str
@@ -387,6 +390,7 @@ class PartFit:
     adequacy: adq.Adequacy
     structure: list[adq.Structure] = field(default_factory=list)
     serial: float = 0.0
+    contact: tuple[Any, FloatArray, NDArray[np.intp]] | None = None
 
 
 @dataclass(frozen=True)
@@ -756,7 +760,12 @@ def _part_fits(fit: _CampaignFit) -> list[PartFit]:
     for k, g in enumerate(fit.combination.fitting):
         part_problem = g.problem
         assert part_problem is not None
-        r = part_problem.raw_residuals(fit.problem.split_part(fit.estimate.full, k), False)[0]
+        full = fit.problem.split_part(fit.estimate.full, k)
+        r = part_problem.raw_residuals(full, False)[0]
+        contact = None
+        if isinstance(part_problem, ContactProblem):
+            robot_hat, model_hat = part_problem.split(full)
+            contact = (model_hat, tool_points(robot_hat, part_problem.q), part_problem.station)
         if isinstance(part_problem, PoseProblem):
             r = r.reshape(-1, 6)[:, :3].reshape(-1)
         width = 1 if isinstance(part_problem, PairProblem) else 3
@@ -770,7 +779,7 @@ def _part_fits(fit: _CampaignFit) -> list[PartFit]:
                                       if i.size), g.instrument, int(r.size),
                             adq.adequacy(r, sigma, ADEQUACY_LIMIT),
                             adq.residual_structure(per_row, variables),
-                            adq.serial_correlation(per_row[order])))  # fmt: skip
+                            adq.serial_correlation(per_row[order]), contact))  # fmt: skip
     return fits
 
 

@@ -293,6 +293,11 @@ def campaign_figures(res: CampaignResult, out: Path) -> dict[str, Path]:
         )
         path = out / f"residual_structure_{_slug(f.name)}.png"
         figures[caption] = plots.residual_structure(f.structure, path, ERROR_KIND[f.instrument])
+        if f.contact is not None:
+            what = "planes" if f.instrument == "plane" else "sockets"
+            caption = f"The {f.name} part in 3D: calibrated tool points and the identified {what}"
+            path = out / f"contact_3d_{_slug(f.name)}.png"
+            figures[caption] = plots.contact_3d(*f.contact, path)
     if res.outside is not None:
         caption = "Predicted 1-sigma position error inside the campaign and over the joint limits"
         o = res.outside

@@ -348,3 +348,76 @@ def tool_points_3d(
     fig.savefig(out, dpi=100)
     plt.close(fig)
     return out
+
+
+def plane_patch(planes: Any, k: int, points: FloatArray) -> FloatArray:
+    """The corners (4, 3, mm) of plane ``k``'s patch in :func:`contact_figure`: the rectangle,
+    on the identified surface, of the in-plane coordinates of ``points`` (its touches)."""
+    from robcal.measurements.plane import tangent_pair
+
+    n = planes.unit_normals()[k]
+    u, v = tangent_pair(n)
+    on = np.asarray(planes.points[k]) + np.asarray(planes.values).reshape(-1, 3)[k, 2] * n
+    rel = np.asarray(points, dtype=np.float64) - on
+    su, sv = rel @ u, rel @ v
+    box = ((su.min(), sv.min()), (su.max(), sv.min()), (su.max(), sv.max()), (su.min(), sv.max()))
+    return np.array([on + a * u + b * v for a, b in box])
+
+
+def contact_figure(model: Any, points: FloatArray, label: NDArray[np.intp]) -> Any:
+    """The 3D view of a contact part (a matplotlib figure; :func:`contact_3d` writes it): the
+    calibrated tool points (mm, robot base frame) coloured by their plane or socket, each
+    identified plane as a translucent patch over the extent of its touched points (the points
+    projected onto it, the rectangle of their in-plane coordinates), each identified socket as
+    a star with its label, and the base origin as a black cross.
+
+    Parameters
+    ----------
+    model : Planes or FixedPoints
+        The identified planes or sockets (:mod:`robcal.measurements`).
+    points : array (n, 3)
+        Tool points (mm) of the part's rows under the calibrated robot.
+    label : array (n,)
+        Each row's index into ``model.labels``.
+    """
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
+
+    from robcal.measurements.plane import Planes
+
+    keep = subsample(points.shape[0])
+    p, lab = np.asarray(points, dtype=np.float64), np.asarray(label, dtype=np.intp)
+    fig = plt.figure(figsize=(7.0, 6.0))
+    ax = fig.add_subplot(projection="3d")
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    planes = isinstance(model, Planes)
+    sockets = None if planes else model.positions()[0]
+    for k, name in enumerate(model.labels):
+        c = colors[k % len(colors)]
+        mine = p[lab == k]
+        shown = p[keep][lab[keep] == k]
+        what = "touches" if planes else "poses"
+        ax.scatter(*shown.T, s=10, color=c, depthshade=False,
+                   label=f"{name} ({mine.shape[0]} {what})")  # fmt: skip
+        if planes and mine.shape[0]:
+            corners = plane_patch(model, k, mine)
+            ax.add_collection3d(Poly3DCollection([corners], alpha=0.25, facecolor=c,
+                                                 edgecolor=c))  # fmt: skip
+            centre = corners.mean(axis=0)
+            ax.text(*centre, f"plane {name}", fontsize=8, color="black")
+        elif sockets is not None:
+            ax.scatter(*sockets[k], marker="*", s=240, color=c, edgecolor="black")
+            ax.text(*sockets[k], f"  socket {name}", fontsize=8, color="black")
+    ax.scatter([0], [0], [0], marker="x", s=60, color="black", label="robot base origin")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_zlabel("z (mm)")
+    ax.legend(loc="upper left", fontsize=7)
+    kind = "planes (translucent: the extent of their touches)" if planes else "sockets (stars)"
+    ax.set_title(f"Calibrated tool points and the identified {kind}{sample_note(p.shape[0])}",
+                 fontsize=9)  # fmt: skip
+    return fig
+
+
+def contact_3d(model: Any, points: FloatArray, label: NDArray[np.intp], path: str | Path) -> Path:
+    """Write :func:`contact_figure` as a PNG."""
+    return _save(contact_figure(model, points, label), path)
