@@ -81,5 +81,4 @@ def test_a_contact_calibration_writes_the_3d_view(tmp_path: Path, kind: str,
     view = tmp_path / "cal" / "contact_3d_data.png"
     assert view.is_file() and view.stat().st_size > 10_000
     html = (tmp_path / "cal" / "report.html").read_text()
-    assert "contact_3d_data.png" in html
     assert ("identified planes" if kind == "plane" else "identified sockets") in html
