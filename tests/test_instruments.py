@@ -119,15 +119,16 @@ def test_every_problem_is_an_estimation_problem(er20: Robot) -> None:
     assert not isinstance(object(), EstimationProblem)
 
 
-def test_contact_instruments_read_labels_and_are_not_planned_yet(er20: Robot) -> None:
-    """Planes and sockets read joints and a label column; the planner refuses them in one
-    sentence rather than planning with rows it does not have."""
-    for name, label in (("plane", "plane"), ("fixed-point", "point")):
+def test_contact_instruments_read_labels_and_are_planned(er20: Robot) -> None:
+    """Planes and sockets read joints and a label column; the planner states robcal's default
+    planes or sockets and makes its candidates with the record's ``plan_targets``."""
+    for name, label, labels in (("plane", "plane", ("table", "wall", "side")),
+                                ("fixed-point", "point", ("A", "B"))):  # fmt: skip
         record = instruments.get(name)
         assert [c.default for c in record.columns] == ["j1..jN", label]
-        assert record.problem == "ContactProblem" and not record.plannable
-        with pytest.raises(InputError, match=rf"--instrument {name}: not planned yet"):
-            make_setup(er20, name)
+        assert record.problem == "ContactProblem" and record.plannable
+        setup = make_setup(er20, name)
+        assert setup.labels == labels and setup.fixture is not None and setup.anchors is None
 
 
 def test_robcal_instruments_lists_the_six_with_their_one_sigma() -> None:

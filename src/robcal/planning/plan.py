@@ -667,9 +667,8 @@ def plan_campaign(
         raise InputError(f"--poses must be at least 1, got {n_poses}")
     if setup.fixture is not None:
         check_poses(setup.instrument, setup.fixture, n_poses)
-    if pool is None and setup.fixture is not None:
-        pool = contact_pool(robot, setup.instrument, setup.fixture, constraints, n_candidates,
-                            rng, progress)  # fmt: skip
+        pool = pool or contact_pool(robot, setup.instrument, setup.fixture, constraints,
+                                    n_candidates, rng, progress)  # fmt: skip
     if pool is None:
         pool = sample_pool(robot, constraints, n_candidates, rng, progress=progress)
         if setup.pairs:
