@@ -221,8 +221,11 @@ def write_plan(plan: Plan, out_dir: str | Path, force: bool = False) -> dict[str
                 plan.setup.sigma,
                 out / "rms_vs_poses.png",
             )
-        plots.plan_points(
-            plan.points, plan.station, plan.setup.anchors, plan.setup.labels, out / "plan_3d.png"
-        )
+        if plan.setup.fixture is not None:  # the planes (patches) or sockets (stars) too
+            plots.contact_3d(plan.setup.fixture.model, plan.points, plan.station,
+                             out / "plan_3d.png", "planned")  # fmt: skip
+        else:
+            plots.plan_points(plan.points, plan.station, plan.setup.anchors, plan.setup.labels,
+                              out / "plan_3d.png")  # fmt: skip
     names = [n for n in PLAN_FILES if n != "rms_vs_poses.png" or plan.curve]
     return {n: final / n for n in names}

@@ -364,7 +364,9 @@ def plane_patch(planes: Any, k: int, points: FloatArray) -> FloatArray:
     return np.array([on + a * u + b * v for a, b in box])
 
 
-def contact_figure(model: Any, points: FloatArray, label: NDArray[np.intp]) -> Any:
+def contact_figure(
+    model: Any, points: FloatArray, label: NDArray[np.intp], what: str = "calibrated"
+) -> Any:
     """The 3D view of a contact part (a matplotlib figure; :func:`contact_3d` writes it): the
     calibrated tool points (mm, robot base frame) coloured by their plane or socket, each
     identified plane as a translucent patch over the extent of its touched points (the points
@@ -379,6 +381,10 @@ def contact_figure(model: Any, points: FloatArray, label: NDArray[np.intp]) -> A
         Tool points (mm) of the part's rows under the calibrated robot.
     label : array (n,)
         Each row's index into ``model.labels``.
+    what : str
+        Whose points and planes they are, for the title: ``"calibrated"`` (the points under
+        the calibrated robot, the planes or sockets identified) or ``"planned"`` (the nominal
+        robot's planned contacts on the stated ones).
     """
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
 
@@ -413,11 +419,18 @@ def contact_figure(model: Any, points: FloatArray, label: NDArray[np.intp]) -> A
     ax.set_zlabel("z (mm)")
     ax.legend(loc="upper left", fontsize=7)
     kind = "planes (translucent: the extent of their touches)" if planes else "sockets (stars)"
-    ax.set_title(f"Calibrated tool points and the identified {kind}{sample_note(p.shape[0])}",
-                 fontsize=9)  # fmt: skip
+    whose = ("Calibrated tool points and the identified" if what == "calibrated" else
+             "Planned tool points (nominal robot) and the stated")  # fmt: skip
+    ax.set_title(f"{whose} {kind}{sample_note(p.shape[0])}", fontsize=9)
     return fig
 
 
-def contact_3d(model: Any, points: FloatArray, label: NDArray[np.intp], path: str | Path) -> Path:
+def contact_3d(
+    model: Any,
+    points: FloatArray,
+    label: NDArray[np.intp],
+    path: str | Path,
+    what: str = "calibrated",
+) -> Path:
     """Write :func:`contact_figure` as a PNG."""
-    return _save(contact_figure(model, points, label), path)
+    return _save(contact_figure(model, points, label, what), path)
