@@ -149,3 +149,25 @@ def test_plan_simulate_calibrate_loop(
                               *told, "--data", str(sim_dir / "data.csv"), "--kfold", "5",
                               "--no-curve", "--out", str(tmp_path / "cal")])  # fmt: skip
     assert res.exit_code == 0, res.output
+
+
+def test_simulating_a_contact_poses_file_needs_its_plan(tmp_path: Path) -> None:
+    """A poses file of contacts is simulated on the planes or sockets of the plan.json beside
+    it: none, another instrument's, or a label the plan does not state is one line, exit 2."""
+    (tmp_path / "poses.csv").write_text("j1,j2,j3,j4,j5,j6,plane\n" + "0,10,20,0,30,0,table\n" * 3)
+    args = ["simulate", "--instrument", "plane", "--poses-file", str(tmp_path / "poses.csv")]
+
+    def one_line(*more: str) -> str:
+        res = runner.invoke(app, [*args, "--out", str(tmp_path / "sim"), *more])
+        assert res.exit_code == 2, res.output
+        assert len(res.output.strip().splitlines()) == 1, res.output
+        return res.output
+
+    assert "no plan.json beside it to state the planes" in one_line()
+    (tmp_path / "plan.json").write_text(json.dumps({"instrument": "drawwire"}))
+    assert "plans --instrument 'drawwire', not 'plane'" in one_line()
+    fixture = {"planes": {"wall": {"point_mm": [1100, 300, 1400], "normal": [-1, 0, 0],
+                                   "half_size_mm": 250}}, "probe_radius_mm": 3.0}  # fmt: skip
+    (tmp_path / "plan.json").write_text(json.dumps({"instrument": "plane", "fixture": fixture}))
+    assert "labels ['table'] name no plane or point" in one_line()
+    assert "--poses-file's plan.json states the planes; drop --planes" in one_line("--planes", "2")

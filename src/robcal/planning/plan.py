@@ -744,7 +744,9 @@ def _plan_warnings(planner: _Planner, design: Design, planned: Prediction) -> li
     if len(design.chosen) * k < len(planner.free):
         out.append(f"{len(design.chosen)} poses give {len(design.chosen) * k} readings for "
                    f"{len(planner.free)} parameters: the tolerances, not the data, set some "
-                   "of them")  # fmt: skip
+                   "of them, so the prediction is of errors as large as the tolerances "
+                   "(smaller true errors do better), and robcal calibrate needs more readings "
+                   "than parameters it identifies: plan more poses")  # fmt: skip
     n = len(design.chosen)
     fit = n - int(np.ceil(HOLDOUT * n))
     if fit * k <= len(planner.free) < n * k:
