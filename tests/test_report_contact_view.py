@@ -56,6 +56,9 @@ def test_the_sockets_are_marked_with_their_labels(tmp_path: Path) -> None:
     data = simulate_sockets(er20, {}, 30, np.random.default_rng(1), sockets)
     fig = plots.contact_figure(sockets, tool_points(er20, data.q), data.label)
     assert _texts(fig) == ["socket A", "socket B", "socket C"]
+    assert fig.axes[0].get_title().startswith("Calibrated tool points and the identified sockets")
+    planned = plots.contact_figure(sockets, tool_points(er20, data.q), data.label, "planned")
+    assert planned.axes[0].get_title().startswith("Planned tool points (nominal robot)")
     stars = [c for c in fig.axes[0].collections if (c.get_offsets().shape[0] == 1
              and c.get_label() == "_nolegend_") or c.get_label().startswith("_child")]  # fmt: skip
     assert len(stars) >= 3

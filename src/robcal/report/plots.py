@@ -401,9 +401,9 @@ def contact_figure(
         c = colors[k % len(colors)]
         mine = p[lab == k]
         shown = p[keep][lab[keep] == k]
-        what = "touches" if planes else "poses"
+        rows = "touches" if planes else "poses"
         ax.scatter(*shown.T, s=10, color=c, depthshade=False,
-                   label=f"{name} ({mine.shape[0]} {what})")  # fmt: skip
+                   label=f"{name} ({mine.shape[0]} {rows})")  # fmt: skip
         if planes and mine.shape[0]:
             corners = plane_patch(model, k, mine)
             ax.add_collection3d(Poly3DCollection([corners], alpha=0.25, facecolor=c,
