@@ -57,8 +57,17 @@ def test_the_sockets_are_marked_with_their_labels(tmp_path: Path) -> None:
     fig = plots.contact_figure(sockets, tool_points(er20, data.q), data.label)
     assert _texts(fig) == ["socket A", "socket B", "socket C"]
     assert fig.axes[0].get_title().startswith("Calibrated tool points and the identified sockets")
-    planned = plots.contact_figure(sockets, tool_points(er20, data.q), data.label, "planned")
+    from robcal.kinematics import forward
+
+    axes = forward(er20, data.q)[:, :3, 2]
+    planned = plots.contact_figure(sockets, tool_points(er20, data.q), data.label, "planned",
+                                   axes)  # fmt: skip
     assert planned.axes[0].get_title().startswith("Planned tool points (nominal robot)")
+    stems = planned.axes[0].lines  # one stem per pose, against its flange z axis
+    assert len(stems) == 30 and not fig.axes[0].lines
+    ends = np.array([np.asarray(line.get_data_3d())[:, 1] for line in stems])
+    starts = np.array([np.asarray(line.get_data_3d())[:, 0] for line in stems])
+    np.testing.assert_allclose(np.linalg.norm(ends - starts, axis=1), plots.STEM_MM)
     stars = [c for c in fig.axes[0].collections if (c.get_offsets().shape[0] == 1
              and c.get_label() == "_nolegend_") or c.get_label().startswith("_child")]  # fmt: skip
     assert len(stars) >= 3

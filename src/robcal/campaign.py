@@ -381,8 +381,8 @@ class PartFit:
     """How one identifying instrument's readings fit: residual RMS (mm) against its sigma, the
     residual's structure (smoothed trends against the joints, the reading and the row order)
     and its lag-1 correlation in row order; for a contact instrument, ``contact``: the
-    identified planes or sockets, the calibrated tool points of its rows (n, 3, mm) and each
-    row's label index (the report's 3D view)."""
+    identified planes or sockets, the calibrated tool points of its rows (n, 3, mm), each
+    row's label index and its flange z axis (n, 3) (the report's 3D view)."""
 
     name: str
     instrument: str
@@ -390,7 +390,7 @@ class PartFit:
     adequacy: adq.Adequacy
     structure: list[adq.Structure] = field(default_factory=list)
     serial: float = 0.0
-    contact: tuple[Any, FloatArray, NDArray[np.intp]] | None = None
+    contact: tuple[Any, FloatArray, NDArray[np.intp], FloatArray] | None = None
 
 
 @dataclass(frozen=True)
@@ -765,7 +765,8 @@ def _part_fits(fit: _CampaignFit) -> list[PartFit]:
         contact = None
         if isinstance(part_problem, ContactProblem):
             robot_hat, model_hat = part_problem.split(full)
-            contact = (model_hat, tool_points(robot_hat, part_problem.q), part_problem.station)
+            contact = (model_hat, tool_points(robot_hat, part_problem.q), part_problem.station,
+                       forward(robot_hat, part_problem.q)[:, :3, 2])  # fmt: skip
         if isinstance(part_problem, PoseProblem):
             r = r.reshape(-1, 6)[:, :3].reshape(-1)
         width = 1 if isinstance(part_problem, PairProblem) else 3

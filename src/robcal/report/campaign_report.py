@@ -297,7 +297,8 @@ def campaign_figures(res: CampaignResult, out: Path) -> dict[str, Path]:
             what = "planes" if f.instrument == "plane" else "sockets"
             caption = f"The {f.name} part in 3D: calibrated tool points and the identified {what}"
             path = out / f"contact_3d_{_slug(f.name)}.png"
-            figures[caption] = plots.contact_3d(*f.contact, path)
+            model, points, label, axes = f.contact
+            figures[caption] = plots.contact_3d(model, points, label, path, axes=axes)
     if res.outside is not None:
         caption = "Predicted 1-sigma position error inside the campaign and over the joint limits"
         o = res.outside

@@ -206,6 +206,7 @@ def write_plan(plan: Plan, out_dir: str | Path, force: bool = False) -> dict[str
     """Write :data:`PLAN_FILES` into ``out_dir`` (all or none); the final paths by name."""
     import json
 
+    from robcal.kinematics import forward
     from robcal.report import plots
 
     final = Path(out_dir)
@@ -222,8 +223,9 @@ def write_plan(plan: Plan, out_dir: str | Path, force: bool = False) -> dict[str
                 out / "rms_vs_poses.png",
             )
         if plan.setup.fixture is not None:  # the planes (patches) or sockets (stars) too
+            axes = forward(plan.robot, plan.q)[:, :3, 2]
             plots.contact_3d(plan.setup.fixture.model, plan.points, plan.station,
-                             out / "plan_3d.png", "planned")  # fmt: skip
+                             out / "plan_3d.png", "planned", axes)  # fmt: skip
         else:
             plots.plan_points(plan.points, plan.station, plan.setup.anchors, plan.setup.labels,
                               out / "plan_3d.png")  # fmt: skip

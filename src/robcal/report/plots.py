@@ -350,6 +350,10 @@ def tool_points_3d(
     return out
 
 
+#: Length (mm) of a socket pose's stem in :func:`contact_figure`.
+STEM_MM = 150.0
+
+
 def plane_patch(planes: Any, k: int, points: FloatArray) -> FloatArray:
     """The corners (4, 3, mm) of plane ``k``'s patch in :func:`contact_figure`: the rectangle,
     on the identified surface, of the in-plane coordinates of ``points`` (its touches)."""
@@ -365,7 +369,11 @@ def plane_patch(planes: Any, k: int, points: FloatArray) -> FloatArray:
 
 
 def contact_figure(
-    model: Any, points: FloatArray, label: NDArray[np.intp], what: str = "calibrated"
+    model: Any,
+    points: FloatArray,
+    label: NDArray[np.intp],
+    what: str = "calibrated",
+    axes: FloatArray | None = None,
 ) -> Any:
     """The 3D view of a contact part (a matplotlib figure; :func:`contact_3d` writes it): the
     calibrated tool points (mm, robot base frame) coloured by their plane or socket, each
@@ -385,6 +393,9 @@ def contact_figure(
         Whose points and planes they are, for the title: ``"calibrated"`` (the points under
         the calibrated robot, the planes or sockets identified) or ``"planned"`` (the nominal
         robot's planned contacts on the stated ones).
+    axes : array (n, 3), optional
+        Each pose's flange z axis (unit vectors): for sockets a stem is drawn from the ball
+        centre against it, so the view shows how the tool turns about each socket.
     """
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
 
@@ -411,6 +422,11 @@ def contact_figure(
             centre = corners.mean(axis=0)
             ax.text(*centre, f"plane {name}", fontsize=8, color="black")
         elif sockets is not None:
+            if axes is not None:  # the stems: how the tool turns about the socket
+                sel = keep[lab[keep] == k]
+                ends = p[sel] - STEM_MM * np.asarray(axes)[sel]
+                for a, b in zip(p[sel], ends, strict=True):
+                    ax.plot(*np.stack([a, b]).T, color=c, alpha=0.5, linewidth=1.0)
             ax.scatter(*sockets[k], marker="*", s=240, color=c, edgecolor="black")
             ax.text(*sockets[k], f"  socket {name}", fontsize=8, color="black")
     ax.scatter([0], [0], [0], marker="x", s=60, color="black", label="robot base origin")
@@ -431,6 +447,7 @@ def contact_3d(
     label: NDArray[np.intp],
     path: str | Path,
     what: str = "calibrated",
+    axes: FloatArray | None = None,
 ) -> Path:
     """Write :func:`contact_figure` as a PNG."""
-    return _save(contact_figure(model, points, label, what), path)
+    return _save(contact_figure(model, points, label, what, axes), path)
