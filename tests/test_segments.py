@@ -248,10 +248,3 @@ def test_simulate_rezero_then_calibrate_segments_auto(tmp_path: Path) -> None:
     for bad in ("71:x", "1:2.0", "500:1"):
         r = runner.invoke(app, ["simulate", "--rezero", bad, "--out", str(tmp_path / "s2")])
         assert r.exit_code == 2 and "--rezero" in r.output
-
-
-def test_segments_with_a_campaign_is_refused_in_one_line(tmp_path: Path) -> None:
-    campaign = Path(__file__).parent / "data" / "ur5" / "campaign.yaml"
-    r = CliRunner().invoke(app, ["calibrate", "--robot", "ur5", "--campaign", str(campaign),
-                                 "--segments", "auto", "--out", str(tmp_path / "c")])  # fmt: skip
-    assert r.exit_code == 2 and "--segments applies to one --data file" in r.output

@@ -48,7 +48,7 @@ from robcal.measurements.pair_distance import PairDistance
 from robcal.measurements.position import Position, fit_instrument
 from robcal.metrics import ErrorStats, error_stats, robust_scale
 from robcal.pipeline.assess import ParameterRow, parameter_rows, with_blocks
-from robcal.pipeline.build import candidates, pose_loads, start_model
+from robcal.pipeline.build import candidates, pose_loads, start_model, station_index
 from robcal.pipeline.contact import CONTACT, concat, contact_problem, held_length, refit_errors
 from robcal.pipeline.curve import PriorSummary
 from robcal.pipeline.fit import correlations_of, identify, tool_baseline
@@ -63,6 +63,7 @@ from robcal.pipeline.options import (
     joint_blocks,
 )
 from robcal.pipeline.part_errors import pose_errors, validation_errors
+from robcal.pipeline.part_runs import asked, concat_datasets, part_runs
 from robcal.pipeline.parts import (
     INSTRUMENTS,
     Campaign,
@@ -86,6 +87,7 @@ from robcal.problems.poses import POSE_NAMES
 from robcal.problems.prior import PriorProblem
 from robcal.robot import Robot, parallel_betas
 from robcal.rotations import rpy_from_matrix, rpy_matrix
+from robcal.segments import Segmentation
 from robcal.splits import blocked_folds
 
 FloatArray = NDArray[np.float64]
@@ -123,30 +125,6 @@ class _Group:
     problem: ProblemBase | None = None
     own: list[str] = field(default_factory=list)
     folds: list[list[IntArray] | None] = field(default_factory=list)
-
-
-def _concat_datasets(items: list[Dataset]) -> Dataset:
-    """Several draw-wire or tracker datasets as one, stations matched by label."""
-    labels = tuple(sorted({lab for d in items for lab in d.station_labels}))
-    if len(labels) > 1 and "" in labels:
-        raise DataError(f"{items[0].path}: one part of this instrument has a station column and "
-                        "another has none; name every part's stations")  # fmt: skip
-    station = np.concatenate([np.array([labels.index(d.station_labels[s]) for s in d.station],
-                                       dtype=np.intp) for d in items])  # fmt: skip
-    first = items[0]
-    return Dataset(
-        path=", ".join(dict.fromkeys(d.path for d in items)),
-        q=np.concatenate([d.q for d in items]),
-        distance=np.concatenate([d.distance for d in items]),
-        station=station,
-        station_labels=labels,
-        rows=np.concatenate([d.rows for d in items]),
-        columns=first.columns,
-        positions=None if first.positions is None else
-        np.concatenate([d.positions for d in items if d.positions is not None]),
-        derived={k: np.concatenate([d.derived[k] for d in items]) for k in first.derived
-                 if all(k in d.derived for d in items)},
-    )  # fmt: skip
 
 
 def _one_sigma(group: _Group) -> float:
@@ -205,11 +183,11 @@ def _build(
     sigma = _one_sigma(group)
     extras = options.extras
     if group.instrument in ("drawwire", "tracker-position"):
-        data = _concat_datasets([d for d in chosen if isinstance(d, Dataset)])
+        data = concat_datasets([d for d in chosen if isinstance(d, Dataset)])
         model = start_model(robot, data, "offset" in extras, sigma)
         own = [n for n in candidates(robot, model, extras) if n not in names]
         readings = data.distance if data.positions is None else data.positions.reshape(-1)
-        group.problem = Problem(robot, model, data.q, readings, (*names, *own), data.station,
+        group.problem = Problem(robot, model, data.q, readings, (*names, *own), station_index(data),
                                 blocks=blocks, pose_data=_loads(chosen, options))  # fmt: skip
     elif group.instrument in CONTACT:
         data_c = concat([d for d in chosen if isinstance(d, ContactDataset)])
@@ -419,6 +397,7 @@ class CampaignResult:
     prior: PriorSummary | None = None
     outside: adq.OutsideAccuracy | None = None
     outliers: list[PartSuspect] = field(default_factory=list)
+    segments: dict[str, Segmentation] = field(default_factory=dict)
 
 
 def _campaign_verdict(validations: list[PartValidation]) -> Verdict:
@@ -465,12 +444,17 @@ def calibrate_campaign(
     opts = options or CalibrationOptions()
     say = progress or (lambda stage: None)
     notes: list[str] = []
+    for part in campaign.parts:  # refuse --segments ROWS before reading
+        asked(part, opts)
     say("reading the campaign's files")
     groups = _read_groups(robot, campaign, opts, notes)
     check_temperatures([(p.name, d) for g in groups for p, d in zip(g.parts, g.data, strict=True)],
                        opts, campaign.path, notes)  # fmt: skip
     say("identifying")
     fit = _fit_groups(robot, groups, opts, campaign.path)
+    groups, fit, runs = part_runs(
+        groups, fit, opts, lambda gs: _fit_groups(robot, gs, opts, campaign.path), say
+    )
     outliers = _screen(robot, groups, fit, opts)
     if outliers and opts.drop_outliers:
         groups = _without_outliers(groups, outliers, notes)
@@ -488,7 +472,7 @@ def calibrate_campaign(
     if outliers and not opts.drop_outliers:
         result.warnings.append(f"{len(outliers)} suspected outlier(s) kept; rerun with "
                                "--drop-outliers to leave them out")  # fmt: skip
-    return replace(result, outliers=outliers)
+    return replace(result, outliers=outliers, segments=runs)
 
 
 # --- screening: suspects and gross errors, by part and file row ------------------------------

@@ -155,10 +155,6 @@ def _calibrate_campaign(
         fail(f"{', '.join(given)}: describe one --data file; a campaign file states each part's "
              "columns, units and sigma")  # fmt: skip
         return
-    if args.segments:
-        fail("--segments applies to one --data file; a campaign's parts cannot be split into "
-             "runs yet: give the runs as separate parts")  # fmt: skip
-        return
     try:
         _run_campaign(load_campaign(campaign), out_dir, args)
     except RobcalError as exc:
@@ -227,6 +223,7 @@ def _print_campaign(result: Any, files: dict[str, Path]) -> None:
     for p in d["parts"]:
         out.print(f"  {esc(p['name'])}: {p['instrument']}, sigma {p['sigma_mm']:g} mm, "
                   f"{p['identify_rows']} identify, {p['validate_rows']} validate")  # fmt: skip
+        _print_segments(p.get("segments"))
     print_identifiability(result.report, "Identifiability")
     table = Table(title="Validation error (mm) per part", width=80)
     for col, justify in (("Part", "left"), ("Model", "left"), ("Max", "right"),

@@ -9,15 +9,14 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from robcal.errors import DataError
 from robcal.io.contact_file import ContactDataset
 from robcal.io.pair_file import PairDataset
 from robcal.io.pose_file import PoseDataset
 from robcal.measurements.pair_distance import PairDistance
-from robcal.measurements.point_distance import DistanceStations
 from robcal.pipeline.build import per_pose, pose_loads
 from robcal.pipeline.contact import contact_errors
 from robcal.pipeline.options import CalibrationOptions
+from robcal.pipeline.part_runs import model_station
 from robcal.pipeline.parts import Data, pair_temperatures
 from robcal.problems import PairProblem, PoseProblem, Problem
 from robcal.problems.base import ProblemBase
@@ -56,13 +55,7 @@ def validation_errors(
         assert isinstance(ref, ContactProblem)
         return contact_errors(ref, data, full), None
     assert isinstance(ref, Problem)
-    labels = ref.model.labels if isinstance(ref.model, DistanceStations) else ("",)
-    missing = [lab for lab in data.station_labels if lab not in labels]
-    if missing:
-        raise DataError(f"{data.path}: station {missing[0]!r} validates but no part identifies "
-                        "it, so its anchor is unknown")  # fmt: skip
-    station = np.array([labels.index(data.station_labels[s]) for s in data.station],
-                       dtype=np.intp)  # fmt: skip
+    station = model_station(ref.model, data)
     readings = data.distance if data.positions is None else data.positions.reshape(-1)
     predicted = ref.predict(full, data.q, station, pose_loads(data, options))
     return per_pose(ref, predicted - readings), None

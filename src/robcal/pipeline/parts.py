@@ -15,6 +15,7 @@ A campaign file is YAML (safe, a key written twice refused; paths relative to th
         sigma: 0.02                     # stated accuracy of one reading, mm (1 sigma)
         use: identify                   # identify | validate | both (default both)
         rows: "2-1001/5"                # optional: only these rows are used
+        segments: auto                  # optional: runs, auto or "71,141" (draw-wire, tracker)
       - file: random.csv
         instrument: tracker-position
         columns: {...}
@@ -108,7 +109,10 @@ INSTRUMENTS = instruments.names()
 CAMPAIGN_KEYS = ("parts", "description")
 PART_KEYS = ("name", "instrument", "file", "columns", "units", "sigma", "decimal", "sheet",
              "orientation", "poses", "use", "rows", "identify_rows", "validate_rows", "radius",
-             "distances", "temperature_c")  # fmt: skip
+             "distances", "temperature_c", "segments")  # fmt: skip
+#: The instruments whose parts may be split into runs (``segments``): a re-zeroed draw-wire
+#: sensor, a moved tracker.
+SEGMENTED = ("drawwire", "tracker-position")
 #: The description of the campaign :func:`contact_file_part` makes of one ``--data`` file.
 ONE_FILE = "one --data file"
 USES = ("identify", "validate", "both")
@@ -137,6 +141,9 @@ class Part:
     temperature_c : float, optional
         The arm's temperature (deg C) while the part was measured, for ``--extras thermal``
         (draw-wire, tracker-position and ballbar parts without a ``temperature_c`` column).
+    segments : str, optional
+        The part's runs (:mod:`robcal.segments`): ``"auto"`` or file rows (header = row 1)
+        where a new run starts, ``"71,141"``; None: as ``--segments`` says.
     """
 
     name: str
@@ -150,6 +157,7 @@ class Part:
     validate_rows: tuple[int, ...] | None = None
     subtract: tuple[str, str, str] | None = None
     temperature_c: float | None = None
+    segments: str | None = None
 
 
 @dataclass(frozen=True)
@@ -268,7 +276,33 @@ def _part(entry: Any, k: int, where: str, folder: Path) -> Part:
            if key in entry}  # fmt: skip
     columns, sigma, subtract = _columns(instrument, sub, entry, where, prefix, folder)
     return Part(name, instrument, file, columns, sigma, use, rows["rows"], rows["identify_rows"],
-                rows["validate_rows"], subtract, _temperature(entry, instrument, at))  # fmt: skip
+                rows["validate_rows"], subtract, _temperature(entry, instrument, at),
+                _segments(entry, instrument, at))  # fmt: skip
+
+
+def _segments(entry: dict[str, Any], instrument: str, at: str) -> str | None:
+    """A part's ``segments`` key: ``auto`` or file rows where a new run starts (checked as
+    ``--segments`` is), for draw-wire and tracker-position parts."""
+    from robcal.segments import parse_segments
+
+    value = entry.get("segments")
+    if value is None:
+        return None
+    if instrument not in SEGMENTED:
+        raise DataError(f"{at}: segments splits a {' or '.join(SEGMENTED)} part into runs, not "
+                        f"a {instrument} part")  # fmt: skip
+    plain = isinstance(value, int | str) and not isinstance(value, bool)
+    text = str(value).strip() if plain else ""
+    try:
+        if not text:
+            raise InputError(
+                f"{value!r} is not 'auto' or rows; expected 'auto' or a comma list "
+                "of file rows (header = row 1) where a new run starts, e.g. 71,141"
+            )
+        parse_segments(text)
+    except InputError as exc:
+        raise DataError(f"{at}: segments: {str(exc).removeprefix('--segments: ')}") from None
+    return text
 
 
 def _temperature(entry: dict[str, Any], instrument: str, at: str) -> float | None:

@@ -65,9 +65,18 @@ def detect(
     readings' change at each (mm: signed for one reading per pose, the length of the change
     for a tracker's point). The residual is the one each pose leaves read in its station's
     first run, or with ``own`` in its own run (what the runs fitted so far leave)."""
+    return detect_in(fit.problem, fit.estimate.full, data, options, own)
+
+
+def detect_in(
+    problem: Problem, full: FloatArray, data: Dataset, options: CalibrationOptions,
+    own: bool = False,
+) -> tuple[tuple[int, ...], tuple[float, ...]]:  # fmt: skip
+    """:func:`detect` under the full vector ``full`` of ``problem`` (a campaign part's data
+    under its instrument's problem)."""
     zero = None if own or data.segment is None else np.zeros(data.n_poses, dtype=np.intp)
     order = ordered(data)
-    signal = _residual(fit.problem, fit.estimate.full, data, options, zero)[order]
+    signal = _residual(problem, full, data, options, zero)[order]
     cps = change_points(signal)
     jumps = -np.diff(run_means(signal, cps), axis=0)  # residual = predicted - measured
     steps = jumps[:, 0] if signal.shape[1] == 1 else np.linalg.norm(jumps, axis=1)
@@ -105,13 +114,27 @@ def fitted_steps(fit: Fit, data: Dataset, options: CalibrationOptions) -> tuple[
     mean, over the run's poses, of their predicted reading minus what the run before would
     have read there (signed for one reading per pose; the mean change's length for a
     tracker)."""
+    return fitted_steps_in(fit.problem, fit.estimate.full, data, options)
+
+
+def fitted_steps_in(
+    problem: Problem, full: FloatArray, data: Dataset, options: CalibrationOptions,
+    runs: Sequence[tuple[int, int]] | None = None,
+) -> tuple[float, ...]:  # fmt: skip
+    """:func:`fitted_steps` under the full vector ``full`` of ``problem``, at each of ``runs``
+    (pairs of indices into :attr:`Dataset.segment_labels`: a run and the one before it;
+    default every later run and the one before it in index order)."""
     if data.segment is None:
         return ()
     run = data.segment
-    own = _residual(fit.problem, fit.estimate.full, data, options)
-    before = _residual(fit.problem, fit.estimate.full, data, options, np.maximum(run - 1, 0))
+    pairs = [(k, k - 1) for k in range(1, len(data.segment_labels))] if runs is None else runs
+    previous = np.arange(len(data.segment_labels))
+    for k, b in pairs:
+        previous[k] = b
+    own = _residual(problem, full, data, options)
+    before = _residual(problem, full, data, options, previous[run])
     out = []
-    for k in range(1, len(data.segment_labels)):
+    for k, _ in pairs:
         change = (own - before)[run == k].mean(axis=0)
         out.append(float(change[0]) if change.size == 1 else float(np.linalg.norm(change)))
     return tuple(out)

@@ -92,6 +92,7 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
                 "noise_mm": None if res.noise is None else res.noise * p.sigma,
                 "identify_rows": res.counts[p.name][0],
                 "validate_rows": res.counts[p.name][1],
+                "segments": res.segments[p.name].as_dict() if p.name in res.segments else None,
             }
             for p in res.campaign.parts
         ],
@@ -205,15 +206,28 @@ def _trust_html(d: dict[str, Any]) -> str:
     return "\n".join(out)
 
 
+def _runs_cell(runs: dict[str, Any] | None) -> str:
+    """A part's runs (``segments``): each later run's first file row and step (mm)."""
+    if not runs:
+        return ""
+    if not runs["applied"]:
+        return "none found"
+    how = "found" if runs["method"] == "auto" else "given"
+    return f"{how}: " + ", ".join(
+        f"{r}: {s:+.4g} mm" for r, s in zip(runs["rows"], runs["steps_mm"], strict=True)
+    )
+
+
 def campaign_html(res: CampaignResult, figures: dict[str, Path] | None = None) -> str:
     """The self-contained HTML report, with ``figures`` (caption -> PNG) embedded."""
     d = campaign_to_dict(res)
     e = html.escape
     when = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     parts = _table(
-        ["Part", "Instrument", "File", "Sigma (mm)", "Identify rows", "Validate rows"],
+        ["Part", "Instrument", "File", "Sigma (mm)", "Identify rows", "Validate rows",
+         "Runs (new run from row: step)"],
         [[p["name"], p["instrument"], p["file"], f"{p['sigma_mm']:g}", str(p["identify_rows"]),
-          str(p["validate_rows"])] for p in d["parts"]],
+          str(p["validate_rows"]), _runs_cell(p["segments"])] for p in d["parts"]],
     )  # fmt: skip
     rows = []
     for v in d["validation"]:

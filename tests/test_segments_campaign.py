@@ -1,0 +1,139 @@
+"""Runs of a campaign's parts (the ``segments`` key, ``--campaign ... --segments auto``): a
+simulated two-part draw-wire campaign, one part re-zeroed twice and one clean, and the one-line
+refusals of a key or an option that does not apply."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from robcal.campaign import calibrate_campaign, load_campaign
+from robcal.cli import app
+from robcal.errors import DataError
+from robcal.io import load_robot
+from robcal.pipeline.options import CalibrationOptions
+from robcal.report.simulation_files import write_simulation
+from robcal.simulation_request import SimulationRequest, simulate_request
+
+#: Re-zeroed before data rows 70 and 140 (file rows 71 and 141), as tests/test_segments.py.
+REZERO = ((71, 2.0), (141, -1.5))
+#: The validation RMS each part must reach (mm; the noise floor is about 0.0115).
+FLOOR_LIMIT = 0.016
+
+
+def _file(tmp: Path, seed: int, rezero: tuple = ()) -> Path:
+    """A simulated draw-wire file of the paper's errors (one station, the default anchor, so
+    that two files share it as one instrument)."""
+    request = SimulationRequest(poses=200, errors="paper", seed=seed, rezero=rezero)
+    sim = simulate_request(load_robot("er20_c10"), request)
+    path, _, _ = write_simulation(sim.data, sim.errors, tmp / f"s{seed}", "csv", seed, 0.02)
+    return path
+
+
+def _campaign(tmp: Path, rezeroed: str = "", clean: str = "") -> Path:
+    """The two-part campaign: ``rezeroed`` and ``clean`` are extra keys of each part."""
+    a, b = _file(tmp, 11, REZERO), _file(tmp, 12)
+    path = tmp / "campaign.yaml"
+    path.write_text(
+        "parts:\n"
+        f"  - {{name: rezeroed, instrument: drawwire, file: {a.relative_to(tmp)}, sigma: 0.01"
+        f"{rezeroed}}}\n"
+        f"  - {{name: clean, instrument: drawwire, file: {b.relative_to(tmp)}, sigma: 0.01"
+        f"{clean}}}\n",
+        encoding="utf-8",
+    )
+    return path
+
+
+def _near(found: list[int] | tuple[int, ...]) -> bool:
+    return len(found) == len(REZERO) and all(
+        abs(r - t) <= 3 for r, (t, _) in zip(found, REZERO, strict=True)
+    )
+
+
+@pytest.mark.slow
+def test_segments_auto_finds_the_re_zeroed_part_s_runs_and_none_in_the_clean_one(
+    tmp_path: Path,
+) -> None:
+    path = _campaign(tmp_path)
+    out = tmp_path / "out"
+    args = ["calibrate", "--robot", "er20_c10", "--campaign", str(path), "--segments", "auto"]
+    r = CliRunner().invoke(app, [*args, "--no-curve", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    doc = json.loads((out / "result.json").read_text())
+    runs = {p["name"]: p["segments"] for p in doc["parts"]}
+    assert runs["rezeroed"]["applied"] and runs["rezeroed"]["method"] == "auto"
+    assert _near(runs["rezeroed"]["rows"]), runs
+    assert runs["rezeroed"]["steps_mm"] == pytest.approx([2.0, -1.5], abs=0.02)
+    assert not runs["clean"]["applied"] and runs["clean"]["rows"] == []
+    rms = {v["name"]: v["after"]["rms"] for v in doc["validation"]}
+    assert set(rms) == {"rezeroed", "clean"}
+    assert max(rms.values()) <= FLOOR_LIMIT, rms
+    assert "a new run starts at row" in " ".join(r.output.split())
+    assert "none found" in (out / "report.html").read_text()
+
+
+@pytest.mark.slow
+def test_a_part_s_key_gives_its_runs_and_the_other_part_keeps_none(tmp_path: Path) -> None:
+    """The key on one part only (auto, then the rows given): the other part has no runs,
+    and without runs the steps spoil both parts' validation."""
+    er20 = load_robot("er20_c10")
+    opts = CalibrationOptions(curve=False)
+    path = _campaign(tmp_path, rezeroed=", segments: auto")
+    auto = calibrate_campaign(er20, load_campaign(path), opts)
+    assert set(auto.segments) == {"rezeroed"} and _near(auto.segments["rezeroed"].rows)
+    assert all(v.validation.stats_after.rms <= FLOOR_LIMIT for v in auto.validations)
+    assert "segment[71].offset" in {p.name for p in auto.parameters}
+    path.write_text(path.read_text().replace("segments: auto", 'segments: "71,141"'))
+    given = calibrate_campaign(er20, load_campaign(path), opts)
+    seg = given.segments["rezeroed"]
+    assert seg.method == "rows" and seg.rows == (71, 141)
+    assert seg.steps_mm == pytest.approx([2.0, -1.5], abs=0.02)
+    assert all(v.validation.stats_after.rms <= FLOOR_LIMIT for v in given.validations)
+    path.write_text(path.read_text().replace(', segments: "71,141"', ""))
+    plain = calibrate_campaign(er20, load_campaign(path), opts)
+    assert plain.segments == {}
+    assert min(v.validation.stats_after.rms for v in plain.validations) > 3 * FLOOR_LIMIT
+
+
+def _one_part(tmp: Path, key: str, instrument: str = "drawwire") -> Path:
+    (tmp / "d.csv").write_text("j1,j2,j3,j4,j5,j6,distance\n0,0,0,0,0,0,1\n", encoding="utf-8")
+    path = tmp / "c.yaml"
+    path.write_text(f"parts:\n  - {{instrument: {instrument}, file: d.csv{key}}}\n",
+                    encoding="utf-8")  # fmt: skip
+    return path
+
+
+@pytest.mark.parametrize(
+    ("key", "instrument", "says"),
+    [
+        (", segments: atuo", "drawwire", "segments: 'atuo' is not a row number"),
+        (', segments: "71,60"', "drawwire", "segments: rows 71,60 do not increase"),
+        (", segments: true", "drawwire", "segments: True is not 'auto' or rows"),
+        (", segments: auto", "ballbar", "segments splits a drawwire or tracker-position part"),
+        (", segmnets: auto", "drawwire", "segments"),
+    ],
+)
+def test_a_bad_segments_key_is_one_line_exit_2(
+    tmp_path: Path, key: str, instrument: str, says: str
+) -> None:
+    path = _one_part(tmp_path, key, instrument)
+    with pytest.raises(DataError, match="segments"):
+        load_campaign(path)
+    r = CliRunner().invoke(app, ["calibrate", "--robot", "er20_c10", "--campaign", str(path),
+                                 "--out", str(tmp_path / "o")])  # fmt: skip
+    assert r.exit_code == 2, r.output
+    assert says in " ".join(r.output.split())
+    assert len(r.output.strip().splitlines()) == 1, r.output
+
+
+def test_segments_rows_with_a_campaign_is_refused_in_one_line(tmp_path: Path) -> None:
+    campaign = Path(__file__).parent / "data" / "ur5" / "campaign.yaml"
+    r = CliRunner().invoke(app, ["calibrate", "--robot", "ur5", "--campaign", str(campaign),
+                                 "--segments", "71,141", "--out", str(tmp_path / "c")])  # fmt: skip
+    assert r.exit_code == 2, r.output
+    assert "--segments ROWS names the rows of one --data file" in " ".join(r.output.split())
+    assert len(r.output.strip().splitlines()) == 1
