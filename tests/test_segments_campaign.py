@@ -17,6 +17,7 @@ from robcal.io import load_robot
 from robcal.pipeline.options import CalibrationOptions
 from robcal.report.simulation_files import write_simulation
 from robcal.simulation_request import SimulationRequest, simulate_request
+from test_segments import _tracker_file  # the same moved tracker as for one file
 
 #: Re-zeroed before data rows 70 and 140 (file rows 71 and 141), as tests/test_segments.py.
 REZERO = ((71, 2.0), (141, -1.5))
@@ -97,6 +98,28 @@ def test_a_part_s_key_gives_its_runs_and_the_other_part_keeps_none(tmp_path: Pat
     plain = calibrate_campaign(er20, load_campaign(path), opts)
     assert plain.segments == {}
     assert min(v.validation.stats_after.rms for v in plain.validations) > 3 * FLOOR_LIMIT
+
+
+@pytest.mark.slow
+def test_a_moved_tracker_part_gets_a_pose_per_run(tmp_path: Path) -> None:
+    er20 = load_robot("er20_c10")
+    opts = CalibrationOptions(curve=False)
+    rms = {}
+    for name, move_at in (("clean", None), ("moved", 121)):
+        _tracker_file(tmp_path, 7, move_at)
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(f"parts:\n  - {{name: {name}, instrument: tracker-position, file: "
+                        "tracker7.csv, columns: {position: [x, y, z]}, sigma: 0.02, "
+                        "segments: auto}\n", encoding="utf-8")  # fmt: skip
+        res = calibrate_campaign(er20, load_campaign(path), opts)
+        rms[name] = res.validations[0].validation.stats_after.rms
+        seg = res.segments[name]
+        if move_at is None:
+            assert not seg.applied and seg.rows == ()
+        else:
+            assert len(seg.rows) == 1 and abs(seg.rows[0] - move_at) <= 3, seg
+            assert f"inst[{seg.rows[0]}].x" in {p.name for p in res.parameters}
+    assert rms["moved"] <= 1.2 * rms["clean"], rms
 
 
 def _one_part(tmp: Path, key: str, instrument: str = "drawwire") -> Path:

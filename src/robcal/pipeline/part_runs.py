@@ -35,7 +35,7 @@ from robcal.pipeline.options import CalibrationOptions
 from robcal.pipeline.parts import SEGMENTED, Part
 from robcal.pipeline.segment import detect_in, fitted_steps_in
 from robcal.problems import Problem
-from robcal.segments import MAX_ROUNDS, Segmentation, check_starts, parse_segments
+from robcal.segments import MAX_ROUNDS, Segmentation, check_starts, ordered, parse_segments
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -157,14 +157,30 @@ def _steps(fit: Any, instrument: str, data: Dataset, options: CalibrationOptions
 
 def _found(groups: Sequence[Any], fit: Any, options: CalibrationOptions,
            auto: Sequence[str]) -> dict[str, tuple[int, ...]]:  # fmt: skip
-    """The rows where each ``auto`` part's residual steps under ``fit``."""
+    """The rows where each ``auto`` part's residual steps under ``fit``: a draw-wire part's
+    read at its stations' first zero (a re-zeroed run's step is the same at every pose, so
+    the rows found move to where it is), a tracker part's in its own runs, the runs it has
+    kept (the first tracker pose seen from a later run's poses is no step but a motion that
+    varies with the pose)."""
     out = {}
     for g in groups:
         pp = _part_problem(fit, g.instrument)
+        own = g.instrument != "drawwire"
         for part, data in zip(g.parts, g.data, strict=True):
             if part.name in auto and pp is not None and isinstance(data, Dataset):
-                out[part.name] = detect_in(pp[0], pp[1], data, options)[0]
+                rows = detect_in(pp[0], pp[1], data, options, own)[0]
+                kept = _starts_of(data) if own else ()
+                out[part.name] = tuple(sorted({*rows, *kept}))
     return out
+
+
+def _starts_of(data: Dataset) -> tuple[int, ...]:
+    """The file rows where a part's runs start (from its data's runs)."""
+    if data.segment is None:
+        return ()
+    order = ordered(data)
+    run = data.segment[order]
+    return tuple(int(data.rows[order[i]]) for i in np.flatnonzero(np.diff(run)) + 1)
 
 
 def part_runs(
