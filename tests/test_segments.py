@@ -248,3 +248,30 @@ def test_simulate_rezero_then_calibrate_segments_auto(tmp_path: Path) -> None:
     for bad in ("71:x", "1:2.0", "500:1"):
         r = runner.invoke(app, ["simulate", "--rezero", bad, "--out", str(tmp_path / "s2")])
         assert r.exit_code == 2 and "--rezero" in r.output
+
+
+@pytest.mark.slow
+def test_a_thermal_drift_is_no_step_but_a_re_zeroing_on_it_is(tmp_path: Path) -> None:
+    """A slow warming (20 to 30 deg C along the rows) calibrated without --extras thermal
+    leaves a ramp in the residual, scattered by each pose's own sensitivity to it: no step is
+    named (the step must beat a quadratic trend over every row too); a re-zeroing on top of
+    the same drift is still found where it is, and with the drift fitted the runs reach the
+    noise floor."""
+    runner, er20 = CliRunner(), load_robot("er20_c10")
+    found = {}
+    for name, extra in (("drift", []), ("both", ["--rezero", "101:0.3"])):
+        r = runner.invoke(app, ["simulate", "--poses", "200", "--seed", "1", "--temperature",
+                                "20:30", *extra, "--out", str(tmp_path / name)])  # fmt: skip
+        assert r.exit_code == 0, r.output
+        data = read_dataset(tmp_path / name / "data.csv", 6, ColumnMap())
+        res = calibrate(er20, data, CalibrationOptions(curve=False))
+        found[name] = res.segments.rows
+        if name == "drift":
+            assert not any(c.kind == "segments" for c in res.handout.causes)
+            assert any(c.kind == "thermal" for c in res.handout.causes)
+    assert found["drift"] == ()
+    assert len(found["both"]) == 1 and abs(found["both"][0] - 101) <= 3, found
+    fitted = calibrate(er20, data, CalibrationOptions(curve=False, segments="auto",
+                                                       extras=("thermal",)))  # fmt: skip
+    assert fitted.segments.applied and fitted.segments.steps_mm == pytest.approx([0.3], abs=0.02)
+    assert fitted.validation.stats_after.rms <= FLOOR_LIMIT

@@ -12,13 +12,17 @@ the steps (:func:`change_points`), reads and checks a given list of rows
 **The method.** Binary segmentation with the Gaussian (L2) cost on the residual standardized by
 its noise scale, each change point's position then re-optimized between its neighbours, then
 pruned: a change point stays only while it clears the penalty ``beta = (d + 2) ln n`` (``n``
-poses, ``d`` readings per pose) on three tests, each in units of the noise variance:
+poses, ``d`` readings per pose) on four tests, each in units of the noise variance:
 
 * the L2 gain: splitting its run there lowers the sum of squares by more than ``beta``;
 * a step, not a trend: over the ``2 m`` rows either side of it (``m`` the fewest rows of a
   run; no farther than its neighbours), a quadratic trend plus a step there beats the
   quadratic trend alone by more than ``beta`` (a smooth drift is fitted by the local trend and
   does not count as a staircase);
+* a step, not a drift of the whole campaign: with a quadratic trend over every row and the
+  other steps, it still lowers the sum of squares by more than ``beta`` (a thermal drift
+  along the campaign that the geometric model lacks leaves a ramp whose scatter, the drift
+  times each pose's own sensitivity, can favour a step in some window near its end);
 * robust: the medians on either side differ by more than ``beta`` in the median's own
   variance (``pi / 2`` times the mean's), so one wild reading does not make a run of its own;
 
@@ -160,6 +164,21 @@ def _trend_gain(z: FloatArray, a: int, t: int, b: int) -> float:
     return out
 
 
+def _trend_gains(z: FloatArray, cps: Sequence[int]) -> FloatArray:
+    """How much each step of ``cps`` lowers the sum of squares of all of ``z`` beyond a
+    quadratic trend over every row and the other steps, one per change point (summed over
+    components): the drop of column ``j`` of a least-squares fit raises its sum of squares
+    by ``b_j^2 / [(X^T X)^-1]_jj``."""
+    n = z.shape[0]
+    u = np.linspace(-1.0, 1.0, n)
+    rows = np.arange(n)
+    X = np.column_stack([np.ones(n), u, u * u, *((rows >= t).astype(np.float64) for t in cps)])
+    inverse = np.linalg.pinv(X.T @ X)
+    b = inverse @ (X.T @ z)
+    diag = np.maximum(np.diag(inverse)[3:], _TINY)
+    return np.asarray(np.sum(b[3:] ** 2, axis=1) / diag)
+
+
 def _robust_gain(z: FloatArray, a: int, t: int, b: int) -> float:
     """The squared difference of the medians either side of ``t``, in the medians' own
     variance (``pi / 2`` times a mean's), summed over components."""
@@ -171,17 +190,18 @@ def _robust_gain(z: FloatArray, a: int, t: int, b: int) -> float:
 def _prune(
     z: FloatArray, sums: _Sums, cps: list[int], n: int, beta: float, min_size: int
 ) -> list[int]:
-    """Drop, weakest first, every change point that fails one of the three tests."""
+    """Drop, weakest first, every change point that fails one of the four tests."""
     out = list(cps)
     while out:
         weakest, worst = -1, np.inf
+        overall = _trend_gains(z, out)
         for i, t in enumerate(out):
             a = out[i - 1] if i > 0 else 0
             b = out[i + 1] if i + 1 < len(out) else n
             l2 = float(sums.sse(a, b) - sums.sse(a, t) - sums.sse(t, b))
             w = 2 * min_size  # the trend test looks near the step: a drift is smooth there
             near = _trend_gain(z, max(a, t - w), t, min(b, t + w))
-            score = min(l2, near, _robust_gain(z, a, t, b))
+            score = min(l2, near, float(overall[i]), _robust_gain(z, a, t, b))
             if score < worst:
                 weakest, worst = i, score
         if worst > beta:
