@@ -136,7 +136,7 @@ def _one_part(tmp: Path, key: str, instrument: str = "drawwire") -> Path:
         (", segments: atuo", "drawwire", "segments: 'atuo' is not a row number"),
         (', segments: "71,60"', "drawwire", "segments: rows 71,60 do not increase"),
         (", segments: true", "drawwire", "segments: True is not 'auto' or rows"),
-        (", segments: auto", "ballbar", "segments splits a drawwire or tracker-position part"),
+        (", segments: auto", "ballbar", "not a ballbar part (a ballbar re-seated between runs"),
         (", segmnets: auto", "drawwire", "segments"),
     ],
 )
@@ -160,3 +160,24 @@ def test_segments_rows_with_a_campaign_is_refused_in_one_line(tmp_path: Path) ->
     assert r.exit_code == 2, r.output
     assert "--segments ROWS names the rows of one --data file" in " ".join(r.output.split())
     assert len(r.output.strip().splitlines()) == 1
+
+
+def test_segments_auto_names_the_parts_it_does_not_split(tmp_path: Path) -> None:
+    """A ballbar part is not split into runs (not fitted run by run yet): --segments auto says
+    so in a note, and the other parts are split as asked."""
+    from robcal.pipeline.part_runs import asked, check_asked
+
+    (tmp_path / "d.csv").write_text("j1,j2,j3,j4,j5,j6,distance\n0,0,0,0,0,0,1\n")
+    (tmp_path / "bar.csv").write_text("a_j1\n0\n")
+    path = tmp_path / "c.yaml"
+    path.write_text("parts:\n  - {name: wire, instrument: drawwire, file: d.csv}\n"
+                    "  - {name: bar, instrument: ballbar, file: bar.csv}\n")  # fmt: skip
+    parts = load_campaign(path).parts
+    notes: list[str] = []
+    check_asked(parts, CalibrationOptions(segments="auto"), notes)
+    assert notes == ["--segments auto: part(s) bar not split into runs (runs are fitted for "
+                     "drawwire and tracker-position parts)"]  # fmt: skip
+    assert [asked(p, CalibrationOptions(segments="auto")) for p in parts] == ["auto", ""]
+    notes = []
+    check_asked(parts, CalibrationOptions(), notes)
+    assert notes == [] and [asked(p, CalibrationOptions()) for p in parts] == ["", ""]

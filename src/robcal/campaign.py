@@ -63,7 +63,7 @@ from robcal.pipeline.options import (
     joint_blocks,
 )
 from robcal.pipeline.part_errors import pose_errors, validation_errors
-from robcal.pipeline.part_runs import asked, concat_datasets, part_runs
+from robcal.pipeline.part_runs import check_asked, concat_datasets, part_runs
 from robcal.pipeline.parts import (
     INSTRUMENTS,
     Campaign,
@@ -444,8 +444,7 @@ def calibrate_campaign(
     opts = options or CalibrationOptions()
     say = progress or (lambda stage: None)
     notes: list[str] = []
-    for part in campaign.parts:  # refuse --segments ROWS before reading
-        asked(part, opts)
+    check_asked(campaign.parts, opts, notes)
     say("reading the campaign's files")
     groups = _read_groups(robot, campaign, opts, notes)
     check_temperatures([(p.name, d) for g in groups for p, d in zip(g.parts, g.data, strict=True)],

@@ -54,6 +54,17 @@ def asked(part: Part, options: CalibrationOptions) -> str | tuple[int, ...]:
     return given if part.instrument in SEGMENTED else ""
 
 
+def check_asked(parts: Sequence[Part], options: CalibrationOptions, notes: list[str]) -> None:
+    """Refuse ``--segments ROWS`` (before any file is read; :func:`asked`) and note the parts
+    ``--segments auto`` does not split into runs (a ballbar, a 6D tracker, a contact file)."""
+    for part in parts:
+        asked(part, options)
+    left = [p.name for p in parts if p.instrument not in SEGMENTED]
+    if options.segments.strip() == "auto" and left:
+        notes.append(f"--segments auto: part(s) {', '.join(left)} not split into runs (runs "
+                     f"are fitted for {' and '.join(SEGMENTED)} parts)")  # fmt: skip
+
+
 def concat_datasets(items: list[Dataset]) -> Dataset:
     """Several draw-wire or tracker datasets as one, stations matched by label; their runs
     (all labelled alike by :func:`with_runs`) kept."""

@@ -290,7 +290,8 @@ def _segments(entry: dict[str, Any], instrument: str, at: str) -> str | None:
         return None
     if instrument not in SEGMENTED:
         raise DataError(f"{at}: segments splits a {' or '.join(SEGMENTED)} part into runs, not "
-                        f"a {instrument} part")  # fmt: skip
+                        f"a {instrument} part (a ballbar re-seated between runs is not fitted "
+                        "run by run yet); drop the key")  # fmt: skip
     plain = isinstance(value, int | str) and not isinstance(value, bool)
     text = str(value).strip() if plain else ""
     try:
