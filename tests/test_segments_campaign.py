@@ -79,13 +79,14 @@ def test_segments_auto_finds_the_re_zeroed_part_s_runs_and_none_in_the_clean_one
 
 @pytest.mark.slow
 def test_a_part_s_key_gives_its_runs_and_the_other_part_keeps_none(tmp_path: Path) -> None:
-    """The key on one part only (auto, then the rows given): the other part has no runs,
-    and without runs the steps spoil both parts' validation."""
+    """The key on one part only (auto, then the rows given): the other part has no runs;
+    without the key the steps spoil both parts' validation and the diagnosis names them."""
     er20 = load_robot("er20_c10")
     opts = CalibrationOptions(curve=False)
     path = _campaign(tmp_path, rezeroed=", segments: auto")
     auto = calibrate_campaign(er20, load_campaign(path), opts)
-    assert set(auto.segments) == {"rezeroed"} and _near(auto.segments["rezeroed"].rows)
+    assert _near(auto.segments["rezeroed"].rows) and auto.segments["rezeroed"].applied
+    assert not auto.segments["clean"].applied and auto.segments["clean"].rows == ()
     assert all(v.validation.stats_after.rms <= FLOOR_LIMIT for v in auto.validations)
     assert "segment[71].offset" in {p.name for p in auto.parameters}
     path.write_text(path.read_text().replace("segments: auto", 'segments: "71,141"'))
@@ -95,8 +96,10 @@ def test_a_part_s_key_gives_its_runs_and_the_other_part_keeps_none(tmp_path: Pat
     assert seg.steps_mm == pytest.approx([2.0, -1.5], abs=0.02)
     assert all(v.validation.stats_after.rms <= FLOOR_LIMIT for v in given.validations)
     path.write_text(path.read_text().replace(', segments: "71,141"', ""))
-    plain = calibrate_campaign(er20, load_campaign(path), opts)
-    assert plain.segments == {}
+    plain = calibrate_campaign(er20, load_campaign(path), opts)  # the steps only named
+    assert not plain.segments["rezeroed"].applied and _near(plain.segments["rezeroed"].rows)
+    assert plain.segments["clean"].rows == ()
+    assert any(w.startswith("part 'rezeroed': the residual steps at rows") for w in plain.warnings)
     assert min(v.validation.stats_after.rms for v in plain.validations) > 3 * FLOOR_LIMIT
 
 

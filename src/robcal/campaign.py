@@ -452,7 +452,7 @@ def calibrate_campaign(
     say("identifying")
     fit = _fit_groups(robot, groups, opts, campaign.path)
     groups, fit, runs = part_runs(
-        groups, fit, opts, lambda gs: _fit_groups(robot, gs, opts, campaign.path), say
+        groups, fit, opts, lambda gs: _fit_groups(robot, gs, opts, campaign.path), say, notes
     )
     outliers = _screen(robot, groups, fit, opts)
     if outliers and opts.drop_outliers:

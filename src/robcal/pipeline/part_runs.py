@@ -35,7 +35,14 @@ from robcal.pipeline.options import CalibrationOptions
 from robcal.pipeline.parts import SEGMENTED, Part
 from robcal.pipeline.segment import detect_in, fitted_steps_in
 from robcal.problems import Problem
-from robcal.segments import MAX_ROUNDS, Segmentation, check_starts, ordered, parse_segments
+from robcal.segments import (
+    MAX_ROUNDS,
+    Segmentation,
+    check_starts,
+    ordered,
+    parse_segments,
+    steps_sentence,
+)
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -196,11 +203,13 @@ def _starts_of(data: Dataset) -> tuple[int, ...]:
 
 def part_runs(
     groups: list[Any], fit: Any, options: CalibrationOptions,
-    refit: Callable[[list[Any]], Any], say: Callable[[str], None],
+    refit: Callable[[list[Any]], Any], say: Callable[[str], None], notes: list[str],
 ) -> tuple[list[Any], Any, dict[str, Segmentation]]:  # fmt: skip
     """Every part's runs as it asks (:func:`asked`): the groups with each part's data
     carrying its runs, the campaign refitted with them (``refit``: the groups to a fit) and
-    what was found, by part name (parts that ask for none are left out).
+    what was found, by part name, for every draw-wire and tracker-position part. A part that
+    asks for none has its steps only found (the diagnosis: a sentence in ``notes`` naming the
+    rows, as for one file).
 
     Raises
     ------
@@ -214,8 +223,6 @@ def part_runs(
         for part, data in zip(g.parts, g.data, strict=True):
             if part.name in starts and isinstance(data, Dataset):
                 check_starts(data, starts[part.name], f"part {part.name!r}, segments")
-    if not auto and not starts:
-        return groups, fit, {}
     starts |= _found(groups, fit, options, auto)
     rounds = 0
     while any(starts.values()):
@@ -230,8 +237,17 @@ def part_runs(
     out = {}
     for g in groups:
         word = "tracker" if g.instrument.startswith("tracker") else "sensor"
+        pp = _part_problem(fit, g.instrument)
         for part, data in zip(g.parts, g.data, strict=True):
-            if part.name not in asks or asks[part.name] == "":
+            if part.instrument not in SEGMENTED or pp is None or not isinstance(data, Dataset):
+                continue
+            if asks[part.name] == "":  # the diagnosis only
+                rows, steps = detect_in(pp[0], pp[1], data, options)
+                seg = Segmentation(False, "auto" if rows else "none", rows, steps, 1, word)
+                sentence = steps_sentence(seg)
+                if sentence:
+                    notes.append(f"part {part.name!r}: {sentence}")
+                out[part.name] = seg
                 continue
             rows = starts.get(part.name, ())
             steps = _steps(fit, g.instrument, data, options) if rows else ()
