@@ -184,3 +184,24 @@ def test_segments_auto_names_the_parts_it_does_not_split(tmp_path: Path) -> None
     notes = []
     check_asked(parts, CalibrationOptions(), notes)
     assert notes == [] and [asked(p, CalibrationOptions()) for p in parts] == ["", ""]
+
+
+@pytest.mark.slow
+def test_two_re_zeroed_parts_each_get_their_own_runs(tmp_path: Path) -> None:
+    """Two parts of one sensor, both re-zeroed at file row 71 (and later at 141 and 161): each
+    part's steps are against its own run before, and the shared row is named by part."""
+    a, b = _file(tmp_path, 11, REZERO), _file(tmp_path, 13, ((71, 1.0), (161, 0.5)))
+    path = tmp_path / "two.yaml"
+    path.write_text("parts:\n"
+                    f"  - {{name: a, instrument: drawwire, file: {a.relative_to(tmp_path)}}}\n"
+                    f"  - {{name: b, instrument: drawwire, file: {b.relative_to(tmp_path)}}}\n",
+                    encoding="utf-8")  # fmt: skip
+    opts = CalibrationOptions(curve=False, segments="auto")
+    res = calibrate_campaign(load_robot("er20_c10"), load_campaign(path), opts)
+    assert _near(res.segments["a"].rows)
+    assert res.segments["a"].steps_mm == pytest.approx([2.0, -1.5], abs=0.02)
+    assert res.segments["b"].rows == (71, 161)
+    assert res.segments["b"].steps_mm == pytest.approx([1.0, 0.5], abs=0.02)
+    names = {p.name for p in res.parameters}
+    assert {"segment[a:71].offset", "segment[b:71].offset", "segment[161].offset"} <= names
+    assert all(v.validation.stats_after.rms <= FLOOR_LIMIT for v in res.validations)
