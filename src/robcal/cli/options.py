@@ -138,7 +138,8 @@ SegmentsOpt = Annotated[
     typer.Option(
         help="auto: find where the residual steps in row order (or time_s) and give each later "
         "run its own reading offset (draw-wire) or tracker pose; or a comma list of file rows "
-        "(header = row 1) where a new run starts, e.g. 71,141."
+        "(header = row 1) where a new run starts, e.g. 71,141. With --campaign: auto for every "
+        "draw-wire and tracker-position part (a part's own 'segments' key wins)."
     ),
 ]
 
