@@ -136,6 +136,13 @@ def test_unknown_extra_names_it_and_lists_the_known_ones(command: str, tmp_path)
     )
 
 
+def test_a_mistyped_extra_is_named_with_the_one_it_is_close_to(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    result = runner.invoke(app, ["identifiability", "--robot", "er20_c10", "--extras",
+                                 "thermall"])  # fmt: skip
+    assert result.exit_code == 2
+    assert "--extras: unknown 'thermall' (did you mean 'thermal'?); expected" in result.output
+
+
 def test_simulate_errors_paper_is_an_alias_of_seed(tmp_path) -> None:  # type: ignore[no-untyped-def]
     truths = []
     for errors in ("paper", "seed"):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -145,7 +146,9 @@ def parse_extras(text: str) -> tuple[str, ...]:
     known = known_extras()
     for name in names:
         if name.partition(":")[0] not in known:
-            raise InputError(f"--extras: unknown {name!r}; expected {', '.join(known)}")
+            near = difflib.get_close_matches(name.partition(":")[0], known, n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise InputError(f"--extras: unknown {name!r}{hint}; expected {', '.join(known)}")
     return names
 
 
