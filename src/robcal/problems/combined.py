@@ -137,3 +137,62 @@ class CombinedProblem(ProblemBase):
             return out
 
         return residuals
+
+
+class CombinedPiece(ProblemBase):
+    """Some rows of one part of a :class:`CombinedProblem` (a run of a large part's poses), in
+    the combination's parameter layout and weighting: what a streamed pass reduces one piece at
+    a time (:func:`robcal.problems.streamed.chunks`).
+
+    Parameters
+    ----------
+    whole : CombinedProblem
+    k : int
+        The part.
+    rows : ProblemBase
+        Those rows of part ``k`` as a problem of the part's own layout (e.g. a
+        :class:`~robcal.problems.readings.ReadingsProblem` run of its poses).
+    """
+
+    weighted = True
+
+    def __init__(self, whole: CombinedProblem, k: int, rows: ProblemBase) -> None:
+        self.space = whole.space
+        self.robot = whole.robot
+        self.chain = whole.chain
+        self.instrument = rows.instrument
+        self.frame_note = rows.frame_note
+        self.rows = rows
+        self._map = whole._maps[k]
+        self._sigma = whole.sigmas[k]
+        self._n_total = len(whole.space.records)
+
+    @property
+    def n_measurements(self) -> int:
+        """Readings of these rows."""
+        return int(self.rows.n_measurements)
+
+    @property
+    def reading_sigma(self) -> FloatArray:
+        """Each reading's sigma, as the combination weighs it."""
+        if self._sigma is None:
+            return self.rows.reading_sigma
+        return np.full(self.n_measurements, self._sigma)
+
+    @property
+    def characteristic_length(self) -> float:
+        """The part's characteristic length (mm)."""
+        return self.rows.characteristic_length
+
+    def raw_residuals(self, full: FloatArray, jac: bool) -> tuple[FloatArray, FloatArray | None]:
+        """These rows' unweighted residuals and their Jacobian for every combined parameter."""
+        r, Jp = self.rows.raw_residuals(full[self._map], jac)
+        if Jp is None:
+            return r, None
+        J = np.zeros((r.size, full.size))
+        J[:, self._map] = Jp
+        return r, J
+
+    def raw_residuals_many(self, full: FloatArray) -> ResidualsOfRows:
+        """Unweighted residuals of many full vectors, by rows."""
+        return self.rows.raw_residuals_many(full[:, self._map])

@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import lapack
 from threadpoolctl import threadpool_limits
 
+from robcal.problems.combined import CombinedPiece, CombinedProblem
 from robcal.problems.protocols import CalibrationProblem
 from robcal.problems.readings import Problem
 
@@ -130,12 +131,23 @@ def chunks(problem: CalibrationProblem, size: int = CHUNK_POSES) -> list[Calibra
     """``problem`` as consecutive pieces whose readings, stacked, are ``problem``'s.
 
     A :class:`~robcal.problems.readings.Problem` is cut into runs of ``size`` poses (views of
-    its arrays, not copies); any other problem is one piece.
+    its arrays, not copies); a :class:`~robcal.problems.combined.CombinedProblem` into its
+    parts, each cut so (:class:`~robcal.problems.combined.CombinedPiece`); any other problem
+    is one piece.
     """
+    if isinstance(problem, CombinedProblem):
+        return [CombinedPiece(problem, k, piece) for k, part in enumerate(problem.parts)
+                for piece in _runs(part, size)]  # fmt: skip
+    return _runs(problem, size)
+
+
+def _runs(problem: Any, size: int) -> list[Any]:
+    """A readings problem in runs of ``size`` poses (each with ``problem``'s records); any other
+    problem whole."""
     if not isinstance(problem, Problem) or problem.n_poses <= size:
         return [problem]
     k = problem.model.n_outputs
-    out: list[CalibrationProblem] = []
+    out: list[Any] = []
     for a in range(0, problem.n_poses, size):
         b = min(a + size, problem.n_poses)
         chain = problem.chain
