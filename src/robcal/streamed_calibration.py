@@ -10,10 +10,12 @@ readings gives is used as far as it goes:
 - the fit's passes end at the estimate, whose factor gives the covariance;
 - the robust screening fit runs on an evenly spaced subsample (:data:`SCREEN_POSES`), and the
   readings are judged by its prediction at every pose;
-- the prior-strength curve's fold fits are one Gauss-Newton step from the main fit, solved from
-  each fold's factor at the main estimate (one pass for all folds), instead of a fit per fold
-  and tolerance scaling: the model is linear over such small changes (the difference from
-  iterated fits is measured in ``tests/test_streamed.py``).
+- the prior-strength curve's fold fits are iterated streamed LM fits started at the main
+  estimate (:func:`robcal.pipeline.curve.fold_curve`; a one-step Gauss-Newton curve was tried
+  and rejected, docs/DESIGN.md).
+
+A campaign's :class:`~robcal.problems.CombinedProblem` takes the same fits: its readings are
+streamed part by part (:func:`robcal.problems.streamed.chunks`).
 """
 
 from __future__ import annotations
@@ -26,10 +28,11 @@ from numpy.typing import NDArray
 
 from robcal.estimators.base import Estimate
 from robcal.estimators.lm import robust_lm
-from robcal.estimators.streamed import Point, Prior, streamed_lm, streamed_map
+from robcal.estimators.streamed import Point, streamed_lm, streamed_map
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.problems import Problem
-from robcal.problems.streamed import Reduced, Stream, merge, one_thread
+from robcal.problems.base import ProblemBase
+from robcal.problems.streamed import Reduced, Stream, one_thread
 
 FloatArray = NDArray[np.float64]
 
@@ -63,16 +66,19 @@ class StreamedFit:
     noise: float | None
 
 
-def _with_tool(problem: Problem) -> list[str]:
+def _with_tool(problem: ProblemBase) -> list[str]:
     """``problem``'s free set and the tool point (what the baseline needs), once each."""
     names = list(problem.free)
     names += [r.name for r in problem.space.records if r.block == "tool" and r.name not in names]
     return names
 
 
-def identify(problem: Problem, subset: Sequence[str] | None, factor: float | None) -> StreamedFit:
-    """Analyse and identify ``problem`` (its free set: the candidates), with the tolerance
-    prior scaled by ``factor``, or without a prior when ``factor`` is None."""
+def identify(
+    problem: ProblemBase, subset: Sequence[str] | None, factor: float | None
+) -> StreamedFit:
+    """Analyse and identify ``problem`` (its free set: the candidates; one file's readings or a
+    campaign's combination), with the tolerance prior scaled by ``factor``, or without a prior
+    when ``factor`` is None."""
     wide = Stream.of(problem.with_free(_with_tool(problem)))
     zeros = np.zeros(wide.problem.n_free)
     nominal, residuals = wide.reduce(zeros)
@@ -107,33 +113,3 @@ def screening_fit(problem: Problem, n: int = SCREEN_POSES) -> Estimate:
         idx = np.unique(np.linspace(0, problem.n_poses - 1, n).round().astype(np.intp))
         sub = robust_lm(problem.subset(idx))
     return replace(sub, residuals=problem.residuals(sub.delta))
-
-
-def fold_factors(
-    problem: Problem, folds: Sequence[NDArray[np.intp]], delta: FloatArray
-) -> list[Reduced]:
-    """The factor of each fold's poses at the free errors ``delta`` (one pass in all)."""
-    return [Stream.of(problem.subset(fold)).reduce(delta)[0] for fold in folds]
-
-
-def fold_steps(
-    parts: Sequence[Reduced],
-    delta: FloatArray,
-    noise: float | None,
-    prior: Prior | None,
-) -> list[FloatArray]:
-    """For each fold, the free errors fitted to the other folds: one Gauss-Newton step from
-    ``delta`` on their merged factor, whitened by ``noise`` with the ``prior``'s rows (or plain
-    least squares when ``noise`` is None)."""
-    out = []
-    for k in range(len(parts)):
-        train = merge([p for j, p in enumerate(parts) if j != k])
-        A, b = train.factor, train.z
-        if noise is not None:
-            A, b = A / noise, b / noise
-            if prior is not None and prior.rows.size:
-                A = np.vstack([A, prior.matrix(train.n)])
-                b = np.concatenate([b, prior.weights * delta[prior.rows]])
-        step = np.linalg.lstsq(A, -b, rcond=None)[0]
-        out.append(np.asarray(delta + step, dtype=np.float64))
-    return out
