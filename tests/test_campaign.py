@@ -95,7 +95,8 @@ def test_ur5_campaign_through_the_cli_matches_the_python_path(which: str, tmp_pa
     assert code == 0, output
     python = _ur5_python_path(grid, random)
     doc = json.loads((tmp_path / "out" / "result.json").read_text())
-    v = doc["validation"][0]
+    (name,) = [n for n, p in doc["parts"].items() if p["validation"]]
+    v = doc["parts"][name]["validation"]
     # The calibrated row of the per-part table: max, mean, RMS (4 decimals), as result.json has
     # it. (The CLI's fit is the MAP fit, the Python path plain LM: they agree to 5e-4 below, not
     # to the rounding of the fourth decimal.)
@@ -104,10 +105,10 @@ def test_ur5_campaign_through_the_cli_matches_the_python_path(which: str, tmp_pa
     assert mean_printed == pytest.approx(round(v["after"]["mean"], 4), abs=1e-12), line
     if which == "full":
         assert f"{python:.3f}" == "0.102"  # the README's figure
-    assert v["name"] == "random" and v["n"] == 20
+    assert name == "random" and v["n"] == 20
     assert abs(v["after"]["mean"] - python) < 5e-4  # MAP and plain LM agree on these data
     assert v["after"]["rms"] < 0.25 * v["before_tool"]["rms"]
-    assert doc["parts"][0]["identify_rows"] == 200 and doc["verdict"]["helps"]
+    assert doc["parts"]["grid"]["identify_rows"] == 200 and doc["verdict"]["helps"]
     assert (tmp_path / "out" / "calibrated_robot.yaml").is_file()
     assert "Validation" in (tmp_path / "out" / "report.html").read_text()
     assert max(len(x) for x in output.splitlines() if x.startswith(("┃", "│"))) <= 80
@@ -218,7 +219,7 @@ def test_the_mixed_campaign_through_the_cli(tmp_path: Path) -> None:
     assert code == 0, output
     assert "bar (length, 15)" in output and "wires (distance, 20)" in output
     doc = json.loads((tmp_path / "out" / "result.json").read_text())
-    assert [v["name"] for v in doc["validation"]] == ["wires", "bar", "tracker"]
+    assert [n for n, p in doc["parts"].items() if p["validation"]] == ["wires", "bar", "tracker"]
     assert (tmp_path / "out" / "calibrated_robot.urdf").is_file()
     # the plots: each validating part's two, the singular values, each instrument's residual
     # structure, the predicted accuracy; all embedded in the one report file

@@ -44,8 +44,8 @@ def test_a_drawwire_campaign_takes_kfold_compliance_and_a_payload(tmp_path: Path
     assert res.exit_code in (0, 1), res.output
     doc = json.loads((out / "result.json").read_text())
     # every row validated by a fit on the other four folds
-    v = doc["validation"][0]
-    assert v["n"] == 150 and doc["parts"][0]["identify_rows"] == 150
+    v = doc["parts"]["wires"]["validation"]
+    assert v["n"] == 150 and doc["parts"]["wires"]["identify_rows"] == 150
     # the compliance block was identified, with the loads of the payload_kg column
     names = [p["name"] for p in doc["parameters"]]
     assert {"c[2]", "c[3]"} <= set(names)
@@ -53,13 +53,13 @@ def test_a_drawwire_campaign_takes_kfold_compliance_and_a_payload(tmp_path: Path
     deg_per_knm = 180.0 / np.pi * 1000.0  # rad/(N m) -> deg/(kN m), robcal's display unit
     assert abs(c3["error"] / deg_per_knm - 4e-6) < 4 * c3["std"] / deg_per_knm
     # the diagnostics a single file gets
-    curve = doc["prior_curve"]
+    curve = doc["prior"]
     assert [c["tolerance_factor"] for c in curve["curve"]] == [0.5, 1.0, 2.0, 4.0, None]
     assert all(np.isfinite(c["blocked_validation_rms"]) for c in curve["curve"])
     assert curve["curve_poses"] == 150
-    fit = doc["fit"]["adequacy"][0]
+    fit = doc["parts"]["wires"]["adequacy"]
     assert fit["ratio"] > 0 and isinstance(fit["explained"], bool)
-    variables = [s["variable"] for s in fit["residual_structure"]]
+    variables = [s["variable"] for s in doc["parts"]["wires"]["residual_structure"]]
     assert variables == [f"joint {j}" for j in range(1, 7)] + ["reading", "row order"]
     ps = doc["predicted_std_mm"]
     assert 0 < ps["inside"] <= ps["limits"]
@@ -81,9 +81,9 @@ def test_a_mixed_campaign_gets_every_diagnosis_per_part(tmp_path: Path) -> None:
     assert res.outside is not None and 0 < res.outside.inside <= res.outside.limits
     # result.json and the report state them; the noise level as the factor it is, in mm per part
     doc = campaign_to_dict(res)
-    assert doc["noise_factor"] == res.noise and doc["prior_curve"]["noise_factor"] == res.noise
-    assert "noise_mm" not in doc["prior_curve"]
-    sigmas = {p["name"]: (p["sigma_mm"], p["noise_mm"]) for p in doc["parts"]}
+    assert doc["prior"]["noise_factor"] == res.noise
+    assert doc["prior"]["noise_mm"] is None  # three instruments, three sigmas
+    sigmas = {name: (p["sigma_mm"], p["noise_mm"]) for name, p in doc["parts"].items()}
     assert res.noise is not None and res.noise > 0
     for name, (sigma, noise) in sigmas.items():
         assert noise == pytest.approx(res.noise * sigma), name
@@ -114,36 +114,80 @@ def test_a_mixed_campaign_cross_validates_every_part(tmp_path: Path) -> None:
         assert np.unique(v.validation.rows).size == v.validation.rows.size
 
 
+def _tree(doc: object, path: str = "") -> dict[str, str]:
+    """Every key path of a JSON document and its value's type (a list's items as ``[]``)."""
+    out = {path: type(doc).__name__}
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            out.update(_tree(v, f"{path}.{k}" if path else k))
+    elif isinstance(doc, list):
+        for v in doc:
+            out.update(_tree(v, f"{path}[]"))
+    return out
+
+
+def _leaves(doc: object, path: str = "") -> dict[str, object]:
+    """Every leaf of a JSON document by its path (list items by index)."""
+    if isinstance(doc, dict):
+        return {k2: v2 for k, v in doc.items()
+                for k2, v2 in _leaves(v, f"{path}.{k}" if path else k).items()}  # fmt: skip
+    if isinstance(doc, list):
+        return {k2: v2 for i, v in enumerate(doc) for k2, v2 in _leaves(v, f"{path}[{i}]").items()}
+    return {path: doc}
+
+
+#: Leaves a one-part campaign and ``--data`` state differently by design: where the input came
+#: from, the split's words, the wall time.
+WORDED = ("input", "data", "split", "validation.kind", "fit.wall_s", "parts.data.file",
+          "parts.data.validation.kind")  # fmt: skip
+
+
 @pytest.mark.slow
 def test_a_one_part_campaign_is_the_file_through_data(tmp_path: Path) -> None:
-    """The same figures: parameters, their std, the validation of the calibrated and nominal
-    models and the predicted accuracy to 1e-9 mm. The tool-fitted baseline and the
-    prior-strength curve agree to the LM fits' stopping tolerance (1e-6 mm): ``--data`` runs
-    the streamed solver, a campaign the dense one."""
+    """One result.json schema: a one-part campaign writes the keys and types ``--data`` writes
+    (the file as the one entry of ``parts``; ``segments``, the validation tail and the likely
+    causes empty, which a campaign does not look for yet), and every figure of both agrees to
+    1e-9: parameters and std, the validation of all three models, the prior-strength curve and
+    its baseline, adequacy, residual structure, predicted accuracy, effective readings. Both
+    run the streamed solver (the default ``--solver``)."""
     from robcal.calibration import calibrate
     from robcal.io import load_robot, read_dataset
-    from robcal.report.calibration_report import result_to_dict
-    from robcal.report.campaign_report import campaign_to_dict
+    from robcal.report.calibration_report import RESULT_KEYS, result_to_dict
 
     data = _simulated(tmp_path)
-    (tmp_path / "c.yaml").write_text(f"parts:\n  - {{name: d, instrument: drawwire, "
+    (tmp_path / "c.yaml").write_text(f"parts:\n  - {{name: data, instrument: drawwire, "
                                      f"file: {data}}}\n")  # fmt: skip
     robot = load_robot("er20_c10")
     one = result_to_dict(calibrate(robot, read_dataset(data, 6), CalibrationOptions()))
     many = campaign_to_dict(calibrate_campaign(robot, load_campaign(tmp_path / "c.yaml")))
-    assert [p["name"] for p in one["parameters"]] == [p["name"] for p in many["parameters"]]
-    for a, b in zip(one["parameters"], many["parameters"], strict=True):
-        assert abs(a["error"] - b["error"]) < 1e-9 and abs(a["std"] - b["std"]) < 1e-9, a["name"]
-    v = many["validation"][0]
-    assert v["n"] == one["validation"]["n"]
-    for key, tol in (("after", 1e-9), ("before", 1e-9), ("before_tool", 1e-6)):
-        for stat in ("max", "mean", "rms"):
-            assert abs(one["validation"][key][stat] - v[key][stat]) < tol, (key, stat)
-    for side in ("inside", "limits"):
-        assert abs(one["predicted_std_mm"][side] - many["predicted_std_mm"][side]) < 1e-9
-    assert abs(one["adequacy"]["ratio"] - many["fit"]["adequacy"][0]["ratio"]) < 1e-9
-    curve_a, curve_b = one["prior"]["curve"], many["prior_curve"]["curve"]
-    for a, b in zip(curve_a, curve_b, strict=True):
-        assert a["tolerance_factor"] == b["tolerance_factor"]
-        assert abs(a["blocked_validation_rms"] - b["blocked_validation_rms"]) < 1e-6
-    assert one["verdict"]["helps"] == many["verdict"]["helps"]
+    assert list(one) == list(many) == list(RESULT_KEYS)
+    assert {k: type(v) for k, v in one.items() if k != "segments"} == {
+        k: type(v) for k, v in many.items() if k != "segments"
+    }
+    a, b = _tree(one), _tree(many)
+    # what a campaign does not look for yet (robcal.handout judges a single file): runs, the
+    # validation tail, the likely causes of a poor fit
+    nullable = ("segments", "verdict.tail", "verdict.causes")
+    a = {k: v for k, v in a.items() if not k.startswith(nullable)}
+    b = {k: v for k, v in b.items() if not k.startswith(nullable)}
+    assert a == b
+    assert many["segments"] is None and many["verdict"]["tail"] is None
+    assert many["verdict"]["causes"] == []
+    x, y = _leaves(one), _leaves(many)
+    x = {k: v for k, v in x.items() if not k.startswith(nullable)}
+    y = {k: v for k, v in y.items() if not k.startswith(nullable)}
+    assert set(x) == set(y)
+    checked = 0
+    for key in sorted(x):
+        if key in WORDED or key.startswith("warnings"):
+            continue
+        u, v = x[key], y[key]
+        if isinstance(u, float) and isinstance(v, float):
+            assert abs(u - v) < 1e-9 or (np.isnan(u) and np.isnan(v)), (key, u, v)
+            checked += 1
+        else:
+            assert u == v, (key, u, v)
+    assert checked > 200  # parameters, std, validation, curve, structure, joint usage, ...
+    # the file's notes, the part named (the warnings' other sentences are worded by each path)
+    assert many["warnings"][0] == f"part 'data': {one['warnings'][0]}"
+    assert one["verdict"]["helps"] and len(one["prior"]["curve"]) == 5

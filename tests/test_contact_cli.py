@@ -47,8 +47,10 @@ def test_planes_simulated_then_calibrated_reach_the_noise_floor(tmp_path: Path) 
                                    "--probe-radius", "3", "--data", str(data))  # fmt: skip
     assert code == 0, output
     assert doc is not None
-    (v,) = doc["validation"]
-    assert v["instrument"] == "plane" and v["n"] == 30 and v["verdict"]["helps"]
+    ((name, part),) = doc["parts"].items()
+    v = part["validation"]
+    assert doc["input"] == "data" and name == data.stem
+    assert part["instrument"] == "plane" and v["n"] == 30 and part["verdict"]["helps"]
     assert v["before_tool"]["rms"] > 0.1  # the tool point alone leaves the Table 2 errors
     assert v["after"]["rms"] <= 0.016
     assert (tmp_path / "cal" / "calibrated_robot.yaml").is_file()
@@ -70,8 +72,9 @@ def test_sockets_simulated_then_calibrated_reach_the_noise_floor(tmp_path: Path)
                                    "A-B:300", "--data", str(data))  # fmt: skip
     assert code == 0, output
     assert doc is not None
-    (v,) = doc["validation"]
-    assert v["error"] == "position" and v["n"] == 30 and v["verdict"]["helps"]
+    (part,) = doc["parts"].values()
+    v = part["validation"]
+    assert v["error"] == "position" and v["n"] == 30 and part["verdict"]["helps"]
     assert v["before_tool"]["rms"] > 0.1
     assert v["after"]["rms"] / np.sqrt(3.0) <= 0.016
     assert "a[2]" in doc["identifiability"]["chosen"]
@@ -166,10 +169,10 @@ def test_a_draw_wire_and_plane_campaign_validates_both_parts(tmp_path: Path) -> 
     code, output, doc = _calibrate(tmp_path / "cal", "--campaign", str(tmp_path / "c.yaml"))
     assert code == 0, output
     assert doc is not None and doc["verdict"]["helps"]
-    parts = {v["name"]: v for v in doc["validation"]}
+    parts = {n: p for n, p in doc["parts"].items() if p["validation"]}
     assert set(parts) == {"wire", "touches"}
-    for v in parts.values():
-        assert v["verdict"]["helps"] and v["after"]["rms"] <= 0.016, v
+    for p in parts.values():
+        assert p["verdict"]["helps"] and p["validation"]["after"]["rms"] <= 0.016, p
     assert "a[2]" in doc["identifiability"]["chosen"]
     assert not any("held at its drawing" in w for w in doc["warnings"])
     assert (tmp_path / "cal" / "calibrated_robot.urdf").is_file()
@@ -194,8 +197,9 @@ def test_the_panda_sockets_through_the_cli(tmp_path: Path) -> None:
     doc = json.loads((tmp_path / "a" / "result.json").read_text())
     assert doc["implausible"] == ["theta[4]"]
     assert not (tmp_path / "a" / "calibrated_robot.yaml").exists()
-    (v,) = doc["validation"]
-    assert v["verdict"]["helps"] and v["before_tool"]["rms"] > 5.0 > 0.5 > v["after"]["rms"]
+    ((_, part),) = [(n, p) for n, p in doc["parts"].items() if p["validation"]]
+    v = part["validation"]
+    assert part["verdict"]["helps"] and v["before_tool"]["rms"] > 5.0 > 0.5 > v["after"]["rms"]
     res = runner.invoke(app, ["calibrate", "--no-curve", "--out", str(tmp_path / "b"), *args,
                               "--tolerance", "theta[4]=1.5"])  # fmt: skip
     assert res.exit_code == 0, res.output
@@ -251,12 +255,14 @@ def test_a_socket_part_that_only_validates_is_a_placement_of_its_own(tmp_path: P
                               str(tmp_path / "c.yaml"), "--tolerance", "theta[4]=1.5",
                               "--no-curve", "--out", str(tmp_path / "out")])  # fmt: skip
     assert res.exit_code == 0, res.output
-    (v,) = json.loads((tmp_path / "out" / "result.json").read_text())["validation"]
+    parts = json.loads((tmp_path / "out" / "result.json").read_text())["parts"]
+    ((name, part),) = [(n, p) for n, p in parts.items() if p["validation"]]
+    v = part["validation"]
     df = pd.read_csv(csv["front_left"])
     q, labels = df[[f"j{i}" for i in range(1, 8)]].to_numpy(), df["point"].astype(str).tolist()
     nominal = robot_from_urdf(PANDA / "panda.urdf")
     upstream = robot_from_urdf(PANDA / "panda_mukca_calibrated.urdf")
-    assert v["name"] == "left" and v["n"] == 60 and v["verdict"]["helps"]
+    assert name == "left" and v["n"] == 60 and part["verdict"]["helps"]
     assert v["before"]["mean"] == pytest.approx(socket_spread(nominal, q, labels), rel=1e-9)
     assert v["after"]["mean"] <= 1.05 * socket_spread(upstream, q, labels)
 

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robcal import adequacy as adq
-from robcal import instruments
+from robcal import instruments, streamed_calibration
 from robcal.assessment import (
     Determination,
     Implausible,
@@ -32,9 +32,10 @@ from robcal.assessment import (
     summary_sentence,
 )
 from robcal.checks import Suspect, check_pose_count, robust_outliers
+from robcal.effective import EffectiveCount, of_problem
 from robcal.errors import DataError, InputError
 from robcal.estimators import Estimate
-from robcal.estimators.lm import levenberg_marquardt, robust_lm
+from robcal.estimators.lm import robust_lm
 from robcal.estimators.map import residual_noise
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.io.contact_file import ContactDataset
@@ -46,16 +47,21 @@ from robcal.io.pose_file import PoseDataset
 from robcal.kinematics import forward, tool_points
 from robcal.measurements.pair_distance import PairDistance
 from robcal.measurements.position import Position, fit_instrument
-from robcal.metrics import ErrorStats, error_stats, robust_scale
+from robcal.metrics import error_stats, robust_scale
 from robcal.pipeline.assess import ParameterRow, parameter_rows, with_blocks
 from robcal.pipeline.build import candidates, pose_loads, start_model
 from robcal.pipeline.contact import CONTACT, concat, contact_problem, held_length, refit_errors
-from robcal.pipeline.curve import PriorSummary
-from robcal.pipeline.fit import correlations_of, identify, tool_baseline
+from robcal.pipeline.curve import PriorSummary, fold_curve
+from robcal.pipeline.fit import (
+    baseline_names,
+    correlations_of,
+    identify,
+    is_streamed,
+    tool_baseline,
+)
 from robcal.pipeline.options import (
-    ADEQUACY_LIMIT,
-    CURVE_FACTORS,
     CURVE_FOLDS,
+    CURVE_POSES,
     GROSS_Z,
     OUTSIDE_SAMPLES,
     CalibrationOptions,
@@ -63,6 +69,15 @@ from robcal.pipeline.options import (
     joint_blocks,
 )
 from robcal.pipeline.part_errors import pose_errors, validation_errors
+from robcal.pipeline.part_fits import (
+    PartFit,
+    PartValidation,
+    Pooled,
+    campaign_verdict,
+    campaign_warnings,
+    group_fits,
+    pooled,
+)
 from robcal.pipeline.parts import (
     INSTRUMENTS,
     Campaign,
@@ -79,9 +94,7 @@ from robcal.pipeline.validate import Validation, Verdict, verdict
 from robcal.problems import CombinedProblem, PairProblem, PoseProblem, Problem
 from robcal.problems.base import ProblemBase
 from robcal.problems.chain import JointBlock
-from robcal.problems.contact import ContactProblem
 from robcal.problems.poses import POSE_NAMES
-from robcal.problems.prior import PriorProblem
 from robcal.robot import Robot, parallel_betas
 from robcal.rotations import rpy_from_matrix, rpy_matrix
 from robcal.splits import blocked_folds
@@ -96,6 +109,7 @@ __all__ = [
     "CampaignResult",
     "Part",
     "PartFit",
+    "PartRows",
     "PartValidation",
     "calibrate_campaign",
     "load_campaign",
@@ -256,21 +270,6 @@ def _robot_names(robot: Robot, groups: Sequence[_Group], extras: Sequence[str]) 
 # --- validation -------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class PartValidation:
-    """The errors of one part's validation rows (mm: distances, position-error lengths or bar
-    lengths), with the verdict of :func:`robcal.calibration.verdict` for that part.
-
-    ``orientation``: for a 6D part, the orientation errors (deg) of the same three models."""
-
-    name: str
-    instrument: str
-    kind: str
-    validation: Validation
-    verdict: Verdict
-    orientation: tuple[ErrorStats, ErrorStats, ErrorStats] | None = None
-
-
 def _own_vector(group: _Group, combined: CombinedProblem, index: dict[int, int],
                 full: FloatArray) -> FloatArray:  # fmt: skip
     """The group's problem's full vector from a combined one (a ballbar that only validates:
@@ -329,17 +328,29 @@ class _CampaignFit:
     report: IdentifiabilityReport
     estimate: Estimate
     noise: float | None
+    streamed: streamed_calibration.StreamedFit | None = None
 
     @cached_property
     def baseline(self) -> Estimate:
-        """The tool-fitted baseline on the same rows (computed once)."""
-        return tool_baseline(self.problem)
+        """The tool-fitted baseline on the same rows (computed once; streamed, from the
+        reference factor of the main fit's first pass)."""
+        if self.streamed is None:
+            return tool_baseline(self.problem)
+        return streamed_calibration.baseline(self.streamed, baseline_names(self.problem))
 
 
 def _fit_groups(robot: Robot, groups: Sequence[_Group], opts: CalibrationOptions,
                 where: str) -> _CampaignFit:  # fmt: skip
-    """Identify on the groups' identify rows: analysis, then the MAP (or plain) fit."""
+    """Identify on the groups' identify rows: analysis, then the MAP (or plain) fit; streamed
+    (:mod:`robcal.streamed_calibration`, the parts' readings a run of poses at a time) with the
+    default LM and ``--solver streamed``, as one file is."""
     c = _combine(robot, groups, opts, where)
+    if is_streamed(opts):
+        s = streamed_calibration.identify(c.combined, opts.subset,
+                                          None if opts.prior == "none" else 1.0)  # fmt: skip
+        check_pose_count(c.combined.n_measurements, len(s.report.chosen), where)
+        free = c.combined.with_free(s.report.chosen)
+        return _CampaignFit(c, free, s.report, s.estimate, s.noise, s)
     report = analyze(c.combined, subset=opts.subset)
     check_pose_count(c.combined.n_measurements, len(report.chosen), where)
     problem = c.combined.with_free(report.chosen)
@@ -376,17 +387,14 @@ def _errors(
 
 
 @dataclass(frozen=True)
-class PartFit:
-    """How one identifying instrument's readings fit: residual RMS (mm) against its sigma, the
-    residual's structure (smoothed trends against the joints, the reading and the row order)
-    and its lag-1 correlation in row order."""
+class PartRows:
+    """One part's rows: how many its file holds (after the checks), the file rows it
+    identified from, those left out as suspected outliers, and its draw-wire stations."""
 
-    name: str
-    instrument: str
-    n_rows: int
-    adequacy: adq.Adequacy
-    structure: list[adq.Structure] = field(default_factory=list)
-    serial: float = 0.0
+    n: int
+    identify: IntArray
+    dropped: tuple[int, ...] = ()
+    stations: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -416,19 +424,10 @@ class CampaignResult:
     prior: PriorSummary | None = None
     outside: adq.OutsideAccuracy | None = None
     outliers: list[PartSuspect] = field(default_factory=list)
-
-
-def _campaign_verdict(validations: list[PartValidation]) -> Verdict:
-    """Helps when every part that validates helps (each by the sign test against its better
-    baseline); ``p`` the largest, ``better`` the share of every validation row."""
-    failed = [v for v in validations if not v.verdict.helps]
-    n = sum(v.validation.after.size for v in validations)
-    better = sum(v.verdict.better * v.validation.after.size for v in validations) / max(n, 1)
-    p = max(v.verdict.p for v in validations)
-    if failed:
-        reason = "; ".join(f"part {v.name!r}: {v.verdict.reason}" for v in failed)
-        return Verdict(False, reason, p, better)
-    return Verdict(True, None, p, better)
+    rows: dict[str, PartRows] = field(default_factory=dict)
+    pooled: Pooled | None = None
+    effective: EffectiveCount | None = None
+    positions: adq.PositionGain | None = None
 
 
 def calibrate_campaign(
@@ -483,6 +482,11 @@ def calibrate_campaign(
     if outliers and not opts.drop_outliers:
         result.warnings.append(f"{len(outliers)} suspected outlier(s) kept; rerun with "
                                "--drop-outliers to leave them out")  # fmt: skip
+    if outliers and opts.drop_outliers:
+        rows = {name: replace(r, dropped=tuple(sorted(o.suspect.row for o in outliers
+                                                      if o.part == name)))
+                for name, r in result.rows.items()}  # fmt: skip
+        result = replace(result, rows=rows)
     return replace(result, outliers=outliers)
 
 
@@ -604,6 +608,9 @@ def _assess(
     sentence = summary_sentence(usage, found, prior=opts.prior != "none",
                                 moved=[x.name for x in bad])  # fmt: skip
     fits = _part_fits(fit)
+    rows = {p.name: PartRows(n_rows(d), np.asarray(d.rows)[i],
+                             stations=tuple(getattr(d, "station_labels", ())))
+            for g in groups for p, d, i in zip(g.parts, g.data, g.ident, strict=True)}  # fmt: skip
     correlations = correlations_of(estimate)
     calibrated = with_blocks(problem.split(estimate.full)[0], problem, estimate.full)
     calibrated = replace(calibrated, name=f"{robot.name}_calibrated",
@@ -612,7 +619,7 @@ def _assess(
     outside = adq.outside_accuracy(problem, estimate.delta, estimate.covariance, q_all,
                                    robot.q_min, robot.q_max, n=OUTSIDE_SAMPLES,
                                    seed=opts.seed)  # fmt: skip
-    warnings = _campaign_warnings(notes, correlations, fit.report, bad, sentence, fits,
+    warnings = campaign_warnings(notes, correlations, fit.report, bad, sentence, fits,
                                   validations)  # fmt: skip
     counts = {p.name: (int(i.size), int(v.size)) for g in groups
               for p, i, v in zip(g.parts, g.ident, g.val, strict=True)}  # fmt: skip
@@ -621,8 +628,25 @@ def _assess(
         estimate=estimate, noise=fit.noise, parameters=parameter_rows(problem, estimate, found),
         correlations=correlations, determination=found, implausible=bad, joints=usage,
         sentence=sentence, fits=fits, validations=validations, counts=counts, options=opts,
-        verdict=_campaign_verdict(validations), warnings=warnings, prior=prior, outside=outside,
+        verdict=campaign_verdict(validations), warnings=warnings, prior=prior, outside=outside,
+        rows=rows, pooled=pooled(fits), effective=of_problem(problem, estimate.residuals),
+        positions=adq.position_gain(problem, estimate.delta, estimate.covariance, robot.q_min,
+                                    robot.q_max, n=OUTSIDE_SAMPLES, seed=opts.seed)
+        if np.all(np.isfinite(estimate.covariance)) else None,
     )  # fmt: skip
+
+
+def _part_fits(fit: _CampaignFit) -> list[PartFit]:
+    """How well the fit explains each identifying part's readings (:mod:`part_fits`)."""
+    out = []
+    for k, g in enumerate(fit.combination.fitting):
+        assert g.problem is not None
+        start = fit.problem.split_part(fit.problem.full(), k)
+        full = fit.problem.split_part(fit.estimate.full, k)
+        parts = [(p.name, g.instrument, np.asarray(d.rows)[i])
+                 for p, d, i in zip(g.parts, g.data, g.ident, strict=True) if i.size]  # fmt: skip
+        out += group_fits(g.problem, start, full, parts)
+    return out
 
 
 def _read_groups(
@@ -725,98 +749,77 @@ def _part_validation(
                           verdict(v, estimate), orient)  # fmt: skip
 
 
-def _row_variables(g: _Group, problem: ProblemBase) -> dict[str, tuple[FloatArray, str]]:
-    """What an identifying group's per-row residual is plotted against: each joint (of a
-    pair's first pose), the reading (mm; a position's or a 6D pose's distance from the
-    tracker) and the file's row order."""
-    q = np.asarray(getattr(problem, "q"))  # noqa: B009
-    reading: FloatArray | None
-    if isinstance(problem, PairProblem):
-        q, reading = q[problem.pairs[:, 0]], np.asarray(problem.measured)
-    elif isinstance(problem, PoseProblem):
-        reading = np.linalg.norm(problem.positions, axis=1)
-    elif isinstance(problem, ContactProblem):  # a contact reads nothing
-        reading = None
-    else:
-        assert isinstance(problem, Problem)
-        k = problem.model.n_outputs
-        reading = np.linalg.norm(np.asarray(problem.measured).reshape(-1, k), axis=1)
-    rows = np.concatenate([d.rows[i] for d, i in zip(g.data, g.ident, strict=True) if i.size])
-    out = {f"joint {j + 1}": (np.degrees(q[:, j]), "deg") for j in range(q.shape[1])}
-    if reading is not None:
-        out["reading"] = (reading, "mm")
-    out["row order"] = (rows.astype(np.float64), "row")
-    return out
-
-
-def _part_fits(fit: _CampaignFit) -> list[PartFit]:
-    """How well the fit explains each identifying group's readings, against its sigma, and
-    the structure left in its residual."""
-    fits = []
-    for k, g in enumerate(fit.combination.fitting):
-        part_problem = g.problem
-        assert part_problem is not None
-        r = part_problem.raw_residuals(fit.problem.split_part(fit.estimate.full, k), False)[0]
-        if isinstance(part_problem, PoseProblem):
-            r = r.reshape(-1, 6)[:, :3].reshape(-1)
-        width = 1 if isinstance(part_problem, PairProblem) else 3
-        if isinstance(part_problem, Problem | ContactProblem):
-            width = part_problem.model.n_outputs
-        per_row = r if width == 1 else np.linalg.norm(r.reshape(-1, width), axis=1)
-        variables = _row_variables(g, part_problem)
-        order = np.argsort(variables["row order"][0], kind="stable")
-        sigma = float(part_problem.reading_sigma[0])
-        fits.append(PartFit(", ".join(p.name for p, i in zip(g.parts, g.ident, strict=True)
-                                      if i.size), g.instrument, int(r.size),
-                            adq.adequacy(r, sigma, ADEQUACY_LIMIT),
-                            adq.residual_structure(per_row, variables),
-                            adq.serial_correlation(per_row[order])))  # fmt: skip
-    return fits
-
-
 def _campaign_curve(
     robot: Robot, groups: list[_Group], fit: _CampaignFit, opts: CalibrationOptions, where: str,
     say: Callable[[str], None],
 ) -> PriorSummary:  # fmt: skip
     """The prior-strength curve of a campaign: :data:`CURVE_FOLDS` blocked folds of every
-    part's identify rows (in row order), the main fit's free set refitted by LM with the
-    tolerances scaled by each of :data:`CURVE_FACTORS`, then without a prior, each fold from
-    its last fit; the RMS (mm) of every held-out row of every part, and the tool-fitted
-    baseline's on the same folds (as :func:`robcal.calibration.calibrate`'s curve)."""
+    part's rows (in row order), the main fit's free set refitted by LM with the tolerances
+    scaled by each of :data:`CURVE_FACTORS`, then without a prior, each fold from its last
+    fit; the RMS (mm) of every held-out row of every part, and the tool-fitted baseline's on
+    the same folds (:func:`robcal.pipeline.curve.fold_curve`, as one file's curve). Streamed,
+    each fold has the main fit's reference and starts at its estimate (at most
+    :data:`CURVE_POSES` rows, every k-th of each part), as one file's streamed curve."""
     noise = fit.noise
     if noise is None:
         stated = float(np.sqrt(fit.problem.noise_variance))
         noise = max(stated, residual_noise(fit.problem, fit.estimate.delta))
+    streamed = fit.streamed is not None
+    if streamed:
+        groups = _thinned(groups)
     folds = [[_curve_folds(d, i) for d, i in zip(g.data, g.ident, strict=True)] for g in groups]
-    trains = []
+    trains, held, names = [], [], [r.name for r in fit.problem.space.records]
     for j in range(CURVE_FOLDS):
         pairs = list(zip(groups, folds, strict=True))
         c = _combine(robot, [_curve_train(g, fs, j) for g, fs in pairs], opts, where)
-        held = [(g.instrument, select_rows(g.data[m], f[j])) for g, fs in pairs
+        train = c.combined.with_free(fit.problem.free)
+        rows = [(g.instrument, select_rows(g.data[m], f[j])) for g, fs in pairs
                 for m, f in enumerate(fs) if f is not None]  # fmt: skip
-        trains.append((c, c.combined.with_free(fit.problem.free), held))
-    out: list[tuple[float | None, float]] = []
-    unconverged: list[float | None] = []
-    starts = [np.zeros(fit.problem.n_free) for _ in trains]
-    for factor in (*CURVE_FACTORS, None):
-        say(f"prior-strength curve: tolerances x{factor}" if factor else
-            "prior-strength curve: no prior")  # fmt: skip
-        errors = []
-        for j, (c, train, held) in enumerate(trains):
-            goal = train if factor is None else PriorProblem(train, noise, factor)
-            est = levenberg_marquardt(goal, x0=starts[j], with_covariance=False)
-            starts[j] = est.delta
-            errors += [_errors(c, train, name, h, [est.full], robot, opts)[0][0]
-                       for name, h in held]  # fmt: skip
-            if not est.converged and factor not in unconverged:
-                unconverged.append(factor)
-        out.append((factor, _rms(errors)))
-    base = []
-    for c, train, held in trains:
-        b = tool_baseline(train)
-        base += [_errors(c, train, name, h, [b.full], robot, opts)[0][0] for name, h in held]
-    n = sum(h.rows.size for _, _, held in trains for _, h in held)
-    return PriorSummary(opts.prior, fit.noise, tuple(out), _rms(base), n, tuple(unconverged))
+        trains.append(train)
+        held.append(_Held(c, train, rows, robot, opts))
+        streamed = streamed and [r.name for r in train.space.records] == names
+    if streamed:  # the main fit's reference: each fold starts at the main estimate
+        for train in trains:
+            train.space = fit.problem.space
+    points, base, unconverged = fold_curve(trains, held, fit.estimate.delta, noise,
+                                           fit.baseline if streamed else None, say)  # fmt: skip
+    n = sum(h.rows.size for f in held for _, h in f.rows)
+    return PriorSummary(opts.prior, fit.noise, points, base, n, unconverged)
+
+
+@dataclass(frozen=True)
+class _Held:
+    """A curve fold's held-out rows (instrument, rows) and their errors (mm) under a full
+    vector of the fold's problem."""
+
+    c: _Combination
+    train: CombinedProblem
+    rows: list[tuple[str, Data]]
+    robot: Robot
+    opts: CalibrationOptions
+
+    def __call__(self, full: FloatArray) -> list[FloatArray]:
+        return [_errors(self.c, self.train, name, h, [full], self.robot, self.opts)[0][0]
+                for name, h in self.rows]  # fmt: skip
+
+
+def _thinned(groups: list[_Group]) -> list[_Group]:
+    """The groups with every part the curve folds cut to every ``k``-th row, so that they hold
+    at most :data:`CURVE_POSES` rows in all (``k`` one for most campaigns)."""
+    folded = [n_rows(d) for g in groups for d, i in zip(g.data, g.ident, strict=True)
+              if _curve_folds(d, i) is not None]  # fmt: skip
+    step = -(-sum(folded) // CURVE_POSES)
+    if step <= 1:
+        return groups
+    out = []
+    for g in groups:
+        data, ident = list(g.data), list(g.ident)
+        for m, (d, i) in enumerate(zip(g.data, g.ident, strict=True)):
+            if _curve_folds(d, i) is not None:
+                data[m] = select_rows(d, np.arange(0, n_rows(d), step))
+                ident[m] = np.arange(n_rows(data[m]))
+        out.append(replace(g, data=data, ident=ident))
+    return out
 
 
 def _curve_folds(data: Data, ident: IntArray) -> list[IntArray] | None:
@@ -835,43 +838,3 @@ def _curve_train(g: _Group, folds: Sequence[Sequence[IntArray] | None], j: int) 
     ident = [i if f is None else np.setdiff1d(np.arange(n_rows(d)), f[j])
              for d, i, f in zip(g.data, g.ident, folds, strict=True)]  # fmt: skip
     return replace(g, ident=ident)
-
-
-def _rms(errors: list[FloatArray]) -> float:
-    return float(np.sqrt(np.mean(np.concatenate(errors) ** 2))) if errors else float("nan")
-
-
-def _campaign_warnings(
-    notes: list[str],
-    correlations: list[tuple[str, str, float]],
-    report: IdentifiabilityReport,
-    bad: list[Implausible],
-    sentence: str | None,
-    fits: list[PartFit],
-    validations: list[PartValidation],
-) -> list[str]:
-    """The sentences a user should read: notes, correlations, weak directions, implausible
-    changes, what the data determine, unexplained readings, parts where the tool point alone
-    did as well."""
-    warnings = list(notes)
-    if correlations:
-        warnings.append(f"{len(correlations)} parameter pair(s) correlated beyond |rho| > 0.95: "
-                        "their individual values are poorly determined")  # fmt: skip
-    if report.weak:
-        warnings.append(f"{len(report.weak)} direction(s) barely identifiable (see singular "
-                        "values)")  # fmt: skip
-    warnings += [f"implausible: {x.sentence}" for x in bad]
-    if sentence:
-        warnings.append(sentence)
-    for f in fits:
-        a = f.adequacy
-        if not a.explained:
-            warnings.append(f"the geometric model does not explain the {f.instrument} readings "
-                            f"of {f.name}: residual RMS {a.residual_rms:.4g} mm is "
-                            f"{a.ratio:.0f}x their stated accuracy ({a.sigma:g} mm)")  # fmt: skip
-    for pv in validations:
-        if pv.validation.stats_after.rms >= pv.validation.stats_tool.rms:
-            warnings.append(f"part {pv.name!r}: calibration did not beat fitting the tool point "
-                            f"alone ({pv.validation.stats_after.rms:.4g} mm against "
-                            f"{pv.validation.stats_tool.rms:.4g} mm)")  # fmt: skip
-    return warnings

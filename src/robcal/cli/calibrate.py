@@ -219,13 +219,14 @@ def _print_campaign(result: Any, files: dict[str, Path]) -> None:
     from robcal.report.campaign_report import MODEL_ROWS, campaign_to_dict
 
     d = campaign_to_dict(result)
-    n_id = sum(p["identify_rows"] for p in d["parts"])
+    parts = d["parts"]
+    n_id = sum(p["identify_rows"] for p in parts.values())
     source = "" if result.campaign.description == ONE_FILE else "campaign "
-    say(f"[bold]{esc(result.nominal.name)}[/bold] from {source}{esc(d['campaign'])}: "
-        f"{len(d['parts'])} part(s), {n_id} rows identify; method {d['method']}, prior "
-        f"{d['prior']}")  # fmt: skip
-    for p in d["parts"]:
-        out.print(f"  {esc(p['name'])}: {p['instrument']}, sigma {p['sigma_mm']:g} mm, "
+    say(f"[bold]{esc(result.nominal.name)}[/bold] from {source}{esc(d['data'])}: "
+        f"{len(parts)} part(s), {n_id} rows identify; method {d['method']}, prior "
+        f"{d['prior']['kind']}")  # fmt: skip
+    for name, p in parts.items():
+        out.print(f"  {esc(name)}: {p['instrument']}, sigma {p['sigma_mm']:g} mm, "
                   f"{p['identify_rows']} identify, {p['validate_rows']} validate")  # fmt: skip
     print_identifiability(result.report, "Identifiability")
     table = Table(title="Validation error (mm) per part", width=80)
@@ -234,18 +235,24 @@ def _print_campaign(result: Any, files: dict[str, Path]) -> None:
         table.add_column(col, justify=justify)  # type: ignore[arg-type]
     short = {"before": "nominal, instr. fitted", "before_tool": "+ tool point fitted",
              "after": "calibrated"}  # fmt: skip
-    for v in d["validation"]:
+    for part, p in parts.items():
+        v = p["validation"]
+        if v is None:
+            continue
         for _, key in MODEL_ROWS:
-            name = esc(f"{v['name']} ({v['error']}, {v['n']})") if key == "before" else ""
+            name = esc(f"{part} ({v['error']}, {v['n']})") if key == "before" else ""
             table.add_row(name, short[key], *(f"{v[key][k]:.4f}" for k in ("max", "mean",
                                                                           "rms")))  # fmt: skip
-        word = "helps" if v["verdict"]["helps"] else "[red]does not help[/red]"
-        table.add_row("", f"{word}, p = {v['verdict']['sign_test_p']:.2g}", "", "", "",
+        word = "helps" if p["verdict"]["helps"] else "[red]does not help[/red]"
+        table.add_row("", f"{word}, p = {p['verdict']['sign_test_p']:.2g}", "", "", "",
                       end_section=True)  # fmt: skip
     out.print(table)
-    for f in d["fit"]["adequacy"]:
+    for part, p in parts.items():
+        f = p["adequacy"]
+        if f is None:
+            continue
         word = "explains" if f["explained"] else "[red]does not explain[/red]"
-        out.print(f"  {esc(f['parts'])} ({f['instrument']}): residual RMS "
+        out.print(f"  {esc(part)} ({p['instrument']}): residual RMS "
                   f"{f['residual_rms']:.4g} mm = {f['ratio']:.1f}x the stated {f['sigma']:g} mm; "
                   f"the model {word} them")  # fmt: skip
     for w in result.warnings:

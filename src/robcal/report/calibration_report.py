@@ -17,9 +17,11 @@ from typing import Any
 import numpy as np
 
 from robcal import __version__
-from robcal.adequacy import Structure
-from robcal.calibration import CalibrationResult, ParameterRow, PriorSummary
+from robcal.adequacy import Adequacy, PositionGain, Structure
+from robcal.assessment import JointUse
+from robcal.calibration import CalibrationResult, ParameterRow, PriorSummary, Validation, Verdict
 from robcal.effective import EffectiveCount
+from robcal.identifiability import IdentifiabilityReport
 from robcal.io.robot_file import robot_to_yaml
 from robcal.io.urdf import write_urdf
 from robcal.outputs import output_dir
@@ -43,63 +45,150 @@ def parameters_list(rows: Sequence[ParameterRow]) -> list[dict[str, Any]]:
     ]
 
 
-def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
-    """A JSON-ready summary. Lengths in mm, angles in deg (as in the CLI), rows as in the file."""
-    v = res.validation
+#: The top-level keys of every ``result.json`` (``calibrate --data`` and ``--campaign``), in
+#: order: one schema (docs/DESIGN.md, "One result.json"). A campaign of several parts states
+#: each figure pooled over its parts here and part by part under ``parts``.
+RESULT_KEYS: tuple[str, ...] = (
+    "robcal_version", "input", "data", "robot", "method", "measurements", "units", "n_poses",
+    "stations", "calibration_rows", "identifiability", "fit", "validation", "split", "verdict",
+    "baselines", "parameters", "tolerances", "prior", "determined", "determination_sentence",
+    "implausible", "implausible_details", "joint_usage", "adequacy", "residual_structure",
+    "predicted_std_mm", "correlations", "suspected_outliers", "tcp_contradictions",
+    "dropped_rows", "segments", "warnings", "parts",
+)  # fmt: skip
+#: The keys of each entry of ``parts`` (a 6D part adds ``orientation_deg``).
+PART_KEYS: tuple[str, ...] = (
+    "instrument", "file", "use", "sigma_mm", "noise_mm", "measurements", "n_poses",
+    "identify_rows", "validate_rows", "stations", "calibration_rows", "dropped_rows",
+    "validation", "verdict", "adequacy", "residual_structure",
+)  # fmt: skip
+UNITS_NOTE = ("each parameter in the unit its row states (lengths mm, angles deg, scales 1); "
+              "rows as numbered in each data file (header = 1)")  # fmt: skip
+
+
+def in_order(doc: dict[str, Any], keys: Sequence[str]) -> dict[str, Any]:
+    """``doc`` with ``keys`` first, in their order; refuses a key missing (one schema)."""
+    missing = [k for k in keys if k not in doc]
+    if missing:
+        raise KeyError(f"result.json lacks {missing}")
+    return {**{k: doc[k] for k in keys}, **{k: v for k, v in doc.items() if k not in keys}}
+
+
+def validation_dict(v: Validation, error: str) -> dict[str, Any]:
+    """A validation's figures: error statistics (mm) of the three models, the reductions."""
     return {
+        "kind": v.kind,
+        "error": error,
+        "n": int(v.rows.size),
+        "before": v.stats_before.as_dict(),
+        "before_tool": v.stats_tool.as_dict(),
+        "after": v.stats_after.as_dict(),
+        "rms_reduction": v.reduction,
+        "rms_reduction_against": "nominal_tool",
+        "rms_reduction_nominal": v.reduction_nominal,
+    }
+
+
+def verdict_dict(v: Verdict) -> dict[str, Any]:
+    """The sign test's verdict against the better baseline."""
+    return {"helps": v.helps, "reason": v.reason, "sign_test_p": v.p,
+            "share_of_poses_closer": v.better}  # fmt: skip
+
+
+def adequacy_dict(a: Adequacy, serial: float) -> dict[str, Any]:
+    """The residual RMS (mm) against the stated sigma, and the lag-1 correlation."""
+    return {"residual_rms": a.residual_rms, "sigma": a.sigma, "ratio": a.ratio,
+            "explained": a.explained, "limit": a.limit,
+            "serial_correlation": serial}  # fmt: skip
+
+
+def rms(values: Any) -> float:
+    """The RMS of an array (mm)."""
+    return float(np.sqrt(np.mean(np.asarray(values) ** 2)))
+
+
+def result_to_dict(res: CalibrationResult) -> dict[str, Any]:
+    """A JSON-ready summary. Lengths in mm, angles in deg (as in the CLI), rows as in the file:
+    :data:`RESULT_KEYS`, the file as the one entry of ``parts`` (what a one-part campaign
+    writes)."""
+    v = res.validation
+    doc = {
         "robcal_version": __version__,
+        "input": "data",
         "data": res.dataset.path,
         "robot": res.nominal.name,
         "method": res.options.method,
         "measurements": res.dataset.kind,
-        "units": "each parameter in the unit its row states (lengths mm, angles deg, scales 1); "
-        "rows as numbered in the data file (header = 1)",
+        "units": UNITS_NOTE,
         "n_poses": res.dataset.n_poses,
         "stations": list(res.dataset.station_labels),
         "calibration_rows": [int(r) for r in res.calibration_rows],
-        "identifiability": {
-            "candidates": list(res.report.candidates),
-            "rank": res.report.rank,
-            "chosen": list(res.report.chosen),
-            "condition_number": res.report.condition_number,
-            "singular_values": res.report.singular_values.tolist(),
-            "eliminated": [{"name": e.name, "reason": e.reason} for e in res.report.eliminated],
-        },
+        "identifiability": identifiability_dict(res.report),
         "fit": {
-            "rms_before": float(np.sqrt(np.mean(res.fit_before**2))),
-            "rms_after": float(np.sqrt(np.mean(res.fit_after**2))),
+            "rms_before": rms(res.fit_before),
+            "rms_after": rms(res.fit_after),
             "iterations": res.estimate.iterations,
             "converged": res.estimate.converged,
             "wall_s": res.estimate.wall_s,
         },
-        "validation": {
-            "kind": v.kind,
-            "n": int(v.rows.size),
-            "before": v.stats_before.as_dict(),
-            "before_tool": v.stats_tool.as_dict(),
-            "after": v.stats_after.as_dict(),
-            "rms_reduction": v.reduction,
-            "rms_reduction_against": "nominal_tool",
-            "rms_reduction_nominal": v.reduction_nominal,
-        },
+        "validation": validation_dict(v, res.dataset.kind),
         "split": res.split,
-        "verdict": {
-            "helps": res.verdict.helps,
-            "reason": res.verdict.reason,
-            "sign_test_p": res.verdict.p,
-            "share_of_poses_closer": res.verdict.better,
-            **_handout_dict(res),
-        },
+        "verdict": {**verdict_dict(res.verdict), **_handout_dict(res)},
         "baselines": {"nominal": v.stats_before.as_dict(), "nominal_tool": v.stats_tool.as_dict()},
         "parameters": parameters_list(res.parameters),
         **_trust_dict(res),
         "correlations": [{"a": a, "b": b, "rho": r} for a, b, r in res.correlations],
-        "suspected_outliers": [{"row": s.row, "reason": s.reason} for s in res.outliers],
-        "tcp_contradictions": [{"row": s.row, "reason": s.reason} for s in res.tcp_flags],
+        "suspected_outliers": [{"part": _part_name(res), "row": s.row, "reason": s.reason}
+                               for s in res.outliers],
+        "tcp_contradictions": [{"part": _part_name(res), "row": s.row, "reason": s.reason}
+                               for s in res.tcp_flags],
         "dropped_rows": res.dropped_rows,
         "segments": None if res.segments is None else res.segments.as_dict(),
         "warnings": res.warnings,
+        "parts": {_part_name(res): _file_part(res)},
+    }  # fmt: skip
+    return in_order(doc, RESULT_KEYS)
+
+
+def identifiability_dict(r: IdentifiabilityReport) -> dict[str, Any]:
+    """The identifiability analysis: candidates, rank, the chosen subset, what was left out."""
+    return {
+        "candidates": list(r.candidates),
+        "rank": r.rank,
+        "chosen": list(r.chosen),
+        "condition_number": r.condition_number,
+        "singular_values": r.singular_values.tolist(),
+        "eliminated": [{"name": e.name, "reason": e.reason} for e in r.eliminated],
     }
+
+
+def _part_name(res: CalibrationResult) -> str:
+    """The file's name as a part (its stem, as a one-file campaign names it)."""
+    return Path(res.dataset.path).stem
+
+
+def _file_part(res: CalibrationResult) -> dict[str, Any]:
+    """The file as a campaign's part: :data:`PART_KEYS`."""
+    d, v, t = res.dataset, res.validation, res.trust
+    part = {
+        "instrument": "drawwire" if d.positions is None else "tracker-position",
+        "file": d.path,
+        "use": "both",
+        "sigma_mm": float(res.model.sigma),
+        "noise_mm": res.prior.noise,
+        "measurements": d.kind,
+        "n_poses": d.n_poses,
+        "identify_rows": int(res.calibration_rows.size),
+        "validate_rows": int(v.rows.size),
+        "stations": list(d.station_labels),
+        "calibration_rows": [int(r) for r in res.calibration_rows],
+        "dropped_rows": res.dropped_rows,
+        "validation": {**validation_dict(v, d.kind), "rows": [int(r) for r in v.rows]},
+        "verdict": verdict_dict(res.verdict),
+        "adequacy": adequacy_dict(t.adequacy, t.serial),
+        "residual_structure": structure_list(t.structure),
+    }
+    return in_order(part, PART_KEYS)
 
 
 def _handout_dict(res: CalibrationResult) -> dict[str, Any]:
@@ -107,23 +196,15 @@ def _handout_dict(res: CalibrationResult) -> dict[str, Any]:
     the refusals and the likely causes (:mod:`robcal.handout`)."""
     h = res.handout
     if h is None:
-        return {}
+        return {"model_written_without_force": res.writes_model, "refusals": [], "causes": [],
+                "positions": None, "tail": None}  # fmt: skip
     out: dict[str, Any] = {
         "model_written_without_force": res.writes_model,
         "refusals": list(h.refusals),
         "causes": [{"kind": c.kind, "sentence": c.sentence} for c in h.causes],
     }
-    gain = res.trust.positions
-    if gain is not None:
-        out["positions"] = {
-            "prior_mm": gain.prior,
-            "posterior_mm": gain.posterior,
-            "ratio": gain.ratio,
-            "over": "joint limits",
-            "note": "predicted 1-sigma position error of the tool point over the joint limits "
-            "from the tolerances alone (prior) and after the campaign (posterior), over the "
-            "parameters that have a tolerance",
-        }
+    out["positions"] = positions_dict(res.trust.positions)
+    out["tail"] = None
     if h.tail is not None:
         t = h.tail
         out["tail"] = {"p95_after": t.p95_after, "p95_baseline": t.p95_baseline,
@@ -132,7 +213,22 @@ def _handout_dict(res: CalibrationResult) -> dict[str, Any]:
     return out
 
 
-def _effective_dict(c: EffectiveCount | None) -> dict[str, Any]:
+def positions_dict(gain: PositionGain | None) -> dict[str, Any] | None:
+    """The predicted position error over the joint limits before and after the campaign."""
+    if gain is None:
+        return None
+    return {
+        "prior_mm": gain.prior,
+        "posterior_mm": gain.posterior,
+        "ratio": gain.ratio,
+        "over": "joint limits",
+        "note": "predicted 1-sigma position error of the tool point over the joint limits "
+        "from the tolerances alone (prior) and after the campaign (posterior), over the "
+        "parameters that have a tolerance",
+    }
+
+
+def effective_dict(c: EffectiveCount | None) -> dict[str, Any]:
     """The readings the prior weighed them as: serially correlated ones count as fewer."""
     if c is None:
         return {}
@@ -143,11 +239,19 @@ def _effective_dict(c: EffectiveCount | None) -> dict[str, Any]:
             "of 0)"}  # fmt: skip
 
 
-def prior_dict(prior: PriorSummary, of_poses: int) -> dict[str, Any]:
-    """The prior and its prior-strength curve (``of_poses``: the poses the curve could use)."""
+def prior_dict(
+    prior: PriorSummary, of_poses: int, noise_mm: float | None, noise_factor: float | None
+) -> dict[str, Any]:
+    """The prior and its prior-strength curve (``of_poses``: the poses the curve could use),
+    with the noise level the readings were whitened by, in mm (None for parts of several
+    sigmas) and as a factor on the stated sigma."""
     return {
         "kind": prior.kind,
-        "noise_mm": prior.noise,
+        "noise_mm": noise_mm,
+        "noise_factor": noise_factor,
+        "noise_note": "the noise level the prior whitened the readings by: noise_mm (null "
+        "without a prior, or for parts of different sigmas: see each part's noise_mm), "
+        "noise_factor the same as a factor on the stated sigma",
         "curve": [
             {
                 "tolerance_factor": f,
@@ -168,6 +272,22 @@ def prior_dict(prior: PriorSummary, of_poses: int) -> dict[str, Any]:
     }
 
 
+def joint_usage_list(joints: Sequence[JointUse]) -> list[dict[str, Any]]:
+    """Each joint's range in the campaign against its limits (deg)."""
+    return [
+        {
+            "joint": u.joint,
+            "min_deg": float(np.degrees(u.low)),
+            "max_deg": float(np.degrees(u.high)),
+            "span_deg": float(np.degrees(u.span)),
+            "limit_min_deg": float(np.degrees(u.q_min)),
+            "limit_max_deg": float(np.degrees(u.q_max)),
+            "share_of_limits": u.fraction,
+        }
+        for u in joints
+    ]
+
+
 def structure_list(structures: Sequence[Structure]) -> list[dict[str, Any]]:
     """The residual's structure: per variable its correlation and smoothed-trend share."""
     return [
@@ -185,14 +305,20 @@ def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
     """The keys of what the result can be trusted for (issue-named, stable)."""
     t = res.trust
     a = t.adequacy
+    noise = res.prior.noise
     return {
         "tolerances": {
             p.name: None if p.tolerance is None else to_display(p.tolerance, p.unit)
             for p in res.parameters
         },
         "prior": {
-            **prior_dict(res.prior, res.dataset.n_poses - len(res.dropped_rows)),
-            **_effective_dict(t.effective),
+            **prior_dict(
+                res.prior,
+                res.dataset.n_poses - len(res.dropped_rows),
+                noise,
+                None if noise is None else noise / float(res.model.sigma),
+            ),
+            **effective_dict(t.effective),
         },
         "determined": {d.name: d.status for d in t.determination},
         "determination_sentence": t.sentence,
@@ -200,26 +326,8 @@ def _trust_dict(res: CalibrationResult) -> dict[str, Any]:
         "implausible_details": [
             {"name": x.name, "factor": x.factor, "sentence": x.sentence} for x in t.implausible
         ],
-        "joint_usage": [
-            {
-                "joint": u.joint,
-                "min_deg": float(np.degrees(u.low)),
-                "max_deg": float(np.degrees(u.high)),
-                "span_deg": float(np.degrees(u.span)),
-                "limit_min_deg": float(np.degrees(u.q_min)),
-                "limit_max_deg": float(np.degrees(u.q_max)),
-                "share_of_limits": u.fraction,
-            }
-            for u in t.joints
-        ],
-        "adequacy": {
-            "residual_rms": a.residual_rms,
-            "sigma": a.sigma,
-            "ratio": a.ratio,
-            "explained": a.explained,
-            "limit": a.limit,
-            "serial_correlation": t.serial,
-        },
+        "joint_usage": joint_usage_list(t.joints),
+        "adequacy": adequacy_dict(a, t.serial),
         "residual_structure": structure_list(t.structure),
         "predicted_std_mm": {"inside": t.outside.inside, "limits": t.outside.limits},
     }

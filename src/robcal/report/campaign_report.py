@@ -13,19 +13,33 @@ from typing import Any
 import numpy as np
 
 from robcal import __version__
-from robcal.campaign import ERROR_KIND, CampaignResult, PartValidation
+from robcal.calibration import PriorSummary, Validation
+from robcal.campaign import ERROR_KIND, CampaignResult, Part
 from robcal.io.robot_file import robot_to_yaml
 from robcal.io.urdf import write_urdf
 from robcal.outputs import output_dir
+from robcal.pipeline.parts import ONE_FILE
 from robcal.report import plots
 from robcal.report.calibration_report import (
+    PART_KEYS,
     REPORT_STYLE,
+    RESULT_KEYS,
+    UNITS_NOTE,
+    adequacy_dict,
     curve_table,
+    effective_dict,
+    identifiability_dict,
     img_tag,
+    in_order,
+    joint_usage_list,
     parameters_list,
+    positions_dict,
     predicted_sentence,
     prior_dict,
+    rms,
     structure_list,
+    validation_dict,
+    verdict_dict,
 )
 
 #: Every file :func:`write_campaign` writes: a folder holding any of them holds earlier results.
@@ -43,126 +57,154 @@ MODEL_ROWS = (
 )
 
 
-def part_dict(pv: PartValidation) -> dict[str, Any]:
-    """One part's validation: its error statistics (mm) under the three models, the reduction
-    against the tool-fitted baseline and the verdict."""
-    v = pv.validation
-    out: dict[str, Any] = {
-        "name": pv.name,
-        "instrument": pv.instrument,
-        "error": pv.kind,
-        "n": int(v.rows.size),
-        "rows": [int(r) for r in v.rows],
-        "before": v.stats_before.as_dict(),
-        "before_tool": v.stats_tool.as_dict(),
-        "after": v.stats_after.as_dict(),
-        "rms_reduction": v.reduction,
-        "rms_reduction_nominal": v.reduction_nominal,
-        "verdict": {"helps": pv.verdict.helps, "reason": pv.verdict.reason,
-                    "sign_test_p": pv.verdict.p, "share_closer": pv.verdict.better},
+def _part_entry(res: CampaignResult, p: Part) -> dict[str, Any]:
+    """One part's section of ``parts`` (:data:`PART_KEYS`): its file and sigma, its rows, its
+    validation and verdict (None when it only identifies), how the fit explains it (None when
+    it only validates)."""
+    rows = res.rows.get(p.name)
+    pv = next((v for v in res.validations if v.name == p.name), None)
+    fit = next((f for f in res.fits if f.name == p.name), None)
+    entry: dict[str, Any] = {
+        "instrument": p.instrument,
+        "file": str(p.file),
+        "use": p.use,
+        "sigma_mm": p.sigma,
+        "noise_mm": None if res.noise is None else res.noise * p.sigma,
+        "measurements": ERROR_KIND[p.instrument],
+        "n_poses": 0 if rows is None else rows.n,
+        "identify_rows": res.counts[p.name][0],
+        "validate_rows": res.counts[p.name][1],
+        "stations": [] if rows is None else list(rows.stations),
+        "calibration_rows": [] if rows is None else [int(r) for r in rows.identify],
+        "dropped_rows": [] if rows is None else list(rows.dropped),
+        "validation": None if pv is None else {**validation_dict(pv.validation, pv.kind),
+                                               "rows": [int(r) for r in pv.validation.rows]},
+        "verdict": None if pv is None else verdict_dict(pv.verdict),
+        "adequacy": None if fit is None else adequacy_dict(fit.adequacy, fit.serial),
+        "residual_structure": [] if fit is None else structure_list(fit.structure),
     }  # fmt: skip
-    if pv.orientation is not None:
-        out["orientation_deg"] = {k: s.as_dict() for (_, k), s in zip(MODEL_ROWS, pv.orientation,
-                                                                     strict=True)}  # fmt: skip
-    return out
+    if pv is not None and pv.orientation is not None:
+        entry["orientation_deg"] = {k: s.as_dict() for (_, k), s in zip(MODEL_ROWS, pv.orientation,
+                                                                       strict=True)}  # fmt: skip
+    return in_order(entry, PART_KEYS)
 
 
-def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
-    """A JSON-ready summary. Lengths in mm, angles in deg, rows as numbered in each file."""
-    r = res.report
+def _pooled_validation(res: CampaignResult) -> Validation:
+    """Every validating part's rows at once (mm: distances, position lengths, bar lengths)."""
+    vs = [pv.validation for pv in res.validations]
+    kind = vs[0].kind if len(vs) == 1 else "; ".join(v.kind for v in vs)
+    return Validation(kind, np.concatenate([v.rows for v in vs]),
+                      np.concatenate([v.before for v in vs]), np.concatenate([v.after for v in vs]),
+                      np.concatenate([v.tool for v in vs]))  # fmt: skip
+
+
+def _prior(res: CampaignResult) -> dict[str, Any]:
+    """The prior and its curve (an empty curve when none was asked for); the noise level is a
+    factor on each part's sigma, in mm when the identifying parts state one sigma."""
+    prior = res.prior or PriorSummary(res.options.prior, res.noise, ())
+    ident = [p for p in res.campaign.parts if res.counts[p.name][0]]
+    sigmas = {p.sigma for p in ident}
+    mm = None if res.noise is None or len(sigmas) != 1 else res.noise * sigmas.pop()
+    of = sum(r.n - len(r.dropped) for name, r in res.rows.items() if res.counts[name][0])
+    return {**prior_dict(prior, of, mm, res.noise), **effective_dict(res.effective)}
+
+
+def _trust(res: CampaignResult) -> dict[str, Any]:
+    """What the result can be trusted for: the keys :func:`result_to_dict` has."""
+    pooled = res.pooled
+    assert pooled is not None
     return {
-        "robcal_version": __version__,
-        "campaign": res.campaign.path,
-        "robot": res.nominal.name,
-        "method": res.options.method,
-        "prior": res.options.prior,
-        "noise_factor": res.noise,
-        "noise_note": "the prior's noise level as a factor on each part's stated sigma (each "
-        "part's noise_mm); null without a prior",
-        "units": "each parameter in the unit its row states (lengths mm, angles deg, scales 1); "
-        "rows as numbered in each data file (header = 1)",
-        "parts": [
-            {
-                "name": p.name,
-                "instrument": p.instrument,
-                "file": str(p.file),
-                "use": p.use,
-                "sigma_mm": p.sigma,
-                "noise_mm": None if res.noise is None else res.noise * p.sigma,
-                "identify_rows": res.counts[p.name][0],
-                "validate_rows": res.counts[p.name][1],
-            }
-            for p in res.campaign.parts
-        ],
-        "identifiability": {
-            "candidates": list(r.candidates),
-            "rank": r.rank,
-            "chosen": list(r.chosen),
-            "condition_number": r.condition_number,
-            "singular_values": r.singular_values.tolist(),
-            "eliminated": [{"name": e.name, "reason": e.reason} for e in r.eliminated],
-        },
-        "fit": {
-            "iterations": res.estimate.iterations,
-            "converged": res.estimate.converged,
-            "residual_rms_mm": {f.name: f.adequacy.residual_rms for f in res.fits},
-            "adequacy": [
-                {
-                    "parts": f.name,
-                    "instrument": f.instrument,
-                    "residual_rms": f.adequacy.residual_rms,
-                    "sigma": f.adequacy.sigma,
-                    "ratio": f.adequacy.ratio,
-                    "explained": f.adequacy.explained,
-                    "serial_correlation": f.serial,
-                    "residual_structure": structure_list(f.structure),
-                }
-                for f in res.fits
-            ],
-        },
-        "prior_curve": None if res.prior is None else _campaign_prior(res),
-        "predicted_std_mm": None
-        if res.outside is None
-        else {"inside": res.outside.inside, "limits": res.outside.limits},
-        "validation": [part_dict(v) for v in res.validations],
-        "verdict": {
-            "helps": res.verdict.helps,
-            "reason": res.verdict.reason,
-            "sign_test_p": res.verdict.p,
-            "share_closer": res.verdict.better,
-        },
-        "parameters": parameters_list(res.parameters),
-        "suspected_outliers": [
-            {"part": o.part, "row": o.suspect.row, "reason": o.suspect.reason} for o in res.outliers
-        ],
+        "tolerances": {p["name"]: p["tolerance"] for p in parameters_list(res.parameters)},
+        "prior": _prior(res),
+        "determined": {d.name: d.status for d in res.determination},
+        "determination_sentence": res.sentence,
         "implausible": [x.name for x in res.implausible],
         "implausible_details": [
             {"name": x.name, "factor": x.factor, "sentence": x.sentence} for x in res.implausible
         ],
-        "determination_sentence": res.sentence,
-        "correlations": [{"a": a, "b": b, "rho": rho} for a, b, rho in res.correlations],
-        "warnings": res.warnings,
+        "joint_usage": joint_usage_list(res.joints),
+        "adequacy": adequacy_dict(pooled.adequacy, pooled.serial),
+        "residual_structure": structure_list(pooled.structure),
+        "predicted_std_mm": None
+        if res.outside is None
+        else {"inside": res.outside.inside, "limits": res.outside.limits},
     }
 
 
-def _campaign_prior(res: CampaignResult) -> dict[str, Any]:
-    """:func:`prior_dict` with the campaign's noise level stated as the factor it is."""
-    assert res.prior is not None
-    out = prior_dict(res.prior, sum(i for i, _ in res.counts.values()))
-    out["noise_factor"] = out.pop("noise_mm")
-    return out
+def _verdict(res: CampaignResult) -> dict[str, Any]:
+    """The campaign's verdict (every validating part helps) with the hand-out keys."""
+    n = len(res.implausible)
+    refusals = [f"{n} change(s) beyond 3 tolerances: no built robot is that far from its "
+                "drawing"] if n else []  # fmt: skip
+    return {**verdict_dict(res.verdict), "model_written_without_force": res.verdict.helps and not n,
+            "refusals": refusals, "causes": [], "positions": positions_dict(res.positions),
+            "tail": None}  # fmt: skip
+
+
+def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
+    """A JSON-ready summary: :data:`~robcal.report.calibration_report.RESULT_KEYS`, each figure
+    over every part (pooled), then each part's under ``parts``. Lengths in mm, angles in deg,
+    rows as numbered in each file (``calibration_rows`` and ``dropped_rows`` part after part)."""
+    v = _pooled_validation(res)
+    parts = res.campaign.parts
+    pooled = res.pooled
+    assert pooled is not None
+    rows = [res.rows[p.name] for p in parts if p.name in res.rows]
+    doc = {
+        "robcal_version": __version__,
+        "input": "data" if res.campaign.description == ONE_FILE else "campaign",
+        "data": res.campaign.path,
+        "robot": res.nominal.name,
+        "method": res.options.method,
+        "measurements": ", ".join(dict.fromkeys(ERROR_KIND[p.instrument] for p in parts)),
+        "units": UNITS_NOTE,
+        "n_poses": sum(r.n for r in rows),
+        "stations": list(dict.fromkeys(s for r in rows for s in r.stations)),
+        "calibration_rows": [int(i) for r in rows for i in r.identify],
+        "identifiability": identifiability_dict(res.report),
+        "fit": {"rms_before": rms(pooled.before), "rms_after": rms(pooled.after),
+                "iterations": res.estimate.iterations, "converged": res.estimate.converged,
+                "wall_s": res.estimate.wall_s},
+        "validation": validation_dict(v, ", ".join(dict.fromkeys(p.kind
+                                                                 for p in res.validations))),
+        "split": v.kind,
+        "verdict": _verdict(res),
+        "baselines": {"nominal": v.stats_before.as_dict(), "nominal_tool": v.stats_tool.as_dict()},
+        "parameters": parameters_list(res.parameters),
+        **_trust(res),
+        "correlations": [{"a": a, "b": b, "rho": rho} for a, b, rho in res.correlations],
+        "suspected_outliers": [
+            {"part": o.part, "row": o.suspect.row, "reason": o.suspect.reason} for o in res.outliers
+        ],
+        "tcp_contradictions": [],
+        "dropped_rows": [i for r in rows for i in r.dropped],
+        "segments": None,
+        "warnings": res.warnings,
+        "parts": {p.name: _part_entry(res, p) for p in parts},
+    }  # fmt: skip
+    return in_order(doc, RESULT_KEYS)
 
 
 def headline(d: dict[str, Any]) -> str:
     """The verdict in one sentence."""
     if d["verdict"]["helps"]:
         cells = "; ".join(
-            f"{v['name']} {v['after']['rms']:.4f} mm RMS {v['error']} error against "
+            f"{name} {v['after']['rms']:.4f} mm RMS {v['error']} error against "
             f"{v['before_tool']['rms']:.4f} mm tool-fitted"
-            for v in d["validation"]
+            for name, v in _validating(d)
         )
         return f"The calibration helps on every part that validates ({cells})."
     return f"The fit did not help: {d['verdict']['reason']}."
+
+
+def _validating(d: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """(name, validation) of every part of :func:`campaign_to_dict` that validates."""
+    return [(name, p["validation"]) for name, p in d["parts"].items() if p["validation"]]
+
+
+def _identifying(d: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """(name, part) of every part of :func:`campaign_to_dict` the fit explains."""
+    return [(name, p) for name, p in d["parts"].items() if p["adequacy"]]
 
 
 def _table(header: list[str], rows: list[list[str]]) -> str:
@@ -185,13 +227,13 @@ def _trust_html(d: dict[str, Any]) -> str:
     """The prior-strength curve, each fit's residual structure and the predicted accuracy."""
     e = html.escape
     out = []
-    if d["prior_curve"] is not None:
+    if d["prior"]["curve"]:
         out.append("<h2>Prior strength</h2><p>Blocked 5-fold validation RMS with the "
-                   "tolerances scaled.</p>" + curve_table(d["prior_curve"]))  # fmt: skip
+                   "tolerances scaled.</p>" + curve_table(d["prior"]))  # fmt: skip
     structure = _table(
-        ["Identifying parts", "Residual against", "Correlation", "Share explained by the trend"],
-        [[a["parts"], s["variable"], f"{s['correlation']:+.2f}", f"{100 * s['trend_share']:.0f}%"]
-         for a in d["fit"]["adequacy"] for s in a["residual_structure"]],
+        ["Identifying part", "Residual against", "Correlation", "Share explained by the trend"],
+        [[name, s["variable"], f"{s['correlation']:+.2f}", f"{100 * s['trend_share']:.0f}%"]
+         for name, p in _identifying(d) for s in p["residual_structure"]],
     )  # fmt: skip
     out.append(f"<h2>Residual structure</h2>{structure}")
     if d["suspected_outliers"]:
@@ -211,21 +253,23 @@ def campaign_html(res: CampaignResult, figures: dict[str, Path] | None = None) -
     when = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     parts = _table(
         ["Part", "Instrument", "File", "Sigma (mm)", "Identify rows", "Validate rows"],
-        [[p["name"], p["instrument"], p["file"], f"{p['sigma_mm']:g}", str(p["identify_rows"]),
-          str(p["validate_rows"])] for p in d["parts"]],
+        [[name, p["instrument"], p["file"], f"{p['sigma_mm']:g}", str(p["identify_rows"]),
+          str(p["validate_rows"])] for name, p in d["parts"].items()],
     )  # fmt: skip
     rows = []
-    for v in d["validation"]:
+    for name, v in _validating(d):
+        verdict = d["parts"][name]["verdict"]
         for label, key in MODEL_ROWS:
-            rows.append([v["name"], f"{v['error']} ({v['n']} rows)", label,
+            rows.append([name, f"{v['error']} ({v['n']} rows)", label,
                          *(f"{v[key][k]:.4f}" for k in ("max", "mean", "rms"))])  # fmt: skip
-        rows.append([v["name"], "", "verdict", "helps" if v["verdict"]["helps"] else
-                     "does not help", f"p = {v['verdict']['sign_test_p']:.2g}", ""])  # fmt: skip
+        rows.append([name, "", "verdict", "helps" if verdict["helps"] else
+                     "does not help", f"p = {verdict['sign_test_p']:.2g}", ""])  # fmt: skip
     validation = _table(["Part", "Error", "Model", "Max (mm)", "Mean (mm)", "RMS (mm)"], rows)
     fits = _table(
-        ["Identifying parts", "Instrument", "Residual RMS (mm)", "Stated sigma (mm)", "Ratio"],
-        [[a["parts"], a["instrument"], f"{a['residual_rms']:.4g}", f"{a['sigma']:g}",
-          f"{a['ratio']:.1f}"] for a in d["fit"]["adequacy"]],
+        ["Identifying part", "Instrument", "Residual RMS (mm)", "Stated sigma (mm)", "Ratio"],
+        [[name, p["instrument"], f"{p['adequacy']['residual_rms']:.4g}",
+          f"{p['adequacy']['sigma']:g}", f"{p['adequacy']['ratio']:.1f}"]
+         for name, p in _identifying(d)],
     )  # fmt: skip
     params = _table(
         ["Parameter", "Unit", "Nominal or start", "Identified error", "Std", "Tolerance", "Data"],
@@ -241,8 +285,9 @@ def campaign_html(res: CampaignResult, figures: dict[str, Path] | None = None) -
 <title>robcal campaign report: {e(d["robot"])}</title>
 <style>{REPORT_STYLE}</style></head><body>
 <h1>Calibration of {e(d["robot"])} from a campaign</h1>
-<p>Campaign <code>{e(d["campaign"])}</code>. Method <b>{e(d["method"])}</b>, prior
-{e(d["prior"])}. robcal {e(d["robcal_version"])}, {when}. Lengths in mm, angles in degrees.</p>
+<p>Campaign <code>{e(d["data"])}</code>. Method <b>{e(d["method"])}</b>, prior
+{e(d["prior"]["kind"])}. robcal {e(d["robcal_version"])}, {when}. Lengths in mm, angles in
+degrees.</p>
 <p class="verdict{"" if d["verdict"]["helps"] else " bad"}">{e(headline(d))}</p>
 <h2>Parts</h2>{parts}
 <h2>Validation</h2><p>Each part's validation rows, under the nominal robot with the instruments
