@@ -87,6 +87,24 @@ def test_a_mixed_campaign_gets_every_diagnosis_per_part(tmp_path: Path) -> None:
     assert res.noise is not None and res.noise > 0
     for name, (sigma, noise) in sigmas.items():
         assert noise == pytest.approx(res.noise * sigma), name
+    # the one schema: --data's keys, each figure over every part, then each part's own
+    from robcal.report.calibration_report import PART_KEYS, RESULT_KEYS
+
+    assert list(doc) == list(RESULT_KEYS) and doc["input"] == "campaign"
+    parts = doc["parts"]
+    assert list(parts) == ["wires", "bar", "tracker"]
+    assert all(list(p)[: len(PART_KEYS)] == list(PART_KEYS) for p in parts.values())
+    each = [p["validation"] for p in parts.values()]
+    assert doc["validation"]["n"] == sum(v["n"] for v in each) == len(
+        [r for v in each for r in v["rows"]])  # fmt: skip
+    pooled = sum(v["n"] * v["after"]["rms"] ** 2 for v in each) / doc["validation"]["n"]
+    assert doc["validation"]["after"]["rms"] == pytest.approx(np.sqrt(pooled), rel=1e-12)
+    assert doc["baselines"]["nominal_tool"] == doc["validation"]["before_tool"]
+    ratios = [(p["adequacy"]["ratio"], p["adequacy"]["sigma"]) for p in parts.values()]
+    assert min(r for r, _ in ratios) <= doc["adequacy"]["ratio"] <= max(r for r, _ in ratios)
+    assert doc["measurements"] == "distance, length, position"
+    assert doc["n_poses"] == sum(p["n_poses"] for p in parts.values())
+    assert doc["calibration_rows"] == [r for p in parts.values() for r in p["calibration_rows"]]
     page = campaign_html(res)
     assert "<h2>Prior strength</h2>" in page and "<h2>Accuracy outside the data</h2>" in page
     assert page.count("<td>bar</td><td>joint 1</td>") == 1  # the structure, part by part
