@@ -42,6 +42,8 @@ from robcal.problems import (
     PoseProblem,
     Problem,
 )
+from robcal.problems.combined import CombinedPiece
+from robcal.problems.streamed import chunks
 from robcal.rotations import rpy_matrix
 
 N_POSES = 12
@@ -314,6 +316,14 @@ def _combined() -> CombinedProblem:
     return CombinedProblem((point, pairs, poses), (0.02, 0.01, None), ())
 
 
+def _combined_piece(k: int) -> CombinedPiece:
+    """Part ``k``'s rows of :func:`_combined` as the streamed pass reduces them (a run of 5
+    poses of the draw-wire part, the bar and the 6D part whole)."""
+    whole = _combined()
+    return next(p for p in chunks(whole, 5) if isinstance(p, CombinedPiece) and
+                p.rows.instrument == whole.parts[k].instrument)  # fmt: skip
+
+
 PROBLEMS: dict[str, Callable[[], Any]] = {
     "point": lambda: _readings_problem(*_point()),
     "stations": lambda: _readings_problem(*_stations()),
@@ -325,6 +335,8 @@ PROBLEMS: dict[str, Callable[[], Any]] = {
     "pairs": _pair_problem,
     "poses": _pose_problem,
     "combined": _combined,
+    "combined, a run of one part": lambda: _combined_piece(0),
+    "combined, the pairs part": lambda: _combined_piece(1),
     "joint block": _with_joint_block,
     "joint block, two instruments": _pairs_with_joint_block,
     "joint block with pose data": _loaded_joint_block,

@@ -184,6 +184,11 @@ class CombinedPiece(ProblemBase):
         """The part's characteristic length (mm)."""
         return self.rows.characteristic_length
 
+    def split(self, full: ArrayLike) -> tuple[Robot, object]:
+        """The robot and the part's own vector, as its rows' problem splits them."""
+        x = np.asarray(full, dtype=np.float64)
+        return self.rows.split(x[self._map])
+
     def raw_residuals(self, full: FloatArray, jac: bool) -> tuple[FloatArray, FloatArray | None]:
         """These rows' unweighted residuals and their Jacobian for every combined parameter."""
         r, Jp = self.rows.raw_residuals(full[self._map], jac)
