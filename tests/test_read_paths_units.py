@@ -267,11 +267,11 @@ def _campaign_files(tmp_path: Path) -> None:
         )
 
 
-def _same_result(ref: CampaignResult, si: CampaignResult) -> None:
+def _same_result(ref: CampaignResult, si: CampaignResult, of_std: float = 1e-6) -> None:
     assert [p.name for p in si.parameters] == [p.name for p in ref.parameters]
     assert len(ref.parameters) >= 20 and ref.verdict.helps, ref.verdict.reason
     for a, b in zip(ref.parameters, si.parameters, strict=True):
-        assert abs(a.error - b.error) <= 1e-6 * a.std, (a.name, a.error, b.error)
+        assert abs(a.error - b.error) <= of_std * a.std, (a.name, a.error, b.error)
     assert [v.name for v in si.validations] == [v.name for v in ref.validations]
     for va, vb in zip(ref.validations, si.validations, strict=True):
         np.testing.assert_allclose(vb.validation.after, va.validation.after, atol=1e-7)
@@ -281,11 +281,21 @@ def _same_result(ref: CampaignResult, si: CampaignResult) -> None:
     assert si.counts == ref.counts
 
 
+#: How far apart (in std) the fits of the same readings in two units may stop: the dense LM
+#: (scipy) takes its last small step; the streamed LM stops when the next step promises less
+#: than 1e-12 of the cost, leaving up to about 1e-6 sqrt(readings) std untaken (2e-6 std
+#: here, on the 6D campaign).
+STOPS_WITHIN = {"dense": 1e-6, "streamed": 1e-5}
+
+
+@pytest.mark.parametrize("solver", ["dense", "streamed"])
 @pytest.mark.parametrize("name", ["campaign", "pose_campaign"])
-def test_a_campaign_in_m_and_rad_calibrates_as_in_mm_and_deg(tmp_path: Path, name: str) -> None:
+def test_a_campaign_in_m_and_rad_calibrates_as_in_mm_and_deg(
+    tmp_path: Path, name: str, solver: str
+) -> None:
     _campaign_files(tmp_path)
     nominal = _robot()
-    opts = CalibrationOptions(curve=False)
+    opts = CalibrationOptions(curve=False, solver=solver)
     ref = calibrate_campaign(nominal, load_campaign(tmp_path / f"{name}_mm.yaml"), opts)
     si = calibrate_campaign(nominal, load_campaign(tmp_path / f"{name}_m.yaml"), opts)
-    _same_result(ref, si)
+    _same_result(ref, si, STOPS_WITHIN[solver])
