@@ -60,3 +60,23 @@ def test_a_mixed_campaign_streamed_is_the_dense_fit(tmp_path) -> None:  # type: 
             np.testing.assert_allclose(getattr(a.validation, m), getattr(b.validation, m),
                                        rtol=0, atol=1e-5)  # fmt: skip
     assert fast.verdict.helps and slow.verdict.helps
+
+
+def test_a_large_combination_is_screened_on_a_subsample(
+    er20: Robot, rng: np.random.Generator
+) -> None:
+    """The robust screening fit of a streamed campaign runs on evenly spaced poses of its
+    draw-wire and tracker parts (the bar whole) and judges every row: here 30 of the 102
+    readings parts' poses, its parameters within 3 std of the fit on every row."""
+    from robcal.estimators.lm import robust_lm
+    from robcal.streamed_calibration import combined_screening
+
+    candidates, _ = _combined(er20, rng)
+    problem = candidates.with_free(analyze(candidates).chosen)
+    whole = robust_lm(problem)
+    cut = combined_screening(problem, n=30)
+    assert cut.residuals.shape == (problem.n_measurements,)
+    np.testing.assert_allclose(cut.residuals, problem.residuals(cut.delta), rtol=0, atol=1e-12)
+    assert np.all(np.abs(cut.delta - whole.delta) < 3 * whole.std)
+    same = combined_screening(problem, n=1000)  # few enough poses: every row
+    np.testing.assert_allclose(same.delta, whole.delta, rtol=0, atol=1e-12)

@@ -508,7 +508,12 @@ def _screen(
     estimate itself for ``lm_robust``), each part judged by its own robust scale; a reading
     :data:`GROSS_Z` robust sigma and 20 stated sigma off, identify or validation row, stops
     the run unless ``--drop-outliers`` or ``--method lm_robust`` (as for one file)."""
-    screening = fit.estimate if opts.method == "lm_robust" else robust_lm(fit.problem)
+    if opts.method == "lm_robust":
+        screening = fit.estimate
+    elif fit.streamed is not None:  # on at most SCREEN_POSES poses, as one file's
+        screening = streamed_calibration.combined_screening(fit.problem)
+    else:
+        screening = robust_lm(fit.problem)
     full = screening.full
     c, out = fit.combination, []
     for g in groups:

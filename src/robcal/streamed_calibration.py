@@ -30,7 +30,7 @@ from robcal.estimators.base import Estimate
 from robcal.estimators.lm import robust_lm
 from robcal.estimators.streamed import Point, streamed_lm, streamed_map
 from robcal.identifiability import IdentifiabilityReport, analyze
-from robcal.problems import Problem
+from robcal.problems import CombinedProblem, Problem
 from robcal.problems.base import ProblemBase
 from robcal.problems.streamed import Reduced, Stream, one_thread
 
@@ -102,6 +102,30 @@ def baseline(fit: StreamedFit, names: Sequence[str]) -> Estimate:
     start = Point(np.zeros(len(report.chosen)), fit.nominal.columns(report.chosen),
                   fit.nominal_residuals)  # fmt: skip
     return streamed_lm(stream, start)
+
+
+def combined_screening(problem: CombinedProblem, n: int = SCREEN_POSES) -> Estimate:
+    """:func:`screening_fit` of a campaign's combination: its draw-wire and tracker parts cut
+    to at most ``n`` evenly spaced poses in all (each its share), the other parts whole; the
+    residuals at every row of ``problem``."""
+    sizes = [p.n_poses if isinstance(p, Problem) else 0 for p in problem.parts]
+    total = sum(sizes)
+    with one_thread():
+        if total <= n:
+            return robust_lm(problem)
+        parts: list[ProblemBase] = []
+        for part, size in zip(problem.parts, sizes, strict=True):
+            if not isinstance(part, Problem):
+                parts.append(part)
+                continue
+            k = max(1, round(n * size / total))
+            sub = part.subset(np.unique(np.linspace(0, size - 1, k).round().astype(np.intp)))
+            sub.space = part.space
+            parts.append(sub)
+        cut = CombinedProblem(parts, problem.sigmas, problem.free)
+        cut.space = problem.space
+        est = robust_lm(cut)
+    return replace(est, residuals=problem.residuals(est.delta))
 
 
 def screening_fit(problem: Problem, n: int = SCREEN_POSES) -> Estimate:
