@@ -281,11 +281,14 @@ def _same_result(ref: CampaignResult, si: CampaignResult) -> None:
     assert si.counts == ref.counts
 
 
+@pytest.mark.parametrize("solver", ["dense", "streamed"])
 @pytest.mark.parametrize("name", ["campaign", "pose_campaign"])
-def test_a_campaign_in_m_and_rad_calibrates_as_in_mm_and_deg(tmp_path: Path, name: str) -> None:
+def test_a_campaign_in_m_and_rad_calibrates_as_in_mm_and_deg(
+    tmp_path: Path, name: str, solver: str
+) -> None:
     _campaign_files(tmp_path)
     nominal = _robot()
-    opts = CalibrationOptions(curve=False)
+    opts = CalibrationOptions(curve=False, solver=solver)
     ref = calibrate_campaign(nominal, load_campaign(tmp_path / f"{name}_mm.yaml"), opts)
     si = calibrate_campaign(nominal, load_campaign(tmp_path / f"{name}_m.yaml"), opts)
     _same_result(ref, si)
