@@ -165,10 +165,11 @@ WORDED = ("input", "data", "split", "validation.kind", "fit.wall_s", "parts.data
 @pytest.mark.slow
 def test_a_one_part_campaign_is_the_file_through_data(tmp_path: Path) -> None:
     """One result.json schema: a one-part campaign writes the keys and types ``--data`` writes
-    (the file as the one entry of ``parts``; ``segments``, the validation tail and the likely
-    causes empty, which a campaign does not look for yet), and every figure of both agrees to
+    (the file as the one entry of ``parts``; the validation tail and the likely causes empty,
+    which a campaign does not look for yet), and every figure of both agrees to
     1e-9: parameters and std, the validation of all three models, the prior-strength curve and
-    its baseline, adequacy, residual structure, predicted accuracy, effective readings. Both
+    its baseline, adequacy, residual structure, predicted accuracy, effective readings, the
+    runs the residual was searched for (``segments``: none found in either). Both
     run the streamed solver (the default ``--solver``)."""
     from robcal.calibration import calibrate
     from robcal.io import load_robot, read_dataset
@@ -181,17 +182,16 @@ def test_a_one_part_campaign_is_the_file_through_data(tmp_path: Path) -> None:
     one = result_to_dict(calibrate(robot, read_dataset(data, 6), CalibrationOptions()))
     many = campaign_to_dict(calibrate_campaign(robot, load_campaign(tmp_path / "c.yaml")))
     assert list(one) == list(many) == list(RESULT_KEYS)
-    assert {k: type(v) for k, v in one.items() if k != "segments"} == {
-        k: type(v) for k, v in many.items() if k != "segments"
-    }
+    assert {k: type(v) for k, v in one.items()} == {k: type(v) for k, v in many.items()}
     a, b = _tree(one), _tree(many)
-    # what a campaign does not look for yet (robcal.handout judges a single file): runs, the
+    # what a campaign does not look for yet (robcal.handout judges a single file): the
     # validation tail, the likely causes of a poor fit
-    nullable = ("segments", "verdict.tail", "verdict.causes")
+    nullable = ("verdict.tail", "verdict.causes")
     a = {k: v for k, v in a.items() if not k.startswith(nullable)}
     b = {k: v for k, v in b.items() if not k.startswith(nullable)}
     assert a == b
-    assert many["segments"] is None and many["verdict"]["tail"] is None
+    assert many["segments"] is not None and not many["segments"]["applied"]
+    assert many["verdict"]["tail"] is None
     assert many["verdict"]["causes"] == []
     x, y = _leaves(one), _leaves(many)
     x = {k: v for k, v in x.items() if not k.startswith(nullable)}

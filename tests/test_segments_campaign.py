@@ -65,12 +65,13 @@ def test_segments_auto_finds_the_re_zeroed_part_s_runs_and_none_in_the_clean_one
     r = CliRunner().invoke(app, [*args, "--no-curve", "--out", str(out)])
     assert r.exit_code == 0, r.output
     doc = json.loads((out / "result.json").read_text())
-    runs = {p["name"]: p["segments"] for p in doc["parts"]}
+    runs = {name: p["segments"] for name, p in doc["parts"].items()}
     assert runs["rezeroed"]["applied"] and runs["rezeroed"]["method"] == "auto"
     assert _near(runs["rezeroed"]["rows"]), runs
     assert runs["rezeroed"]["steps_mm"] == pytest.approx([2.0, -1.5], abs=0.02)
     assert not runs["clean"]["applied"] and runs["clean"]["rows"] == []
-    rms = {v["name"]: v["after"]["rms"] for v in doc["validation"]}
+    rms = {name: p["validation"]["after"]["rms"] for name, p in doc["parts"].items()
+           if p["validation"]}  # fmt: skip
     assert set(rms) == {"rezeroed", "clean"}
     assert max(rms.values()) <= FLOOR_LIMIT, rms
     assert "a new run starts at row" in " ".join(r.output.split())

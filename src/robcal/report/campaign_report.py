@@ -58,6 +58,14 @@ MODEL_ROWS = (
 )
 
 
+def _asked_runs(res: CampaignResult, p: Part) -> dict[str, Any] | None:
+    """A draw-wire or tracker-position part's runs as ``segments`` states them (those found
+    only, with ``applied`` false, when it asked for none, as for one file), else None."""
+    if p.name not in res.segments:
+        return None
+    return res.segments[p.name].as_dict()
+
+
 def _part_entry(res: CampaignResult, p: Part) -> dict[str, Any]:
     """One part's section of ``parts`` (:data:`PART_KEYS`): its file and sigma, its rows, its
     validation and verdict (None when it only identifies), how the fit explains it (None when
@@ -83,7 +91,7 @@ def _part_entry(res: CampaignResult, p: Part) -> dict[str, Any]:
         "verdict": None if pv is None else verdict_dict(pv.verdict),
         "adequacy": None if fit is None else adequacy_dict(fit.adequacy, fit.serial),
         "residual_structure": [] if fit is None else structure_list(fit.structure),
-        "segments": res.segments[p.name].as_dict() if p.name in res.segments else None,
+        "segments": _asked_runs(res, p),
     }  # fmt: skip
     if pv is not None and pv.orientation is not None:
         entry["orientation_deg"] = {k: s.as_dict() for (_, k), s in zip(MODEL_ROWS, pv.orientation,
@@ -182,8 +190,7 @@ def campaign_to_dict(res: CampaignResult) -> dict[str, Any]:
         ],
         "tcp_contradictions": [],
         "dropped_rows": [i for r in rows for i in r.dropped],
-        "segments": (res.segments[parts[0].name].as_dict()
-                     if len(parts) == 1 and parts[0].name in res.segments else None),
+        "segments": _asked_runs(res, parts[0]) if len(parts) == 1 else None,
         "warnings": res.warnings,
         "parts": {p.name: _part_entry(res, p) for p in parts},
     }  # fmt: skip
