@@ -108,7 +108,8 @@ def _print_explanation(explained: Any, data: Path) -> None:
     for col, justify in (("Candidate", "left"), ("Parameters added", "right"),
                          ("Blocked validation RMS", "right"), ("Change", "right"),
                          ("BIC change", "right"), ("Verdict", "left")):  # fmt: skip
-        table.add_column(col, justify=justify)  # type: ignore[arg-type]
+        # fold: a reason such as "no temperature_c column" wraps, never ends in an ellipsis
+        table.add_column(col, justify=justify, overflow="fold")  # type: ignore[arg-type]
     table.add_row("base" + (f" ({esc(','.join(ex.base.options.extras))})"
                             if ex.base.options.extras else ""),
                   "", f"{ex.base_rms:.4f}", "", "", "", end_section=True)  # fmt: skip
