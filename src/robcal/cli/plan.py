@@ -123,6 +123,13 @@ _Scheduler = Annotated[
     typer.Option(help="Run the curve's designs on a running dask cluster: tcp://HOST:PORT."),
 ]
 _Force = Annotated[bool, typer.Option("--force", help="Replace an earlier plan in --out.")]
+_Mix = Annotated[
+    str | None,
+    typer.Option(
+        help="Plan several instruments in one design, NAME:COUNT each, e.g. "
+        "drawwire:30,ballbar:20 (replaces --instrument and --poses; no curve)."
+    ),
+]
 
 
 @app.command()
@@ -164,14 +171,16 @@ def plan(
     workers: _Workers = 1,
     scheduler: _Scheduler = None,
     force: _Force = False,
+    mix: _Mix = None,
 ) -> None:
     """Plan a campaign before measuring: which poses, where the anchor, how many are enough."""
     from robcal.planning.candidates import DEFAULT_SINGULARITY, Constraints, joint_box_from_text
     from robcal.planning.request import PlanRequest, run_plan
+    from robcal.report.mix_report import MIX_FILES
     from robcal.report.plan_report import PLAN_FILES, write_plan
 
     try:
-        check_output_dir(out_dir, force, PLAN_FILES)
+        check_output_dir(out_dir, force, MIX_FILES if mix else PLAN_FILES)
         model = with_tool_and_payload(load_robot(robot), tool, payload)
         ext = parse_extras(extras)
         box = (joint_box_from_text(model, joint_box) if joint_box else
@@ -191,6 +200,8 @@ def plan(
             candidates, ext, tolerance or "", curve, seed, workers, scheduler, audit, cmap,
             planes, points, probe_radius,
         )  # fmt: skip
+        if mix is not None:
+            return _plan_mix(model, request, mix, out_dir, force)
         with Console(emoji=False, stderr=True).status("drawing candidates and planning") as status:
             result = run_plan(model, request, progress=status.update)
             status.update("writing the plan")
@@ -329,3 +340,39 @@ def _print_plan_table(result: Any) -> None:
             cells.append(f"{to_display(f.std, rec.unit):.3g}{mark}")
         t.add_row(esc(f"std {rec.name} ({display_unit(rec.unit)})"), *cells, tol)
     out.print(t)
+
+
+def _plan_mix(model: Any, request: Any, mix: str, out_dir: Path, force: bool) -> None:
+    """Plan and write a mix, and print each instrument's prediction: planned jointly, alone,
+    planned alone but calibrated together, random."""
+    from robcal.planning.mix import run_mix
+    from robcal.report.mix_report import validation_words, write_mix
+
+    with Console(emoji=False, stderr=True).status("drawing candidates and planning the mix"):
+        result = run_mix(model, request, mix)
+        files = write_mix(result, out_dir, force=force)
+    out.print(f"[bold]Mixed campaign plan[/bold] for {esc(result.robot.name)}: "
+              f"{', '.join(f'{p.setup.instrument} {p.q.shape[0]}' for p in result.parts)}; "
+              f"{len(result.free)} parameters identified together, criterion "
+              f"{result.criterion} {result.joint_value:.4g} (instruments planned separately: "
+              f"{result.separate_value:.4g})")  # fmt: skip
+    t = Table(title="predicted validation RMS / tool-point error RMS (mm)", title_justify="left")
+    for col in ("", "joint", "alone", "separate", "random"):
+        t.add_column(col, justify="right" if col else "left")
+    for plan, alone in zip(result.parts, result.alone, strict=True):
+        name = plan.setup.instrument
+        preds = (result.joint[name], alone, result.separate[name], result.random[name])
+        cells = [f"{p.validation_rms:.4g} / {p.position_rms:.4g}" for p in preds]
+        t.add_row(f"{name} ({plan.q.shape[0]})", *cells)
+    out.print(t)
+    for plan in result.parts:
+        say(f"  {plan.setup.instrument}: predicted validation RMS of "
+            f"{esc(validation_words(plan))}")  # fmt: skip
+        for w in plan.warnings:
+            say(f"  [yellow]warning:[/yellow] {esc(w)}")
+    say("  joint: planned together; alone: planned and calibrated alone; separate: planned "
+        "alone, calibrated together; random: random units, calibrated together")  # fmt: skip
+    say("wrote " + wrote(files.values()))
+    say(f"  next: measure each folder's poses.csv, save it with its readings as "
+        f"NAME/measured.csv, and run robcal calibrate --campaign "
+        f"{esc(files['campaign.yaml'])}")  # fmt: skip
