@@ -61,6 +61,8 @@ from robcal.robot import Robot
 
 FloatArray = NDArray[np.float64]
 
+#: Candidates of each instrument on which the mix's identifiable subset is analysed.
+JOINT_PROBE = 600
 #: Rounds of instrument-by-instrument re-selection (a round that improves nothing stops early).
 MIX_ROUNDS = 4
 
@@ -132,6 +134,7 @@ class _Part:
               else self.pool.label[idx])  # fmt: skip
         self.own_free, self.own_eliminated = identifiable_subset(robot, setup, self.pool.q[idx],
                                                                  st, extras)  # fmt: skip
+        self.probe_q, self.probe_station = self.pool.q[idx[:JOINT_PROBE]], st[:JOINT_PROBE]
         self.units = measurable(self.pool, setup, constraints)
         if self.units.pose.size < count:
             raise InputError(f"--mix {setup.instrument}:{count}: only {self.units.pose.size} "
@@ -233,14 +236,38 @@ class MixPlan:
     rounds: int
 
 
+def joint_subset(
+    robot: Robot, parts: Sequence[_Part]
+) -> tuple[tuple[str, ...], list[tuple[str, str]]]:
+    """What the instruments identify together, as ``robcal calibrate --campaign`` analyses
+    it: every parameter any instrument's own analysis considered (its subset and what it
+    eliminated), analysed on one :class:`~robcal.problems.CombinedProblem` of every
+    instrument's probe poses, each weighted by its sigma; the eliminated with the reason."""
+    from robcal.identifiability import analyze
+    from robcal.problems import CombinedProblem
+
+    considered: list[str] = []
+    for part in parts:
+        for name in (*part.own_free, *(n for n, _ in part.own_eliminated)):
+            if name not in considered:
+                considered.append(name)
+    problems = []
+    for part in parts:
+        have = part.names()
+        names = tuple(n for n in considered if n in have)
+        problems.append(problem_at(robot, part.setup, part.probe_q, part.probe_station, names))
+    combined = CombinedProblem(problems, [p.setup.sigma for p in parts], considered)
+    report = analyze(combined)
+    return report.chosen, [(e.name, e.reason) for e in report.eliminated]
+
+
 class _Mix:
     """The parts over their shared parameters: the joint blocks, prior and evaluation."""
 
     def __init__(self, robot: Robot, parts: list[_Part], criterion: str) -> None:
         self.robot, self.parts, self.criterion = robot, parts, criterion
-        union: list[str] = []
-        for part in parts:
-            union += [n for n in part.own_free if n not in union]
+        chosen, self.eliminated = joint_subset(robot, parts)
+        union = list(chosen)
         for part in parts:
             part.join(union)
         self.free = tuple(union)
@@ -406,7 +433,8 @@ def _part_plan(
     if part.setup.fixture is not None:
         check_design(robot, part.setup.fixture, q, part.units.station[chosen])
     planned = joint[name]
-    eliminated = [(n, why) for n, why in part.own_eliminated if n not in mix.free]
+    have = part.names()
+    eliminated = [(n, why) for n, why in mix.eliminated if n in have]
     sentence = summary_sentence(joint_usage(configurations(robot, q), robot), planned.found,
                                 what="plan")  # fmt: skip
     k = max(1, part.blocks.shape[1])
