@@ -150,3 +150,52 @@ def test_a_mixed_plan_simulated_and_calibrated_as_its_campaign(tmp_path: Path) -
     assert set(result["parts"]) == {"drawwire", "ballbar"}
     v = result["validation"]
     assert v["after"]["rms"] < 0.1 * v["before"]["rms"]
+
+
+@pytest.mark.slow
+def test_the_joint_prediction_is_what_simulated_calibrations_give() -> None:
+    """The mix's predicted validation RMS of each instrument against MAP fits of both parts
+    together (one CombinedProblem), the paper's errors as the truth, 8 noise seeds."""
+    from robcal.estimators.map import maximum_a_posteriori
+    from robcal.measurements.pair_distance import PairDistance
+    from robcal.problems import CombinedProblem, PairProblem, Problem
+    from robcal.simulation import SEED_ERRORS
+
+    robot = load_robot(ROBOT)
+    plan = plan_mix(robot, parse_mix("drawwire:30,ballbar:20"), _constraints(),
+                    np.random.default_rng(4), n_candidates=1500)  # fmt: skip
+    wire, bar = plan.parts
+    n, m, sigma = robot.n_joints, bar.q.shape[0], 0.01
+    true = robot.with_errors(SEED_ERRORS)
+    model = wire.setup.model()
+
+    def dist(r: object, q: np.ndarray, mdl: object = model) -> np.ndarray:
+        return mdl.predict(tool_points(r, q))  # type: ignore[attr-defined, no-any-return]
+
+    def lengths(r: object, q: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(tool_points(r, q[:, n:]) - tool_points(r, q[:, :n]), axis=1)  # type: ignore[arg-type]
+
+    pick = np.random.default_rng(9)
+    q_wire = wire.pool.q[pick.choice(wire.pool.q.shape[0], 500, replace=False)]
+    q_bar = bar.pool.q[pick.choice(bar.pool.q.shape[0], 500, replace=False)]
+    pairs = np.stack([np.arange(m), m + np.arange(m)], axis=1)
+    both = np.concatenate([bar.q[:, :n], bar.q[:, n:]])
+    sims: dict[str, list[float]] = {"drawwire": [], "ballbar": []}
+    for seed in range(8):
+        rng = np.random.default_rng(seed)
+        pw = Problem(robot, model, wire.q, dist(true, wire.q) + rng.normal(0, sigma, 30),
+                     wire.free, wire.station)  # fmt: skip
+        pb = PairProblem(robot, PairDistance(sigma=sigma), both, pairs,
+                         lengths(true, bar.q) + rng.normal(0, sigma, m), bar.free)  # fmt: skip
+        combined = CombinedProblem([pw, pb], [sigma, sigma], plan.free)
+        est, _ = maximum_a_posteriori(combined, None, rng)
+        robot_hat, fulls = combined.split(est.full)
+        _, model_hat = pw.split(fulls[0])
+        wire_err = dist(robot_hat, q_wire, model_hat) - dist(true, q_wire)
+        sims["drawwire"].append(float(np.sqrt(np.mean(wire_err**2))))
+        bar_err = lengths(robot_hat, q_bar) - lengths(true, q_bar)
+        sims["ballbar"].append(float(np.sqrt(np.mean(bar_err**2))))
+    for name, values in sims.items():
+        pooled = float(np.sqrt(np.mean(np.square(values))))
+        print(f"{name}: simulated {pooled:.4g} mm, predicted {plan.joint[name].validation_rms:.4g}")
+        assert pooled == pytest.approx(plan.joint[name].validation_rms, rel=0.3)
