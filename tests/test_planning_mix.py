@@ -83,10 +83,12 @@ def _one_line_error(res: Result, *fragments: str) -> None:
     [
         ("drawwre:30,ballbar:20", ("unknown instrument 'drawwre'", "did you mean 'drawwire'")),
         ("drawwire:30", ("two or more instruments", "--instrument drawwire")),
-        ("drawwire:30,ballbar", ("'ballbar' is not NAME:COUNT",)),
+        ("drawwire:30,ballbar", ("'ballbar' is not NAME:COUNT[:SIGMA_MM]",)),
         ("drawwire:30,ballbar:0", ("ballbar:0", "at least 1")),
         ("drawwire:30,ballbar:x", ("ballbar:x", "whole number")),
         ("drawwire:3,tracker:4,drawwire:5", ("names drawwire twice",)),
+        ("drawwire:3,ballbar:4:-1", ("ballbar", "sigma must be a positive number of mm")),
+        ("drawwire:3,ballbar:4:0.1:2", ("is not NAME:COUNT[:SIGMA_MM]",)),
     ],
 )
 def test_a_bad_mix_is_one_line_exit_2(mix: str, words: tuple[str, ...], tmp_path: Path) -> None:
@@ -104,9 +106,22 @@ def test_mix_options_for_a_part_it_does_not_have(tmp_path: Path) -> None:
     _one_line_error(res, "--sigma", "not with --mix")
 
 
-def test_parse_mix_reads_aliases() -> None:
-    assert parse_mix(" tracker:12 , ballbar:20") == (MixItem("tracker-position", 12),
-                                                     MixItem("ballbar", 20))  # fmt: skip
+@pytest.mark.slow
+def test_a_sigma_per_instrument_is_used_and_written(tmp_path: Path) -> None:
+    res = runner.invoke(app, ["plan", "--mix", "drawwire:20:0.02,ballbar:10", "--candidates",
+                              "500", "--out", str(tmp_path / "p")])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    doc = json.loads((tmp_path / "p" / "drawwire" / "plan.json").read_text())
+    assert doc["sigma_mm"] == 0.02
+    doc = json.loads((tmp_path / "p" / "ballbar" / "plan.json").read_text())
+    assert doc["sigma_mm"] == 0.01  # the registry's default
+    text = (tmp_path / "p" / "campaign.yaml").read_text()
+    assert "sigma: 0.02" in text and "sigma: 0.01" in text
+
+
+def test_parse_mix_reads_aliases_and_sigmas() -> None:
+    assert parse_mix(" tracker:12 , ballbar:20:0.005") == (
+        MixItem("tracker-position", 12), MixItem("ballbar", 20, 0.005))  # fmt: skip
     with pytest.raises(InputError):
         parse_mix("")
 

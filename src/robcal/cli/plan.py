@@ -126,8 +126,8 @@ _Force = Annotated[bool, typer.Option("--force", help="Replace an earlier plan i
 _Mix = Annotated[
     str | None,
     typer.Option(
-        help="Plan several instruments in one design, NAME:COUNT each, e.g. "
-        "drawwire:30,ballbar:20 (replaces --instrument and --poses; no curve)."
+        help="Plan several instruments in one design, NAME:COUNT[:SIGMA_MM] each, e.g. "
+        "drawwire:30,ballbar:20:0.005 (replaces --instrument, --poses and --sigma; no curve)."
     ),
 ]
 

@@ -69,21 +69,25 @@ MIX_ROUNDS = 4
 
 @dataclass(frozen=True)
 class MixItem:
-    """One instrument of a mix and the measurement units to plan for it."""
+    """One instrument of a mix, the measurement units to plan for it, and the accuracy of one
+    of its readings (mm; None: the instrument's documented sigma)."""
 
     instrument: str
     count: int
+    sigma: float | None = None
 
 
 def parse_mix(text: str) -> tuple[MixItem, ...]:
-    """``--mix`` as items: ``NAME:COUNT`` separated by commas, two or more instruments of
-    :data:`~robcal.planning.plan.INSTRUMENTS` (aliases read as their names), each once."""
-    form = "give --mix as NAME:COUNT,NAME:COUNT, e.g. drawwire:30,ballbar:20"
+    """``--mix`` as items: ``NAME:COUNT`` or ``NAME:COUNT:SIGMA`` (mm) separated by commas,
+    two or more instruments of :data:`~robcal.planning.plan.INSTRUMENTS` (aliases read as their
+    names), each once."""
+    form = "give --mix as NAME:COUNT[:SIGMA_MM],..., e.g. drawwire:30,ballbar:20:0.005"
     items: list[MixItem] = []
     for raw in text.split(","):
-        name, sep, count = raw.strip().partition(":")
-        if not sep or not name.strip() or not count.strip():
-            raise InputError(f"--mix item {raw.strip()!r} is not NAME:COUNT; {form}")
+        name, sep, rest = raw.strip().partition(":")
+        count, _, sigma_text = rest.partition(":")
+        if not sep or not name.strip() or not count.strip() or ":" in sigma_text:
+            raise InputError(f"--mix item {raw.strip()!r} is not NAME:COUNT[:SIGMA_MM]; {form}")
         try:
             rec = instruments.get(name.strip(), "--mix")
         except InputError as exc:
@@ -103,11 +107,25 @@ def parse_mix(text: str) -> tuple[MixItem, ...]:
                              "number of at least 1")  # fmt: skip
         if any(i.instrument == rec.name for i in items):
             raise InputError(f"--mix names {rec.name} twice; give each instrument once")
-        items.append(MixItem(rec.name, n))
+        items.append(MixItem(rec.name, n, _sigma(rec.name, sigma_text)))
     if len(items) < 2:
         raise InputError(f"--mix plans two or more instruments; for one, use --instrument "
                          f"{items[0].instrument} --poses {items[0].count}")  # fmt: skip
     return tuple(items)
+
+
+def _sigma(name: str, text: str) -> float | None:
+    """A ``--mix`` item's sigma (mm), or None when not given."""
+    if not text.strip():
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or not np.isfinite(value):
+        raise InputError(f"--mix {name}: the sigma must be a positive number of mm, got "
+                         f"{text.strip()!r}")  # fmt: skip
+    return value
 
 
 class _Part:
@@ -397,7 +415,9 @@ def plan_mix(
     c = check_criterion(criterion)
     parts = []
     for item in items:
-        setup = (setups or {}).get(item.instrument) or make_setup(robot, item.instrument)
+        setup = (setups or {}).get(item.instrument) or make_setup(
+            robot, item.instrument, item.sigma
+        )
         pool_n = n_candidates or (CONTACT_CANDIDATES if setup.fixture is not None else 20000)
         parts.append(_Part(robot, setup, item.count, constraints, pool_n, extras, tolerance, rng))
     mix = _Mix(robot, parts, c)
@@ -465,8 +485,9 @@ def run_mix(robot: Robot, request: PlanRequest, mix: str) -> MixPlan:
                                    ("--anchor-region", r.anchor_region is not None),
                                    ("--sigma", r.sigma is not None)) if on]  # fmt: skip
     if refused:
-        raise InputError(f"{', '.join(refused)}: not with --mix (a mix is planned anew, at each "
-                         "instrument's own sigma, with fixed anchors); drop it")  # fmt: skip
+        raise InputError(f"{', '.join(refused)}: not with --mix (a mix is planned anew, with "
+                         "fixed anchors; give a sigma per instrument as NAME:COUNT:SIGMA_MM); "
+                         "drop it")  # fmt: skip
     if r.candidates is not None and r.candidates < MIN_CANDIDATES:
         raise InputError(f"--candidates must be at least {MIN_CANDIDATES}, got {r.candidates}")
     for opt, given, wanted in (("--anchor", r.anchors is not None, "drawwire"),
@@ -482,15 +503,16 @@ def run_mix(robot: Robot, request: PlanRequest, mix: str) -> MixPlan:
     if r.anchors is not None and r.stations not in (1, n_st):
         raise InputError(f"--stations {r.stations} but {n_st} anchor(s) in --anchor")
     setups = {}
-    for name in names:
+    for item in items:
+        name, sig = item.instrument, item.sigma
         if name == "drawwire":
-            setups[name] = make_setup(robot, name, anchors=r.anchors, stations=n_st)
+            setups[name] = make_setup(robot, name, sig, anchors=r.anchors, stations=n_st)
         elif name == "ballbar":
-            setups[name] = make_setup(robot, name, bar_length=r.bar_length)
+            setups[name] = make_setup(robot, name, sig, bar_length=r.bar_length)
         elif name in ("plane", "fixed-point"):
             count = r.planes if name == "plane" else r.points
-            setups[name] = make_setup(robot, name, count=count, radius=r.probe_radius)
+            setups[name] = make_setup(robot, name, sig, count=count, radius=r.probe_radius)
         else:
-            setups[name] = make_setup(robot, name)
+            setups[name] = make_setup(robot, name, sig)
     return plan_mix(robot, items, r.constraints, np.random.default_rng(r.seed), r.criterion,
                     r.candidates, r.extras, r.tolerance, setups)  # fmt: skip
