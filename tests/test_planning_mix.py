@@ -159,8 +159,8 @@ def test_a_mixed_plan_simulated_and_calibrated_as_its_campaign(tmp_path: Path) -
     assert [p.instrument for p in campaign.parts] == ["drawwire", "ballbar"]
     cal = tmp_path / "cal"
     res = runner.invoke(app, ["calibrate", "--campaign", str(out / "campaign.yaml"), "--robot",
-                              ROBOT, "--out", str(cal), "--no-curve", "--force"])  # fmt: skip
-    assert res.exit_code in (0, 1), res.output  # it read the campaign (2 would be a refusal)
+                              ROBOT, "--out", str(cal), "--no-curve", "--kfold", "5"])  # fmt: skip
+    assert res.exit_code == 0, res.output  # read, calibrated, and the calibration helps
     result = json.loads((cal / "result.json").read_text())
     assert set(result["parts"]) == {"drawwire", "ballbar"}
     v = result["validation"]

@@ -375,4 +375,4 @@ def _plan_mix(model: Any, request: Any, mix: str, out_dir: Path, force: bool) ->
     say("wrote " + wrote(files.values()))
     say(f"  next: measure each folder's poses.csv, save it with its readings as "
         f"NAME/measured.csv, and run robcal calibrate --campaign "
-        f"{esc(files['campaign.yaml'])}")  # fmt: skip
+        f"{esc(files['campaign.yaml'])} (--kfold 5 validates on every unit)")  # fmt: skip

@@ -43,6 +43,7 @@ from robcal.planning.design import (
 from robcal.planning.pairs import pair_pool
 from robcal.planning.plan import (
     EVALUATION_POSES,
+    HOLDOUT,
     INSTRUMENTS,
     RANDOM_DRAWS,
     Evaluation,
@@ -63,6 +64,8 @@ FloatArray = NDArray[np.float64]
 
 #: Candidates of each instrument on which the mix's identifiable subset is analysed.
 JOINT_PROBE = 600
+#: Validation units below which a one-sided sign test cannot reach p < 0.05 (0.5^5 = 0.031).
+SIGN_TEST_UNITS = 5
 #: Rounds of instrument-by-instrument re-selection (a round that improves nothing stops early).
 MIX_ROUNDS = 4
 
@@ -465,6 +468,11 @@ def _part_plan(
                         f"{len(part.own_free)} parameters it identifies alone: calibrate the "
                         "parts together (robcal calibrate --campaign), not this part "
                         "alone")  # fmt: skip
+    held = int(np.ceil(HOLDOUT * part.count))
+    if held < SIGN_TEST_UNITS:
+        warnings.append(f"robcal calibrate --campaign's default {HOLDOUT:.0%} hold-out validates "
+                        f"on {held} of the {part.count} {name} units, too few for its sign test "
+                        "to show a gain: plan more, or validate with --kfold 5")  # fmt: skip
     return Plan(
         robot, part.setup, mix.criterion, q, part.units.station[chosen], part.pool.points[pose],
         part.free, eliminated, design, planned, random[name], [], part.constraints, part.pool,
