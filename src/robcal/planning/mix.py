@@ -3,13 +3,14 @@
 ``robcal plan --mix drawwire:30,ballbar:20`` plans each instrument's count of measurement units
 (poses, pose-station pairs, ballbar pairs or contacts) from its own candidate pool, with rows
 from the same problems a single-instrument plan builds (:func:`robcal.planning.plan.problem_at`),
-but over one parameter set: the union of what each instrument identifies, so that a robot
-parameter is one column whichever instrument reads it, and each instrument's own parameters
-(anchors, tracker pose, planes) are columns of their own. The rows of every instrument are
+but over one parameter set: what the instruments identify together (:func:`joint_subset`), so
+that a robot parameter is one column whichever instrument reads it, and each instrument's own
+parameters (anchors, tracker pose, planes) are columns of their own. The rows of every instrument are
 stacked in one information matrix; the design starts from each instrument planned alone (its
 own rows only) and then, instrument by instrument, re-chooses one instrument's units by
 :func:`robcal.planning.design.select` with the other instruments' chosen rows fixed, keeping a
-new choice only if it improves the joint criterion. So the joint design is never worse by the
+new choice only if it improves the joint criterion (and, for a contact instrument, gives every
+plane or socket its poses and turn). So the joint design is never worse by the
 criterion than the instruments planned separately and stacked, and each instrument's rows are
 chosen knowing what the others already determine.
 
@@ -170,6 +171,18 @@ class _Part:
         self.own_blocks = own.blocks(self.pool.q[self.units.pose], self.units.station)
         self.own_evaluation = Evaluation(own, self.eval_q, len(setup.labels), self.eval_label)
 
+    def valid(self, chosen: NDArray[np.intp]) -> bool:
+        """A contact design gives every plane or socket its poses and turn
+        (:func:`~robcal.planning.contact.check_design`); any other design is valid."""
+        if self.setup.fixture is None:
+            return True
+        try:
+            check_design(self.robot, self.setup.fixture, self.pool.q[self.units.pose[chosen]],
+                         self.units.station[chosen])  # fmt: skip
+        except InputError:
+            return False
+        return True
+
     def names(self) -> set[str]:
         """Every parameter this instrument's problem has (robot, joint blocks, its own)."""
         width = 2 * self.robot.n_joints if self.setup.pairs else self.robot.n_joints
@@ -223,7 +236,7 @@ class MixPlan:
     robot : Robot
     criterion : str
     free : tuple of str
-        The mix's parameters (the union of what each instrument identifies).
+        The mix's parameters (what the instruments identify together, :func:`joint_subset`).
     records : tuple of Parameter
         Their records, in that order.
     parts : tuple of Plan
@@ -339,9 +352,12 @@ class _Mix:
             for i, part in enumerate(self.parts):
                 d = select(self.G[i], part.count, self.criterion, prior=self.prior,
                            fixed=self.stacked(chosen, skip=i), targets=self.targets())  # fmt: skip
-                if (d.value < value if self.criterion == "I" else d.value > value) and abs(
-                    d.value - value
-                ) > 1e-9 * (1.0 + abs(value)):
+                better = d.value < value if self.criterion == "I" else d.value > value
+                if (
+                    better
+                    and abs(d.value - value) > 1e-9 * (1.0 + abs(value))
+                    and part.valid(d.chosen)
+                ):
                     chosen[i], value, improved = d.chosen, d.value, True
             if not improved:
                 break
