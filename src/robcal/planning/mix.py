@@ -5,16 +5,16 @@
 from the same problems a single-instrument plan builds (:func:`robcal.planning.plan.problem_at`),
 but over one parameter set: what the instruments identify together (:func:`joint_subset`), so
 that a robot parameter is one column whichever instrument reads it, and each instrument's own
-parameters (anchors, tracker pose, planes) are columns of their own. The rows of every instrument are
-stacked in one information matrix; the design starts from each instrument planned alone (its
-own rows only) and then, instrument by instrument, re-chooses one instrument's units by
-:func:`robcal.planning.design.select` with the other instruments' chosen rows fixed, keeping a
-new choice only if it improves the joint criterion (and, for a contact instrument, gives every
-plane or socket its poses and turn). So the joint design is never worse by the
-criterion than the instruments planned separately and stacked, and each instrument's rows are
-chosen knowing what the others already determine.
+parameters (anchors, tracker pose, planes) are columns of their own. The rows of every
+instrument are stacked in one information matrix; the design starts from each instrument
+planned alone (its own rows only) and then, instrument by instrument, re-chooses one
+instrument's units by :func:`robcal.planning.design.select` with the other instruments' chosen
+rows fixed, keeping a new choice only if it improves the joint criterion (and, for a contact
+instrument, gives every plane or socket its poses and turn). So the joint design is never worse
+by the criterion than the instruments planned separately and stacked, and each instrument's
+rows are chosen knowing what the others already determine.
 
-Nothing here prints or writes: :func:`robcal.report.plan_report.write_mix` writes a
+Nothing here prints or writes: :func:`robcal.report.mix_report.write_mix` writes a
 :class:`MixPlan`.
 """
 
