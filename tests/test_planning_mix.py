@@ -214,3 +214,13 @@ def test_the_joint_prediction_is_what_simulated_calibrations_give() -> None:
         pooled = float(np.sqrt(np.mean(np.square(values))))
         print(f"{name}: simulated {pooled:.4g} mm, predicted {plan.joint[name].validation_rms:.4g}")
         assert pooled == pytest.approx(plan.joint[name].validation_rms, rel=0.3)
+
+
+@pytest.mark.parametrize("extra", [["--poses", "40"], ["--instrument", "tracker"]])
+def test_options_the_mix_replaces_are_refused_when_given(tmp_path: Path, extra: list[str]) -> None:
+    res = CliRunner().invoke(app, ["plan", "--mix", "drawwire:30,ballbar:20", *extra,
+                                   "--out", str(tmp_path / "p")])  # fmt: skip
+    assert res.exit_code == 2, res.output
+    assert f"--mix names each instrument and its count (NAME:COUNT,...); drop {extra[0]}" in (
+        " ".join(res.output.split())
+    )

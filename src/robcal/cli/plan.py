@@ -134,6 +134,7 @@ _Mix = Annotated[
 
 @app.command()
 def plan(
+    ctx: typer.Context,
     robot: RobotOpt = "er20_c10",
     instrument: _Instrument = "drawwire",
     bar_length: _BarLength = None,
@@ -201,6 +202,7 @@ def plan(
             planes, points, probe_radius,
         )  # fmt: skip
         if mix is not None:
+            _refuse_with_mix(ctx, "instrument", "poses")
             return _plan_mix(model, request, mix, out_dir, force)
         with Console(emoji=False, stderr=True).status("drawing candidates and planning") as status:
             result = run_plan(model, request, progress=status.update)
@@ -210,6 +212,18 @@ def plan(
         fail(str(exc))
         return
     _print_plan(result, files)
+
+
+def _refuse_with_mix(ctx: typer.Context, *names: str) -> None:
+    """Refuse options that ``--mix`` replaces when they were given on the command line."""
+    given = [
+        f"--{n}"
+        for n in names
+        if getattr(ctx.get_parameter_source(n), "name", None) == "COMMANDLINE"
+    ]
+    if given:
+        fail(f"--mix names each instrument and its count (NAME:COUNT,...); drop "
+             f"{' and '.join(given)}")  # fmt: skip
 
 
 def _print_plan(result: Any, files: dict[str, Path]) -> None:
