@@ -153,8 +153,16 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
     "io/robot_file": (
         ["robcal/io/robot_file.py"],
-        ["test_robot_file_keys.py", "test_robot_file.py", "test_tolerances.py", "test_red_team.py"],
-        "robot_file or robot_keys or radians or tolerance",
+        [
+            "test_robot_file_keys.py",
+            "test_robot_file_sections.py",
+            "test_robot_file.py",
+            "test_tolerances.py",
+            "test_red_team.py",
+            "test_input_files.py",
+        ],
+        "robot_file or robot_keys or radians or tolerance or (input_files and (number or "
+        "range_checked or declared or reach or radian or beyond_a_turn or builtin))",
     ),
     "sizes": (["robcal/sizes.py"], ["test_sizes.py"], "not ctrl_c_during_a_long_plan"),
     "io/bag": (
@@ -350,6 +358,38 @@ EQUIVALENT: dict[str, str] = {
             "else, or none, is written in mm either way"
         )
         for k in (5, 6, 7, 8)
+    },
+    "robcal.io.robot_file.x_load_robot__mutmut_13": (
+        "the built-in files all parse (test_builtins_load_and_name_sources), so `where`, which "
+        "only errors show, is never read"
+    ),
+    "robcal.io.robot_file.x_load_robot__mutmut_16": (
+        "the built-in files are ASCII: any locale codec (all extend ASCII) reads them alike"
+    ),
+    "robcal.io.robot_file.x__gravity__mutmut_9": (
+        "the list's length is checked to be 3 just before: the count _array checks is never off"
+    ),
+    "robcal.io.robot_file.x__point_mass__mutmut_52": (
+        "the list's length is checked to be 3 just before: the count _array checks is never off"
+    ),
+    **{
+        f"robcal.io.robot_file.x__frames__mutmut_{k}": (
+            "doc.get(frame) of an absent frame is None either way, and `or {}` makes it {}"
+        )
+        for k in (20, 22)
+    },
+    **{
+        f"robcal.io.robot_file.x__masses__mutmut_{k}": (
+            "an absent source is None either way, and `or ''` makes it ''"
+        )
+        for k in (22, 24)
+    },
+    **{
+        f"robcal.io.robot_file.x_robot_to_yaml__mutmut_{k}": (
+            "Robot holds base (6,) and tool (3,) (checked when built): both sides of each zip "
+            "are 3 long, so strict never fires"
+        )
+        for k in (64, 67, 76, 80, 83, 92, 98, 101, 109)
     },
     "robcal.checks.x_steps__mutmut_3": (
         "callers pass the nominal tool points of the same dataset: recomputing them gives the "
