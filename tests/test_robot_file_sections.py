@@ -341,3 +341,52 @@ def test_a_robot_file_is_read_as_utf8_under_an_ascii_locale(tmp_path) -> None:  
                           text=True, encoding="utf-8", check=False)  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "Dürr Systems, ±0.1 mm"
+
+
+def test_a_missing_unit_is_named() -> None:
+    assert _error(TWO_JOINT_YAML.replace("length: mm, ", "")) == (
+        "r.yaml: missing field 'units.length'"
+    )
+    assert _error(TWO_JOINT_YAML.replace(", angle: deg", "")) == (
+        "r.yaml: missing field 'units.angle'"
+    )
+
+
+def test_the_document_and_its_name_are_checked() -> None:
+    msg = _error("name: two\nmdh: [unclosed\n")
+    assert msg.startswith("r.yaml: not valid YAML (") and "\n" not in msg
+    assert "line 2" in msg  # the parser's own position, kept on the one line
+    assert _error("- j1\n- j2\n") == (
+        "r.yaml: expected a mapping with fields name, units, mdh, limits"
+    )
+    assert _error(TWO_JOINT_YAML + "convention: dh\n") == (
+        "r.yaml: field 'convention' is 'dh'; expected 'mdh'"
+    )
+    assert parse_robot(TWO_JOINT_YAML + "convention: mdh\n", "r").name == "two"
+    assert _error(TWO_JOINT_YAML.replace("name: two\n", "")) == "r.yaml: missing field 'name'"
+    assert parse_robot(TWO_JOINT_YAML.replace("name: two", "name: 560"), "r").name == "560"
+
+
+def test_units_and_joint_names_are_checked() -> None:
+    assert _error(TWO_JOINT_YAML.replace("units: {length: mm, angle: deg}\n", "")) == (
+        "r.yaml: missing field 'units'"
+    )
+    assert _error(TWO_JOINT_YAML.replace("length: mm", "length: inch")) == (
+        "r.yaml: field 'units.length' is 'inch'; expected one of mm, m"
+    )
+    assert _error(TWO_JOINT_YAML.replace("angle: deg", "angle: grad")) == (
+        "r.yaml: field 'units.angle' is 'grad'; expected one of deg, rad"
+    )
+    assert parse_robot(TWO_JOINT_YAML, "r").joint_names == ("j1", "j2")
+    named = parse_robot(TWO_JOINT_YAML + "joints: [waist, shoulder]\n", "r")
+    assert named.joint_names == ("waist", "shoulder")
+    for joints in ("[waist]", "ab"):  # one name short; a text of two letters is no list
+        assert _error(TWO_JOINT_YAML + f"joints: {joints}\n") == (
+            "r.yaml: field 'joints' must list 2 joint names"
+        )
+
+
+def test_a_robots_source_is_read_and_none_is_empty() -> None:
+    assert parse_robot(TWO_JOINT_YAML, "r").source == ""
+    cited = parse_robot(TWO_JOINT_YAML + "source: the maker's data sheet, table 2\n", "r")
+    assert cited.source == "the maker's data sheet, table 2"

@@ -114,8 +114,14 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     "metrics": (["robcal/metrics.py"], ["test_metrics.py", "test_calibration.py"], ""),
     "compensation": (
         ["robcal/compensation.py"],
-        ["test_compensation.py", "test_compensation_limits.py", "test_red_team.py"],
-        "",
+        [
+            "test_compensation.py",
+            "test_compensation_limits.py",
+            "test_compliance_compensation.py",
+            "test_joint_blocks_independent.py",
+            "test_red_team.py",
+        ],
+        "compensat",
     ),
     "sanity": (
         ["robcal/sanity.py"],
@@ -358,6 +364,21 @@ EQUIVALENT: dict[str, str] = {
             "else, or none, is written in mm either way"
         )
         for k in (5, 6, 7, 8)
+    },
+    **{
+        f"robcal.io.robot_file.x_known_keys__mutmut_{k}": (
+            "only close[0] is read: the best match comes first whatever n, and 0.6 is "
+            "difflib's default cutoff"
+        )
+        for k in (17, 18, 20)
+    },
+    **{
+        f"robcal.io.robot_file.x_known_keys__mutmut_{k}": (
+            "every known key it is given (ROBOT_KEYS, SECTION_KEYS) is lower case, so the lowered "
+            "key's exact match has ratio 1 and get_close_matches names it first: `same` only "
+            "saves the search"
+        )
+        for k in (5, 6, 8)
     },
     "robcal.io.robot_file.x_load_robot__mutmut_13": (
         "the built-in files all parse (test_builtins_load_and_name_sources), so `where`, which "
