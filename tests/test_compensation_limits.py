@@ -229,3 +229,84 @@ def test_compensate_positions_checks_the_target_scale(er20: Robot) -> None:
     points = tool_points(er20, PROGRAM) / 1000.0  # the program's targets written in metres
     with pytest.raises(DataError, match="look like metres"):
         compensate_positions(er20, er20, points)
+
+
+def test_the_fixed_starts_lie_half_way_from_the_middle_to_the_limits(er20: Robot) -> None:
+    """Without q_start, stage 1 starts from the middle of the ranges and from the points half-way
+    from it to the limits: all up, all down, joints 1, 3, 5 up and 2, 4, 6 down, and the
+    reverse."""
+    from robcal.compensation import _starts
+
+    lo, hi = er20.q_min, er20.q_max
+    mid, up, down = (lo + hi) / 2, (lo + 3 * hi) / 4, (3 * lo + hi) / 4
+    odd_joint = np.array([True, False, True, False, True, False])  # joints 1, 3, 5
+    expected = [mid, up, down, np.where(odd_joint, up, down), np.where(odd_joint, down, up)]
+    np.testing.assert_allclose(_starts(er20), expected, rtol=0, atol=1e-15)
+
+
+def test_positions_count_both_stages_and_pass_tol_rad_on(er20: Robot) -> None:
+    """``iterations`` of compensate_positions is stage 1's (the nominal solution, here from a
+    start 0.05 rad off one) plus stage 2's, which is compensate_joints from that solution; an
+    explicit ``tol_rad`` reaches stage 2."""
+    true = er20.with_errors(SEED_ERRORS)
+    targets = tool_points(er20, PROGRAM)
+    start = PROGRAM + 0.05
+    nominal_only = compensate_positions(er20, er20, targets, q_start=start)
+    assert nominal_only.ok.all() and np.all(nominal_only.iterations > 0)
+    stage2 = compensate_joints(er20, true, nominal_only.q)
+    both = compensate_positions(er20, true, targets, q_start=start)
+    assert both.ok.all() and np.all(stage2.iterations > 0)
+    np.testing.assert_array_equal(both.iterations, nominal_only.iterations + stage2.iterations)
+    np.testing.assert_allclose(both.q, stage2.q, rtol=0, atol=1e-12)
+    exact = compensate_positions(er20, true, targets, q_start=nominal_only.q, max_iter=0,
+                                 tol_rad=2e-9)  # fmt: skip
+    assert "no convergence to 1e-06 mm and 2e-09 rad within 0 iterations" in exact.reasons[0]
+
+
+def test_a_q_start_of_the_wrong_shape_is_named(er20: Robot) -> None:
+    with pytest.raises(InputError, match=r"^q_start has shape \(2, 5\)"):
+        compensate_positions(er20, er20, np.zeros((2, 3)), q_start=np.zeros((2, 5)))
+
+
+def test_positions_a_calibrated_arm_cannot_reach_name_the_default_cap_and_the_labels(
+    er20: Robot,
+) -> None:
+    """The nominal model reaches the targets (stage 1, from its own solutions), an arm 700 mm
+    shorter does not: stage 2 gives up, naming the default cap of 50 iterations and each
+    target's label."""
+    short = er20.with_errors({"a[2]": 700.0})
+    targets = tool_points(er20, PROGRAM)
+    comp = compensate_positions(er20, short, targets, q_start=PROGRAM, labels=[7, 12])
+    assert not comp.ok.any()
+    for label, reason in zip((7, 12), comp.reasons, strict=True):
+        assert reason.startswith(f"target {label}: out of reach: no convergence to 1e-06 mm")
+        assert "rad within 50 iterations" in reason
+
+
+def test_other_joint_limits_are_another_robot_beyond_a_microradian(er20: Robot) -> None:
+    """check_same_robot: a joint limit exactly 1e-6 rad off is the same robot, one a step beyond
+    is not, naming the joint, the side and both values in deg."""
+    from dataclasses import replace
+
+    from robcal.compensation import check_same_robot
+
+    q_min = er20.q_min.copy()
+    q_min[2] = 0.0  # so that 1e-6 is exactly 1e-6 away
+    nominal = replace(er20, q_min=q_min)
+
+    def limits(side: str, j: int, value: float) -> Robot:
+        edge = (nominal.q_min if side == "min" else nominal.q_max).copy()
+        edge[j] = value
+        return replace(nominal, name="cal", **{f"q_{side}": edge})  # type: ignore[arg-type]
+
+    check_same_robot(nominal, limits("min", 2, 1e-6))
+    for side, j, value in (("min", 2, float(np.nextafter(1e-6, 1.0))),
+                           ("max", 4, float(nominal.q_max[4] - 1e-5))):  # fmt: skip
+        with pytest.raises(InputError) as err:
+            check_same_robot(nominal, limits(side, j, value))
+        was = (nominal.q_min if side == "min" else nominal.q_max)[j]
+        assert str(err.value) == (
+            f"calibrated 'cal' has joint {j + 1} limit {side} {np.degrees(value):.6g} deg, "
+            f"nominal 'er20_c10' {np.degrees(was):.6g} deg: the model was not calibrated from "
+            "this robot (--nominal)"
+        )

@@ -108,7 +108,13 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
     "io/dataset": (
         ["robcal/io/dataset.py"],
-        ["test_dataset_inputs.py", "test_dataset.py", "test_dataset_units.py", "test_red_team.py"],
+        [
+            "test_dataset_inputs.py",
+            "test_dataset.py",
+            "test_dataset_units.py",
+            "test_input_files.py",
+            "test_red_team.py",
+        ],
         "not poses_too_close",
     ),
     "metrics": (["robcal/metrics.py"], ["test_metrics.py", "test_calibration.py"], ""),
@@ -380,6 +386,16 @@ EQUIVALENT: dict[str, str] = {
         )
         for k in (5, 6, 8)
     },
+    **{
+        f"robcal.compensation.x__correct_nominal_solutions__mutmut_{k}": (
+            "comp is solved for exactly `rows`, so comp.reasons has one entry per row: strict "
+            "never fires"
+        )
+        for k in (73, 76, 77)
+    },
+    "robcal.compensation.x__correct_nominal_solutions__mutmut_94": (
+        "match='pose' is Compensation's default"
+    ),
     "robcal.io.robot_file.x_load_robot__mutmut_13": (
         "the built-in files all parse (test_builtins_load_and_name_sources), so `where`, which "
         "only errors show, is never read"
