@@ -3,6 +3,8 @@ exactly at the limit and one step either side, the option checks and the length 
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -310,3 +312,39 @@ def test_other_joint_limits_are_another_robot_beyond_a_microradian(er20: Robot) 
             f"nominal 'er20_c10' {np.degrees(was):.6g} deg: the model was not calibrated from "
             "this robot (--nominal)"
         )
+
+
+def test_a_link_parameter_beyond_50_mm_or_5_deg_is_another_robot(er20: Robot) -> None:
+    """check_same_robot: each link block (alpha, a, theta, d, beta) may differ by 50 mm or 5 deg
+    exactly; a step more is another robot, named with both values in mm or deg; the base and the
+    tool are not compared; of two beyond, the one farthest beyond (by its share) is named."""
+    from dataclasses import replace
+
+    from robcal.compensation import SAME_ROBOT_MM, SAME_ROBOT_RAD, check_same_robot
+
+    assert SAME_ROBOT_MM == 50.0 and SAME_ROBOT_RAD == pytest.approx(np.radians(5.0), rel=1e-15)
+    names = [p.name for p in er20.parameters() if p.nominal == 0.0]
+    zero = {
+        b: next(n for n in names if n.startswith(f"{b}[")) for b in ("alpha", "a", "theta", "d")
+    }
+    zero["beta"] = next(p.name for p in er20.parameters() if p.block == "beta")
+
+    def cal(errors: dict[str, float]) -> Robot:
+        return replace(er20.with_errors(errors), name="cal")
+
+    for block, name in zero.items():
+        angle = block in ("alpha", "theta", "beta")
+        limit, unit, f = (SAME_ROBOT_RAD, "deg", np.degrees(1.0)) if angle else (50.0, "mm", 1.0)
+        check_same_robot(er20, cal({name: limit}))
+        beyond = float(np.nextafter(limit, np.inf))
+        with pytest.raises(InputError) as err:
+            check_same_robot(er20, cal({name: beyond}))
+        assert str(err.value) == (
+            f"calibrated 'cal' has {name} = {beyond * f:.6g} {unit} but nominal 'er20_c10' has 0 "
+            f"{unit}, more than any calibration changes: the model was not calibrated from this "
+            "robot (name the right one with --nominal)"
+        ), block
+    check_same_robot(er20, cal({"base.x": 1000.0, "base.rz": 1.0, "tool.z": 500.0}))
+    two = cal({zero["a"]: 60.0, zero["theta"]: np.radians(7.5), zero["d"]: -55.0})
+    with pytest.raises(InputError, match=rf"has {re.escape(zero['theta'])} = 7.5 deg"):
+        check_same_robot(er20, two)  # 1.5 of its limit beats 1.2 and 1.1

@@ -393,6 +393,13 @@ EQUIVALENT: dict[str, str] = {
         )
         for k in (73, 76, 77)
     },
+    **{
+        f"robcal.compensation.x_check_same_robot__mutmut_{k}": (
+            "Robot.parameters() lists the same names for every robot of n joints (39 for six, "
+            "beta included), and _check_pair has checked the joint counts: strict never fires"
+        )
+        for k in (24, 27, 28)
+    },
     "robcal.compensation.x__correct_nominal_solutions__mutmut_94": (
         "match='pose' is Compensation's default"
     ),
