@@ -348,3 +348,37 @@ def test_a_link_parameter_beyond_50_mm_or_5_deg_is_another_robot(er20: Robot) ->
     two = cal({zero["a"]: 60.0, zero["theta"]: np.radians(7.5), zero["d"]: -55.0})
     with pytest.raises(InputError, match=rf"has {re.escape(zero['theta'])} = 7.5 deg"):
         check_same_robot(er20, two)  # 1.5 of its limit beats 1.2 and 1.1
+
+
+def test_another_robots_angle_is_named_in_deg_and_ties_name_the_first(er20: Robot) -> None:
+    from dataclasses import replace
+
+    from robcal.compensation import check_same_robot
+
+    tilted = replace(er20.with_errors({"alpha[1]": np.radians(6.0)}), name="cal")
+    with pytest.raises(
+        InputError, match=r"has alpha\[1\] = 96 deg but nominal 'er20_c10' has 90 deg"
+    ):
+        check_same_robot(er20, tilted)
+    tied = replace(er20.with_errors({"a[0]": 60.0, "d[2]": 60.0}), name="cal")  # both 1.2 x 50
+    with pytest.raises(InputError, match=r"has a\[0\] = 60 mm"):  # a before d, as listed
+        check_same_robot(er20, tied)
+
+
+def test_joints_name_the_default_cap_the_labels_and_the_program(er20: Robot) -> None:
+    short = er20.with_errors({"a[2]": 700.0})
+    comp = compensate_joints(er20, short, PROGRAM, labels=[4, 9])
+    for label, reason in zip((4, 9), comp.reasons, strict=True):
+        assert reason.startswith(f"target {label}: out of reach: no convergence to 1e-06 mm")
+        assert "rad within 50 iterations" in reason
+    with pytest.raises(InputError, match=r"^q_program has shape \(2, 5\)"):
+        compensate_joints(er20, er20, np.zeros((2, 5)))
+
+
+def test_no_targets_give_empty_results(er20: Robot) -> None:
+    for comp in (compensate_joints(er20, er20, np.zeros((0, 6))),
+                 compensate_positions(er20, er20, np.zeros((0, 3)))):  # fmt: skip
+        assert comp.q.shape == (0, 6) and comp.reasons == ()
+        for field in (comp.predicted_error, comp.ok, comp.iterations, comp.min_singular_value,
+                      comp.predicted_rotation_error):  # fmt: skip
+            assert field.shape == (0,)

@@ -113,6 +113,7 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
             "test_dataset.py",
             "test_dataset_units.py",
             "test_input_files.py",
+            "test_simulate_poses_file.py",
             "test_red_team.py",
         ],
         "not poses_too_close",
@@ -399,6 +400,15 @@ EQUIVALENT: dict[str, str] = {
             "beta included), and _check_pair has checked the joint counts: strict never fires"
         )
         for k in (24, 27, 28)
+    },
+    "robcal.compensation.x__min_singular_value__mutmut_1": (
+        "the empty guard only saves work: the Jacobian and SVD of no rows give shape (0,) too"
+    ),
+    **{
+        f"robcal.compensation.x__min_singular_value__mutmut_{k}": (
+            "`zeros` only feeds _scaled's stacked residuals, which are discarded (only Js is read)"
+        )
+        for k in (17, 18)
     },
     "robcal.compensation.x__correct_nominal_solutions__mutmut_94": (
         "match='pose' is Compensation's default"
