@@ -382,3 +382,49 @@ def test_no_targets_give_empty_results(er20: Robot) -> None:
         for field in (comp.predicted_error, comp.ok, comp.iterations, comp.min_singular_value,
                       comp.predicted_rotation_error):  # fmt: skip
             assert field.shape == (0,)
+
+
+def test_a_flange_turned_about_its_own_axis_is_turned_back(er20: Robot) -> None:
+    """A joint-6 offset leaves the tool point (on the joint-6 axis) where it was and turns only
+    the flange: the pose mode sees the turn from the start and turns joint 6 back; counts are
+    integers."""
+    assert np.all(er20.tool[:2] == 0.0)
+    turned = er20.with_errors({"theta[6]": 0.002})
+    comp = compensate_joints(er20, turned, PROGRAM)
+    assert comp.ok.all() and np.all(comp.iterations >= 1)
+    assert comp.iterations.dtype.kind == "i"
+    expected = PROGRAM.copy()
+    expected[:, 5] -= 0.002
+    np.testing.assert_allclose(comp.q, expected, rtol=0, atol=1e-10)
+    assert np.all(comp.predicted_rotation_error < 1e-9)
+
+
+def test_rotation_tolerance_exactly_at_the_start_error(er20: Robot) -> None:
+    """The rotation residual is the rotation vector of R_target R^T: a tol_rad of exactly the
+    largest one at the start is met at once, one step below it is not."""
+    from robcal.rotations import rotation_log
+
+    true = er20.with_errors(SEED_ERRORS)
+    R_nom, R_cal = forward(er20, PROGRAM)[:, :3, :3], forward(true, PROGRAM)[:, :3, :3]
+    turn = np.linalg.norm(rotation_log(R_nom @ np.swapaxes(R_cal, 1, 2)), axis=1)
+    row, top = int(np.argmax(turn)), float(turn.max())
+    at = compensate_joints(er20, true, PROGRAM, tol_mm=1e3, tol_rad=top)
+    assert at.iterations[row] == 0
+    below = compensate_joints(er20, true, PROGRAM, tol_mm=1e3, tol_rad=float(np.nextafter(top, 0)))
+    assert below.iterations[row] >= 1 and below.predicted_rotation_error[row] < top
+
+
+@pytest.mark.parametrize(("joint", "side"), [(0, "max"), (1, "min")])
+def test_positions_from_a_start_beyond_a_limit_stay_within_it(
+    er20: Robot, joint: int, side: str
+) -> None:
+    """Stage 1 clips its start to the joint limits: a start 0.01 rad beyond one, at which the
+    nominal model is exactly on the target, is not kept. (Here the clipped search finds no
+    nominal solution within the limits, so the targets are refused as out of reach.)"""
+    start = PROGRAM.copy()
+    start[:, joint] = er20.q_max[joint] + 0.01 if side == "max" else er20.q_min[joint] - 0.01
+    comp = compensate_positions(er20, er20, tool_points(er20, start), q_start=start)
+    assert np.all(comp.q >= er20.q_min) and np.all(comp.q <= er20.q_max)
+    assert not comp.ok.any()
+    assert all(r.startswith(f"target {i}: out of reach: no configuration within the joint limits")
+               for i, r in enumerate(comp.reasons))  # fmt: skip
