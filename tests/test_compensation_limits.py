@@ -428,3 +428,33 @@ def test_positions_from_a_start_beyond_a_limit_stay_within_it(
     assert not comp.ok.any()
     assert all(r.startswith(f"target {i}: out of reach: no configuration within the joint limits")
                for i, r in enumerate(comp.reasons))  # fmt: skip
+
+
+def test_each_rows_errors_after_a_step_are_its_own(er20: Robot) -> None:
+    """After one step the two rows are at different distances and turns: each reported error is
+    that row's own (the tool-point distance and the flange's rotation angle)."""
+    true = er20.with_errors(SEED_ERRORS)
+    one = compensate_joints(er20, true, PROGRAM, max_iter=1)
+    gap = np.linalg.norm(tool_points(true, one.q) - tool_points(er20, PROGRAM), axis=1)
+    np.testing.assert_allclose(one.predicted_error, gap, rtol=1e-9)
+    R_nom, R_cal = forward(er20, PROGRAM)[:, :3, :3], forward(true, one.q)[:, :3, :3]
+    # |R - I|_F = 2 sqrt(2) sin(angle / 2): accurate at the small angles of a step's end
+    rel = np.swapaxes(R_nom, 1, 2) @ R_cal - np.eye(3)
+    angle = 2 * np.arcsin(np.linalg.norm(rel, axis=(1, 2)) / (2 * np.sqrt(2)))
+    assert angle[0] != pytest.approx(angle[1], rel=0.1)
+    np.testing.assert_allclose(one.predicted_rotation_error, angle, rtol=1e-5)
+
+
+def test_tolerances_exactly_met_after_a_step_stop_there(er20: Robot) -> None:
+    """A tolerance equal to the error reached after one step is met by that step: the row stops
+    after 1 iteration; a step below needs more."""
+    true = er20.with_errors(SEED_ERRORS)
+    one = compensate_joints(er20, true, PROGRAM, max_iter=1)
+    e_mm, e_rad = float(one.predicted_error[0]), float(one.predicted_rotation_error[0])
+    at = compensate_joints(er20, true, PROGRAM[:1], tol_mm=e_mm, tol_rad=1.0, max_iter=5)
+    assert at.iterations[0] == 1
+    below = compensate_joints(er20, true, PROGRAM[:1], tol_mm=float(np.nextafter(e_mm, 0)),
+                              tol_rad=1.0, max_iter=5)  # fmt: skip
+    assert below.iterations[0] > 1
+    at = compensate_joints(er20, true, PROGRAM[:1], tol_mm=1e3, tol_rad=e_rad, max_iter=5)
+    assert at.iterations[0] == 1

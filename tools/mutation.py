@@ -410,6 +410,11 @@ EQUIVALENT: dict[str, str] = {
         )
         for k in (17, 18)
     },
+    "robcal.compensation.x__solve__mutmut_99": (
+        "J^T (J J^T + lambda I)^-1 = (J^T J + lambda I)^-1 J^T for any J (the push-through "
+        "identity): at m == n_joints either branch takes the same step; the test only picks the "
+        "smaller system"
+    ),
     "robcal.compensation.x__correct_nominal_solutions__mutmut_94": (
         "match='pose' is Compensation's default"
     ),
