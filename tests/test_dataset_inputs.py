@@ -120,3 +120,28 @@ def test_title_rows_are_found_by_the_mapped_joint_names(tmp_path: Path) -> None:
     with pytest.raises(DataError, match=r"row 2 is \(axis 1, .*add --header-row 2"):
         read_dataset(path, 6, cmap)
     assert read_dataset(path, 6, ColumnMap(joints=cmap.joints, header_row=2)).n_poses == 6
+
+
+def test_groups_by_a_column_of_the_file(tmp_path: Path) -> None:
+    """``--split column:NAME``: the station column gives the stations; another column one group
+    per distinct value (in sorted order); a name the file lacks lists the columns that can."""
+    t = _table(6)
+    t["station"] = ["A", "B", "A", "B", "A", "B"]
+    t["rig"] = ["north", "south", "east", "north", "east", "south"]
+    path = tmp_path / "d.csv"
+    t.to_csv(path, index=False)
+    data = read_dataset(path, 6)
+    np.testing.assert_array_equal(data.groups("station"), data.station)
+    rig = data.groups("rig")
+    assert rig.dtype == np.intp
+    np.testing.assert_array_equal(rig, [1, 2, 0, 1, 0, 2])  # east, north, south
+    with pytest.raises(DataError) as err:
+        data.groups("shift")
+    assert str(err.value) == (
+        f"{path}: --split column:shift: no such column; columns that can split: station, rig"
+    )
+    plain = tmp_path / "p.csv"
+    _table(6).to_csv(plain, index=False)
+    with pytest.raises(DataError) as err:
+        read_dataset(plain, 6).groups("rig")
+    assert str(err.value).endswith("no such column; columns that can split: none")

@@ -288,3 +288,68 @@ def test_simulate_poses_file_refuses_options_that_contradict_it(
 def test_simulate_anchor_without_poses_file_is_refused(tmp_path: Path) -> None:
     res = runner.invoke(app, ["simulate", "--anchor", "1,2,3", "--out", str(tmp_path / "s")])
     assert res.exit_code == 2 and "--anchor applies to --poses-file only" in res.stderr
+
+
+def test_read_poses_with_decimal_commas_and_its_messages_name_the_file(tmp_path: Path) -> None:
+    """A ';' poses file with decimal commas reads as the measurement files do; the messages of
+    a bad value (in the map's unit), a missing named station column and a missing label name
+    the file."""
+    from robcal.io import ColumnMap
+
+    path = tmp_path / "comma.csv"
+    path.write_text("j1;j2;j3;j4;j5;j6;station\n10,5;1;2;3;4;5;A\n-3,25;1;2;3;4;5;B\n")
+    got = read_poses(path, 6)
+    np.testing.assert_allclose(np.degrees(got.q[:, 0]), [10.5, -3.25], rtol=1e-14)
+    assert got.station_labels == ("A", "B") and got.ignored == ()
+    bad = tmp_path / "bad.csv"
+    bad.write_text("j1,j2,j3,j4,j5,j6,station\n10,1,2,3,abc,5,A\n")
+    with pytest.raises(DataError) as err:
+        read_poses(bad, 6, ColumnMap(joint_unit="rad"))
+    assert (
+        str(err.value)
+        == f"{bad} row 2, column 'j5': 'abc' is not a number; expected a number in rad"
+    )
+    with pytest.raises(DataError) as err:
+        read_poses(bad, 6, ColumnMap(station="where"))
+    assert str(err.value).startswith(f"{bad}: missing column(s) where; the file has j1, ")
+    unlabelled = tmp_path / "unlabelled.csv"
+    unlabelled.write_text("j1,j2,j3,j4,j5,j6,station\n10,1,2,3,4,5,\n")
+    with pytest.raises(DataError) as err:
+        read_poses(unlabelled, 6)
+    assert str(err.value) == f"{unlabelled} row 2, column 'station': missing station label"
+
+
+def test_read_plan_anchors_messages_name_the_plan(tmp_path: Path) -> None:
+    plan = tmp_path / "plan.json"
+    with pytest.raises(DataError) as err:
+        read_plan_anchors(plan)
+    assert str(err.value) == f"{plan}: cannot read the plan (No such file or directory)"
+    plan.write_text('{"anchors_mm":\n {"A": [1, 2, 3],}}')
+    with pytest.raises(DataError) as err:
+        read_plan_anchors(plan)
+    msg = str(err.value)
+    assert msg.startswith(f"{plan}: not a JSON file (") and "\n" not in msg and "line 2" in msg
+    plan.write_text("[1, 2]")
+    with pytest.raises(DataError) as err:
+        read_plan_anchors(plan)
+    assert str(err.value) == f"{plan}: expected a JSON object with 'anchors_mm' and 'instrument'"
+    plan.write_text(json.dumps({"instrument": "tracker"}))
+    with pytest.raises(DataError) as err:
+        read_plan_anchors(plan)
+    assert str(err.value) == (
+        f"{plan}: field 'instrument' is 'tracker'; draw-wire stations and their anchors belong "
+        "to a 'drawwire' plan"
+    )
+    for anchors in ({}, [[1, 2, 3]]):
+        plan.write_text(json.dumps({"anchors_mm": anchors}))
+        with pytest.raises(DataError) as err:
+            read_plan_anchors(plan)
+        assert str(err.value) == (
+            f"{plan}: field 'anchors_mm' must map each station label to its anchor [x, y, z] in "
+            f"mm, got {anchors!r}"
+        )
+    plan.write_text(json.dumps({"anchors_mm": {"A": [1, True, 3]}}))
+    with pytest.raises(DataError, match=r"field 'anchors_mm.A' must be three numbers"):
+        read_plan_anchors(plan)  # true is no number of mm
+    plan.write_text(json.dumps({"anchors_mm": {" A ": [1, 2.5, 3]}}))
+    assert read_plan_anchors(plan) == {"A": (1.0, 2.5, 3.0)}

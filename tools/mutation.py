@@ -418,6 +418,9 @@ EQUIVALENT: dict[str, str] = {
     "robcal.compensation.x__correct_nominal_solutions__mutmut_94": (
         "match='pose' is Compensation's default"
     ),
+    "robcal.io.dataset.x_read_poses__mutmut_68": (
+        "a column name is never None: leaving None in `used` leaves the ignored list the same"
+    ),
     "robcal.io.robot_file.x_load_robot__mutmut_13": (
         "the built-in files all parse (test_builtins_load_and_name_sources), so `where`, which "
         "only errors show, is never read"
