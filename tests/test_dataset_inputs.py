@@ -145,3 +145,21 @@ def test_groups_by_a_column_of_the_file(tmp_path: Path) -> None:
     with pytest.raises(DataError) as err:
         read_dataset(plain, 6).groups("rig")
     assert str(err.value).endswith("no such column; columns that can split: none")
+
+
+def test_targets_from_one_sheet_of_a_workbook(tmp_path: Path) -> None:
+    from robcal.io.dataset import read_targets
+
+    path = tmp_path / "t.xlsx"
+    with pd.ExcelWriter(path) as book:
+        pd.DataFrame({"x": [1000.0], "y": [0.0], "z": [500.0]}).to_excel(
+            book, sheet_name="cell", index=False
+        )
+        pd.DataFrame({"x": [900.0, 800.0], "y": [10.0, 20.0], "z": [400.0, 300.0]}).to_excel(
+            book, sheet_name="line", index=False
+        )
+    got = read_targets(path, 6, sheet="line")
+    assert got.q is None and got.positions is not None
+    np.testing.assert_array_equal(got.positions, [[900.0, 10.0, 400.0], [800.0, 20.0, 300.0]])
+    with pytest.raises(DataError, match="sheet"):
+        read_targets(path, 6)

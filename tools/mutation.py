@@ -421,6 +421,9 @@ EQUIVALENT: dict[str, str] = {
     "robcal.io.dataset.x_read_poses__mutmut_68": (
         "a column name is never None: leaving None in `used` leaves the ignored list the same"
     ),
+    "robcal.io.dataset.x_read_targets__mutmut_46": (
+        "`joints` is only tested for truth: None and () alike"
+    ),
     "robcal.io.robot_file.x_load_robot__mutmut_13": (
         "the built-in files all parse (test_builtins_load_and_name_sources), so `where`, which "
         "only errors show, is never read"
