@@ -163,3 +163,29 @@ def test_targets_from_one_sheet_of_a_workbook(tmp_path: Path) -> None:
     np.testing.assert_array_equal(got.positions, [[900.0, 10.0, 400.0], [800.0, 20.0, 300.0]])
     with pytest.raises(DataError, match="sheet"):
         read_targets(path, 6)
+
+
+@pytest.mark.parametrize(
+    ("header", "says"),
+    [
+        (
+            "a,b,c,distance",
+            "no joint columns found; expected columns j1..j6 (or q1.., joint_1..), or",
+        ),
+        ("j1,j2,j3,j4,j5,j6,q1,q2,q3,q4,q5,q6,distance", "joint columns of two naming conventions"),
+        ("j1,J1,j2,j3,j4,j5,j6,distance", "columns 'j1' and 'J1' both name joint 1;"),
+        (
+            "j1,j2,j3,j4,j5,distance",
+            "found 5 joint columns (j1, j2, j3, j4, j5) but the robot has 6",
+        ),
+    ],
+)
+def test_joint_column_problems_say_how_to_name_them(header: str, says: str, tmp_path: Path) -> None:
+    path = tmp_path / "d.csv"
+    n = header.count(",")
+    path.write_text(header + "\n" + ",".join(["1"] * n + ["1000"]) + "\n")
+    with pytest.raises(DataError) as err:
+        read_dataset(path, 6)
+    msg = str(err.value)
+    assert msg.startswith(f"{path}: ") and says in msg, msg
+    assert msg.endswith(" name the joint columns with --joints or a column map")
