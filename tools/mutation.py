@@ -424,6 +424,9 @@ EQUIVALENT: dict[str, str] = {
     "robcal.io.dataset.x_read_targets__mutmut_46": (
         "`joints` is only tested for truth: None and () alike"
     ),
+    "robcal.io.dataset.x__find_joints__mutmut_47": (
+        "max(found) is a joint that has a column and missing[0] one that has none: never equal"
+    ),
     "robcal.io.robot_file.x_load_robot__mutmut_13": (
         "the built-in files all parse (test_builtins_load_and_name_sources), so `where`, which "
         "only errors show, is never read"
