@@ -189,3 +189,64 @@ def test_joint_column_problems_say_how_to_name_them(header: str, says: str, tmp_
     msg = str(err.value)
     assert msg.startswith(f"{path}: ") and says in msg, msg
     assert msg.endswith(" name the joint columns with --joints or a column map")
+
+
+@pytest.mark.parametrize(
+    ("header", "says"),
+    [
+        ("j1,j2,j4,j5,j6", "no column for joint 3 (looked for j3, q3, joint_3, joint3, a3, in any "
+         "case); found j1, j2, j4, j5, j6"),
+        ("j1,j2,j4,j6", "no column for joint 3 (looked for j3, q3, joint_3, joint3, a3, in any "
+         "case) (and joint 5); found j1, j2, j4, j6"),
+        ("j1,j2,j3,j4,j5", "found 5 joint columns (j1, j2, j3, j4, j5) but the robot has 6 "
+         "joints; no column for joint 6; name the joint columns with --joints or a column map"),
+        ("j1,j2,j3,j4", "found 4 joint columns (j1, j2, j3, j4) but the robot has 6 joints; name "
+         "the joint columns with --joints or a column map"),
+    ],
+)  # fmt: skip
+def test_missing_joint_columns_are_named_each(header: str, says: str, tmp_path: Path) -> None:
+    path = tmp_path / "d.csv"
+    n = header.count(",") + 1
+    path.write_text(header + ",distance\n" + ",".join(["1"] * n + ["1000"]) + "\n")
+    with pytest.raises(DataError) as err:
+        read_dataset(path, 6)
+    assert str(err.value) == f"{path}: {says}"
+
+
+def test_a_column_maps_keys_and_sigma_are_checked() -> None:
+    assert column_map_from_doc({"sigma": 0.05}, "m.yaml").sigma == 0.05
+    assert column_map_from_doc({}, "m.yaml").sigma is None
+    with pytest.raises(DataError) as err:
+        column_map_from_doc({"sigma": "small"}, "m.yaml", "parts[1].")
+    assert str(err.value) == "m.yaml: field 'parts[1].sigma' must be a number of mm, got 'small'"
+    with pytest.raises(DataError) as err:
+        column_map_from_doc({"colums": {}}, "m.yaml")
+    assert str(err.value) == (
+        "m.yaml: field 'colums' is unknown; did you mean 'columns'? (known: columns, units, "
+        "decimal, sigma, sheet, header_row)"
+    )
+    with pytest.raises(DataError) as err:
+        column_map_from_doc({"units": {"time": "s"}}, "m.yaml")
+    assert str(err.value) == "m.yaml: field 'units.time' is unknown (known: joints, length)"
+
+
+@pytest.mark.slow
+def test_a_column_map_is_read_as_utf8_under_an_ascii_locale(tmp_path: Path) -> None:
+    """Column names in German ("Länge") read under LC_ALL=C with Python's locale coercion and
+    UTF-8 mode off (an ASCII locale)."""
+    import os
+    import subprocess
+    import sys
+
+    import robcal
+
+    path = tmp_path / "map.yaml"
+    path.write_text("columns: {distance: Länge}\n", encoding="utf-8")
+    env = dict(os.environ, LC_ALL="C", PYTHONCOERCECLOCALE="0", PYTHONUTF8="0")
+    env["PYTHONIOENCODING"] = "utf-8"
+    env["PYTHONPATH"] = str(Path(robcal.__file__).resolve().parents[1])
+    code = "import sys; from robcal.io import load_column_map as m; print(m(sys.argv[1]).distance)"
+    done = subprocess.run([sys.executable, "-c", code, str(path)], env=env, capture_output=True,
+                          text=True, encoding="utf-8", check=False)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "Länge"

@@ -427,6 +427,19 @@ EQUIVALENT: dict[str, str] = {
     "robcal.io.dataset.x__find_joints__mutmut_47": (
         "max(found) is a joint that has a column and missing[0] one that has none: never equal"
     ),
+    **{
+        f"robcal.io.dataset.{name}": (
+            "column_map_from_doc, the only caller, always passes the prefix: the default is "
+            "never used"
+        )
+        for name in ("x__header_row__mutmut_1", "x__sigma__mutmut_1")
+    },
+    **{
+        f"robcal.io.dataset.x_column_map_from_doc__mutmut_{k}": (
+            "an absent section is None either way, and `or {}` makes it {}"
+        )
+        for k in (15, 17, 23, 25)
+    },
     "robcal.io.robot_file.x_load_robot__mutmut_13": (
         "the built-in files all parse (test_builtins_load_and_name_sources), so `where`, which "
         "only errors show, is never read"
