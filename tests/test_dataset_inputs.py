@@ -250,3 +250,40 @@ def test_a_column_map_is_read_as_utf8_under_an_ascii_locale(tmp_path: Path) -> N
                           text=True, encoding="utf-8", check=False)  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "Länge"
+
+
+def test_select_keeps_each_poses_columns_and_runs(tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    t = _table(6)
+    t["rig"] = ["n", "s", "e", "n", "e", "s"]
+    path = tmp_path / "d.csv"
+    t.to_csv(path, index=False)
+    data = replace(read_dataset(path, 6), segment=np.array([0, 0, 0, 1, 1, 1]),
+                   segment_labels=("", "row 5"))  # fmt: skip
+    part = data.select(np.array([1, 4]))
+    assert part.others["rig"].tolist() == ["s", "e"]
+    assert part.segment is not None and part.segment.tolist() == [0, 1]
+    assert part.segment_labels == ("", "row 5")
+    assert read_dataset(path, 6).select(np.array([1, 4])).segment is None
+
+
+def test_station_and_named_columns_that_are_missing_name_the_file(tmp_path: Path) -> None:
+    from robcal.io.dataset import ColumnMap
+
+    t = _table(6)
+    t["Station"] = ["A", "B"] * 3
+    path = tmp_path / "d.csv"
+    t.to_csv(path, index=False)
+    with pytest.raises(DataError) as err:
+        read_dataset(path, 6)
+    assert str(err.value) == (
+        f"{path}: no column 'station', but 'Station' looks like one; name it with --station "
+        "'Station' (or 'columns: {station: ...}' in a column map)"
+    )
+    with pytest.raises(DataError) as err:
+        read_dataset(path, 6, ColumnMap(distance="range"))
+    assert str(err.value).startswith(f"{path}: missing column(s) range; the file has j1, ")
+    with pytest.raises(DataError) as err:
+        column_map_from_doc({"columns": {"tcp": ["x", "y"]}}, "m.yaml")
+    assert str(err.value) == "m.yaml: field 'columns.tcp' must list three column names (x, y, z)"

@@ -440,6 +440,13 @@ EQUIVALENT: dict[str, str] = {
         )
         for k in (15, 17, 23, 25)
     },
+    **{
+        f"robcal.io.dataset.x__stations__mutmut_{k}": (
+            "a table has at least one row here (an empty one is refused before), so the list is "
+            "never empty and its ints make an int64 (= intp) array anyway"
+        )
+        for k in (29, 31)
+    },
     "robcal.io.robot_file.x_load_robot__mutmut_13": (
         "the built-in files all parse (test_builtins_load_and_name_sources), so `where`, which "
         "only errors show, is never read"
