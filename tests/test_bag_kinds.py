@@ -95,3 +95,56 @@ def test_summaries_and_a_bag_with_nothing_paired(tmp_path: Path) -> None:
         _topic_list({"/b": ("t2", 3), "/a": ("t1", 1)})
         == "/a (t1, 1 messages), /b (t2, 3 messages)"
     )
+
+
+def test_the_written_csv_holds_each_pairs_joints_reading_time_and_gap(tmp_path: Path) -> None:
+    import csv
+    from dataclasses import replace
+
+    import numpy as np
+
+    from robcal.io.bag import write_bag_csv
+
+    result = replace(_result(2, {}), q=np.radians([[10.0, -20.0], [30.5, 0.25]]),  # type: ignore[type-var]
+                     gap_s=np.array([0.0015, 0.000250]), time_s=np.array([0.5, 1.25]),
+                     values=np.array([[1000.5], [998.25]]))  # fmt: skip
+    path = write_bag_csv(result, tmp_path / "w.csv")
+    rows = list(csv.reader(path.open(newline="", encoding="utf-8")))
+    assert rows[0] == ["j1", "j2", "distance", "time_s", "joint_gap_ms"]
+    assert [[float(c) for c in r] for r in rows[1:]] == [
+        [10.0, -20.0, 1000.5, 0.5, 1.5],
+        [30.5, 0.25, 998.25, 1.25, 0.25],
+    ]
+
+
+def test_stamps_choose_the_time_source_and_say_which() -> None:
+    import numpy as np
+
+    from robcal.errors import DataError, InputError
+    from robcal.io.bag import _stamps
+
+    recv, head = [10, 20, 30], [1, 2, 3]
+    t, how = _stamps(head, recv, "auto", "b", "/wire")
+    assert t.tolist() == head and how == "/wire timed by its header stamps"
+    t, how = _stamps(head, recv, "receive", "b", "/wire")
+    assert t.tolist() == recv and how == "/wire timed by the bag's receive time (--stamps receive)"
+    t, how = _stamps(None, recv, "auto", "b", "/wire")
+    assert t.tolist() == recv
+    assert how == "/wire timed by the bag's receive time (its messages have no header)"
+    t, how = _stamps([0, 0, 0], recv, "auto", "b", "/wire")
+    assert t.tolist() == recv and t.dtype == np.int64
+    assert how == "/wire timed by the bag's receive time (its header stamps are all zero)"
+    with pytest.raises(DataError) as err:
+        _stamps(None, recv, "header", "b", "/wire")
+    assert str(err.value) == "b: topic /wire has no header stamps (--stamps header)"
+    for header in ([0, 5, 0], [0, 0, 0]):
+        with pytest.raises(DataError) as err:
+            _stamps(header, recv, "header" if header[1] == 0 else "auto", "b", "/wire")
+        zeros = header.count(0)
+        assert str(err.value) == (
+            f"b: topic /wire: {zeros} of 3 header stamps are zero (unset); use --stamps receive "
+            "to time the topic by the bag's receive time"
+        )
+    with pytest.raises(InputError) as err:
+        _stamps(head, recv, "both", "b", "/wire")
+    assert str(err.value) == "--stamps must be auto, header, receive, got 'both'"

@@ -447,6 +447,13 @@ EQUIVALENT: dict[str, str] = {
         )
         for k in (29, 31)
     },
+    **{
+        f"robcal.io.bag.x_write_bag_csv__mutmut_{k}": (
+            "every cell written is ASCII (numbers and the fixed names j1.., COLUMNS, time_s, "
+            "joint_gap_ms): any locale codec writes the same bytes"
+        )
+        for k in (22, 25)
+    },
     "robcal.io.robot_file.x_load_robot__mutmut_13": (
         "the built-in files all parse (test_builtins_load_and_name_sources), so `where`, which "
         "only errors show, is never read"
