@@ -148,3 +148,39 @@ def test_stamps_choose_the_time_source_and_say_which() -> None:
     with pytest.raises(InputError) as err:
         _stamps(head, recv, "both", "b", "/wire")
     assert str(err.value) == "--stamps must be auto, header, receive, got 'both'"
+
+
+def test_pairing_sorts_the_measurements_keeps_the_first_of_a_stamp_and_names_the_bag() -> None:
+    """_paired: measurements out of time order are sorted (and counted in a note), of two at
+    one stamp the first in the bag is kept, times are seconds since the first joint state, and
+    a joint change below still_deg counts as still even across a long gap."""
+    import numpy as np
+
+    from robcal.io.bag import SAME_STAMP, _beyond, _paired
+
+    s = 1_000_000_000
+    tj = np.array([10 * s, 11 * s, 12 * s], dtype=np.int64)
+    qj = np.radians([[0.0], [0.0], [0.01]])  # 0.01 deg across the second bracket
+    tm = np.array([int(11.5 * s), int(10.5 * s), int(10.5 * s)], dtype=np.int64)
+    values = np.array([[3.0], [1.0], [2.0]])
+    none = np.zeros(3, dtype=bool)
+
+    def paired(still: float) -> object:
+        return _paired("b.db3", "/js", "/wire", "std_msgs/msg/Float64", "length", ["j1"], tj, qj,
+                       [], tm, values, none, none, [], 5.0, still)  # fmt: skip
+
+    moving = paired(0.001)
+    assert moving.path == "b.db3" and moving.joints_topic == "/js"  # type: ignore[attr-defined]
+    assert moving.measure_topic == "/wire" and moving.measure_type == "std_msgs/msg/Float64"  # type: ignore[attr-defined]
+    assert moving.n_joint_states == 3 and moving.n_measurements == 3  # type: ignore[attr-defined]
+    assert moving.notes[0] == (  # type: ignore[attr-defined]
+        "1 measurements were out of time order in the bag; sorted by stamp"
+    )
+    assert moving.dropped == {SAME_STAMP: 1, _beyond(5.0): 1}  # type: ignore[attr-defined]
+    assert moving.values.tolist() == [[1.0]] and moving.time_s.tolist() == [0.5]  # type: ignore[attr-defined]
+    still = paired(0.02)
+    assert still.values.tolist() == [[1.0], [3.0]]  # type: ignore[attr-defined]
+    assert still.time_s.tolist() == [0.5, 1.5]  # type: ignore[attr-defined]
+    in_order = _paired("b", "/js", "/w", "std_msgs/msg/Float64", "length", ["j1"], tj, qj, [],
+                       tm[[1, 2, 0]], values, none, none, [], 5.0, 0.02)  # fmt: skip
+    assert not any("out of time order" in n for n in in_order.notes)
