@@ -184,3 +184,58 @@ def test_pairing_sorts_the_measurements_keeps_the_first_of_a_stamp_and_names_the
     in_order = _paired("b", "/js", "/w", "std_msgs/msg/Float64", "length", ["j1"], tj, qj, [],
                        tm[[1, 2, 0]], values, none, none, [], 5.0, 0.02)  # fmt: skip
     assert not any("out of time order" in n for n in in_order.notes)
+
+
+def test_pair_at_each_limit() -> None:
+    """pair(): strictly increasing joint stamps (1 ns apart is enough), one joint state is
+    enough, an exact stamp has no gap, and the wrap (pi), still (still_deg) and tolerance
+    limits each hold exactly at the limit and fail one step beyond."""
+    import numpy as np
+
+    from robcal.errors import InputError
+    from robcal.io.bag import WRAP, _beyond, pair
+
+    ms = 1_000_000
+    with pytest.raises(InputError, match=r"^no joint states to pair with$"):
+        pair(np.array([], dtype=np.int64), np.zeros((0, 1)), np.array([5]), 5.0)
+    with pytest.raises(InputError, match=r"^joint-state stamps must be strictly increasing$"):
+        pair(np.array([0, 0]), np.zeros((2, 1)), np.array([0]), 5.0)
+    assert pair(np.array([0, 1]), np.zeros((2, 1)), np.array([1]), 5.0).index.tolist() == [0]
+    one = pair(np.array([100]), np.array([[0.3]]), np.array([99, 100, 101]), 5.0)
+    assert one.index.tolist() == [1] and one.q.tolist() == [[0.3]] and one.gap_s.tolist() == [0.0]
+
+    def kept(change: float, gap_ns: int, still_deg: float = 0.001) -> list[str]:
+        tj = np.array([0, 1000 * ms])
+        out = pair(tj, np.array([[0.0], [change]]), np.array([gap_ns]), 5.0, still_deg)
+        return ["kept"] if out.index.size else list(out.dropped)
+
+    beyond = float(np.nextafter(np.pi, 4))
+    assert kept(np.pi, 5 * ms) == ["kept"] and kept(beyond, 5 * ms) == [WRAP]
+    assert kept(1.0, 5 * ms) == ["kept"] and kept(1.0, 5 * ms + 1) == [_beyond(5.0)]
+    still = float(np.radians(0.001))
+    assert kept(still, 500 * ms) == ["kept"]
+    assert kept(float(np.nextafter(still, 1)), 500 * ms) == [_beyond(5.0)]
+    # an exact stamp at the end of a wrapping bracket is no interpolation: kept, no gap
+    end = pair(np.array([0, 1000 * ms]), np.array([[0.0], [4.0]]), np.array([1000 * ms]), 5.0)
+    assert end.q.tolist() == [[4.0]] and end.gap_s.tolist() == [0.0]
+    half = pair(np.array([0, 1000 * ms]), np.zeros((2, 1)), np.array([ms // 2]), 5.0)
+    assert half.gap_s.tolist() == [5e-4]  # 0.5 ms, in s
+
+
+def test_a_topic_of_another_type_names_the_types_it_may_be() -> None:
+    from types import SimpleNamespace
+
+    from robcal.errors import DataError
+    from robcal.io.bag import MEASUREMENT_TYPES, _connection
+
+    reader = SimpleNamespace(
+        topics={"/imu": SimpleNamespace(msgtype="sensor_msgs/msg/Imu", msgcount=3)},
+        connections=[],
+    )
+    with pytest.raises(DataError) as err:
+        _connection(reader, "/imu", "b", "--measure", tuple(MEASUREMENT_TYPES))
+    assert str(err.value) == (
+        "b: topic /imu (--measure) is sensor_msgs/msg/Imu; expected "
+        "geometry_msgs/msg/PointStamped or geometry_msgs/msg/PoseStamped or std_msgs/msg/Float64 "
+        "or sensor_msgs/msg/Range"
+    )

@@ -454,6 +454,27 @@ EQUIVALENT: dict[str, str] = {
         )
         for k in (22, 25)
     },
+    "robcal.io.bag.x_pair__mutmut_34": "side='left' is searchsorted's default",
+    "robcal.io.bag.x_pair__mutmut_38": (
+        "idx == tj.size only for a measurement after the last joint state, which is never equal "
+        "to tj[-1]: `exact` is the same"
+    ),
+    "robcal.io.bag.x_pair__mutmut_61": (
+        "i1 = 0 only for a measurement at or before the first joint state: before is dropped, "
+        "at it is exact (its q and gap 0 are taken from the exact branch)"
+    ),
+    "robcal.io.bag.x_pair__mutmut_73": (
+        "an exact stamp is an end of its bracket (searchsorted left), so the minimum of the "
+        "distances to the bracket's ends is 0 there anyway"
+    ),
+    "robcal.io.bag.x_pair__mutmut_129": (
+        "the floor only matters for a bracket of 0 or 1 ns, where a measurement can only be at "
+        "an end (integer ns): exact, or w * 0"
+    ),
+    **{
+        f"robcal.io.bag.x_pair__mutmut_{k}": "astype(None) is astype(float64)"
+        for k in (121, 123, 157)
+    },
     "robcal.io.robot_file.x_load_robot__mutmut_13": (
         "the built-in files all parse (test_builtins_load_and_name_sources), so `where`, which "
         "only errors show, is never read"
