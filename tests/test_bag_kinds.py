@@ -239,3 +239,36 @@ def test_a_topic_of_another_type_names_the_types_it_may_be() -> None:
         "geometry_msgs/msg/PointStamped or geometry_msgs/msg/PoseStamped or std_msgs/msg/Float64 "
         "or sensor_msgs/msg/Range"
     )
+
+
+def test_joints_are_chosen_by_the_robots_names_and_the_notes_say_how() -> None:
+    from robcal.errors import DataError
+    from robcal.io.bag import _choose_joints
+
+    first = ("shoulder_joint", "elbow_joint", "gripper")
+    chosen, note = _choose_joints(first, None, 3, "b")
+    assert chosen == list(first)
+    assert note == (
+        "joints in the message's order (shoulder_joint, elbow_joint, gripper): the robot file "
+        "names none"
+    )
+    with pytest.raises(DataError) as err:
+        _choose_joints(first, None, 2, "b")
+    assert str(err.value) == (
+        "b: the joint states name 3 joints (shoulder_joint, elbow_joint, gripper) but the robot "
+        "has 2; give a robot file that names its joints"
+    )
+    chosen, note = _choose_joints(first, ["elbow", "shoulder_joint"], None, "b")
+    assert chosen == ["elbow_joint", "shoulder_joint"]
+    assert note == (
+        "joints matched to the robot's names: j1 = elbow_joint, j2 = shoulder_joint; left out "
+        "gripper (not the robot's)"
+    )
+    chosen, _ = _choose_joints(("wrist", "base"), ["base_joint", "wrist_joint"], None, "b")
+    assert chosen == ["base", "wrist"]  # the robot's name less "_joint"
+    with pytest.raises(DataError) as err:
+        _choose_joints(first, ["wrist"], None, "b")
+    assert str(err.value) == (
+        "b: the joint states name no joint 'wrist' (the robot's); they name shoulder_joint, "
+        "elbow_joint, gripper"
+    )
