@@ -272,3 +272,27 @@ def test_joints_are_chosen_by_the_robots_names_and_the_notes_say_how() -> None:
         "b: the joint states name no joint 'wrist' (the robot's); they name shoulder_joint, "
         "elbow_joint, gripper"
     )
+
+
+def test_read_bags_options_are_checked_at_their_limits_before_the_bag(tmp_path: Path) -> None:
+    from robcal.errors import DataError, InputError
+    from robcal.io.bag import read_bag
+
+    missing = tmp_path / "none.db3"
+    for kw, says in (
+        ({"tolerance_ms": -0.5}, "--tolerance-ms must be 0 or more ms, got -0.5"),
+        ({"tolerance_ms": float("inf")}, "--tolerance-ms must be 0 or more ms, got inf"),
+        ({"still_deg": -1e-3}, "--still-deg must be 0 or more deg, got -0.001"),
+        ({"still_deg": float("nan")}, "--still-deg must be 0 or more deg, got nan"),
+        ({"stamps": "bag"}, "--stamps must be auto, header, receive, got 'bag'"),
+        ({"distro": "noetic"}, "--distro must be humble or jazzy, got 'noetic'"),
+    ):
+        with pytest.raises(InputError) as err:
+            read_bag(missing, "/js", "/m", **kw)  # type: ignore[arg-type]
+        assert str(err.value) == says
+    for kw in ({"tolerance_ms": 0.0}, {"tolerance_ms": 0.5}, {"still_deg": 0.0}):
+        with pytest.raises(DataError) as err:  # accepted: on to the (missing) bag
+            read_bag(missing, "/js", "/m", **kw)  # type: ignore[arg-type]
+        assert str(err.value) == (
+            f"{missing}: no such bag (a rosbag2 folder, or its .db3 or .mcap file)"
+        )
