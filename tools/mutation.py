@@ -475,6 +475,10 @@ EQUIVALENT: dict[str, str] = {
         f"robcal.io.bag.x_pair__mutmut_{k}": "astype(None) is astype(float64)"
         for k in (121, 123, 157)
     },
+    "robcal.io.robot_file.x__compliance__mutmut_37": (
+        "_array returns float64 already (the float rule's mutant, its diff taking a blank line)"
+    ),
+    "robcal.io.robot_file.x_robot_to_yaml__mutmut_159": "sort_keys=None is falsy, as False",
     "robcal.io.robot_file.x_load_robot__mutmut_13": (
         "the built-in files all parse (test_builtins_load_and_name_sources), so `where`, which "
         "only errors show, is never read"
