@@ -390,3 +390,18 @@ def test_a_robots_source_is_read_and_none_is_empty() -> None:
     assert parse_robot(TWO_JOINT_YAML, "r").source == ""
     cited = parse_robot(TWO_JOINT_YAML + "source: the maker's data sheet, table 2\n", "r")
     assert cited.source == "the maker's data sheet, table 2"
+
+
+def test_base_and_tool_in_metres_are_read_in_mm_and_tiny_limits_look_like_radians() -> None:
+    metres = (
+        TWO_JOINT_YAML.replace("length: mm", "length: m")
+        .replace("[300, 0]", "[0.3, 0]")
+        .replace("[0, 100]", "[0, 0.1]")
+    )
+    robot = parse_robot(metres + "tool: {z: 0.15}\nbase: {x: -0.25}\n", "r")
+    assert robot.tool[2] == pytest.approx(150.0, rel=1e-15)
+    assert robot.base[0] == pytest.approx(-250.0, rel=1e-15)
+    tiny = TWO_JOINT_YAML.replace(
+        "{min: [-90, -90], max: [90, 90]}", "{min: [-0.5, -0.5], max: [0.5, 0.5]}"
+    )
+    assert "look like radians: every limit lies within +-6.3" in _error(tiny)
