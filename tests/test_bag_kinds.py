@@ -296,3 +296,48 @@ def test_read_bags_options_are_checked_at_their_limits_before_the_bag(tmp_path: 
         assert str(err.value) == (
             f"{missing}: no such bag (a rosbag2 folder, or its .db3 or .mcap file)"
         )
+
+
+def _states(stamps: list[int], positions: list[list[float]], names: tuple[str, ...] = ("a", "b")):  # type: ignore[no-untyped-def]
+    """A reader and typestore whose joint-state messages are the given ones (stamps in ns)."""
+    from types import SimpleNamespace
+
+    def stamp(t: int) -> SimpleNamespace:
+        return SimpleNamespace(stamp=SimpleNamespace(sec=t // 10**9, nanosec=t % 10**9))
+
+    msgs = [
+        SimpleNamespace(name=list(names), position=p, header=stamp(t))
+        for t, p in zip(stamps, positions, strict=True)
+    ]
+    conn = SimpleNamespace(msgtype="sensor_msgs/msg/JointState")
+    reader = SimpleNamespace(
+        messages=lambda connections: [(conn, t, m) for t, m in zip(stamps, msgs, strict=True)]
+    )
+    return reader, SimpleNamespace(deserialize_cdr=lambda raw, msgtype: raw)
+
+
+def test_joint_states_not_finite_or_disagreeing_at_one_stamp_are_named() -> None:
+    from robcal.errors import DataError
+    from robcal.io.bag import _joint_states
+
+    s = 10**9
+    reader, store = _states([1 * s, 2 * s, 3 * s], [[0.0, 0.1], [0.0, float("nan")], [0.2, 0.3]])
+    with pytest.raises(DataError) as err:
+        _joint_states(reader, [], store, None, 2, "auto", "b", "/js")
+    assert str(err.value) == "b: joint state 2 on /js holds a position that is not finite"
+    reader, store = _states([1 * s, 3 * s, 3 * s], [[0.0, 0.1], [0.2, 0.3], [0.2, 0.4]])
+    with pytest.raises(DataError) as err:
+        _joint_states(reader, [], store, None, 2, "auto", "b", "/js")
+    assert str(err.value) == (
+        "b: 1 pairs of joint states on /js share a stamp but not their positions (the first at "
+        "2.000000 s after the first joint state)"
+    )
+    reader, store = _states([3 * s, 1 * s, 3 * s], [[0.2, 0.3], [0.0, 0.1], [0.2, 0.3]])
+    _, t, q, notes = _joint_states(reader, [], store, None, 2, "auto", "b", "/js")
+    assert t.tolist() == [1 * s, 3 * s] and q.tolist() == [[0.0, 0.1], [0.2, 0.3]]
+    assert "1 joint states were out of time order in the bag; sorted by stamp" in notes
+    assert "1 joint states repeated an earlier one's stamp and positions; merged" in notes
+    reader, store = _states([1 * s], [[0.0]])
+    with pytest.raises(DataError) as err:
+        _joint_states(reader, [], store, None, 2, "auto", "b", "/js")
+    assert str(err.value) == "b: joint state 1 on /js names 2 joints but has 1 positions"
