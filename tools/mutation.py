@@ -108,14 +108,27 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
     "io/dataset": (
         ["robcal/io/dataset.py"],
-        ["test_dataset_inputs.py", "test_dataset.py", "test_dataset_units.py", "test_red_team.py"],
+        [
+            "test_dataset_inputs.py",
+            "test_dataset.py",
+            "test_dataset_units.py",
+            "test_input_files.py",
+            "test_simulate_poses_file.py",
+            "test_red_team.py",
+        ],
         "not poses_too_close",
     ),
     "metrics": (["robcal/metrics.py"], ["test_metrics.py", "test_calibration.py"], ""),
     "compensation": (
         ["robcal/compensation.py"],
-        ["test_compensation.py", "test_compensation_limits.py", "test_red_team.py"],
-        "",
+        [
+            "test_compensation.py",
+            "test_compensation_limits.py",
+            "test_compliance_compensation.py",
+            "test_joint_blocks_independent.py",
+            "test_red_team.py",
+        ],
+        "compensat",
     ),
     "sanity": (
         ["robcal/sanity.py"],
@@ -153,8 +166,16 @@ MODULES: dict[str, tuple[list[str], list[str], str]] = {
     ),
     "io/robot_file": (
         ["robcal/io/robot_file.py"],
-        ["test_robot_file_keys.py", "test_robot_file.py", "test_tolerances.py", "test_red_team.py"],
-        "robot_file or robot_keys or radians or tolerance",
+        [
+            "test_robot_file_keys.py",
+            "test_robot_file_sections.py",
+            "test_robot_file.py",
+            "test_tolerances.py",
+            "test_red_team.py",
+            "test_input_files.py",
+        ],
+        "robot_file or robot_keys or radians or tolerance or (input_files and (number or "
+        "range_checked or declared or reach or radian or beyond_a_turn or builtin))",
     ),
     "sizes": (["robcal/sizes.py"], ["test_sizes.py"], "not ctrl_c_during_a_long_plan"),
     "io/bag": (
@@ -350,6 +371,145 @@ EQUIVALENT: dict[str, str] = {
             "else, or none, is written in mm either way"
         )
         for k in (5, 6, 7, 8)
+    },
+    **{
+        f"robcal.io.robot_file.x_known_keys__mutmut_{k}": (
+            "only close[0] is read: the best match comes first whatever n, and 0.6 is "
+            "difflib's default cutoff"
+        )
+        for k in (17, 18, 20)
+    },
+    **{
+        f"robcal.io.robot_file.x_known_keys__mutmut_{k}": (
+            "every known key it is given (ROBOT_KEYS, SECTION_KEYS) is lower case, so the lowered "
+            "key's exact match has ratio 1 and get_close_matches names it first: `same` only "
+            "saves the search"
+        )
+        for k in (5, 6, 8)
+    },
+    **{
+        f"robcal.compensation.x__correct_nominal_solutions__mutmut_{k}": (
+            "comp is solved for exactly `rows`, so comp.reasons has one entry per row: strict "
+            "never fires"
+        )
+        for k in (73, 76, 77)
+    },
+    **{
+        f"robcal.compensation.x_check_same_robot__mutmut_{k}": (
+            "Robot.parameters() lists the same names for every robot of n joints (39 for six, "
+            "beta included), and _check_pair has checked the joint counts: strict never fires"
+        )
+        for k in (24, 27, 28)
+    },
+    "robcal.compensation.x__min_singular_value__mutmut_1": (
+        "the empty guard only saves work: the Jacobian and SVD of no rows give shape (0,) too"
+    ),
+    **{
+        f"robcal.compensation.x__min_singular_value__mutmut_{k}": (
+            "`zeros` only feeds _scaled's stacked residuals, which are discarded (only Js is read)"
+        )
+        for k in (17, 18)
+    },
+    "robcal.compensation.x__solve__mutmut_99": (
+        "J^T (J J^T + lambda I)^-1 = (J^T J + lambda I)^-1 J^T for any J (the push-through "
+        "identity): at m == n_joints either branch takes the same step; the test only picks the "
+        "smaller system"
+    ),
+    "robcal.compensation.x__correct_nominal_solutions__mutmut_94": (
+        "match='pose' is Compensation's default"
+    ),
+    "robcal.io.dataset.x_read_poses__mutmut_68": (
+        "a column name is never None: leaving None in `used` leaves the ignored list the same"
+    ),
+    "robcal.io.dataset.x_read_targets__mutmut_46": (
+        "`joints` is only tested for truth: None and () alike"
+    ),
+    "robcal.io.dataset.x__find_joints__mutmut_47": (
+        "max(found) is a joint that has a column and missing[0] one that has none: never equal"
+    ),
+    **{
+        f"robcal.io.dataset.{name}": (
+            "column_map_from_doc, the only caller, always passes the prefix: the default is "
+            "never used"
+        )
+        for name in ("x__header_row__mutmut_1", "x__sigma__mutmut_1")
+    },
+    **{
+        f"robcal.io.dataset.x_column_map_from_doc__mutmut_{k}": (
+            "an absent section is None either way, and `or {}` makes it {}"
+        )
+        for k in (15, 17, 23, 25)
+    },
+    **{
+        f"robcal.io.dataset.x__stations__mutmut_{k}": (
+            "a table has at least one row here (an empty one is refused before), so the list is "
+            "never empty and its ints make an int64 (= intp) array anyway"
+        )
+        for k in (29, 31)
+    },
+    **{
+        f"robcal.io.bag.x_write_bag_csv__mutmut_{k}": (
+            "every cell written is ASCII (numbers and the fixed names j1.., COLUMNS, time_s, "
+            "joint_gap_ms): any locale codec writes the same bytes"
+        )
+        for k in (22, 25)
+    },
+    "robcal.io.bag.x_pair__mutmut_34": "side='left' is searchsorted's default",
+    "robcal.io.bag.x_pair__mutmut_38": (
+        "idx == tj.size only for a measurement after the last joint state, which is never equal "
+        "to tj[-1]: `exact` is the same"
+    ),
+    "robcal.io.bag.x_pair__mutmut_61": (
+        "i1 = 0 only for a measurement at or before the first joint state: before is dropped, "
+        "at it is exact (its q and gap 0 are taken from the exact branch)"
+    ),
+    "robcal.io.bag.x_pair__mutmut_73": (
+        "an exact stamp is an end of its bracket (searchsorted left), so the minimum of the "
+        "distances to the bracket's ends is 0 there anyway"
+    ),
+    "robcal.io.bag.x_pair__mutmut_129": (
+        "the floor only matters for a bracket of 0 or 1 ns, where a measurement can only be at "
+        "an end (integer ns): exact, or w * 0"
+    ),
+    **{
+        f"robcal.io.bag.x_pair__mutmut_{k}": "astype(None) is astype(float64)"
+        for k in (121, 123, 157)
+    },
+    "robcal.io.robot_file.x__compliance__mutmut_37": (
+        "_array returns float64 already (the float rule's mutant, its diff taking a blank line)"
+    ),
+    "robcal.io.robot_file.x_robot_to_yaml__mutmut_159": "sort_keys=None is falsy, as False",
+    "robcal.io.robot_file.x_load_robot__mutmut_13": (
+        "the built-in files all parse (test_builtins_load_and_name_sources), so `where`, which "
+        "only errors show, is never read"
+    ),
+    "robcal.io.robot_file.x_load_robot__mutmut_16": (
+        "the built-in files are ASCII: any locale codec (all extend ASCII) reads them alike"
+    ),
+    "robcal.io.robot_file.x__gravity__mutmut_9": (
+        "the list's length is checked to be 3 just before: the count _array checks is never off"
+    ),
+    "robcal.io.robot_file.x__point_mass__mutmut_52": (
+        "the list's length is checked to be 3 just before: the count _array checks is never off"
+    ),
+    **{
+        f"robcal.io.robot_file.x__frames__mutmut_{k}": (
+            "doc.get(frame) of an absent frame is None either way, and `or {}` makes it {}"
+        )
+        for k in (20, 22)
+    },
+    **{
+        f"robcal.io.robot_file.x__masses__mutmut_{k}": (
+            "an absent source is None either way, and `or ''` makes it ''"
+        )
+        for k in (22, 24)
+    },
+    **{
+        f"robcal.io.robot_file.x_robot_to_yaml__mutmut_{k}": (
+            "Robot holds base (6,) and tool (3,) (checked when built): both sides of each zip "
+            "are 3 long, so strict never fires"
+        )
+        for k in (64, 67, 76, 80, 83, 92, 98, 101, 109)
     },
     "robcal.checks.x_steps__mutmut_3": (
         "callers pass the nominal tool points of the same dataset: recomputing them gives the "
