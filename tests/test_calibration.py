@@ -174,7 +174,8 @@ def test_parse_extras() -> None:
     assert parse_extras("") == ()
     assert parse_extras(" beta, tool,beta ,") == ("beta", "tool")
     assert set(EXTRAS) == {"tool", "offset", "scale", "sensor-poly", "pulley", "beta"}
-    with pytest.raises(InputError, match="unknown 'scales'; expected tool, offset, scale, sensor"):
+    with pytest.raises(InputError, match=r"unknown 'scales' \(did you mean 'scale'\?\); "
+                                         "expected tool, offset, scale, sensor"):  # fmt: skip
         parse_extras("offset,scales")
 
 
