@@ -64,11 +64,13 @@ def main() -> None:
     explain(robot, _distances(300)[1], options)  # compile the kernels, import everything
     times: dict[str, list[float]] = {"explain": [], "separate": []}
     offered: list[tuple[str, ...]] = []
+    names: list[str] = []
     for _ in range(repeats):
         t = time.perf_counter()
         got = explain(robot, data, options)
         times["explain"].append(time.perf_counter() - t)
         offered = [e.extras for e in got.entries if e.blocked_validation_rms is not None]
+        names = [e.name for e in got.entries if e.blocked_validation_rms is not None]
         t = time.perf_counter()
         calibrate(robot, data, options)
         blocked = replace(options, split="blocked", kfold=5)
@@ -78,7 +80,7 @@ def main() -> None:
     explain_s = statistics.median(times["explain"])
     separate_s = statistics.median(times["separate"])
     print(f"{n:,} draw-wire rows, {len(offered)} candidates offered "
-          f"({', '.join(e for x in offered for e in x)}), {repeats} repeat(s)")  # fmt: skip
+          f"({', '.join(names)}), {repeats} repeat(s)")  # fmt: skip
     print(f"  explain:  median {explain_s:.1f} s "
           f"({', '.join(f'{t:.1f}' for t in times['explain'])})")  # fmt: skip
     print(f"  separate: median {separate_s:.1f} s "
