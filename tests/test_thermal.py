@@ -129,6 +129,22 @@ def test_a_campaign_that_cannot_see_an_expansion_is_refused_in_one_line(
                                 else "changes by 0.4 deg C") in why  # fmt: skip
 
 
+@pytest.mark.parametrize(("start", "shown"), [(68.0, "78"), (293.15, "303.15")])
+def test_a_temperature_column_in_deg_f_or_kelvin_is_refused(
+    tmp_path: Path, start: float, shown: str
+) -> None:
+    data = _campaign(tmp_path, np.linspace(start, start + 10.0, 60))
+    res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--data", str(data),
+                              "--extras", "thermal", "--out", str(tmp_path / "o")])  # fmt: skip
+    assert res.exit_code == 2, res.output
+    text = _text(res.output)
+    assert len(res.output.strip().splitlines()) == 1, res.output
+    assert f"reaches {shown}, beyond an arm's -30 to 60 deg C" in text and "deg F" in text
+    assert not (tmp_path / "o").exists()
+    why = warms(ER20, read_dataset(data, 6), CalibrationOptions())
+    assert why is not None and "deg F" in why  # --explain does not offer thermal on it
+
+
 def test_a_bad_temperature_cell_is_named_by_its_row(tmp_path: Path) -> None:
     t = np.linspace(20, 30, 60).astype(object)
     t[6] = "warm"

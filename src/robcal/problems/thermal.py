@@ -45,6 +45,10 @@ DEFAULT_REFERENCE_C = 20.0
 #: steel's 12 um/(m K) one degree changes a 1.5 m arm by 0.018 mm, about the stated accuracy
 #: of a draw-wire sensor's or a tracker's reading; below it an expansion is noise.
 MIN_SPAN_C = 1.0
+#: The temperatures (deg C) an arm's structure takes in a shop, cold hall to hot enclosure. A
+#: column beyond them is in other units: 68-86 read as deg C is a shop at 20-30 deg C in deg F,
+#: 293 one at 20 deg C in kelvin, and either would be fitted as a large uniform expansion.
+PLAUSIBLE_C = (-30.0, 60.0)
 
 
 def parse_reference(text: str | float) -> float:
@@ -60,8 +64,15 @@ def parse_reference(text: str | float) -> float:
 
 
 def check_span(values: ArrayLike, where: str) -> None:
-    """Refuse temperatures (deg C) that change by less than :data:`MIN_SPAN_C`, in one line."""
+    """Refuse temperatures (deg C) beyond :data:`PLAUSIBLE_C` (another unit) or that change by
+    less than :data:`MIN_SPAN_C`, in one line."""
     t = np.asarray(values, dtype=np.float64)
+    low, high = PLAUSIBLE_C
+    if t.size and not (low <= t.min() and t.max() <= high):
+        worst = float(t.max() if t.max() > high else t.min())
+        raise DataError(f"{where}: column {TEMPERATURE!r} reaches {worst:g}, beyond an arm's "
+                        f"{low:g} to {high:g} deg C: convert a column in deg F (68 F = 20 C) "
+                        "or in kelvin (293.15 K = 20 C) to deg C")  # fmt: skip
     span = float(np.ptp(t)) if t.size else 0.0
     if span < MIN_SPAN_C:
         raise DataError(f"{where}: column {TEMPERATURE!r} changes by {span:.3g} deg C; --extras "
