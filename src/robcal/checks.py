@@ -59,6 +59,8 @@ def check_dataset(dataset: Dataset, robot: Robot, relative: bool = False) -> Non
         The readings' zero is identified (``--extras offset``): a draw-wire zeroed at some pose
         reads negative lengths, and only the readings' finiteness is checked.
 
+    Notes
+    -----
     The checks, in order: joints within the limits, distances greater than 0 (unless
     ``relative``), no copied rows, not every pose the same, a tracker frame that is not mirrored
     (:func:`robcal.sanity.check_handedness`) and joint columns not in reverse order
