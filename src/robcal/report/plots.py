@@ -315,8 +315,11 @@ def tool_points_3d(
         Anchor or tracker positions in the robot base frame (mm).
     instrument_label : str
         Legend text of the instruments, e.g. ``"anchor"`` or ``"laser tracker"``.
-    path : path of the PNG to write.
+    path : str or Path
+        The PNG to write.
 
+    Notes
+    -----
     At most :data:`MAX_POINTS` poses are drawn, evenly spaced (:func:`sample_note` says so).
     """
     keep = subsample(points.shape[0])
