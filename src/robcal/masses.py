@@ -58,6 +58,8 @@ class LinkMass:
         Centre of mass (mm) in robcal's MDH frame of the same link (frame ``i`` for the body
         joint ``i`` turns).
 
+    Notes
+    -----
     Equal when mass and centre of mass are equal; hashable.
     """
 

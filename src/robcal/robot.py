@@ -145,6 +145,8 @@ class Robot:
         masses and the payload (:mod:`robcal.problems.compliance`). Zeros by default: a rigid
         robot. Not part of :meth:`to_vector` (the geometry).
 
+    Notes
+    -----
     Robots compare by identity (``eq=False``): their fields are arrays.
     """
 
