@@ -8,6 +8,30 @@ theme:
   features:
     - navigation.sections
     - content.code.copy
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [src]
+          options:
+            docstring_style: numpy
+            show_source: false
+            members_order: source
+            heading_level: 2
+            show_root_heading: true
+            show_root_full_path: true
+            show_signature: true
+            show_signature_annotations: true
+            separate_signature: true
+            signature_crossrefs: true
+            show_symbol_type_heading: true
+            show_symbol_type_toc: true
+            merge_init_into_class: true
+            filters: ["!^_"]
+            # the docstrings' Sphinx roles (:func:`x`) as links (a path from the repository root)
+            extensions:
+              - tools/griffe_roles.py:SphinxRoles
 markdown_extensions:
   - admonition
   - tables
@@ -34,7 +58,21 @@ nav:
   - Reference:
       - Commands, conventions, robot files: reference/cli.md
       - Python API (guide): reference/python-api.md
-      - API reference: api/index.md
+      - API reference:
+          - Overview: api/index.md
+          - Robot, kinematics, parameters: api/robot.md
+          - Measurement models: api/measurements.md
+          - Files (io): api/io.md
+          - Instruments: api/instruments.md
+          - Problems: api/problems.md
+          - Estimators: api/estimators.md
+          - Identifiability and assessment: api/analysis.md
+          - Calibration, campaigns, fleets: api/calibration.md
+          - Planning: api/planning.md
+          - Compensation: api/compensation.md
+          - Simulation and studies: api/simulation.md
+          - Reports: api/report.md
+          - Errors, sizes, outputs, testing: api/errors.md
   - Benchmarks: benchmarks.md
   - Development:
       - Developing robcal: development.md
