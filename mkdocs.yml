@@ -68,6 +68,7 @@ nav:
           - Estimators: api/estimators.md
           - Identifiability and assessment: api/analysis.md
           - Calibration, campaigns, fleets: api/calibration.md
+          - Pipeline stages: api/pipeline.md
           - Planning: api/planning.md
           - Compensation: api/compensation.md
           - Simulation and studies: api/simulation.md
