@@ -7,6 +7,9 @@ theme:
   name: material
   features:
     - navigation.sections
+    - navigation.top
+    - toc.follow
+    - search.highlight
     - content.code.copy
 plugins:
   - search
@@ -37,6 +40,9 @@ markdown_extensions:
   - tables
   - toc:
       permalink: true
+  - attr_list
+  - pymdownx.highlight
+  - pymdownx.inlinehilite
   - pymdownx.superfences
   - pymdownx.details
 nav:
