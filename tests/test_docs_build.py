@@ -1,5 +1,6 @@
 """The docs site builds: ``mkdocs build --strict`` (a warning fails it), and the API reference
-holds the objects its pages name, with the docstrings' Sphinx roles turned into links."""
+holds the objects its pages name, with the docstrings' Sphinx roles turned into links and the
+constants' ``#:`` comments as their docstrings."""
 
 from __future__ import annotations
 
@@ -41,9 +42,19 @@ EXPECTED = {
         "robcal.calibration.CalibrationResult",
         "robcal.campaign.calibrate_campaign",
     ),
-    "robot": ("robcal.robot.Robot", "robcal.kinematics.forward", "robcal.parameters.Parameter"),
+    "robot": (
+        "robcal.robot.Robot",
+        "robcal.kinematics.forward",
+        "robcal.parameters.Parameter",
+        "robcal.parameters.DEFAULT_TOLERANCES",
+    ),
     "io": ("robcal.io.robot_file.load_robot", "robcal.io.dataset.read_dataset"),
-    "estimators": ("robcal.estimators.lm.levenberg_marquardt", "robcal.estimators.base.Estimate"),
+    # LABELS and DEFAULT_TOLERANCES are documented by ``#:`` comments (tools/griffe_roles.py)
+    "estimators": (
+        "robcal.estimators.lm.levenberg_marquardt",
+        "robcal.estimators.base.Estimate",
+        "robcal.estimators.LABELS",
+    ),
     "problems": ("robcal.problems.protocols.CalibrationProblem",),
     "analysis": ("robcal.identifiability.analyze",),
     "simulation": ("robcal.study.run_seed_study",),
