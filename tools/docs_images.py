@@ -28,9 +28,10 @@ Three campaigns, each run through the command line exactly as a user would run i
 It copies the report's own plots (``good-*.png``, ``trajectory-*.png``) and takes screenshots
 of the top of each ``report.html`` with headless Chromium (``report.png`` of the good one, which
 the README shows; ``trajectory-report.png``, ``wrong-robot-report.png``). Every image is
-shrunk with Pillow (matplotlib's own dependency) to at most :data:`MAX_WIDTH` pixels wide and a
-256-colour palette; the script fails if one is over :data:`MAX_BYTES` or all over
-:data:`MAX_TOTAL`. Without Chromium (``--chromium PATH``, default ``/usr/bin/chromium``) it
+shrunk with Pillow (matplotlib's own dependency) to at most :data:`MAX_WIDTH` pixels wide,
+with a 256-colour palette when it is over :data:`FULL_COLOUR_BYTES` in full colour; the script
+fails if one is over :data:`MAX_BYTES` or all over :data:`MAX_TOTAL`, and only then leaves the
+old images in place. Without Chromium (``--chromium PATH``, default ``/usr/bin/chromium``) it
 stops before writing anything.
 """
 
@@ -49,7 +50,7 @@ from PIL import Image
 REPO = Path(__file__).resolve().parent.parent
 IMAGES = REPO / "docs" / "images"
 #: Each image at most this wide (pixels) ...
-MAX_WIDTH = 1000
+MAX_WIDTH = 1200
 #: ... and this large (bytes); all of them together at most MAX_TOTAL.
 MAX_BYTES = 250_000
 MAX_TOTAL = 1_500_000
