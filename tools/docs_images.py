@@ -32,7 +32,8 @@ shrunk with Pillow (matplotlib's own dependency) to at most :data:`MAX_WIDTH` pi
 with a 256-colour palette when it is over :data:`FULL_COLOUR_BYTES` in full colour; the script
 fails if one is over :data:`MAX_BYTES` or all over :data:`MAX_TOTAL`, and only then leaves the
 old images in place. Without Chromium (``--chromium PATH``, default ``/usr/bin/chromium``) it
-stops before writing anything.
+stops before writing anything. The repository's ``.gitignore`` ignores ``*.png``: commit
+regenerated images with ``git add -f docs/images/*.png``.
 """
 
 from __future__ import annotations
