@@ -46,12 +46,12 @@ import sys
 import tempfile
 from pathlib import Path
 
-from PIL import Image
+from PIL import Image, ImageOps
 
 REPO = Path(__file__).resolve().parent.parent
 IMAGES = REPO / "docs" / "images"
-#: Each image at most this wide (pixels) ...
-MAX_WIDTH = 1200
+#: Each image at most this wide (pixels: a 1200-pixel screenshot and its frame) ...
+MAX_WIDTH = 1210
 #: ... and this large (bytes); all of them together at most MAX_TOTAL.
 MAX_BYTES = 250_000
 MAX_TOTAL = 1_500_000
@@ -113,7 +113,8 @@ def run_campaigns(work: Path) -> None:
 
 
 def screenshot(chromium: str, html: Path, png: Path, height: int) -> None:
-    """The top ``height`` pixels of ``html`` in a 1200-pixel-wide headless Chromium window."""
+    """The top ``height`` pixels of ``html`` in a 1200-pixel-wide headless Chromium window,
+    framed in grey."""
     args = [chromium, "--headless", "--disable-gpu", "--hide-scrollbars", f"--screenshot={png}",
             f"--window-size=1200,{height}", html.resolve().as_uri()]  # fmt: skip
     if hasattr(os, "geteuid") and os.geteuid() == 0:
@@ -121,6 +122,9 @@ def screenshot(chromium: str, html: Path, png: Path, height: int) -> None:
     subprocess.run(args, check=True, capture_output=True, timeout=120)
     if not png.exists():
         raise SystemExit(f"chromium wrote no screenshot of {html}")
+    with Image.open(png) as shot:  # a grey frame: the page's white would merge with the docs'
+        framed = ImageOps.expand(shot.convert("RGB"), border=2, fill=(150, 150, 150))
+    framed.save(png)
 
 
 def shrink(source: Path, target: Path) -> int:
