@@ -2,6 +2,7 @@
 
     python tools/docs_images.py              # writes docs/images/ (about a minute, two cores)
     python tools/docs_images.py --keep runs  # and keeps the runs' folders in ./runs (new)
+    python tools/docs_images.py --check      # runs nothing: images named, present, small
 
 Three campaigns, each run through the command line exactly as a user would run it (``python
 -m robcal.cli``, ``COLUMNS=80``), each command's exit status checked:
@@ -40,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -157,12 +159,35 @@ def make_images(work: Path, chromium: str) -> dict[str, int]:
     return {p.name: shrink(p, shrunk / p.name) for p in sorted(raw.glob("*.png"))}
 
 
+def check(images: Path = IMAGES) -> list[str]:
+    """What is wrong with the committed images, without running anything: an image a page of
+    ``docs/`` (or README.md) names that is missing, an image no page names, one over
+    :data:`MAX_BYTES`, all over :data:`MAX_TOTAL`."""
+    pages = [*sorted((REPO / "docs").rglob("*.md")), REPO / "README.md"]
+    named = {m for p in pages for m in re.findall(r"images/([\w.-]+\.png)", p.read_text())}
+    have = {p.name: p.stat().st_size for p in images.glob("*.png")}
+    problems = [f"{n}: named by a page, not in {images}" for n in sorted(named - set(have))]
+    problems += [f"{n}: no page names it" for n in sorted(set(have) - named)]
+    problems += [f"{n}: {s} bytes, over {MAX_BYTES}" for n, s in have.items() if s > MAX_BYTES]
+    if sum(have.values()) > MAX_TOTAL:
+        problems.append(f"{sum(have.values())} bytes in all, over {MAX_TOTAL}")
+    return problems
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--chromium", default="/usr/bin/chromium", help="Chromium's path")
     parser.add_argument("--keep", type=Path, help="keep the runs' folders here")
     parser.add_argument("--out", type=Path, default=IMAGES, help="where the images go")
+    parser.add_argument("--check", action="store_true",
+                        help="only check the committed images: named, present, small")  # fmt: skip
     a = parser.parse_args(argv)
+    if a.check:
+        problems = check(a.out)
+        if problems:
+            raise SystemExit("\n".join(problems))
+        print(f"{a.out}: every image named by a page, within the size limits")
+        return
     if shutil.which(a.chromium) is None:
         raise SystemExit(f"{a.chromium}: no Chromium there (--chromium PATH)")
     with tempfile.TemporaryDirectory(prefix="robcal-docs-images-") as tmp:
