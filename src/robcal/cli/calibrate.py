@@ -348,7 +348,7 @@ def _joint_table(usage: list[dict[str, Any]]) -> Table:
 
 
 #: The parameter table's "Data" words, short, for a terminal too narrow for the long ones.
-_SHORT_STATUS = {"determined": "yes", "weakly determined": "weakly", "not determined": "no"}
+_SHORT_STATUS = {"determined": "yes", "weak": "weakly", "not determined": "no"}
 
 
 def _parameter_table(parameters: list[dict[str, Any]]) -> Table:
@@ -364,10 +364,10 @@ def _parameter_table(parameters: list[dict[str, Any]]) -> Table:
         rows.append([p["name"], p["unit"], f"{p['nominal']:.6g}", err, std, tol,
                      p["determined"].replace("_", " ")])  # fmt: skip
     header = ["Parameter", "Unit", "Nominal or start", "Error", "Std", "Tolerance", "Data"]
-    widths = [max([len(r[k]) for r in rows] + [min(len(header[k]), 9)]) for k in range(7)]
+    widths = [max([len(r[k]) for r in rows] + [len(header[k])]) for k in range(7)]
     short = sum(widths) + 3 * len(widths) + 1 > (out.width or 80)
     if short:
-        header[5] = "Tol."
+        header[2], header[5] = "Nominal", "Tol."
         for r in rows:
             r[6] = _SHORT_STATUS.get(r[6], r[6])
     table = Table(title="Identified parameter errors")
