@@ -14,7 +14,7 @@ from robcal.study import StudyResult, run_seed_study
 def seed_run() -> StudyResult:
     from robcal.io import load_robot
 
-    # LM only: what these tests check is LM's (the full study runs in tests/test_readme.py,
+    # LM only: what these tests check is LM's (the full study runs in tests/test_docs.py,
     # tests/test_cli.py and tests/test_filters_on_problems.py).
     return run_seed_study(load_robot("er20_c10"), seed=0, subset="seed", methods=("lm",))
 

@@ -1,25 +1,31 @@
-"""Run the README's blocks and check the figures it states (used by ``tests/test_readme.py``).
+"""Run the documentation's blocks and check the figures it states (used by ``tests/test_docs.py``).
 
-- Every fenced ``bash``/``sh``/``console`` and ``python`` block is run, in README order, unless
+The documentation is ``README.md`` and every markdown page under ``docs/`` (:func:`doc_pages`:
+the README, then the pages in ``mkdocs.yml``'s nav order, then any other page).
+
+- Every fenced ``bash``/``sh``/``console`` and ``python`` block is run, in page order, unless
   the line just before its fence is ``<!-- not run: REASON -->``.
 - Shell blocks hold ``robcal`` commands only (``\\`` continues a line, ``#`` starts a comment).
-  They run as ``python -m robcal.cli ...`` in one temporary folder per README section (``##``
-  heading), so a section's later commands see its earlier outputs; ``tests/data`` is linked
-  into that folder, so the README names the shipped subsets as a user in a clone would, and a
-  path under ``../shared/datasets`` is mapped to its shipped subset by :data:`SHARED_SUBSETS`.
-  Every command must exit 0.
-- Python blocks are executed in one namespace per README section, in that section's folder.
+  They run as ``python -m robcal.cli ...`` in one temporary folder per page and section (``##``
+  heading), so a section's later commands see its earlier outputs; ``tests/data`` and
+  ``examples`` are linked into that folder, so the pages name the shipped files as a user in a
+  clone would, and a path under ``../shared/datasets`` is mapped to its shipped subset by
+  :data:`SHARED_SUBSETS`. Every command must exit 0.
+- Python blocks are executed in one namespace per page and section, in that section's folder.
 - A block followed by a ``text`` or ``output`` block must print that text: words equal, and each
-  number equal to what was printed when rounded to the decimals the README shows.
-- Figures stated in prose are checked by :data:`CLAIMS`: a pattern of README text with one
+  number equal to what was printed when rounded to the decimals the page shows.
+- Figures stated in prose are checked by :data:`CLAIMS`: a pattern of the pages' text (all pages
+  joined; a space in a pattern matches any run of whitespace, line breaks included) with one
   group per figure, and a function computing each figure from what the blocks ran.
-- A figure that differs between machines (chaotic in round-off) is written in the README as
-  ``0.03 ± 0.01``, its spread stated where the reader sees it, and checked as within it.
-- ``python tests/readme_check.py [--no-full] [SECTION ...]`` runs the blocks (of those sections)
-  and prints every stated figure beside the computed one at full precision, with the BLAS
-  libraries that ran: the way to compare machines and BLAS kernels.
+- A figure that differs between machines (chaotic in round-off) is written as ``0.03 ± 0.01``,
+  its spread stated where the reader sees it, and checked as within it (in prose, tables and
+  ``text`` blocks alike).
+- ``python tests/docs_check.py [--no-full] [SECTION ...]`` runs the blocks (of those sections:
+  a ``##`` heading, a page such as ``docs/tutorials/planning.md``, or both as
+  ``PAGE [SECTION]``) and prints every stated figure beside the computed one at full precision,
+  with the BLAS libraries that ran: the way to compare machines and BLAS kernels.
 
-:func:`check_figures` is a pure function of the README text and the blocks' results, so a test
+:func:`check_figures` is a pure function of the pages' text and the blocks' results, so a test
 can change a stated figure and see that it is reported.
 """
 
@@ -33,20 +39,24 @@ import re
 import shlex
 import subprocess
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
 README = REPO / "README.md"
+DOCS = REPO / "docs"
+MKDOCS = REPO / "mkdocs.yml"
+#: Folders of the repository linked into every section's folder (when they exist).
+LINKED = ("tests/data", "examples")
 
 RUN_LANGS = ("bash", "sh", "console", "python")
 OUTPUT_LANGS = ("text", "output")
 NOT_RUN = re.compile(r"^<!--\s*not run:\s*(?P<reason>.+?)\s*-->\s*$")
 FENCE = re.compile(r"^```(?P<lang>[\w+-]*)\s*$")
 
-#: Files of ``../shared/datasets`` the README may name, and the shipped subset that stands in
+#: Files of ``../shared/datasets`` the pages may name, and the shipped subset that stands in
 #: for each (relative to the repository root).
 SHARED_SUBSETS = {
     "Series_C/measurements_random_poses.csv": "tests/data/ur10/series_c_subset.csv",
@@ -56,9 +66,42 @@ SHARED_SUBSETS = {
 }
 
 
+def _nav_files(entries: Any) -> list[str]:
+    files: list[str] = []
+    for entry in entries if isinstance(entries, list) else [entries]:
+        if isinstance(entry, str):
+            files.append(entry)
+        elif isinstance(entry, dict):
+            for value in entry.values():
+                files += _nav_files(value)
+    return files
+
+
+def nav_pages() -> list[str]:
+    """The pages of ``mkdocs.yml``'s nav, in nav order, relative to ``docs/``."""
+    import yaml
+
+    config = yaml.safe_load(MKDOCS.read_text(encoding="utf-8"))
+    return [f for f in _nav_files(config.get("nav", [])) if not f.startswith(("http:", "https:"))]
+
+
+def doc_pages() -> dict[str, str]:
+    """``{path: text}`` of the documentation, in the order its blocks run: ``README.md``, the
+    pages of the nav in nav order, then every other markdown page under ``docs/`` (sorted)."""
+    names = ["README.md"] + [f"docs/{f}" for f in nav_pages()]
+    names += sorted(str(p.relative_to(REPO)) for p in DOCS.rglob("*.md")
+                    if str(p.relative_to(REPO)) not in names)  # fmt: skip
+    return {n: (REPO / n).read_text(encoding="utf-8") for n in names if (REPO / n).is_file()}
+
+
+def joined(pages: Mapping[str, str]) -> str:
+    """The text of all pages, one after another: what :data:`CLAIMS` are searched in."""
+    return "\n".join(pages.values())
+
+
 @dataclass
 class Block:
-    """A fenced block of the README."""
+    """A fenced block of a page."""
 
     index: int
     lang: str
@@ -67,17 +110,31 @@ class Block:
     section: str
     skip: str | None = None  # the reason of a ``not run`` marker
     expected: str | None = None  # the text block that follows it
+    page: str = "README.md"
 
     @property
     def runs(self) -> bool:
         return self.lang in RUN_LANGS
 
     @property
+    def key(self) -> tuple[str, str]:
+        """``(page, section)``: the folder and namespace it runs in."""
+        return (self.page, self.section)
+
+    @property
     def where(self) -> str:
-        return f"README.md:{self.line} [{self.section}]"
+        return f"{self.page}:{self.line} [{self.section}]"
 
 
-def parse_blocks(text: str) -> list[Block]:
+def parse_pages(pages: Mapping[str, str]) -> list[Block]:
+    """Every fenced block of every page, in page order, numbered across pages."""
+    blocks: list[Block] = []
+    for page, text in pages.items():
+        blocks += parse_blocks(text, page, start=len(blocks))
+    return blocks
+
+
+def parse_blocks(text: str, page: str = "README.md", start: int = 0) -> list[Block]:
     """Every fenced block of ``text``, with its section, marker and expected output."""
     lines = text.splitlines()
     blocks: list[Block] = []
@@ -97,12 +154,13 @@ def parse_blocks(text: str) -> list[Block]:
             end += 1
         marker = NOT_RUN.match(lines[i - 1].strip()) if i > 0 else None
         block = Block(
-            index=len(blocks),
+            index=start + len(blocks),
             lang=m["lang"],
             text="\n".join(lines[i + 1 : end]) + "\n",
             line=i + 1,
             section=section,
             skip=marker["reason"] if marker else None,
+            page=page,
         )
         if block.lang in OUTPUT_LANGS:
             previous = blocks[-1] if blocks else None
@@ -138,26 +196,29 @@ class BlockResult:
     skipped: str | None = None
 
 
+Key = tuple[str, str]  # (page, section)
+
+
 @dataclass
 class Run:
-    """What running the README's blocks gave."""
+    """What running the pages' blocks gave, by ``(page, section)``."""
 
     results: list[BlockResult]
-    folders: dict[str, Path]
-    namespaces: dict[str, dict[str, Any]]
+    folders: dict[Key, Path]
+    namespaces: dict[Key, dict[str, Any]]
     cache: dict[str, Any] = field(default_factory=dict)
 
-    def folder(self, section: str) -> Path:
-        return self.folders[section]
+    def folder(self, key: Key) -> Path:
+        return self.folders[key]
 
-    def namespace(self, section: str) -> dict[str, Any]:
-        return self.namespaces[section]
+    def namespace(self, key: Key) -> dict[str, Any]:
+        return self.namespaces[key]
 
-    def json(self, section: str, path: str) -> Any:
-        key = f"{section}/{path}"
-        if key not in self.cache:
-            self.cache[key] = json.loads((self.folder(section) / path).read_text())
-        return self.cache[key]
+    def json(self, key: Key, path: str) -> Any:
+        name = f"{key}/{path}"
+        if name not in self.cache:
+            self.cache[name] = json.loads((self.folder(key) / path).read_text())
+        return self.cache[name]
 
 
 def _map_path(word: str) -> str:
@@ -213,27 +274,42 @@ def _run_python(block: Block, cwd: Path, namespace: dict[str, Any]) -> BlockResu
     return BlockResult(block, buffer.getvalue())
 
 
-def run_readme(text: str, root: Path, columns: int = 80) -> Run:
-    """Run every block of ``text`` (see the module docstring) in folders under ``root``."""
+def _selected(block: Block, only: Sequence[str] | None) -> bool:
+    if not only:
+        return True
+    return any(n in (block.section, block.page, f"{block.page} [{block.section}]") for n in only)
+
+
+def _section_folder(root: Path, number: int) -> Path:
+    folder = root / f"section{number:02d}"
+    folder.mkdir(parents=True)
+    for linked in LINKED:
+        if (REPO / linked).is_dir():
+            (folder / linked).parent.mkdir(parents=True, exist_ok=True)
+            (folder / linked).symlink_to(REPO / linked)
+    return folder
+
+
+def run_pages(pages: Mapping[str, str], root: Path, columns: int = 80,
+              only: Sequence[str] | None = None) -> Run:  # fmt: skip
+    """Run every block of ``pages`` (see the module docstring; only the sections named in
+    ``only``, when given) in folders under ``root``."""
     env = _env(columns)
     results: list[BlockResult] = []
-    folders: dict[str, Path] = {}
-    namespaces: dict[str, dict[str, Any]] = {}
-    for block in parse_blocks(text):
-        if not block.runs:
+    folders: dict[Key, Path] = {}
+    namespaces: dict[Key, dict[str, Any]] = {}
+    for block in parse_pages(pages):
+        if not block.runs or not _selected(block, only):
             continue
         if block.skip is not None:
             results.append(BlockResult(block, skipped=block.skip))
             continue
-        if block.section not in folders:
-            folder = root / f"section{len(folders):02d}"
-            (folder / "tests").mkdir(parents=True)
-            (folder / "tests" / "data").symlink_to(REPO / "tests" / "data")
-            folders[block.section] = folder
-            namespaces[block.section] = {"__name__": "__readme__"}
-        cwd = folders[block.section]
+        if block.key not in folders:
+            folders[block.key] = _section_folder(root, len(folders))
+            namespaces[block.key] = {"__name__": "__docs__"}
+        cwd = folders[block.key]
         if block.lang == "python":
-            results.append(_run_python(block, cwd, namespaces[block.section]))
+            results.append(_run_python(block, cwd, namespaces[block.key]))
         else:
             results.append(_run_shell(block, cwd, env))
     return Run(results, folders, namespaces)
@@ -250,7 +326,7 @@ def decimals(shown: str) -> int:
 
 
 #: A figure stated with its tolerance, ``0.030 ± 0.004``: what varies between machines (a
-#: result chaotic in round-off) is stated so in the README, never with a hidden tolerance.
+#: result chaotic in round-off) is stated so in the docs, never with a hidden tolerance.
 PLUS_MINUS = re.compile(rf"(?P<centre>{NUMBER.pattern})\s*±\s*(?P<tol>{NUMBER.pattern})")
 
 
@@ -268,20 +344,41 @@ def same_figure(shown: str, value: float) -> bool:
     )
 
 
+def output_tokens(text: str) -> list[str]:
+    """The tokens of an output block, a figure stated with its spread (``1e-16 ± 1e-14``) as
+    one token: it stands for the one number printed there."""
+    tokens = TOKEN.findall(text)
+    merged: list[str] = []
+    k = 0
+    while k < len(tokens):
+        if (k + 2 < len(tokens) and tokens[k + 1] == "±" and NUMBER.fullmatch(tokens[k])
+                and NUMBER.fullmatch(tokens[k + 2])):  # fmt: skip
+            merged.append(f"{tokens[k]} ± {tokens[k + 2]}")
+            k += 3
+        else:
+            merged.append(tokens[k])
+            k += 1
+    return merged
+
+
+def _is_figure(token: str) -> bool:
+    return NUMBER.fullmatch(token) is not None or PLUS_MINUS.fullmatch(token) is not None
+
+
 def compare_output(expected: str, actual: str) -> list[str]:
-    """Differences between a README output block and what was printed, token by token."""
-    want, got = TOKEN.findall(expected), TOKEN.findall(actual)
+    """Differences between an output block and what was printed, token by token."""
+    want, got = output_tokens(expected), TOKEN.findall(actual)
     problems = []
     for k, (w, g) in enumerate(zip(want, got, strict=False)):
-        if NUMBER.fullmatch(w):
+        if _is_figure(w):
             if not NUMBER.fullmatch(g) or not same_figure(w, float(g)):
-                problems.append(f"token {k}: the README shows {w}, the block printed {g}")
+                problems.append(f"token {k}: the page shows {w}, the block printed {g}")
         elif w != g:
-            problems.append(f"token {k}: the README shows {w!r}, the block printed {g!r}")
+            problems.append(f"token {k}: the page shows {w!r}, the block printed {g!r}")
         if len(problems) >= 5:
             break
     if len(want) != len(got):
-        problems.append(f"the README shows {len(want)} tokens, the block printed {len(got)}")
+        problems.append(f"the page shows {len(want)} tokens, the block printed {len(got)}")
     return problems
 
 
@@ -290,9 +387,10 @@ Value = float | int | str
 
 @dataclass(frozen=True)
 class Claim:
-    """A figure the README states in prose: ``pattern`` (a regex with one group per figure)
-    and ``compute(run)``, the figures as the blocks give them. A number is compared at the
-    decimals the README prints; a string must start with the README's text."""
+    """A figure the pages state in prose: ``pattern`` (a regex with one group per figure; a
+    space matches any run of whitespace, so the prose may wrap anywhere) and ``compute(run)``,
+    the figures as the blocks give them. A number is compared at the decimals the page prints;
+    a string must start with the page's text."""
 
     what: str
     pattern: str
@@ -301,11 +399,22 @@ class Claim:
     #: whose file is absent is not checked, and :func:`unavailable` lists it.
     needs: Path | None = None
 
+    @property
+    def regex(self) -> str:
+        """``pattern`` with each run of spaces (escaped or not) matching any whitespace."""
+        return re.sub(r"(?:\\ | )+", r"\\s+", self.pattern)
+
+
+#: The sections whose blocks the claims compute from.
+PYTHON_API = ("docs/reference/python-api.md", "A first script")
+DRAW_WIRE = ("docs/tutorials/draw-wire.md", "Calibrate, then compensate")
+TRACKER = ("docs/tutorials/tracker.md", "A tracker file from the command line")
+
 
 def _study(run: Run) -> Any:
     """The demo's study: the ``result`` of the Python API block (``run_seed_study(robot,
     seed=0)``, which is what ``robcal demo`` runs with its defaults)."""
-    return run.namespace("Python API")["result"]
+    return run.namespace(PYTHON_API)["result"]
 
 
 def _demo_row(key: str) -> Callable[[Run], Sequence[Value]]:
@@ -340,7 +449,7 @@ _PAPER_ROWS = {"LS": "ls", "EKF": "ekf", "EKF+RPF": "ekf+rpf"}
 
 
 def _ur10(run: Run) -> dict[str, Any]:
-    return run.json("Calibrating from your own measurements", "ur10/result.json")  # type: ignore[no-any-return]
+    return run.json(TRACKER, "ur10/result.json")  # type: ignore[no-any-return]
 
 
 def _ur10_tool_z(run: Run) -> Sequence[Value]:
@@ -352,7 +461,7 @@ _WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", 
 
 
 def _plots_written(run: Run) -> Sequence[Value]:
-    folder = run.folder("Calibrating from your own measurements") / "calibration"
+    folder = run.folder(DRAW_WIRE) / "calibration"
     return (_WORDS[len(list(folder.glob("*.png")))],)
 
 
@@ -399,7 +508,8 @@ UR10_FULL = SHARED / "ur10_laser_tracker" / "Series_C" / "measurements_random_po
 
 
 def _ur5_full(run: Run) -> dict[str, float]:
-    """The README's UR5 paragraph, computed as ``tests/test_real_ur5.py`` does on the full set."""
+    """The UR5 paragraph of the draw-wire tutorial, computed as ``tests/test_real_ur5.py`` does
+    on the full set."""
     if "ur5" in run.cache:
         return run.cache["ur5"]  # type: ignore[no-any-return]
     import tempfile
@@ -481,32 +591,35 @@ def unavailable(claims: Sequence[Claim]) -> list[str]:
 
 def check_claim(claim: Claim, text: str, run: Run) -> list[str]:
     """Differences between the figures ``text`` states for ``claim`` and the computed ones."""
-    m = re.search(claim.pattern, text)
+    m = re.search(claim.regex, text)
     if m is None:
-        return [f"{claim.what}: the README no longer states it (pattern {claim.pattern!r}); "
-                "update CLAIMS in tests/readme_check.py"]  # fmt: skip
+        return [f"{claim.what}: the docs no longer state it (pattern {claim.pattern!r}); "
+                "update CLAIMS in tests/docs_check.py"]  # fmt: skip
     values = claim.compute(run)
     if len(values) != len(m.groups()):
         return [f"{claim.what}: {len(m.groups())} figure(s) stated, {len(values)} computed"]
     problems = []
     for shown, value in zip(m.groups(), values, strict=True):
-        if isinstance(value, str):  # text wrapped in the README: compare words
+        if isinstance(value, str):  # text wrapped in the page: compare words
             shown = " ".join(shown.split())
             ok = " ".join(value.split()).startswith(shown)
         else:
             ok = same_figure(shown, value)
         if not ok:
-            problems.append(f"{claim.what}: the README states {shown}, the blocks give "
+            problems.append(f"{claim.what}: the docs state {shown}, the blocks give "
                             f"{value if isinstance(value, str) else f'{value:.6g}'}")  # fmt: skip
     return problems
 
 
-def check_figures(text: str, run: Run, claims: Sequence[Claim] = CLAIMS) -> list[str]:
-    """Every stated figure of ``text`` that what ``run`` printed or computed contradicts:
-    output blocks (token by token) and prose claims."""
+def check_figures(
+    pages: Mapping[str, str], run: Run, claims: Sequence[Claim] = CLAIMS
+) -> list[str]:
+    """Every stated figure of ``pages`` that what ``run`` printed or computed contradicts:
+    output blocks (token by token) and prose claims (in the pages' joined text)."""
     problems = []
     printed = {r.block.index: r for r in run.results}
-    for block in parse_blocks(text):
+    text = joined(pages)
+    for block in parse_pages(pages):
         result = printed.get(block.index)
         if block.expected is None or result is None or result.skipped or result.error:
             continue
@@ -517,20 +630,22 @@ def check_figures(text: str, run: Run, claims: Sequence[Claim] = CLAIMS) -> list
     return problems
 
 
-def stated_figures(text: str, run: Run, claims: Sequence[Claim]) -> list[tuple[str, str, str]]:
+def stated_figures(pages: Mapping[str, str], run: Run,
+                   claims: Sequence[Claim]) -> list[tuple[str, str, str]]:  # fmt: skip
     """``(claim, stated, computed)`` for every figure of ``claims`` and every number of the
     output blocks, the computed ones at full precision: to see how figures move between
-    machines (``python tests/readme_check.py``)."""
+    machines (``python tests/docs_check.py``)."""
+    text = joined(pages)
     rows = []
     for result in run.results:
         block = result.block
         if block.expected is None or result.skipped or result.error:
             continue
-        want, got = TOKEN.findall(block.expected), TOKEN.findall(result.output)
+        want, got = output_tokens(block.expected), TOKEN.findall(result.output)
         rows += [(block.where, w, g) for w, g in zip(want, got, strict=False)
-                 if NUMBER.fullmatch(w)]  # fmt: skip
+                 if _is_figure(w)]  # fmt: skip
     for claim in claims:
-        m = re.search(claim.pattern, text)
+        m = re.search(claim.regex, text)
         if m is None or (claim.needs is not None and not claim.needs.is_file()):
             continue
         try:
@@ -542,14 +657,8 @@ def stated_figures(text: str, run: Run, claims: Sequence[Claim]) -> list[tuple[s
     return rows
 
 
-def sections(text: str, names: Sequence[str]) -> str:
-    """The ``##`` sections of ``text`` with these headings, in README order."""
-    parts = re.split(r"(?m)^(?=## )", text)
-    return "".join(p for p in parts if p[3:].split("\n", 1)[0].strip() in names)
-
-
 def main(argv: Sequence[str]) -> None:
-    """Run the README's blocks (or those of the sections named in ``argv``) and print every
+    """Run the pages' blocks (or those of the sections named in ``argv``) and print every
     stated figure beside its computed value, with the BLAS libraries that ran (one JSON
     object per line); ``--no-full`` leaves out the figures of the full data sets."""
     import tempfile
@@ -557,15 +666,15 @@ def main(argv: Sequence[str]) -> None:
     from threadpoolctl import threadpool_info
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    text = README.read_text(encoding="utf-8")
+    pages = doc_pages()
     claims = CLAIMS if "--no-full" in argv else CLAIMS + FULL_CLAIMS
     names = [a for a in argv if a != "--no-full"]
     with tempfile.TemporaryDirectory() as tmp:
-        run = run_readme(sections(text, names) if names else text, Path(tmp))
+        run = run_pages(pages, Path(tmp), only=names)
         blas = [{k: d.get(k) for k in ("filepath", "version", "architecture", "num_threads")}
                 for d in threadpool_info() if d.get("user_api") == "blas"]  # fmt: skip
         print(json.dumps({"blas": blas}))
-        for what, shown, value in stated_figures(text, run, claims):
+        for what, shown, value in stated_figures(pages, run, claims):
             print(json.dumps({"what": what, "stated": shown, "computed": value}))
 
 
