@@ -663,6 +663,7 @@ def main(argv: Sequence[str]) -> None:
     object per line); ``--no-full`` leaves out the figures of the full data sets."""
     import tempfile
 
+    import numpy  # noqa: F401  (loads the BLAS that threadpool_info reports)
     from threadpoolctl import threadpool_info
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -3,8 +3,8 @@
 
 The hybrid's particle filter is chaotic in round-off: a last-bit difference (another CPU, BLAS
 kernel or BLAS build) sends its resampling down another path, which is statistically the same
-as running it with another random stream. The README states the row with the spread this
-script prints (``python tools/hybrid_spread.py``, about a minute); ``robcal demo`` on any
+as running it with another random stream. ``docs/tutorials/paper-study.md`` states the row
+with the spread this script prints (``python tools/hybrid_spread.py``, about a minute); ``robcal demo`` on any
 machine prints one draw from it.
 """
 
