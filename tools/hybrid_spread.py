@@ -4,8 +4,8 @@
 The hybrid's particle filter is chaotic in round-off: a last-bit difference (another CPU, BLAS
 kernel or BLAS build) sends its resampling down another path, which is statistically the same
 as running it with another random stream. ``docs/tutorials/paper-study.md`` states the row
-with the spread this script prints (``python tools/hybrid_spread.py``, about a minute); ``robcal demo`` on any
-machine prints one draw from it.
+with the spread this script prints (``python tools/hybrid_spread.py``, about a minute);
+``robcal demo`` on any machine prints one draw from it.
 """
 
 from __future__ import annotations
