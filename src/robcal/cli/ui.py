@@ -76,9 +76,9 @@ def print_identifiability(report: IdentifiabilityReport, title: str) -> None:
     """Rank, singular-value gap, weak directions, the subset and what was eliminated, why."""
     s = report.singular_values
     out.print(f"[bold]{title}[/bold]")
-    out.print(
+    say(
         f"  {len(report.candidates)} candidate parameters, "
-        f"numerical rank [bold]{report.rank}[/bold]"
+        f"numerical rank {report.rank}"
         f" (singular values of the column-scaled Jacobian above {report.rtol:g} x the largest)"
     )
     if report.rank < s.size:
@@ -92,7 +92,7 @@ def print_identifiability(report: IdentifiabilityReport, title: str) -> None:
             f"  [yellow]warning:[/yellow] {len(report.weak)} singular value(s) between "
             f"{report.rtol:g} and 1e-6: those directions are barely identifiable"
         )
-    out.print(f"  identified subset ({len(report.chosen)}): {esc(', '.join(report.chosen))}")
+    say(f"  identified subset ({len(report.chosen)}): {esc(', '.join(report.chosen))}")
     out.print(f"  condition number of the subset (column-scaled): {report.condition_number:.1f}")
     if report.eliminated:
         out.print("  eliminated:")
