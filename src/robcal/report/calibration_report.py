@@ -1,7 +1,8 @@
 """What ``robcal calibrate`` writes: calibrated model (YAML, URDF), result.json, plots, report.html.
 
-The HTML report is one self-contained file (figures embedded as base64 PNG) that can be mailed
-or archived on its own.
+The HTML report is one self-contained file that can be mailed or archived on its own and works
+offline: the figures embedded as base64 PNG, the 3D view and the residual structure also as
+interactive plotly figures with plotly.js inline (:mod:`robcal.report.interactive`).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from robcal.identifiability import IdentifiabilityReport
 from robcal.io.robot_file import robot_to_yaml
 from robcal.io.urdf import write_urdf
 from robcal.outputs import output_dir
-from robcal.report import plots
+from robcal.report import interactive, plots
 from robcal.units import display_unit, to_display
 
 
@@ -387,14 +388,40 @@ def instrument_positions(res: CalibrationResult) -> tuple[Any, str]:
     return res.model.stands_at()
 
 
+def validation_index(res: CalibrationResult) -> Any:
+    """Each validation pose's index into the data set (``res.validation.rows`` in order)."""
+    rows = np.asarray(res.dataset.rows)
+    order = np.argsort(rows, kind="stable")
+    return order[np.searchsorted(rows[order], res.validation.rows)]
+
+
 def validation_points(res: CalibrationResult) -> Any:
     """The nominal model's tool points (n, 3) mm at the validation poses, in their order."""
     from robcal.kinematics import tool_points
 
-    rows = np.asarray(res.dataset.rows)
-    order = np.argsort(rows, kind="stable")
-    index = order[np.searchsorted(rows[order], res.validation.rows)]
-    return tool_points(res.nominal, res.dataset.q[index])
+    return tool_points(res.nominal, res.dataset.q[validation_index(res)])
+
+
+def interactive_figures(res: CalibrationResult) -> dict[str, Any]:
+    """The report's interactive (plotly) figures, by the stem of the PNG each stands for: the
+    3D view of the validation poses (hover: file row, joints in deg, errors before and after)
+    and the residual structure (:mod:`robcal.report.interactive`)."""
+    v = res.validation
+    anchors, instrument = instrument_positions(res)
+    labels = list(res.dataset.station_labels)
+    view = interactive.tool_points_figure(
+        validation_points(res), v.rows, np.degrees(res.dataset.q[validation_index(res)]),
+        v.before, v.after, anchors, instrument, res.dataset.kind,
+        labels if len(labels) == anchors.shape[0] else (),
+    )  # fmt: skip
+    structure = interactive.structure_figure(res.trust.structure, res.dataset.kind)
+    return {"tool_points_3d": view, "residual_structure": structure}
+
+
+def interactive_divs(figures: dict[str, Any]) -> dict[str, str]:
+    """:func:`interactive_figures` as ``<div>`` s (ids ``<stem>_view``), by PNG stem."""
+    return {stem: interactive.figure_div(fig, f"{stem}_view", f"{fig.layout.height or 680}px")
+            for stem, fig in figures.items()}  # fmt: skip
 
 
 def _table(header: list[str], rows: list[list[str]]) -> str:
@@ -457,13 +484,19 @@ table { border-collapse: collapse; margin: 0.5em 0 1.5em; }
 th, td { border: 1px solid #ccc; padding: 3px 8px; text-align: right; }
 th:first-child, td:first-child { text-align: left; }
 img { max-width: 100%; } figure { margin: 1em 0; }
+details summary { cursor: pointer; color: #555; font-size: 0.9em; }
 .verdict { font-size: 1.15em; background: #eef6ee; padding: 0.6em 1em; }
 .bad { color: #a00; }
 """
 
 
-def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
-    """The self-contained HTML report."""
+def report_html(
+    res: CalibrationResult, figures: dict[str, Path], divs: dict[str, str] | None = None
+) -> str:
+    """The self-contained HTML report: ``figures`` (caption -> PNG) embedded, each shown as
+    its interactive figure where ``divs`` (PNG stem -> ``<div>``) has one, with plotly.js
+    inline once (the page fetches nothing)."""
+    divs = divs or {}
     d = result_to_dict(res)
     v = d["validation"]
     e = html.escape
@@ -494,13 +527,14 @@ def report_html(res: CalibrationResult, figures: dict[str, Path]) -> str:
     corr = "".join(f"<li>{e(c['a'])} and {e(c['b'])}: rho = {c['rho']:+.3f}</li>"
                    for c in d["correlations"]) or "<li>none</li>"  # fmt: skip
     warn = "".join(f"<li>{e(w)}</li>" for w in d["warnings"]) or "<li>none</li>"
-    figs = "".join(f'<figure id="{e(p.stem)}">{img_tag(p, k)}<figcaption>{e(k)}</figcaption>'
-                   "</figure>" for k, p in figures.items())  # fmt: skip
+    figs = "".join(interactive.figure_block(p.stem, k, img_tag(p, k), divs.get(p.stem))
+                   for k, p in figures.items())  # fmt: skip
+    script = interactive.plotly_script() if divs else ""
     dropped = ", ".join(str(r) for r in d["dropped_rows"]) or "none"
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
 <title>robcal calibration report: {e(d["robot"])}</title>
-<style>{REPORT_STYLE}</style></head><body>
+<style>{REPORT_STYLE}</style>{script}</head><body>
 <h1>Calibration of {e(d["robot"])}</h1>
 <p>Data <code>{e(d["data"])}</code>: {d["n_poses"]} poses, stations
 {e(", ".join(s or "(one)" for s in d["stations"]))}. Method <b>{e(d["method"])}</b>.
@@ -607,7 +641,8 @@ def write_outputs(
         result_path.write_text(json.dumps(doc, indent=2), encoding="utf-8")
         files["result"] = result_path
         report_path = out / "report.html"
-        report_path.write_text(report_html(res, figures), encoding="utf-8")
+        divs = interactive_divs(interactive_figures(res))
+        report_path.write_text(report_html(res, figures, divs), encoding="utf-8")
         files["report"] = report_path
     return {k: final / p.name for k, p in files.items()}
 

@@ -293,6 +293,15 @@ def fleet_rms(
     return _save(fig, path)
 
 
+def colour_top(errors: Sequence[FloatArray]) -> float:
+    """The top of the |error| colour scale (mm) of the 3D views: the 99th percentile of every
+    finite value of ``errors`` (1 when there is none or it is 0), one scale for all."""
+    finite = np.concatenate([np.asarray(e, dtype=np.float64).ravel() for e in errors])
+    finite = finite[np.isfinite(finite)]
+    top = float(np.percentile(finite, 99)) if finite.size else 1.0
+    return top if top > 0 else 1.0
+
+
 def tool_points_3d(
     points: FloatArray,
     before: FloatArray,
@@ -323,9 +332,7 @@ def tool_points_3d(
     p = np.asarray(points, dtype=np.float64)[keep]
     errors = [np.abs(np.asarray(before, dtype=np.float64)[keep]),
               np.abs(np.asarray(after, dtype=np.float64)[keep])]  # fmt: skip
-    finite = np.concatenate([e[np.isfinite(e)] for e in errors])
-    top = float(np.percentile(finite, 99)) if finite.size else 1.0
-    top = top if top > 0 else 1.0
+    top = colour_top(errors)
     fig = plt.figure(figsize=(11, 5.0))
     marker = "*" if "anchor" in instrument_label else "^"
     for k, (e, title) in enumerate(zip(errors, ("before (nominal model)", "after calibration"),
