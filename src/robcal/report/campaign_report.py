@@ -19,7 +19,7 @@ from robcal.io.robot_file import robot_to_yaml
 from robcal.io.urdf import write_urdf
 from robcal.outputs import output_dir
 from robcal.pipeline.parts import ONE_FILE
-from robcal.report import plots
+from robcal.report import interactive, plots
 from robcal.report.calibration_report import (
     PART_KEYS,
     REPORT_STYLE,
@@ -32,6 +32,7 @@ from robcal.report.calibration_report import (
     identifiability_dict,
     img_tag,
     in_order,
+    interactive_divs,
     joint_usage_list,
     parameters_list,
     positions_dict,
@@ -226,11 +227,11 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _figures_html(figures: dict[str, Path]) -> str:
+def _figures_html(figures: dict[str, Path], divs: dict[str, str]) -> str:
+    """The figures (caption -> PNG), each interactive where ``divs`` (PNG stem -> div) has it."""
     if not figures:
         return ""
-    e = html.escape
-    body = "".join(f"<figure>{img_tag(p, k)}<figcaption>{e(k)}</figcaption></figure>"
+    body = "".join(interactive.figure_block(p.stem, k, img_tag(p, k), divs.get(p.stem))
                    for k, p in figures.items())  # fmt: skip
     return f"<h2>Figures</h2>{body}"
 
@@ -270,9 +271,14 @@ def _runs_cell(runs: dict[str, Any] | None) -> str:
     )
 
 
-def campaign_html(res: CampaignResult, figures: dict[str, Path] | None = None) -> str:
-    """The self-contained HTML report, with ``figures`` (caption -> PNG) embedded."""
+def campaign_html(
+    res: CampaignResult, figures: dict[str, Path] | None = None, divs: dict[str, str] | None = None
+) -> str:
+    """The self-contained HTML report, with ``figures`` (caption -> PNG) embedded, each shown
+    as its interactive figure where ``divs`` (PNG stem -> ``<div>``) has one (plotly.js inline
+    once: the page fetches nothing)."""
     d = campaign_to_dict(res)
+    divs = divs or {}
     e = html.escape
     when = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     parts = _table(
@@ -308,7 +314,7 @@ def campaign_html(res: CampaignResult, figures: dict[str, Path] | None = None) -
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
 <title>robcal campaign report: {e(d["robot"])}</title>
-<style>{REPORT_STYLE}</style></head><body>
+<style>{REPORT_STYLE}</style>{interactive.plotly_script() if divs else ""}</head><body>
 <h1>Calibration of {e(d["robot"])} from a campaign</h1>
 <p>Campaign <code>{e(d["data"])}</code>. Method <b>{e(d["method"])}</b>, prior
 {e(d["prior"]["kind"])}. robcal {e(d["robcal_version"])}, {when}. Lengths in mm, angles in
@@ -327,7 +333,7 @@ condition number of the identified subset {idf["condition_number"]:.1f}. Left ou
 <h2>Identified parameters</h2>{params}
 {_trust_html(d)}
 <h2>Warnings</h2><ul>{warn}</ul>
-{_figures_html(figures or {})}
+{_figures_html(figures or {}, divs)}
 </body></html>
 """
 
@@ -377,6 +383,24 @@ def campaign_figures(res: CampaignResult, out: Path) -> dict[str, Path]:
     return figures
 
 
+def campaign_interactive(res: CampaignResult) -> dict[str, Any]:
+    """The campaign's interactive (plotly) figures, by the stem of the PNG each stands for
+    (:func:`campaign_figures`): each identifying part's residual structure and a contact
+    part's 3D view (its planes as surfaces, its sockets marked; hover: the file row)."""
+    out: dict[str, Any] = {}
+    for f in res.fits:
+        name = _slug(f.name)
+        out[f"residual_structure_{name}"] = interactive.structure_figure(
+            f.structure, ERROR_KIND[f.instrument]
+        )
+        if f.contact is not None:
+            model, points, label, axes = f.contact
+            rows = f.variables.get("row order", (None, ""))[0]
+            view = interactive.contact_figure(model, points, label, axes=axes, rows=rows)
+            out[f"contact_3d_{name}"] = view
+    return out
+
+
 def write_campaign(
     res: CampaignResult, out_dir: str | Path, force: bool = False
 ) -> dict[str, Path]:
@@ -399,7 +423,8 @@ def write_campaign(
         result_path.write_text(json.dumps(doc, indent=2, default=_json), encoding="utf-8")
         files["result"] = result_path
         report_path = out / "report.html"
-        report_path.write_text(campaign_html(res, figures), encoding="utf-8")
+        divs = interactive_divs(campaign_interactive(res))
+        report_path.write_text(campaign_html(res, figures, divs), encoding="utf-8")
         files["report"] = report_path
     return {k: final / p.name for k, p in files.items()}
 

@@ -66,7 +66,7 @@ def figure_block(stem: str, caption: str, image: str, div: str | None) -> str:
 
 def _base_origin() -> go.Scatter3d:
     return go.Scatter3d(x=[0.0], y=[0.0], z=[0.0], mode="markers", name="robot base origin",
-                        marker={"symbol": "x", "size": 5, "color": "black"},
+                        marker={"symbol": "square", "size": 4, "color": "black"},
                         hovertemplate="robot base origin<extra></extra>")  # fmt: skip
 
 
