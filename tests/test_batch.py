@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import plotly.offline
 import pytest
 from typer.testing import CliRunner
 
@@ -127,6 +128,19 @@ def test_html_is_self_contained_and_states_the_rule(fleet: tuple[int, str, Path]
     assert "data:image/png;base64," in page and "<img" in page and 'src="http' not in page
     assert '<a href="week00/report.html">' in page
     assert "missing column(s) distance" in page and "week02: +0." in page
+
+
+@pytest.mark.slow
+def test_the_campaigns_reports_share_the_fleets_plotly_js(fleet: tuple[int, str, Path]) -> None:
+    """One plotly.js for the fleet, beside the campaigns' folders, not 4.8 MB in each report."""
+    _, _, out = fleet
+    js = plotly.offline.get_plotlyjs()
+    assert (out / "plotly.min.js").read_text(encoding="utf-8") == js
+    for name in ("week00", "week05"):
+        page = (out / name / "report.html").read_text(encoding="utf-8")
+        assert page.count('<script src="../plotly.min.js"></script>') == 1
+        assert js[:2000] not in page and 'src="http' not in page
+        assert '<div id="tool_points_3d_view" class="plotly-graph-div"' in page
 
 
 def test_earlier_results_are_refused_without_force(

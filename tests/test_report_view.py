@@ -337,3 +337,47 @@ def test_the_interactive_views_render_offline_in_headless_chromium(
     n = v.rows.size
     assert view["pixels_before"] > 5 * n and view["pixels_after"] > 5 * n, view
     assert view["pixels_none"] == 0, view
+
+
+def _views(tmp_path: Path, page: Path) -> dict[str, object]:
+    """The ``_VIEWS`` probe of ``page`` (with ``_ERRORS`` in its head) in offline chromium."""
+    text = page.read_text(encoding="utf-8")
+    page.write_text(text.replace("<head>", _ERRORS, 1).replace("</body>", _VIEWS),
+                    encoding="utf-8")  # fmt: skip
+    dom = _chromium(tmp_path, "--dump-dom", page.as_uri())
+    assert dom.returncode == 0, dom.stderr[-2000:]
+    found = re.search(r'data-views="([^"]*)"', dom.stdout)
+    assert found is not None, dom.stderr[-2000:]
+    probe: dict[str, object] = json.loads(html.unescape(found.group(1)))
+    probe["dom"] = dom.stdout
+    return probe
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(CHROMIUM is None, reason=_NO_CHROMIUM)
+def test_a_fleet_report_draws_from_the_fleets_plotly_js_or_shows_its_pngs(
+    report: tuple[CalibrationResult, Path], tmp_path: Path
+) -> None:
+    """A batch campaign's report loads ``../plotly.min.js`` (one copy for the fleet): beside
+    it the 3D view draws; copied out alone its PNGs are shown open instead."""
+    res, _ = report
+    fleet = tmp_path / "fleet"
+    fleet.mkdir()
+    files = write_outputs(res, fleet / "week00", plotly_src=f"../{interactive.SHARED_JS}")
+    interactive.write_plotly_js(fleet)
+    text = files["report"].read_text(encoding="utf-8")
+    assert '<script src="../plotly.min.js"></script>' in text
+    assert plotly.offline.get_plotlyjs()[:2000] not in text and len(text) < 3_000_000
+    probe = _views(tmp_path, files["report"])
+    assert probe["errors"] == [] and probe["plotly"], probe["errors"]
+    assert not [u for u in probe["fetched"] if not u.startswith("file:")], probe["fetched"]
+    view = probe["views"]["tool_points_3d_view"]
+    assert view["glplot"] and view["pixels_before"] > 0 and view["pixels_none"] == 0, view
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    (alone / "report.html").write_text(text, encoding="utf-8")
+    probe = _views(tmp_path, alone / "report.html")
+    assert probe["plotly"] is None
+    dom = re.sub(r"<script.*?</script>", "", str(probe["dom"]), flags=re.S)
+    assert dom.count("<details open") == 2  # the two interactive figures' PNGs, shown
+    assert dom.count('<div class="interactive" hidden') == 2

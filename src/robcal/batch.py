@@ -55,7 +55,8 @@ MIN_MEDIAN_CAMPAIGNS = 3
 #: The fleet files of a batch's output folder (written by
 #: :func:`robcal.report.fleet_report.write_fleet`; the campaigns' folders are named after their
 #: files). Reserved in the output folder: earlier ones are refused unless ``force``.
-FLEET_FILES: tuple[str, ...] = ("fleet.csv", "fleet_parameters.csv", "fleet.png", "fleet.html")
+FLEET_FILES: tuple[str, ...] = ("fleet.csv", "fleet_parameters.csv", "fleet.png", "fleet.html",
+                                "plotly.min.js")  # fmt: skip
 #: A campaign's status: calibrated, failed (no result), or fitted but kept back (the fit did not
 #: help, or its model is not handed out: robcal.handout).
 STATUSES = ("ok", "failed", "kept-back")
@@ -233,11 +234,13 @@ def calibrate_campaign(item: BatchItem) -> CampaignSummary:
     status ``failed`` with its message; any other exception too, named as unexpected.
     """
     from robcal.report.calibration_report import write_calibration
+    from robcal.report.interactive import SHARED_JS
 
     try:
         dataset = read_dataset(item.path, item.robot.n_joints, item.columns)
         res = run_calibration(item.robot, dataset, item.options)
-        write_calibration(res, item.out, force=item.force)
+        # the fleet's one plotly.js (write_fleet), not 4.8 MB inline in every report
+        write_calibration(res, item.out, force=item.force, plotly_src=f"../{SHARED_JS}")
     except RobcalError as exc:
         return CampaignSummary(item.path, item.name, "failed", _one_line(str(exc)))
     except Exception as exc:

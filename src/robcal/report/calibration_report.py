@@ -491,11 +491,15 @@ details summary { cursor: pointer; color: #555; font-size: 0.9em; }
 
 
 def report_html(
-    res: CalibrationResult, figures: dict[str, Path], divs: dict[str, str] | None = None
+    res: CalibrationResult,
+    figures: dict[str, Path],
+    divs: dict[str, str] | None = None,
+    plotly_src: str | None = None,
 ) -> str:
     """The self-contained HTML report: ``figures`` (caption -> PNG) embedded, each shown as
     its interactive figure where ``divs`` (PNG stem -> ``<div>``) has one, with plotly.js
-    inline once (the page fetches nothing)."""
+    inline once (the page fetches nothing), or from the local file ``plotly_src``
+    (:func:`robcal.report.interactive.plotly_script`)."""
     divs = divs or {}
     d = result_to_dict(res)
     v = d["validation"]
@@ -529,7 +533,7 @@ def report_html(
     warn = "".join(f"<li>{e(w)}</li>" for w in d["warnings"]) or "<li>none</li>"
     figs = "".join(interactive.figure_block(p.stem, k, img_tag(p, k), divs.get(p.stem))
                    for k, p in figures.items())  # fmt: skip
-    script = interactive.plotly_script() if divs else ""
+    script = interactive.plotly_script(plotly_src) if divs else ""
     dropped = ", ".join(str(r) for r in d["dropped_rows"]) or "none"
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
@@ -583,12 +587,15 @@ def write_outputs(
     force: bool = False,
     model: bool = True,
     extra: dict[str, Any] | None = None,
+    plotly_src: str | None = None,
 ) -> dict[str, Path]:
     """Write every output into ``out_dir``, all or nothing; returns their final paths by name.
 
     ``model`` False leaves out the calibrated model (YAML and URDF) and writes only what
     explains the result (a fit that did not help is not handed out without ``--force``).
-    ``extra``: keys added to ``result.json`` (``--explain``'s ranking).
+    ``extra``: keys added to ``result.json`` (``--explain``'s ranking). ``plotly_src``: the
+    report loads plotly.js from this local file (``robcal batch``: one copy for the fleet)
+    rather than holding it inline.
 
     The files are written into a temporary folder beside (or inside) ``out_dir`` and moved into
     place when complete (:func:`robcal.outputs.output_dir`): a failure, a full disk or Ctrl-C
@@ -642,7 +649,7 @@ def write_outputs(
         files["result"] = result_path
         report_path = out / "report.html"
         divs = interactive_divs(interactive_figures(res))
-        report_path.write_text(report_html(res, figures, divs), encoding="utf-8")
+        report_path.write_text(report_html(res, figures, divs, plotly_src), encoding="utf-8")
         files["report"] = report_path
     return {k: final / p.name for k, p in files.items()}
 
@@ -652,9 +659,10 @@ def write_calibration(
     out_dir: str | Path,
     force: bool = False,
     extra: dict[str, Any] | None = None,
+    plotly_src: str | None = None,
 ) -> dict[str, Path]:
     """What ``robcal calibrate --out`` writes: :func:`write_outputs`, with the calibrated model
     only when the fit helped (``res.verdict.helps``) or ``force``; ``extra`` joins
-    ``result.json``."""
+    ``result.json``; ``plotly_src`` as :func:`write_outputs`'s."""
     return write_outputs(res, out_dir, force=force, model=res.writes_model or force,
-                         extra=extra)  # fmt: skip
+                         extra=extra, plotly_src=plotly_src)  # fmt: skip

@@ -19,7 +19,7 @@ import numpy as np
 from robcal._version import __version__
 from robcal.batch import FLEET_FILES as FLEET_FILES  # the files write_fleet writes
 from robcal.batch import BatchResult, CampaignSummary, Move, ParameterDrift
-from robcal.report import plots
+from robcal.report import interactive, plots
 from robcal.report.calibration_report import REPORT_STYLE, img_tag
 from robcal.units import display_unit, to_display
 
@@ -220,4 +220,5 @@ def write_fleet(result: BatchResult, out: str | Path) -> dict[str, Path]:
     page = folder / "fleet.html"
     page.write_text(fleet_html(result, folder, figure), encoding="utf-8")
     files["html"] = page
+    files["plotly"] = interactive.write_plotly_js(folder)  # the campaigns' reports load it
     return files

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import html
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -36,11 +37,32 @@ _SCENE = {"xaxis_title": "x (mm)", "yaxis_title": "y (mm)", "zaxis_title": "z (m
           "aspectmode": "data"}  # fmt: skip
 
 
-def plotly_script() -> str:
-    """plotly.js as one inline ``<script>`` (about 4.8 MB): a report with interactive figures
-    holds it once, so that it works offline and fetches nothing."""
+#: plotly.js beside a fleet's campaign folders (``robcal batch``): each campaign's report.html
+#: loads ``../plotly.min.js`` rather than holding its own 4.8 MB copy.
+SHARED_JS = "plotly.min.js"
+#: With plotly.js from a file that is missing (a campaign's folder copied without its fleet),
+#: the figures' PNGs are shown open instead of empty interactive boxes.
+_FALLBACK = """<script>if (typeof Plotly === "undefined") addEventListener("DOMContentLoaded",
+() => { for (const d of document.querySelectorAll("figure details")) d.open = true;
+for (const v of document.querySelectorAll("figure .interactive")) v.hidden = true; });</script>"""
+
+
+def plotly_script(src: str | None = None) -> str:
+    """plotly.js for a report with interactive figures: inline, one ``<script>`` (about
+    4.8 MB), so that the report works offline and fetches nothing; or, with ``src`` (a
+    relative path such as ``../plotly.min.js``, see :func:`write_plotly_js`), loaded from that
+    local file, the PNGs shown instead when it is not there."""
+    if src is not None:
+        return f'<script src="{html.escape(src)}"></script>{_FALLBACK}'
     js = plotly.offline.get_plotlyjs().replace("</script", "<\\/script")
     return f'<script type="text/javascript">{js}</script>'
+
+
+def write_plotly_js(folder: Path) -> Path:
+    """Write plotly.js as :data:`SHARED_JS` into ``folder`` (the fleet's); the path."""
+    path = Path(folder) / SHARED_JS
+    path.write_text(plotly.offline.get_plotlyjs(), encoding="utf-8")
+    return path
 
 
 def figure_div(fig: go.Figure, div_id: str, height: str = "620px") -> str:
