@@ -230,7 +230,8 @@ window.addEventListener("load", () => setTimeout(() => {
                plotly: typeof Plotly === "undefined" ? null : Plotly.version,
                fetched: performance.getEntriesByType("resource").map(r => r.name), views: {}};
   for (const gd of document.querySelectorAll(".plotly-graph-div")) {
-    const v = {traces: (gd._fullData || []).length, svg: gd.querySelectorAll(".main-svg").length,
+    const v = {traces: (gd._fullData || []).length, types: (gd._fullData || []).map(t => t.type),
+               svg: gd.querySelectorAll(".main-svg").length,
                canvas: gd.querySelectorAll(".gl-container canvas").length,
                nowebgl: gd.innerText.includes("WebGL is not supported")};
     try {
@@ -381,3 +382,35 @@ def test_a_fleet_report_draws_from_the_fleets_plotly_js_or_shows_its_pngs(
     dom = re.sub(r"<script.*?</script>", "", str(probe["dom"]), flags=re.S)
     assert dom.count("<details open") == 2  # the two interactive figures' PNGs, shown
     assert dom.count('<div class="interactive" hidden') == 2
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(CHROMIUM is None, reason=_NO_CHROMIUM)
+def test_a_plane_calibrations_3d_view_renders_offline_with_its_planes(tmp_path: Path) -> None:
+    """A contact calibration (the campaign report): its 3D view draws in offline chromium, a
+    surface per identified plane, and its residual structure beside it."""
+    from typer.testing import CliRunner
+
+    from robcal.cli import app
+
+    runner = CliRunner()
+    sim = ["simulate", "--errors", "paper", "--poses", "60", "--instrument", "plane"]
+    res = runner.invoke(app, [*sim, "--planes", "3", "--out", str(tmp_path / "sim")])
+    assert res.exit_code == 0, res.output
+    res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--instrument", "plane",
+                              "--probe-radius", "3", "--data", str(tmp_path / "sim" / "data.csv"),
+                              "--no-curve", "--out", str(tmp_path / "cal")])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    page = tmp_path / "cal" / "report.html"
+    text = page.read_text(encoding="utf-8")
+    assert text.count(plotly.offline.get_plotlyjs()) == 1
+    for stem in ("contact_3d_data", "residual_structure_data"):
+        block = re.search(rf'<figure id="{stem}">(.*?)</figure>', text, re.S)
+        assert block is not None and f'<div id="{stem}_view"' in block.group(1)
+        assert "<details><summary>Static image" in block.group(1)
+    probe = _views(tmp_path, page)
+    assert probe["errors"] == [] and probe["plotly"], probe["errors"]
+    view = probe["views"]["contact_3d_data_view"]
+    assert view["types"].count("mesh3d") == 3, view["types"]  # the three planes
+    assert view["glplot"] and not view["nowebgl"] and view["pixels_before"] > 0, view
+    assert probe["views"]["residual_structure_data_view"]["svg"] > 0
