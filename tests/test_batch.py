@@ -217,7 +217,7 @@ def test_an_unexpected_exception_is_one_line_and_does_not_stop_the_others(
     assert [(c.name, c.status) for c in res.campaigns] == [("a", "failed"), ("b", "ok")]
     assert res.campaigns[0].reason == "KilledWorker: the worker died"
     assert (tmp_path / "out" / "fleet.csv").read_text().count("\n") == 3
-    assert sorted(res.files) == ["figure", "html", "parameters", "table"]
+    assert sorted(res.files) == ["figure", "html", "parameters", "plotly", "table"]
     bare = run_batch(robot, [Path("x/a.csv"), Path("x/b.csv")], ColumnMap(),
                      CalibrationOptions(), tmp_path / "bare")  # fmt: skip
     assert bare.files == {} and not (tmp_path / "bare" / "fleet.csv").exists()
