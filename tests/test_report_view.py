@@ -145,9 +145,9 @@ def test_the_3d_view_shows_each_validation_pose_coloured_by_its_error(
     assert len(structure.data) == 2 * len(res.trust.structure)
     for k, s in enumerate(res.trust.structure):  # the residuals and their trend, per variable
         points, trend = structure.data[2 * k], structure.data[2 * k + 1]
-        np.testing.assert_array_equal(points.y, s.r)
+        np.testing.assert_array_equal(points.y, s.r.astype(np.float32))
         np.testing.assert_array_equal(trend.y, s.trend)
-        np.testing.assert_allclose(points.x, s.x * display_factor(s.unit))
+        np.testing.assert_array_equal(points.x, (s.x * display_factor(s.unit)).astype(np.float32))
 
 
 def test_the_interactive_3d_view_is_capped_as_the_png() -> None:

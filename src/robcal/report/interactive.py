@@ -183,7 +183,8 @@ def tool_points_figure(
 
 def structure_figure(structures: Sequence[Structure], reading_label: str = "reading") -> go.Figure:
     """The residual against each variable with its smoothed trend, one panel per variable
-    (what :func:`robcal.report.plots.residual_structure` draws); values in display units."""
+    (what :func:`robcal.report.plots.residual_structure` draws); values in display units, the
+    residuals' points in single precision (half the size; far finer than a screen shows)."""
     n = max(1, len(structures))
     cols = min(3, n)
     nrows = -(-n // cols)
@@ -196,7 +197,8 @@ def structure_figure(structures: Sequence[Structure], reading_label: str = "read
         unit = display_unit(s.unit)
         scatter = go.Scattergl if keep.size > 5_000 else go.Scatter
         fig.add_trace(scatter(
-            x=s.x[keep] * factor, y=s.r[keep], mode="markers", name="residual",
+            x=(s.x[keep] * factor).astype(np.float32), y=s.r[keep].astype(np.float32),
+            mode="markers", name="residual",
             marker={"size": 4, "color": "#1f77b4", "opacity": 0.35}, showlegend=i == 0,
             hovertemplate=f"{html.escape(s.name)} %{{x:.4g}} {unit}<br>residual %{{y:+.4f}} mm"
                           "<extra></extra>",
