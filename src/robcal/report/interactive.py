@@ -96,9 +96,10 @@ def _hover(kind: str, n_joints: int) -> str:
     """The hover text of a tool point: its file row, joints (deg), errors before and after."""
     joints = ", ".join(f"%{{customdata[{j + 1}]:.2f}}" for j in range(n_joints))
     b, a = n_joints + 1, n_joints + 2
+    sign = "+" if kind == "distance" else ""  # a signed distance; a position's error length
     return (f"pose: row %{{customdata[0]:.0f}} of the data file<br>joints (deg): {joints}<br>"
-            f"{kind} error before: %{{customdata[{b}]:+.4f}} mm<br>"
-            f"{kind} error after: %{{customdata[{a}]:+.4f}} mm"
+            f"{kind} error before: %{{customdata[{b}]:{sign}.4f}} mm<br>"
+            f"{kind} error after: %{{customdata[{a}]:{sign}.4f}} mm"
             "<extra>%{fullData.name}</extra>")  # fmt: skip
 
 
@@ -163,7 +164,7 @@ def tool_points_figure(
         x=inst[:, 0], y=inst[:, 1], z=inst[:, 2], mode="markers", name=instrument_label,
         marker={"symbol": "diamond", "size": 8, "color": "#d62728",
                 "line": {"color": "black", "width": 1}},
-        text=[f"{instrument_label} {n}".strip() for n in names],
+        text=[f"{instrument_label}: {n}" if n else instrument_label for n in names],
         hovertemplate="%{text}<br>(%{x:.1f}, %{y:.1f}, %{z:.1f}) mm<extra></extra>",
     ))  # fmt: skip
     fig.add_trace(_base_origin())
