@@ -403,7 +403,9 @@ def test_a_plane_calibrations_3d_view_renders_offline_with_its_planes(tmp_path: 
     assert res.exit_code == 0, res.output
     page = tmp_path / "cal" / "report.html"
     text = page.read_text(encoding="utf-8")
-    assert text.count(plotly.offline.get_plotlyjs()) == 1
+    js = plotly.offline.get_plotlyjs()
+    assert text.count(js) == 1
+    assert re.search(r"<script[^>]*\bsrc\s*=", text.replace(js, ""), re.I) is None
     for stem in ("contact_3d_data", "residual_structure_data"):
         block = re.search(rf'<figure id="{stem}">(.*?)</figure>', text, re.S)
         assert block is not None and f'<div id="{stem}_view"' in block.group(1)
