@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import plotly.offline
 import pytest
 from typer.testing import CliRunner
 
@@ -109,8 +110,8 @@ def test_cli_writes_every_output(tmp_path: Path, er20: Robot) -> None:
     doc = json.loads((out / "result.json").read_text())
     assert doc["identifiability"]["rank"] == 19
     assert doc["validation"]["after"]["rms"] < doc["validation"]["before"]["rms"]
-    html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 6 and "RMS" in html
+    html = (out / "report.html").read_text().replace(plotly.offline.get_plotlyjs(), "")
+    assert html.count("data:image/png;base64,") == 6 and "RMS" in html  # plotly.js aside
     for key in ("tolerances", "prior", "determined", "implausible", "baselines", "split",
                 "adequacy", "predicted_std_mm"):  # fmt: skip
         assert key in doc, key

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import plotly.offline
 import pytest
 from typer.testing import CliRunner
 
@@ -230,6 +231,7 @@ def test_the_mixed_campaign_through_the_cli(tmp_path: Path) -> None:
                           + [f"residual_structure_{n}.png" for n in parts]
                           + ["singular_values.png", "predicted_error.png"])  # fmt: skip
     page = (tmp_path / "out" / "report.html").read_text()
+    page = page.replace(plotly.offline.get_plotlyjs(), "")  # inline, holding an image of its own
     assert page.count('src="data:image/png;base64,') == len(pngs)
 
 
