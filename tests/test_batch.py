@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import plotly.offline
 import pytest
 from typer.testing import CliRunner
 
@@ -129,6 +130,19 @@ def test_html_is_self_contained_and_states_the_rule(fleet: tuple[int, str, Path]
     assert "missing column(s) distance" in page and "week02: +0." in page
 
 
+@pytest.mark.slow
+def test_the_campaigns_reports_share_the_fleets_plotly_js(fleet: tuple[int, str, Path]) -> None:
+    """One plotly.js for the fleet, beside the campaigns' folders, not 4.8 MB in each report."""
+    _, _, out = fleet
+    js = plotly.offline.get_plotlyjs()
+    assert (out / "plotly.min.js").read_text(encoding="utf-8") == js
+    for name in ("week00", "week05"):
+        page = (out / name / "report.html").read_text(encoding="utf-8")
+        assert page.count('<script src="../plotly.min.js"></script>') == 1
+        assert js[:2000] not in page and 'src="http' not in page
+        assert '<div id="tool_points_3d_view" class="plotly-graph-div"' in page
+
+
 def test_earlier_results_are_refused_without_force(
     campaigns: Path, fleet: tuple[int, str, Path]
 ) -> None:
@@ -203,7 +217,7 @@ def test_an_unexpected_exception_is_one_line_and_does_not_stop_the_others(
     assert [(c.name, c.status) for c in res.campaigns] == [("a", "failed"), ("b", "ok")]
     assert res.campaigns[0].reason == "KilledWorker: the worker died"
     assert (tmp_path / "out" / "fleet.csv").read_text().count("\n") == 3
-    assert sorted(res.files) == ["figure", "html", "parameters", "table"]
+    assert sorted(res.files) == ["figure", "html", "parameters", "plotly", "table"]
     bare = run_batch(robot, [Path("x/a.csv"), Path("x/b.csv")], ColumnMap(),
                      CalibrationOptions(), tmp_path / "bare")  # fmt: skip
     assert bare.files == {} and not (tmp_path / "bare" / "fleet.csv").exists()
