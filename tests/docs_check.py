@@ -10,7 +10,8 @@ the README, then the pages in ``mkdocs.yml``'s nav order, then any other page).
   heading), so a section's later commands see its earlier outputs; ``tests/data`` and
   ``examples`` are linked into that folder, so the pages name the shipped files as a user in a
   clone would, and a path under ``../shared/datasets`` is mapped to its shipped subset by
-  :data:`SHARED_SUBSETS`. Every command must exit 0.
+  :data:`SHARED_SUBSETS`. Every command must exit 0, but a block's last one must exit N
+  after the line ``<!-- exits N: REASON -->`` (a model robcal refuses exits 1).
 - Python blocks are executed in one namespace per page and section, in that section's folder.
 - A block followed by a ``text`` or ``output`` block must print that text: words equal, and each
   number equal to what was printed when rounded to the decimals the page shows.
@@ -54,6 +55,9 @@ LINKED = ("tests/data", "examples")
 RUN_LANGS = ("bash", "sh", "console", "python")
 OUTPUT_LANGS = ("text", "output")
 NOT_RUN = re.compile(r"^<!--\s*not run:\s*(?P<reason>.+?)\s*-->\s*$")
+#: ``<!-- exits N: REASON -->`` before a shell block: its last command must exit with status N
+#: (a model robcal refuses exits 1), the others 0.
+EXITS = re.compile(r"^<!--\s*exits\s+(?P<code>\d+):\s*(?P<reason>.+?)\s*-->\s*$")
 FENCE = re.compile(r"^```(?P<lang>[\w+-]*)\s*$")
 
 #: Files of ``../shared/datasets`` the pages may name, and the shipped subset that stands in
@@ -109,6 +113,7 @@ class Block:
     line: int  # of the opening fence, 1-based
     section: str
     skip: str | None = None  # the reason of a ``not run`` marker
+    exits: int = 0  # the last command's exit status (an ``exits N`` marker)
     expected: str | None = None  # the text block that follows it
     page: str = "README.md"
 
@@ -153,6 +158,7 @@ def parse_blocks(text: str, page: str = "README.md", start: int = 0) -> list[Blo
         while end < len(lines) and lines[end].strip() != "```":
             end += 1
         marker = NOT_RUN.match(lines[i - 1].strip()) if i > 0 else None
+        exits = EXITS.match(lines[i - 1].strip()) if i > 0 else None
         block = Block(
             index=start + len(blocks),
             lang=m["lang"],
@@ -160,6 +166,7 @@ def parse_blocks(text: str, page: str = "README.md", start: int = 0) -> list[Blo
             line=i + 1,
             section=section,
             skip=marker["reason"] if marker else None,
+            exits=int(exits["code"]) if exits else 0,
             page=page,
         )
         if block.lang in OUTPUT_LANGS:
@@ -244,7 +251,8 @@ def _env(columns: int) -> dict[str, str]:
 
 def _run_shell(block: Block, cwd: Path, env: dict[str, str]) -> BlockResult:
     out = []
-    for words in shell_commands(block.text):
+    commands = shell_commands(block.text)
+    for k, words in enumerate(commands):
         if words[0] != "robcal":
             why = "is not a robcal command; mark the block <!-- not run: REASON -->"
             return BlockResult(block, error=f"{block.where}: {words[0]!r} {why}")
@@ -254,9 +262,11 @@ def _run_shell(block: Block, cwd: Path, env: dict[str, str]) -> BlockResult:
             capture_output=True, text=True, timeout=900,
         )  # fmt: skip
         out.append(proc.stdout)
-        if proc.returncode != 0:
+        wanted = block.exits if k == len(commands) - 1 else 0
+        if proc.returncode != wanted:
             return BlockResult(block, "".join(out), error=f"{block.where}: `{' '.join(words)}` "
-                               f"exited {proc.returncode}: {proc.stderr[-2000:]}")  # fmt: skip
+                               f"exited {proc.returncode}, not {wanted}: "
+                               f"{proc.stderr[-2000:]}")  # fmt: skip
     return BlockResult(block, "".join(out))
 
 

@@ -45,6 +45,8 @@ BLOCKS = [b for b in parse_pages(PAGES) if b.runs]
 #: writes its own bag and round-trips it in tests/test_bag.py) and mutmut's runs (an hour).
 MAY_SKIP = {
     ("README.md", "Quick start"),
+    ("docs/getting-started.md", "Install"),  # installs packages
+    ("docs/getting-started.md", "The paper's study: `robcal demo`"),  # long; tests/test_cli.py
     ("docs/tutorials/paper-study.md", "`robcal study`"),
     ("docs/tutorials/ros2-bags.md", "Import a bag and calibrate"),
     ("docs/mutation.md", "Command and budget"),
@@ -205,6 +207,28 @@ def test_not_run_marker_parses(tmp_path: Path) -> None:
     text = "## A\n\n<!-- not run: too slow -->\n```bash\nrobcal demo\n```\n"
     (block,) = parse_blocks(text)
     assert block.skip == "too slow" and block.section == "A"
+
+
+@pytest.mark.slow  # runs robcal twice
+def test_an_exits_marker_wants_that_status_of_the_last_command(tmp_path: Path) -> None:
+    """``<!-- exits 2: ... -->``: the block passes only when its last command exits 2."""
+    bad = "robcal calibrate --robot er20_c10 --data missing.csv --out o"
+    page = f"## A\n\n<!-- exits 2: no such file -->\n```bash\nrobcal robots\n{bad}\n```\n"
+    ok, plain = (
+        run_pages({"p.md": text}, tmp_path / name).results[0]
+        for name, text in (
+            ("ok", page),
+            ("plain", page.replace("<!-- exits 2: no such file -->", "")),
+        )
+    )
+    assert ok.error is None, ok.error
+    assert plain.error is not None and "exited 2, not 0" in plain.error
+    (first,) = parse_blocks(page.replace(bad, "robcal robots"))
+    assert (
+        run_pages({"p.md": page.replace(bad, "robcal robots")}, tmp_path / "zero").results[0].error
+        is not None
+        and first.exits == 2
+    )
 
 
 def test_a_spread_in_an_output_block() -> None:
