@@ -293,7 +293,13 @@ def explain(
     folds = blocked_folds(data.n_poses, n_folds)
     say("explaining: the base model")
     ref = _score(robot, data, _plain(opts), folds)
-    entries = [_entry(robot, data, opts, c, why, ref, folds, say) for c, why in offered]
+    fitted = sum(why is None for _, why in offered)
+    count = iter(range(1, fitted + 1))
+
+    def counted(stage: str) -> None:  # _entry tells one stage per candidate it fits
+        say(f"{stage}, {next(count, fitted)} of {fitted} candidates")
+
+    entries = [_entry(robot, data, opts, c, why, ref, folds, counted) for c, why in offered]
     ranked = sorted((e for e in entries if e.blocked_validation_rms is not None),
                     key=lambda e: e.blocked_validation_rms or 0.0)  # fmt: skip
     rest = [e for e in entries if e.blocked_validation_rms is None]

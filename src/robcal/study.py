@@ -13,7 +13,8 @@ import numpy as np
 
 from robcal import fanout
 from robcal.errors import InputError, TaskError
-from robcal.estimators import METHODS, Estimate
+from robcal.estimators import LABELS, METHODS, Estimate
+from robcal.estimators.warm import warm_up
 from robcal.identifiability import IdentifiabilityReport, analyze
 from robcal.kinematics import tool_points
 from robcal.measurements.point_distance import PointDistance, fit_anchor
@@ -126,6 +127,7 @@ def run_seed_study(
     n_identify: int = 50,
     n_validate: int = 50,
     n_fresh: int = 1000,
+    progress: Callable[[str], None] | None = None,
 ) -> StudyResult:
     """Run the seed's Section 4 study once.
 
@@ -149,13 +151,22 @@ def run_seed_study(
     n_fresh : int
         Further random poses, noise-free, on which each model's prediction of the true robot is
         checked.
+    progress : callable ``(stage) -> None``, optional
+        Told each stage: "simulating the data", "warming the estimators' kernels", then
+        "estimating: LM (iterated), 2 of 6" and so on.
 
     Notes
     -----
+    Each ``wall_s`` is the estimator's own work: the compiled kernels are compiled (first run
+    of an installation) or loaded (later runs) by :func:`robcal.estimators.warm.warm_up`
+    before the first estimator is timed.
+
     The estimators do not know the anchor: they start from the anchor that best fits the
     identification distances with the nominal robot (:func:`fit_anchor`), as on real data. The
     "before" row is that starting model.
     """
+    say = progress or (lambda stage: None)
+    say("simulating the data")
     rng = np.random.default_rng(seed)
     scenario: Scenario = seed_scenario(nominal, anchor, noise, n_identify, n_validate)
     data = simulate(scenario, rng)
@@ -180,9 +191,13 @@ def run_seed_study(
     results: dict[str, MethodResult] = {}
     vm, vt, vf = _validate(problem, problem.full(), data, q_fresh, true_fresh)
     results["before"] = MethodResult("before", vm, vt, vf, 0.0, None)
+    unknown = [name for name in methods if name not in METHODS]
+    if unknown:
+        raise InputError(f"unknown method {unknown[0]!r}; known: {', '.join(METHODS)}")
+    say("warming the estimators' kernels")
+    warm_up(problem)
     for i, name in enumerate(methods):
-        if name not in METHODS:
-            raise InputError(f"unknown method {name!r}; known: {', '.join(METHODS)}")
+        say(f"estimating: {LABELS[name]}, {i + 1} of {len(methods)}")
         est = METHODS[name](problem, np.random.default_rng([seed, i]))
         vm, vt, vf = _validate(problem, est.full, data, q_fresh, true_fresh)
         results[name] = MethodResult(name, vm, vt, vf, est.wall_s, est)

@@ -1,6 +1,6 @@
 """The ``robcal`` Typer application, its top-level ``--version`` option, the first-run compile
-notice, and :func:`main`, the console script's entry point (Ctrl-C ends any command with exit
-status 130). The commands register themselves on :data:`app` from their own modules
+(with its notice), and :func:`main`, the console script's entry point (Ctrl-C ends any command
+with exit status 130). The commands register themselves on :data:`app` from their own modules
 (:mod:`robcal.cli` imports them in the order ``robcal --help`` lists them)."""
 
 from __future__ import annotations
@@ -74,11 +74,26 @@ def _main(
     from robcal._jit import cold_kernels
 
     if cold_kernels():
-        Console(emoji=False, stderr=True, highlight=False).print(
-            f"robcal: compiling robcal's kernels (first run only, about {COMPILE_SECONDS} s)...",
-            markup=False,
-            soft_wrap=True,
-        )
+        _compile("--quiet" in ctx.args or "--quiet" in sys.argv[1:])
+
+
+def _compile(quiet: bool) -> None:
+    """Compile the kernels every command calls, under one notice on stderr: on a terminal a
+    spinner while it compiles, then the line saying how long it took; else (or ``--quiet``)
+    the line saying it compiles, before it does."""
+    from robcal._jit import warm_kernels
+    from robcal.cli.progress import shown, status
+
+    err = Console(emoji=False, stderr=True, highlight=False)
+    notice = f"robcal: compiling robcal's kernels (first run only, about {COMPILE_SECONDS} s)"
+    if not shown(quiet):
+        err.print(notice + "...", markup=False, soft_wrap=True)
+        warm_kernels()
+        return
+    with status(notice):
+        seconds = warm_kernels()
+    err.print(f"robcal: compiled robcal's kernels in {seconds:.0f} s (first run only)",
+              markup=False, soft_wrap=True)  # fmt: skip
 
 
 def main() -> None:

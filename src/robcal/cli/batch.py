@@ -3,19 +3,17 @@ parameters that drifted (written with :mod:`robcal.report.fleet_report`)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
 import typer
-from rich.console import Console
 from rich.table import Table
 
 from robcal.cli import options as o
 from robcal.cli.application import app
-from robcal.cli.options import CalibrateArgs, calibration_setup
+from robcal.cli.options import CalibrateArgs, QuietOpt, calibration_setup
+from robcal.cli.progress import bar
 from robcal.cli.ui import esc, fail, out, say, wrote
 from robcal.errors import InputError, RobcalError
 
@@ -68,6 +66,7 @@ def batch(
     force: o.CalibrateForceOpt = _D.force,
     tool: o.ToolOpt = _D.tool, payload: o.PayloadOpt = _D.payload,
     solver: o.SolverOpt = _D.solver, segments: o.SegmentsOpt = _D.segments,
+    quiet: QuietOpt = False,
 ) -> None:  # fmt: skip
     """Calibrate many campaigns (a fleet, or one robot over weeks): one folder per file, the fleet
     table, the parameters that drifted."""
@@ -82,7 +81,7 @@ def batch(
             raise InputError(f"--workers must be at least 1, got {workers}")
         model, cmap, options = calibration_setup(args)
         paths, notes = find_files(data, out_dir)
-        with _batch_progress(len(paths)) as progress:
+        with bar(f"calibrating {len(paths)} file(s)", len(paths), quiet) as progress:
             result = run_batch(
                 model, paths, cmap, options, out_dir, force=args.force, reference=drift,
                 workers=workers, scheduler=scheduler, progress=progress, notes=notes,
@@ -93,17 +92,6 @@ def batch(
         return
     _print_batch(result)
     _finish_batch(result, args.strict)
-
-
-@contextmanager
-def _batch_progress(total: int) -> Iterator[Callable[[int, int], None]]:
-    """``(done, total)`` told to stderr: a live line on a terminal, else one line per file."""
-    err = Console(emoji=False, stderr=True, highlight=False)
-    if not err.is_terminal:
-        yield lambda done, n: err.print(f"calibrated {done} of {n}")
-        return
-    with err.status(f"calibrating {total} file(s)") as status:
-        yield lambda done, n: status.update(f"calibrated {done} of {n}")
 
 
 def _print_batch(result: Any) -> None:

@@ -7,14 +7,14 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.console import Console
 from rich.table import Table
 
 from robcal.calibration import CalibrationResult
 from robcal.calibration import calibrate as run_calibration
 from robcal.cli import options as o
 from robcal.cli.application import app
-from robcal.cli.options import CalibrateArgs, calibration_setup
+from robcal.cli.options import CalibrateArgs, QuietOpt, calibration_setup
+from robcal.cli.progress import status
 from robcal.cli.ui import esc, fail, out, print_identifiability, say, warning_line, wrote
 from robcal.errors import RobcalError
 from robcal.io.dataset import read_dataset
@@ -60,36 +60,36 @@ def calibrate(
     force: o.CalibrateForceOpt = _D.force,
     tool: o.ToolOpt = _D.tool, payload: o.PayloadOpt = _D.payload,
     solver: o.SolverOpt = _D.solver, explain: o.ExplainOpt = False,
-    segments: o.SegmentsOpt = _D.segments,
+    segments: o.SegmentsOpt = _D.segments, quiet: QuietOpt = False,
 ) -> None:  # fmt: skip
     """Calibrate a robot from a measurement file and write model, report and plots."""
     args = CalibrateArgs.of(locals())
     contact = (instrument, label, distances, probe_radius)
     if instrument is not None or label is not None or distances is not None or probe_radius:
-        _calibrate_contact(data, campaign, out_dir, args, contact)
+        _calibrate_contact(data, campaign, out_dir, args, contact, quiet)
         return
     if campaign is not None or data is None:
         if explain:
             fail("--explain takes one --data file; a --campaign is not explained yet (explain "
                  "each file with --data)")  # fmt: skip
-        _calibrate_campaign(campaign, data, out_dir, args)
+        _calibrate_campaign(campaign, data, out_dir, args, quiet)
         return
     explained = None
     try:
         check_output_dir(out_dir, args.force, CALIBRATION_FILES)
         model, cmap, options = calibration_setup(args)
         dataset = read_dataset(data, model.n_joints, cmap)
-        with Console(emoji=False, stderr=True).status("calibrating") as status:
+        with status("calibrating", quiet) as stage:
             if explain:
                 from robcal.explain import explain as run_explain
 
-                explained = run_explain(model, dataset, options, status.update)
+                explained = run_explain(model, dataset, options, stage)
                 result = explained.base
                 extra = {"explain": explained.as_list(), "explain_base": explained.summary()}
             else:
-                result = run_calibration(model, dataset, options, progress=status.update)
+                result = run_calibration(model, dataset, options, progress=stage)
                 extra = None
-            status.update("writing the report")
+            stage("writing the report")
             files = write_calibration(result, out_dir, force=args.force, extra=extra)
     except RobcalError as exc:
         fail(str(exc))
@@ -139,7 +139,7 @@ def _print_explanation(explained: Any, data: Path) -> None:
 
 
 def _calibrate_campaign(
-    campaign: Path | None, data: Path | None, out_dir: Path, args: CalibrateArgs
+    campaign: Path | None, data: Path | None, out_dir: Path, args: CalibrateArgs, quiet: bool
 ) -> None:
     """``robcal calibrate --campaign``: read, calibrate, print, write, exit as calibrate does."""
     from robcal.campaign import load_campaign
@@ -157,14 +157,14 @@ def _calibrate_campaign(
              "columns, units and sigma")  # fmt: skip
         return
     try:
-        _run_campaign(load_campaign(campaign), out_dir, args)
+        _run_campaign(load_campaign(campaign), out_dir, args, quiet)
     except RobcalError as exc:
         fail(str(exc))
 
 
 def _calibrate_contact(
     data: Path | None, campaign: Path | None, out_dir: Path, args: CalibrateArgs,
-    contact: tuple[str | None, str | None, str | None, float],
+    contact: tuple[str | None, str | None, str | None, float], quiet: bool,
 ) -> None:  # fmt: skip
     """``robcal calibrate --instrument plane|fixed-point --data FILE``: the file as a campaign of
     one part (split as one file is), through the campaign's stages."""
@@ -188,12 +188,12 @@ def _calibrate_contact(
                "distances": distances}  # fmt: skip
     try:
         part = contact_file_part(data, instrument, columns, foreign)
-        _run_campaign(Campaign(str(data), (part,), ONE_FILE), out_dir, args)
+        _run_campaign(Campaign(str(data), (part,), ONE_FILE), out_dir, args, quiet)
     except RobcalError as exc:
         fail(str(exc))
 
 
-def _run_campaign(plan: Any, out_dir: Path, args: CalibrateArgs) -> None:
+def _run_campaign(plan: Any, out_dir: Path, args: CalibrateArgs, quiet: bool) -> None:
     """Calibrate, write and print a campaign, and exit as calibrate does (a
     :class:`~robcal.errors.RobcalError` goes to the caller)."""
     from robcal.campaign import calibrate_campaign
@@ -201,10 +201,9 @@ def _run_campaign(plan: Any, out_dir: Path, args: CalibrateArgs) -> None:
 
     check_output_dir(out_dir, args.force, CAMPAIGN_FILES)
     model, _, options = calibration_setup(args)
-    with Console(emoji=False, stderr=True).status("calibrating") as status:
-        result = calibrate_campaign(model, plan, options,
-                                    progress=lambda stage: status.update(stage))  # fmt: skip
-        status.update("writing the report")
+    with status("calibrating", quiet) as stage:
+        result = calibrate_campaign(model, plan, options, progress=stage)
+        stage("writing the report")
         files = write_campaign(result, out_dir, force=args.force)
     _print_campaign(result, files)
     _finish_campaign(result, args.force)

@@ -10,8 +10,9 @@ import typer
 from rich.table import Table
 
 from robcal.cli.application import app
-from robcal.cli.options import SUBSET_PAPER
+from robcal.cli.options import SUBSET_PAPER, QuietOpt
 from robcal.cli.parse import parse_xyz
+from robcal.cli.progress import status
 from robcal.cli.ui import display, esc, fail, out, print_identifiability, say, stats_cells
 from robcal.errors import RobcalError
 from robcal.io import load_robot
@@ -36,6 +37,7 @@ def demo(
     anchor: Annotated[
         str | None, typer.Option(help="True anchor x,y,z in mm (default: see robcal.simulation).")
     ] = None,
+    quiet: QuietOpt = False,
 ) -> None:
     """Run the paper's study: calibrate the simulated ER20-C10 from distances alone."""
     try:
@@ -47,7 +49,8 @@ def demo(
         chosen: str | list[str] = (
             "seed" if subset in SUBSET_PAPER else subset if subset == "auto" else subset.split(",")
         )
-        res = run_seed_study(robot, seed=seed, subset=chosen, **kwargs)
+        with status("simulating the data", quiet) as stage:
+            res = run_seed_study(robot, seed=seed, subset=chosen, progress=stage, **kwargs)
     except RobcalError as exc:
         fail(str(exc))
         return

@@ -44,6 +44,13 @@ LoadPayloadOpt = Annotated[
 JointUnitOpt = Annotated[str | None, typer.Option(help="deg (default) or rad.")]
 LengthUnitOpt = Annotated[str | None, typer.Option(help="mm (default) or m.")]
 SigmaOpt = Annotated[float | None, typer.Option(help=SIGMA_HELP)]
+QuietOpt = Annotated[
+    bool,
+    typer.Option(
+        "--quiet",
+        help="Show no progress on stderr (none is shown either when stderr is not a terminal).",
+    ),
+]
 
 # --- the calibration options (calibrate, batch) ----------------------------------------------
 MethodOpt = Annotated[str, typer.Option(help="lm, lm_robust, ls, ekf, rpf or ekf+rpf.")]

@@ -8,12 +8,18 @@ from typing import Annotated, Any
 
 import numpy as np
 import typer
-from rich.console import Console
 from rich.table import Table
 
 from robcal.calibration import parse_extras
 from robcal.cli.application import app
-from robcal.cli.options import JointUnitOpt, LengthUnitOpt, LoadPayloadOpt, RobotOpt, SigmaOpt
+from robcal.cli.options import (
+    JointUnitOpt,
+    LengthUnitOpt,
+    LoadPayloadOpt,
+    QuietOpt,
+    RobotOpt,
+    SigmaOpt,
+)
 from robcal.cli.parse import (
     column_map,
     length_box,
@@ -21,6 +27,7 @@ from robcal.cli.parse import (
     parse_range,
     with_tool_and_payload,
 )
+from robcal.cli.progress import status
 from robcal.cli.ui import esc, fail, out, say, wrote
 from robcal.errors import RobcalError
 from robcal.io import load_robot
@@ -173,6 +180,7 @@ def plan(
     scheduler: _Scheduler = None,
     force: _Force = False,
     mix: _Mix = None,
+    quiet: QuietOpt = False,
 ) -> None:
     """Plan a campaign before measuring: which poses, where the anchor, how many are enough."""
     from robcal.planning.candidates import DEFAULT_SINGULARITY, Constraints, joint_box_from_text
@@ -203,10 +211,10 @@ def plan(
         )  # fmt: skip
         if mix is not None:
             _refuse_with_mix(ctx, "instrument", "poses")
-            return _plan_mix(model, request, mix, out_dir, force)
-        with Console(emoji=False, stderr=True).status("drawing candidates and planning") as status:
-            result = run_plan(model, request, progress=status.update)
-            status.update("writing the plan")
+            return _plan_mix(model, request, mix, out_dir, force, quiet)
+        with status("drawing candidates and planning", quiet) as stage:
+            result = run_plan(model, request, progress=stage)
+            stage("writing the plan")
             files = write_plan(result, out_dir, force=force)
     except RobcalError as exc:
         fail(str(exc))
@@ -356,13 +364,13 @@ def _print_plan_table(result: Any) -> None:
     out.print(t)
 
 
-def _plan_mix(model: Any, request: Any, mix: str, out_dir: Path, force: bool) -> None:
+def _plan_mix(model: Any, request: Any, mix: str, out_dir: Path, force: bool, quiet: bool) -> None:
     """Plan and write a mix, and print each instrument's prediction: planned jointly, alone,
     planned alone but calibrated together, random."""
     from robcal.planning.mix import run_mix
     from robcal.report.mix_report import validation_words, write_mix
 
-    with Console(emoji=False, stderr=True).status("drawing candidates and planning the mix"):
+    with status("drawing candidates and planning the mix", quiet):
         result = run_mix(model, request, mix)
         files = write_mix(result, out_dir, force=force)
     out.print(f"[bold]Mixed campaign plan[/bold] for {esc(result.robot.name)}: "

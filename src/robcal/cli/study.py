@@ -7,19 +7,12 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
 from rich.table import Table
 
 from robcal.cli.application import app
+from robcal.cli.options import QuietOpt
 from robcal.cli.parse import choices
+from robcal.cli.progress import bar
 from robcal.cli.ui import fail, out, say
 from robcal.errors import InputError, RobcalError
 from robcal.io import load_robot
@@ -59,6 +52,7 @@ def study(
     force: Annotated[
         bool, typer.Option("--force", help="Replace earlier study results in --out.")
     ] = False,
+    quiet: QuietOpt = False,
 ) -> None:
     """Every method on many simulated data sets of the paper's scenario, under four noise models."""
     try:
@@ -74,7 +68,8 @@ def study(
     n_workers = workers if workers > 0 else (os.cpu_count() or 1)
     try:
         check_size(robot, poses, n_workers)  # before the progress bar: one line
-        rows = noise_study_with_progress(robot, seeds, kinds, names, poses, n_workers, scheduler)
+        rows = noise_study_with_progress(robot, seeds, kinds, names, poses, n_workers, scheduler,
+                                         quiet)  # fmt: skip
         csv_path, png = write_study(rows, out_dir, force=force)
     except RobcalError as exc:
         fail(str(exc))
@@ -94,17 +89,11 @@ def noise_study_with_progress(
     poses: int,
     workers: int,
     scheduler: str | None = None,
+    quiet: bool = False,
 ) -> list[StudyRow]:
-    """:func:`robcal.study.noise_study` with a progress bar on stderr."""
-    with Progress(
-        TextColumn("[progress.description]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=Console(emoji=False, stderr=True),
-    ) as bar:
-        task = bar.add_task(f"{len(kinds)} noise models x {seeds} seeds", total=len(kinds) * seeds)
+    """:func:`robcal.study.noise_study` with a progress bar on stderr
+    (:func:`robcal.cli.progress.bar`)."""
+    with bar(f"{len(kinds)} noise models x {seeds} seeds", len(kinds) * seeds, quiet) as moved:
         return noise_study(
             robot,
             range(seeds),
@@ -112,7 +101,7 @@ def noise_study_with_progress(
             names,
             n_identify=poses,
             workers=workers,
-            progress=lambda done, total: bar.update(task, completed=done),
+            progress=moved,
             scheduler=scheduler,
         )
 
