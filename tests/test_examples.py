@@ -1,0 +1,51 @@
+"""The files in ``examples/`` run with the commands the docs give them to."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from robcal.cli import app
+from robcal.io import load_robot, write_dataset
+from robcal.io.dataset import read_targets
+from robcal.simulation import SEED_ERRORS, NoiseModel, simulate_stations
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def test_programs_csv_holds_er20_joint_programs_in_degrees() -> None:
+    """Joint columns j1..j6 (deg, as ``compensate --targets`` reads them), inside the limits."""
+    er20 = load_robot("er20_c10")
+    targets = read_targets(EXAMPLES / "programs.csv", er20.n_joints)
+    assert targets.q is not None and targets.positions is None
+    assert targets.q.shape[0] >= 10
+    assert np.all(targets.q >= er20.q_min) and np.all(targets.q <= er20.q_max)
+    assert np.all(np.abs(np.degrees(targets.q[:, 4])) >= 10)  # away from the wrist singularity
+
+
+@pytest.mark.slow
+def test_compensate_runs_on_the_shipped_programs(tmp_path: Path) -> None:
+    """calibrate (simulated distances) then compensate examples/programs.csv: exit 0, every
+    program compensated, one row each in the written CSV."""
+    import pandas as pd
+
+    er20 = load_robot("er20_c10")
+    sim = simulate_stations(er20, SEED_ERRORS, 120, np.random.default_rng(5),
+                            noise=NoiseModel("uniform", 0.02))  # fmt: skip
+    data = write_dataset(tmp_path / "data.csv", sim.q, sim.measured)
+    runner = CliRunner()
+    res = runner.invoke(app, ["calibrate", "--robot", "er20_c10", "--data", str(data),
+                              "--out", str(tmp_path / "cal"), "--no-curve"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    out = tmp_path / "compensated.csv"
+    res = runner.invoke(app, ["compensate", "--model", str(tmp_path / "cal/calibrated_robot.yaml"),
+                              "--targets", str(EXAMPLES / "programs.csv"),
+                              "--out", str(out)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    n = len(pd.read_csv(EXAMPLES / "programs.csv"))
+    assert f"{n} joint programs: {n} compensated" in res.output
+    table = pd.read_csv(out)
+    assert len(table) == n and table["ok"].all()
