@@ -19,6 +19,13 @@ from robcal.cli.ui import esc, fail, out, print_identifiability, say, warning_li
 from robcal.errors import RobcalError
 from robcal.io.dataset import read_dataset
 from robcal.outputs import check_output_dir
+from robcal.report.against import (
+    against_measured,
+    against_true,
+    components,
+    noise_floor,
+    without_noise,
+)
 from robcal.report.calibration_report import (
     BASELINE_ROWS,
     CALIBRATION_FILES,
@@ -244,6 +251,8 @@ def _print_campaign(result: Any, files: dict[str, Path]) -> None:
         table.add_row("", f"{word}, p = {p['verdict']['sign_test_p']:.2g}", "", "", "",
                       end_section=True)  # fmt: skip
     out.print(table)
+    say(f"  validation errors {against_measured('readings')}: each part's readings carry "
+        "its stated sigma of noise")  # fmt: skip
     for part, p in parts.items():
         f = p["adequacy"]
         if f is None:
@@ -320,6 +329,7 @@ def _print_calibration(result: CalibrationResult, files: dict[str, Path]) -> Non
         table.add_row(row_label, *(f"{v[key][k]:.4f}" for k in ("max", "mean", "rms")))
     out.print(table)
     out.print(f"  {esc(headline(d))}")
+    _print_against(d)
     _print_trust(d)
     _print_segments(d["segments"])
     out.print(_parameter_table(d["parameters"]))
@@ -331,6 +341,16 @@ def _print_calibration(result: CalibrationResult, files: dict[str, Path]) -> Non
     )
     _print_flags(result)
     out.print(f"  wrote {wrote(files.values())}")
+
+
+def _print_against(d: dict[str, Any]) -> None:
+    """What the validation RMS is against (measured readings) and the noise floor under it,
+    in the words ``robcal plan`` uses for its two predictions."""
+    kind, sigma, rms = d["measurements"], d["adequacy"]["sigma"], d["validation"]["after"]["rms"]
+    k = components(kind)
+    say(f"  validation RMS {against_measured(kind)}: {rms:.4f} mm; the noise alone gives "
+        f"{noise_floor(sigma, k):.4f} mm (the stated {sigma:g} mm per reading), so "
+        f"{against_true(kind)} about {without_noise(rms, sigma, k):.4f} mm")  # fmt: skip
 
 
 def _joint_table(usage: list[dict[str, Any]]) -> Table:

@@ -32,6 +32,7 @@ from robcal.cli.ui import esc, fail, out, say, wrote
 from robcal.errors import RobcalError
 from robcal.io import load_robot
 from robcal.outputs import check_output_dir
+from robcal.report.against import against_measured, against_true, components, with_noise
 from robcal.units import display_unit, to_display
 
 # The command's own options (help texts), in the order of its signature.
@@ -252,7 +253,7 @@ def _print_plan(result: Any, files: dict[str, Path]) -> None:
               f"{s.sigma:g} mm per reading, criterion {result.criterion}")  # fmt: skip
     _print_pool(result)
     if result.audit is not None:
-        _print_audit(result.audit)
+        _print_audit(result.audit, result.setup.instrument)
     _print_plan_table(result)
     if result.sentence:
         say(f"[yellow]{esc(result.sentence)}[/yellow]")
@@ -260,7 +261,8 @@ def _print_plan(result: Any, files: dict[str, Path]) -> None:
         say(f"[yellow]warning:[/yellow] {esc(w)}")
     if result.curve:
         cells = "  ".join(f"{c.n_poses}: {c.planned:.3g}/{c.random:.3g}" for c in result.curve)
-        say(f"  predicted validation RMS (mm), planned/random, by poses: {cells}")  # fmt: skip
+        say(f"  predicted validation RMS (mm) {against_true(s.instrument)}, planned/random, "
+            f"by poses: {cells}")  # fmt: skip
     say("wrote " + wrote(files.values()))
     if s.pairs:
         say("  each row of poses.csv is a pair: measure the bar between pose a and pose b; "
@@ -314,15 +316,17 @@ def _print_pool(result: Any) -> None:
     if a is not None:
         out.print(f"  anchor search: {a.evaluated} placements tried in the region; criterion "
                   f"{a.chosen_value:.4g} against {a.centre_value:.4g} at the region's centre "
-                  f"(predicted validation RMS {result.planned.validation_rms:.4g} mm against "
+                  f"(predicted validation RMS {against_true(s.instrument)}: "
+                  f"{result.planned.validation_rms:.4g} mm, "
                   f"{a.centre_prediction.validation_rms:.4g} mm there)")  # fmt: skip
 
 
-def _print_audit(audit: dict[str, Any]) -> None:
+def _print_audit(audit: dict[str, Any], kind: str) -> None:
     """The audited campaign's prediction and the fit of its readings."""
     m = audit["measured"]
-    out.print(f"  audited campaign: {audit['n_measured']} poses; predicted validation "
-              f"RMS {m.validation_rms:.4g} mm, tool point {m.position_rms:.4g} mm")  # fmt: skip
+    say(f"  audited campaign: {audit['n_measured']} poses; predicted validation RMS "
+        f"{against_true(kind)} {m.validation_rms:.4g} mm, tool point {m.position_rms:.4g} "
+        "mm")  # fmt: skip
     if audit["measured_sentence"]:
         say(f"  [yellow]{esc(audit['measured_sentence'])}[/yellow]")
     fit = audit.get("fit")
@@ -348,7 +352,12 @@ def _print_plan_table(result: Any) -> None:
     for name, _ in preds:
         t.add_column(name, justify="right")
     t.add_column("tolerance", justify="right")
-    t.add_row("predicted validation RMS (mm)", *[f"{p.validation_rms:.4g}" for _, p in preds], "")
+    kind, sigma = result.setup.instrument, result.setup.sigma
+    t.add_row("predicted validation RMS vs true (mm)",
+              *[f"{p.validation_rms:.4g}" for _, p in preds], "")  # fmt: skip
+    t.add_row("predicted validation RMS vs measured (mm)",
+              *[f"{with_noise(p.validation_rms, sigma, components(kind)):.4g}" for _, p in preds],
+              "")  # fmt: skip
     t.add_row("predicted tool-point error RMS (mm)", *[f"{p.position_rms:.4g}" for _, p in preds],
               "")  # fmt: skip
     c = result.criterion
@@ -362,6 +371,8 @@ def _print_plan_table(result: Any) -> None:
             cells.append(f"{to_display(f.std, rec.unit):.3g}{mark}")
         t.add_row(esc(f"std {rec.name} ({display_unit(rec.unit)})"), *cells, tol)
     out.print(t)
+    say(f"  vs true: {against_true(kind)}; vs measured: {against_measured(kind)}, with "
+        f"sigma {sigma:g} mm per reading: what robcal calibrate reports")  # fmt: skip
 
 
 def _plan_mix(model: Any, request: Any, mix: str, out_dir: Path, force: bool, quiet: bool) -> None:
@@ -388,8 +399,8 @@ def _plan_mix(model: Any, request: Any, mix: str, out_dir: Path, force: bool, qu
         t.add_row(f"{name} ({plan.q.shape[0]})", *cells)
     out.print(t)
     for plan in result.parts:
-        say(f"  {plan.setup.instrument}: predicted validation RMS of "
-            f"{esc(validation_words(plan))}")  # fmt: skip
+        say(f"  {plan.setup.instrument}: predicted validation RMS "
+            f"{against_true(plan.setup.instrument)}, of {esc(validation_words(plan))}")  # fmt: skip
         for w in plan.warnings:
             say(f"  [yellow]warning:[/yellow] {esc(w)}")
     say("  joint: planned together; alone: planned and calibrated alone; separate: planned "
