@@ -117,6 +117,34 @@ def _validate(
     )
 
 
+def _estimates(
+    problem: Problem,
+    data: SimulatedData,
+    methods: Sequence[str],
+    seed: int,
+    q_fresh: np.ndarray,
+    true_fresh: np.ndarray,
+    say: Callable[[str], None],
+) -> dict[str, MethodResult]:
+    """The "before" row and each estimator's validated estimate, timed after
+    :func:`~robcal.estimators.warm.warm_up` (estimator ``i`` draws from
+    ``default_rng([seed, i])``)."""
+    results: dict[str, MethodResult] = {}
+    vm, vt, vf = _validate(problem, problem.full(), data, q_fresh, true_fresh)
+    results["before"] = MethodResult("before", vm, vt, vf, 0.0, None)
+    unknown = [name for name in methods if name not in METHODS]
+    if unknown:
+        raise InputError(f"unknown method {unknown[0]!r}; known: {', '.join(METHODS)}")
+    say("warming the estimators' kernels")
+    warm_up(problem)
+    for i, name in enumerate(methods):
+        say(f"estimating: {LABELS[name]}, {i + 1} of {len(methods)}")
+        est = METHODS[name](problem, np.random.default_rng([seed, i]))
+        vm, vt, vf = _validate(problem, est.full, data, q_fresh, true_fresh)
+        results[name] = MethodResult(name, vm, vt, vf, est.wall_s, est)
+    return results
+
+
 def run_seed_study(
     nominal: Robot,
     seed: int = 0,
@@ -188,20 +216,7 @@ def run_seed_study(
         source = "user"
     problem = base_problem.with_free(report.chosen)
 
-    results: dict[str, MethodResult] = {}
-    vm, vt, vf = _validate(problem, problem.full(), data, q_fresh, true_fresh)
-    results["before"] = MethodResult("before", vm, vt, vf, 0.0, None)
-    unknown = [name for name in methods if name not in METHODS]
-    if unknown:
-        raise InputError(f"unknown method {unknown[0]!r}; known: {', '.join(METHODS)}")
-    say("warming the estimators' kernels")
-    warm_up(problem)
-    for i, name in enumerate(methods):
-        say(f"estimating: {LABELS[name]}, {i + 1} of {len(methods)}")
-        est = METHODS[name](problem, np.random.default_rng([seed, i]))
-        vm, vt, vf = _validate(problem, est.full, data, q_fresh, true_fresh)
-        results[name] = MethodResult(name, vm, vt, vf, est.wall_s, est)
-
+    results = _estimates(problem, data, methods, seed, q_fresh, true_fresh, say)
     truth = dict(scenario.errors)
     for k, axis in enumerate(ANCHOR_NAMES):
         truth[axis] = scenario.anchor[k] - start.anchor[k]

@@ -196,12 +196,10 @@ def plan(
         box = (joint_box_from_text(model, joint_box) if joint_box else
                np.stack([model.q_min, model.q_max], axis=1))  # fmt: skip
         cons = Constraints(
-            joint_box=box,
-            workspace=length_box(workspace, "--workspace"),
-            floor=floor,
+            joint_box=box, workspace=length_box(workspace, "--workspace"), floor=floor,
             singularity=DEFAULT_SINGULARITY if singularity is None else (singularity or None),
             cable=parse_range(cable, "--cable"),
-        )
+        )  # fmt: skip
         cmap = (column_map(config, joints, distance, station, None, joint_unit, length_unit,
                            position, decimal) if audit is not None else None)  # fmt: skip
         request = PlanRequest(
