@@ -3,6 +3,7 @@ words (:mod:`robcal.report.against`), and their figures agree with those words."
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from pathlib import Path
@@ -51,6 +52,15 @@ def test_plan_prints_both_figures_and_names_them(tmp_path: Path) -> None:
     text = _joined(res.stdout)
     assert f"vs true: {against_true('drawwire')}" in text
     assert f"vs measured: {against_measured('drawwire')}, with sigma 0.01 mm" in text
+    doc = json.loads((tmp_path / "p" / "plan.json").read_text())
+    planned = doc["planned"]
+    assert planned["predicted_validation_rms_measured_mm"] == pytest.approx(
+        with_noise(planned["predicted_validation_rms_mm"], 0.01)
+    )
+    assert doc["predicted_validation_rms_against"] == {
+        "predicted_validation_rms_mm": against_true("drawwire"),
+        "predicted_validation_rms_measured_mm": against_measured("drawwire"),
+    }
 
 
 @pytest.mark.slow

@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from robcal.outputs import output_dir
 from robcal.planning.contact import LABEL_COLUMN, VALIDATION_WORDS
 from robcal.planning.plan import Plan, Prediction
+from robcal.report.against import against_measured, against_true, components, with_noise
 from robcal.units import display_unit, to_display
 
 FloatArray = NDArray[np.float64]
@@ -65,9 +66,12 @@ def plan_records(plan: Plan) -> list[Any]:
 
 
 def _prediction(plan: Plan, pred: Prediction) -> dict[str, Any]:
+    s = plan.setup
+    measured = with_noise(pred.validation_rms, s.sigma, components(s.instrument))
     return {
         "n_poses": pred.n_poses,
         "predicted_validation_rms_mm": pred.validation_rms,
+        "predicted_validation_rms_measured_mm": measured,
         "predicted_position_rms_mm": pred.position_rms,
         "criteria": {k: (v if np.isfinite(v) else None) for k, v in pred.criteria.items()},
         "parameters": _parameters(plan, pred),
@@ -112,6 +116,10 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
         ],
         "sentence": plan.sentence,
         "warnings": list(plan.warnings),
+        "predicted_validation_rms_against": {
+            "predicted_validation_rms_mm": against_true(s.instrument),
+            "predicted_validation_rms_measured_mm": against_measured(s.instrument),
+        },
     }
     a = plan.anchor_search
     if a is not None:
