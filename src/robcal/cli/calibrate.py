@@ -251,8 +251,8 @@ def _print_campaign(result: Any, files: dict[str, Path]) -> None:
         table.add_row("", f"{word}, p = {p['verdict']['sign_test_p']:.2g}", "", "", "",
                       end_section=True)  # fmt: skip
     out.print(table)
-    say(f"  validation errors {against_measured('readings')}: each part's readings carry "
-        "its stated sigma of noise")  # fmt: skip
+    say(f"  validation errors {against_measured('readings')}: the noise alone gives about "
+        "each part's stated sigma per reading")  # fmt: skip
     for part, p in parts.items():
         f = p["adequacy"]
         if f is None:
