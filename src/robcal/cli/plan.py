@@ -8,12 +8,18 @@ from typing import Annotated, Any
 
 import numpy as np
 import typer
-from rich.console import Console
 from rich.table import Table
 
 from robcal.calibration import parse_extras
 from robcal.cli.application import app
-from robcal.cli.options import JointUnitOpt, LengthUnitOpt, LoadPayloadOpt, RobotOpt, SigmaOpt
+from robcal.cli.options import (
+    JointUnitOpt,
+    LengthUnitOpt,
+    LoadPayloadOpt,
+    QuietOpt,
+    RobotOpt,
+    SigmaOpt,
+)
 from robcal.cli.parse import (
     column_map,
     length_box,
@@ -21,10 +27,12 @@ from robcal.cli.parse import (
     parse_range,
     with_tool_and_payload,
 )
+from robcal.cli.progress import status
 from robcal.cli.ui import esc, fail, out, say, wrote
 from robcal.errors import RobcalError
 from robcal.io import load_robot
 from robcal.outputs import check_output_dir
+from robcal.report.against import against_measured, against_true, components, with_noise
 from robcal.units import display_unit, to_display
 
 # The command's own options (help texts), in the order of its signature.
@@ -173,6 +181,7 @@ def plan(
     scheduler: _Scheduler = None,
     force: _Force = False,
     mix: _Mix = None,
+    quiet: QuietOpt = False,
 ) -> None:
     """Plan a campaign before measuring: which poses, where the anchor, how many are enough."""
     from robcal.planning.candidates import DEFAULT_SINGULARITY, Constraints, joint_box_from_text
@@ -187,12 +196,10 @@ def plan(
         box = (joint_box_from_text(model, joint_box) if joint_box else
                np.stack([model.q_min, model.q_max], axis=1))  # fmt: skip
         cons = Constraints(
-            joint_box=box,
-            workspace=length_box(workspace, "--workspace"),
-            floor=floor,
+            joint_box=box, workspace=length_box(workspace, "--workspace"), floor=floor,
             singularity=DEFAULT_SINGULARITY if singularity is None else (singularity or None),
             cable=parse_range(cable, "--cable"),
-        )
+        )  # fmt: skip
         cmap = (column_map(config, joints, distance, station, None, joint_unit, length_unit,
                            position, decimal) if audit is not None else None)  # fmt: skip
         request = PlanRequest(
@@ -203,10 +210,10 @@ def plan(
         )  # fmt: skip
         if mix is not None:
             _refuse_with_mix(ctx, "instrument", "poses")
-            return _plan_mix(model, request, mix, out_dir, force)
-        with Console(emoji=False, stderr=True).status("drawing candidates and planning") as status:
-            result = run_plan(model, request, progress=status.update)
-            status.update("writing the plan")
+            return _plan_mix(model, request, mix, out_dir, force, quiet)
+        with status("drawing candidates and planning", quiet) as stage:
+            result = run_plan(model, request, progress=stage)
+            stage("writing the plan")
             files = write_plan(result, out_dir, force=force)
     except RobcalError as exc:
         fail(str(exc))
@@ -244,7 +251,7 @@ def _print_plan(result: Any, files: dict[str, Path]) -> None:
               f"{s.sigma:g} mm per reading, criterion {result.criterion}")  # fmt: skip
     _print_pool(result)
     if result.audit is not None:
-        _print_audit(result.audit)
+        _print_audit(result.audit, result.setup.instrument)
     _print_plan_table(result)
     if result.sentence:
         say(f"[yellow]{esc(result.sentence)}[/yellow]")
@@ -252,7 +259,8 @@ def _print_plan(result: Any, files: dict[str, Path]) -> None:
         say(f"[yellow]warning:[/yellow] {esc(w)}")
     if result.curve:
         cells = "  ".join(f"{c.n_poses}: {c.planned:.3g}/{c.random:.3g}" for c in result.curve)
-        say(f"  predicted validation RMS (mm), planned/random, by poses: {cells}")  # fmt: skip
+        say(f"  predicted validation RMS (mm) {against_true(s.instrument)}, planned/random, "
+            f"by poses: {cells}")  # fmt: skip
     say("wrote " + wrote(files.values()))
     if s.pairs:
         say("  each row of poses.csv is a pair: measure the bar between pose a and pose b; "
@@ -306,15 +314,17 @@ def _print_pool(result: Any) -> None:
     if a is not None:
         out.print(f"  anchor search: {a.evaluated} placements tried in the region; criterion "
                   f"{a.chosen_value:.4g} against {a.centre_value:.4g} at the region's centre "
-                  f"(predicted validation RMS {result.planned.validation_rms:.4g} mm against "
+                  f"(predicted validation RMS {against_true(s.instrument)}: "
+                  f"{result.planned.validation_rms:.4g} mm, "
                   f"{a.centre_prediction.validation_rms:.4g} mm there)")  # fmt: skip
 
 
-def _print_audit(audit: dict[str, Any]) -> None:
+def _print_audit(audit: dict[str, Any], kind: str) -> None:
     """The audited campaign's prediction and the fit of its readings."""
     m = audit["measured"]
-    out.print(f"  audited campaign: {audit['n_measured']} poses; predicted validation "
-              f"RMS {m.validation_rms:.4g} mm, tool point {m.position_rms:.4g} mm")  # fmt: skip
+    say(f"  audited campaign: {audit['n_measured']} poses; predicted validation RMS "
+        f"{against_true(kind)} {m.validation_rms:.4g} mm, tool point {m.position_rms:.4g} "
+        "mm")  # fmt: skip
     if audit["measured_sentence"]:
         say(f"  [yellow]{esc(audit['measured_sentence'])}[/yellow]")
     fit = audit.get("fit")
@@ -340,7 +350,12 @@ def _print_plan_table(result: Any) -> None:
     for name, _ in preds:
         t.add_column(name, justify="right")
     t.add_column("tolerance", justify="right")
-    t.add_row("predicted validation RMS (mm)", *[f"{p.validation_rms:.4g}" for _, p in preds], "")
+    kind, sigma = result.setup.instrument, result.setup.sigma
+    t.add_row("predicted validation RMS vs true (mm)",
+              *[f"{p.validation_rms:.4g}" for _, p in preds], "")  # fmt: skip
+    t.add_row("predicted validation RMS vs measured (mm)",
+              *[f"{with_noise(p.validation_rms, sigma, components(kind)):.4g}" for _, p in preds],
+              "")  # fmt: skip
     t.add_row("predicted tool-point error RMS (mm)", *[f"{p.position_rms:.4g}" for _, p in preds],
               "")  # fmt: skip
     c = result.criterion
@@ -354,15 +369,17 @@ def _print_plan_table(result: Any) -> None:
             cells.append(f"{to_display(f.std, rec.unit):.3g}{mark}")
         t.add_row(esc(f"std {rec.name} ({display_unit(rec.unit)})"), *cells, tol)
     out.print(t)
+    say(f"  vs true: {against_true(kind)}; vs measured: {against_measured(kind)}, with "
+        f"sigma {sigma:g} mm per reading: what robcal calibrate reports")  # fmt: skip
 
 
-def _plan_mix(model: Any, request: Any, mix: str, out_dir: Path, force: bool) -> None:
+def _plan_mix(model: Any, request: Any, mix: str, out_dir: Path, force: bool, quiet: bool) -> None:
     """Plan and write a mix, and print each instrument's prediction: planned jointly, alone,
     planned alone but calibrated together, random."""
     from robcal.planning.mix import run_mix
     from robcal.report.mix_report import validation_words, write_mix
 
-    with Console(emoji=False, stderr=True).status("drawing candidates and planning the mix"):
+    with status("drawing candidates and planning the mix", quiet):
         result = run_mix(model, request, mix)
         files = write_mix(result, out_dir, force=force)
     out.print(f"[bold]Mixed campaign plan[/bold] for {esc(result.robot.name)}: "
@@ -380,8 +397,8 @@ def _plan_mix(model: Any, request: Any, mix: str, out_dir: Path, force: bool) ->
         t.add_row(f"{name} ({plan.q.shape[0]})", *cells)
     out.print(t)
     for plan in result.parts:
-        say(f"  {plan.setup.instrument}: predicted validation RMS of "
-            f"{esc(validation_words(plan))}")  # fmt: skip
+        say(f"  {plan.setup.instrument}: predicted validation RMS "
+            f"{against_true(plan.setup.instrument)}, of {esc(validation_words(plan))}")  # fmt: skip
         for w in plan.warnings:
             say(f"  [yellow]warning:[/yellow] {esc(w)}")
     say("  joint: planned together; alone: planned and calibrated alone; separate: planned "
