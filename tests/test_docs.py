@@ -52,10 +52,6 @@ MAY_SKIP = {
     ("docs/mutation.md", "Command and budget"),
     ("docs/mutation.md", "Scores"),
 }
-if not (REPO / "examples" / "programs.csv").is_file():
-    #: Until ``examples/programs.csv`` is shipped, the compensate example cannot run; once it is,
-    #: this entry lapses and the block's ``not run`` marker must go.
-    MAY_SKIP.add(("docs/tutorials/draw-wire.md", "Calibrate, then compensate"))
 README_MAX_LINES = 250
 
 

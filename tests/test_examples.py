@@ -49,3 +49,27 @@ def test_compensate_runs_on_the_shipped_programs(tmp_path: Path) -> None:
     assert f"{n} joint programs: {n} compensated" in res.output
     table = pd.read_csv(out)
     assert len(table) == n and table["ok"].all()
+    programs = pd.read_csv(EXAMPLES / "programs.csv")
+    assert list(table["program"]) == list(programs["program"])  # the names ride along
+    assert list(table.columns[:2]) == ["row", "program"]
+
+
+def test_a_targets_column_named_like_an_output_is_kept_under_another_name(tmp_path: Path) -> None:
+    import pandas as pd
+
+    from robcal.compensation import compensate_joints
+    from robcal.io.dataset import read_targets
+    from robcal.report.compensation_report import write_compensation_csv
+
+    er20 = load_robot("er20_c10")
+    frame = pd.read_csv(EXAMPLES / "programs.csv").head(3)
+    frame["reason"] = ["a", "b", "c"]
+    frame.to_csv(tmp_path / "t.csv", index=False)
+    wanted = read_targets(tmp_path / "t.csv", 6)
+    assert set(wanted.others) == {"program", "reason"}
+    assert wanted.q is not None
+    result = compensate_joints(er20, er20, wanted.q)
+    table = pd.read_csv(write_compensation_csv(result, tmp_path / "c.csv", wanted.rows,
+                                               wanted.others))  # fmt: skip
+    assert list(table["reason_target"]) == ["a", "b", "c"]
+    assert list(table.columns[:3]) == ["row", "program", "reason_target"]

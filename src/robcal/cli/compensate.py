@@ -10,7 +10,7 @@ import numpy as np
 import typer
 
 from robcal.cli.application import app
-from robcal.cli.ui import esc, fail, out, say
+from robcal.cli.ui import esc, fail, say
 from robcal.errors import InputError, RobcalError
 from robcal.io import builtin_names, load_robot
 from robcal.outputs import check_output_file
@@ -66,12 +66,12 @@ def compensate(
             result = compensate_joints(nominal_robot, calibrated, wanted.q, match=how,
                                        labels=wanted.rows)  # fmt: skip
             kind = "joint programs"
-        write_compensation_csv(result, out_file, rows=wanted.rows)
+        write_compensation_csv(result, out_file, rows=wanted.rows, others=wanted.others)
     except RobcalError as exc:
         fail(str(exc))
         return
     n = result.q.shape[0]
-    out.print(
+    say(
         f"{n} {kind}: {n - result.n_refused} compensated (largest predicted residual "
         f"{float(np.max(result.predicted_error[result.ok], initial=0.0)):.2e} mm), "
         f"{result.n_refused} refused; wrote {esc(out_file)}"

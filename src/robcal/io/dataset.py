@@ -700,11 +700,15 @@ class Targets:
         Desired tool positions, columns ``x, y, z``.
     rows : array (n,)
         Row numbers in the file (header = 1).
+    others : dict of str to list
+        The file's other columns (a program's name, a comment), cell by cell as read, so that
+        what is written beside the corrected joints can carry them.
     """
 
     q: FloatArray | None
     positions: FloatArray | None
     rows: NDArray[np.intp]
+    others: dict[str, list[object]] = field(default_factory=dict)
 
 
 def read_targets(
@@ -745,4 +749,6 @@ def read_targets(
     if has_xyz:
         positions = np.stack([numbers(table, c, where, length_unit) for c in "xyz"], 1)
         positions = positions * LENGTH_UNITS[cmap.length_unit]
-    return Targets(q, positions, _row_numbers(table))
+    used = set(joints) | ({"x", "y", "z"} if has_xyz else set())
+    others = {c: table[c].tolist() for c in names if c not in used}
+    return Targets(q, positions, _row_numbers(table), others)
