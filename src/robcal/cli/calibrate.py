@@ -258,9 +258,9 @@ def _print_campaign(result: Any, files: dict[str, Path]) -> None:
         if f is None:
             continue
         word = "explains" if f["explained"] else "[red]does not explain[/red]"
-        out.print(f"  {esc(part)} ({p['instrument']}): residual RMS "
-                  f"{f['residual_rms']:.4g} mm = {f['ratio']:.1f}x the stated {f['sigma']:g} mm; "
-                  f"the model {word} them")  # fmt: skip
+        say(f"  {esc(part)} ({p['instrument']}): residual RMS "
+            f"{f['residual_rms']:.4g} mm = {f['ratio']:.1f}x the stated {f['sigma']:g} mm; "
+            f"the model {word} them")  # fmt: skip
     for w in result.warnings:
         say(warning_line(w))
     verdict = "helps" if result.verdict.helps else "[red]does not help[/red]"
@@ -432,7 +432,7 @@ def _print_trust(d: dict[str, Any]) -> None:
             "beyond their noise stays at nominal")  # fmt: skip
     a = d["adequacy"]
     word = "explains" if a["explained"] else "[red]does not explain[/red]"
-    out.print(
+    say(
         f"  residual RMS {a['residual_rms']:.4g} mm = {a['ratio']:.1f}x the stated "
         f"accuracy of one reading ({a['sigma']:g} mm): the geometric model {word} the data"
     )

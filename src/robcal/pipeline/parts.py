@@ -562,7 +562,7 @@ def read_part(part: Part, robot: Robot, options: CalibrationOptions, notes: list
         left = n_rows(data) - keep.size
         if left:
             notes.append(f"part {part.name!r}: {left} row(s) of {part.file.name} not used "
-                         "(rows:)")  # fmt: skip
+                         "(outside the part's rows: key)")  # fmt: skip
         data = select_rows(data, keep)
     if isinstance(data, Dataset):
         data, _, _ = prepare(data, robot, options, notes, whole=False)
