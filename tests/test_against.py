@@ -64,6 +64,25 @@ def test_plan_prints_both_figures_and_names_them(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
+def test_a_tracker_plan_says_its_figures_are_per_coordinate_and_gives_calibrates(
+    tmp_path: Path,
+) -> None:
+    """calibrate's tracker validation is the RMS length of each position's error: sqrt(3) times
+    the plan's per-coordinate figure against measured positions."""
+    res = _robcal(["plan", "--instrument", "tracker", "--poses", "20", "--candidates", "2000",
+                   "--no-curve", "--out", "p"], tmp_path, COLUMNS="80")  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    text = _joined(res.stdout)
+    assert f"vs true: {against_true('tracker-position')}" in text
+    assert "against true positions (noise-free)" in text and "per coordinate" in text
+    shown = re.search(r"sqrt\(3\) times these \(planned: ([\d.]+) mm vs measured\)", text)
+    assert shown, text
+    planned = json.loads((tmp_path / "p" / "plan.json").read_text())["planned"]
+    want = math.sqrt(3) * with_noise(planned["predicted_validation_rms_mm"], 0.02)
+    assert float(shown.group(1)) == pytest.approx(want, rel=1e-3)
+
+
+@pytest.mark.slow
 def test_calibrate_names_its_figure_against_measured_and_the_noise_floor(tmp_path: Path) -> None:
     sim = simulate_stations(load_robot("er20_c10"), SEED_ERRORS, 80, np.random.default_rng(3),
                             noise=NoiseModel("gaussian", 0.01))  # fmt: skip

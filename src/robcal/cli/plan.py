@@ -3,6 +3,7 @@ become a :class:`robcal.planning.request.PlanRequest`; what fits together is dec
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -369,6 +370,13 @@ def _print_plan_table(result: Any) -> None:
             cells.append(f"{to_display(f.std, rec.unit):.3g}{mark}")
         t.add_row(esc(f"std {rec.name} ({display_unit(rec.unit)})"), *cells, tol)
     out.print(t)
+    if kind == "tracker-position":  # per coordinate here; calibrate: the 3D error's length
+        first = with_noise(preds[0][1].validation_rms, sigma)
+        say(f"  vs true: {against_true(kind)}; vs measured: {against_measured(kind)}, with "
+            f"sigma {sigma:g} mm per coordinate; both per coordinate: robcal calibrate "
+            "reports the length of each position's error, sqrt(3) times these "
+            f"({preds[0][0]}: {math.sqrt(3) * first:.4g} mm vs measured)")  # fmt: skip
+        return
     say(f"  vs true: {against_true(kind)}; vs measured: {against_measured(kind)}, with "
         f"sigma {sigma:g} mm per reading: what robcal calibrate reports")  # fmt: skip
 

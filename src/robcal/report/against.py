@@ -15,7 +15,8 @@ import math
 
 #: The readings' plural noun for an instrument (plan) or a data set's kind (calibrate).
 _NOUNS = {"drawwire": "distances", "ballbar": "distances", "distance": "distances",
-          "tracker": "positions", "position": "positions"}  # fmt: skip
+          "tracker": "positions", "tracker-position": "positions",
+          "position": "positions"}  # fmt: skip
 
 
 def noun(kind: str) -> str:
