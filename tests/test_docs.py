@@ -21,7 +21,6 @@ from docs_check import (
     DOCS,
     FULL_CLAIMS,
     README,
-    REPO,
     Run,
     check_figures,
     compare_output,
