@@ -123,7 +123,8 @@ def test_the_3d_view_shows_each_validation_pose_coloured_by_its_error(
     assert before.marker.coloraxis == after.marker.coloraxis == "coloraxis"
     assert view.layout.coloraxis.cmin == 0.0
     assert view.layout.coloraxis.cmax == plots.colour_top([np.abs(v.before), np.abs(v.after)])
-    assert view.layout.coloraxis.colorbar.title.text == "|error| (mm)"
+    assert view.layout.coloraxis.colorbar.title.text.startswith("|error| (mm)")
+    assert "99th percentile" in view.layout.coloraxis.colorbar.title.text
     np.testing.assert_array_equal(np.asarray(before.x), validation_points(res)[:, 0]
                                   .astype(np.float32))  # fmt: skip
     custom = np.asarray(before.customdata)

@@ -36,6 +36,9 @@ COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e
 _SCENE = {"xaxis_title": "x (mm)", "yaxis_title": "y (mm)", "zaxis_title": "z (mm)",
           "aspectmode": "data"}  # fmt: skip
 
+#: The 3D view's colour bar: |error| on the scale :func:`robcal.report.plots.colour_top` caps.
+COLOUR_TITLE = "|error| (mm),<br>capped at the<br>99th percentile"
+
 
 #: plotly.js beside a fleet's campaign folders (``robcal batch``): each campaign's report.html
 #: loads ``../plotly.min.js`` rather than holding its own 4.8 MB copy.
@@ -174,7 +177,7 @@ def tool_points_figure(
     fig.update_layout(
         title={"text": titles[0], "font": {"size": 13}}, scene=_SCENE,
         coloraxis={"cmin": 0.0, "cmax": top, "colorscale": "Viridis",
-                   "colorbar": {"title": {"text": "|error| (mm)"}}},
+                   "colorbar": {"title": {"text": COLOUR_TITLE}}},
         updatemenus=[{"type": "buttons", "direction": "right", "buttons": buttons,
                       "x": 0.0, "y": 1.0, "xanchor": "left", "yanchor": "bottom"}],
         legend={"x": 0.0, "y": 0.9}, margin={"l": 0, "r": 0, "t": 70, "b": 0},
