@@ -106,3 +106,22 @@ def test_progress_is_off_when_quiet_or_on_a_dumb_terminal(monkeypatch: pytest.Mo
     assert shown() and not shown(quiet=True)
     monkeypatch.setenv("TERM", "dumb")
     assert not shown()
+
+
+@pytest.mark.slow  # compiles the kernels into an empty cache
+def test_a_mistyped_option_is_reported_before_the_first_run_compile(tmp_path: Path) -> None:
+    """On a cold cache the compile runs before the command, but only once its options parse:
+    a typo is reported at once, with no compile notice; a command that parses compiles."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "COLUMNS": "100"}
+
+    def robcal(*args: str) -> subprocess.CompletedProcess[str]:
+        code = "import sys; from robcal.cli import main; sys.argv = sys.argv[1:]; main()"
+        return subprocess.run([sys.executable, "-c", code, "robcal", *args], cwd=tmp_path,
+                              env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
+
+    typo = robcal("calibrate", "--robott", "er20_c10", "--data", "missing.csv")
+    assert typo.returncode == 2 and "No such option: --robott" in typo.stderr, typo.stderr
+    assert "compiling" not in typo.stderr
+    parsed = robcal("calibrate", "--robot", "er20_c10", "--data", "missing.csv")
+    assert parsed.returncode == 2, parsed.stderr
+    assert "compiling robcal's kernels" in parsed.stderr and "no such file" in parsed.stderr

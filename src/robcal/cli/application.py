@@ -73,8 +73,25 @@ def _main(
         return
     from robcal._jit import cold_kernels
 
-    if cold_kernels():
+    if cold_kernels() and _options_parse(ctx):
         _compile("--quiet" in ctx.args or "--quiet" in sys.argv[1:])
+
+
+def _options_parse(ctx: typer.Context) -> bool:
+    """Whether the subcommand's options parse, so that a mistyped one is reported at once and
+    not after the compile: typer parses them only after this callback, which does not see
+    them, so they are read from the command line (``sys.argv``); True when it does not hold
+    the subcommand (a caller of :data:`app` with its own arguments)."""
+    name = ctx.invoked_subcommand
+    command = ctx.command.get_command(ctx, name) if name else None  # type: ignore[attr-defined]
+    argv = sys.argv[1:]
+    if command is None or name not in argv:
+        return True
+    try:
+        command.make_context(name, argv[argv.index(name) + 1 :], parent=ctx)
+    except Exception:  # a usage error: typer reports it when it parses them next
+        return False
+    return True
 
 
 def _compile(quiet: bool) -> None:
