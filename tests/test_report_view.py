@@ -9,6 +9,7 @@ import re
 import shutil
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import plotly.offline
@@ -313,15 +314,9 @@ def test_the_interactive_views_render_offline_in_headless_chromium(
     "after" and none with both hidden; the browser's colours are |error| of each validation
     pose and its rows the poses' file rows."""
     res, path = report
-    text = path.read_text(encoding="utf-8")
     page = tmp_path / "report.html"
-    page.write_text(text.replace("<head>", _ERRORS, 1).replace("</body>", _VIEWS),
-                    encoding="utf-8")  # fmt: skip
-    dom = _chromium(tmp_path, "--dump-dom", page.as_uri())
-    assert dom.returncode == 0, dom.stderr[-2000:]
-    found = re.search(r'data-views="([^"]*)"', dom.stdout)
-    assert found is not None, dom.stderr[-2000:]
-    probe = json.loads(html.unescape(found.group(1)))
+    page.write_text(path.read_text(encoding="utf-8"), encoding="utf-8")
+    probe = _views(tmp_path, page)
     assert probe["errors"] == [] and probe["plotly"], probe
     assert not [u for u in probe["fetched"] if not u.startswith(("data:", "file:"))], probe
     views = probe["views"]
@@ -341,7 +336,7 @@ def test_the_interactive_views_render_offline_in_headless_chromium(
     assert view["pixels_none"] == 0, view
 
 
-def _views(tmp_path: Path, page: Path) -> dict[str, object]:
+def _views(tmp_path: Path, page: Path) -> dict[str, Any]:
     """The ``_VIEWS`` probe of ``page`` (with ``_ERRORS`` in its head) in offline chromium."""
     text = page.read_text(encoding="utf-8")
     page.write_text(text.replace("<head>", _ERRORS, 1).replace("</body>", _VIEWS),
@@ -350,7 +345,7 @@ def _views(tmp_path: Path, page: Path) -> dict[str, object]:
     assert dom.returncode == 0, dom.stderr[-2000:]
     found = re.search(r'data-views="([^"]*)"', dom.stdout)
     assert found is not None, dom.stderr[-2000:]
-    probe: dict[str, object] = json.loads(html.unescape(found.group(1)))
+    probe: dict[str, Any] = json.loads(html.unescape(found.group(1)))
     probe["dom"] = dom.stdout
     return probe
 
