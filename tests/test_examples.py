@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from robcal.cli import app
-from robcal.io import load_robot, write_dataset
+from robcal.io import load_robot, robot_to_yaml, write_dataset
 from robcal.io.dataset import read_targets
 from robcal.simulation import SEED_ERRORS, NoiseModel, simulate_stations
 
@@ -73,3 +74,23 @@ def test_a_targets_column_named_like_an_output_is_kept_under_another_name(tmp_pa
                                                wanted.others))  # fmt: skip
     assert list(table["reason_target"]) == ["a", "b", "c"]
     assert list(table.columns[:3]) == ["row", "program", "reason_target"]
+
+
+def test_programs_in_radians_are_named_as_such(tmp_path: Path) -> None:
+    """A targets file whose every joint is within +-2 pi (radians read as degrees) gets a
+    warning saying so; the shipped file in degrees does not."""
+    import pandas as pd
+
+    er20 = load_robot("er20_c10")
+    model = tmp_path / "model.yaml"
+    model.write_text(robot_to_yaml(replace(er20, name="er20_c10_calibrated")), encoding="utf-8")
+    frame = pd.read_csv(EXAMPLES / "programs.csv").head(3)
+    for k in range(1, 7):
+        frame[f"j{k}"] = np.radians(frame[f"j{k}"])
+    frame.to_csv(tmp_path / "rad.csv", index=False)
+    runner = CliRunner()
+    words = "every joint value is within +-6.3"
+    for targets, warned in ((tmp_path / "rad.csv", True), (EXAMPLES / "programs.csv", False)):
+        res = runner.invoke(app, ["compensate", "--model", str(model), "--targets", str(targets),
+                                  "--out", str(tmp_path / f"{targets.stem}-out.csv")])  # fmt: skip
+        assert (words in " ".join(res.output.split())) is warned, res.output

@@ -10,7 +10,7 @@ import numpy as np
 import typer
 
 from robcal.cli.application import app
-from robcal.cli.ui import esc, fail, say
+from robcal.cli.ui import esc, fail, say, warning_line
 from robcal.errors import InputError, RobcalError
 from robcal.io import builtin_names, load_robot
 from robcal.outputs import check_output_file
@@ -56,6 +56,10 @@ def compensate(
             raise InputError(f"--match must be pose or position, got {match!r}")
         wanted = read_targets(targets, nominal_robot.n_joints, length_unit=length_unit,
                               sheet=sheet)  # fmt: skip
+        if wanted.q is not None and np.all(np.abs(np.degrees(wanted.q)) <= 2 * np.pi):
+            say(warning_line(f"{targets}: every joint value is within +-6.3: j1..j"
+                             f"{nominal_robot.n_joints} are read in deg; convert a file in "
+                             "radians to degrees"))  # fmt: skip
         if wanted.positions is not None:
             result = compensate_positions(nominal_robot, calibrated, wanted.positions, wanted.q,
                                           labels=wanted.rows)  # fmt: skip
